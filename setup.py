@@ -1,29 +1,32 @@
 """Install edob_hydraulics: with colcon (ament_python) or with pip into a venv."""
 
 from glob import glob
+import os
+import runpy
 
 from setuptools import find_packages, setup
 
 PACKAGE = 'edob_hydraulics'
+HERE = os.path.dirname(os.path.abspath(__file__))
+# The controller table, read without importing the package (it may not be installed yet).
+TABLE = runpy.run_path(os.path.join(HERE, PACKAGE, 'core', 'laws', 'table.py'))
 
 NODES = {
     'plant_sim': 'edob_hydraulics.nodes.plant_sim:main',
-    'edob_observer': 'edob_hydraulics.nodes.observer_node:main',
-    'cascade_controller': 'edob_hydraulics.nodes.controller_node:main_cascade',
-    'pi_controller': 'edob_hydraulics.nodes.controller_node:main_pi',
-    'arc_controller': 'edob_hydraulics.nodes.controller_node:main_arc',
-    'obcc_controller': 'edob_hydraulics.nodes.controller_node:main_obcc',
+    'edob_observer': 'edob_hydraulics.nodes.edob_observer:main',
     'bag_recorder': 'edob_hydraulics.nodes.bag_recorder:main',
 }
+NODES.update({node: f'edob_hydraulics.nodes.controller:main_{node}'
+              for node in TABLE['nodes']()})
 TOOLS = {
-    'edob-sim': 'edob_hydraulics.sim_cli:main',
-    'edob-evaluate': 'edob_hydraulics.evaluate_cli:main',
-    'edob-run': 'edob_hydraulics.run_cli:main',
+    'edob-sim': 'edob_hydraulics.cli.sim:main',
+    'edob-evaluate': 'edob_hydraulics.cli.evaluate:main',
+    'edob-run': 'edob_hydraulics.cli.run:main',
 }
 
 setup(
     name=PACKAGE,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test', 'test.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
@@ -37,7 +40,6 @@ setup(
     maintainer_email='maintainers@edob-hydraulics.example.org',
     description='EDOB-based cascade control of an electro-hydraulic single-rod cylinder',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [f'{name} = {target}' for name, target in {**NODES, **TOOLS}.items()],
     },

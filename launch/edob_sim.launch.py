@@ -4,20 +4,20 @@ Simulated cylinder with one controller: plant_sim, edob_observer and a controlle
 Usage (after ``colcon build`` and ``source install/setup.bash``)::
 
     ros2 launch edob_hydraulics edob_sim.launch.py
-    ros2 launch edob_hydraulics edob_sim.launch.py controller:=pi_controller
+    ros2 launch edob_hydraulics edob_sim.launch.py controller:=pi
     ros2 launch edob_hydraulics edob_sim.launch.py record:=true bag:=bags/run1 storage:=mcap
     ros2 launch edob_hydraulics edob_sim.launch.py params_file:=my_gains.yaml
 
 Launch arguments:
 
-- ``controller``: cascade_controller (EDOBNC; DOBNC and NC through the observer gains of a
-  params file), pi_controller, arc_controller or obcc_controller. edob_observer runs only
-  with cascade_controller: the other controllers need no external estimates.
+- ``controller``: a controller of the controller table (core/laws/table.py): edobnc (the
+  default), dobnc, nc, pi, arc, obcc. Its node runs the law; edob_observer runs with the
+  controllers that need it, in their gain configuration (DOBNC: k11 = k12 = 0; NC: all 0).
 - ``params_file``: a params file loaded after the package defaults
   (share/edob_hydraulics/params/edob_hydraulics.yaml); its default is that same file, so
   nothing changes unless one is given.
-- ``clock_mode``: lockstep (default; the plant publishes /clock and waits for each command)
-  or realtime (1 kHz wall clock).
+- ``clock_mode``: lockstep (default; the plant waits for each command) or realtime (1 kHz
+  wall clock).
 - ``record``: true starts bag_recorder; ``bag`` is its bag.output ('' = bags/edob_<date>),
   ``storage`` its bag.storage (mcap or sqlite3).
 
@@ -27,17 +27,18 @@ own name rather than ``/**``: a node-specific section of the defaults (e.g. bag_
 ``bag.output``) would otherwise beat it.
 """
 
+from edob_hydraulics.core import laws, observer
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
 PACKAGE = 'edob_hydraulics'
 PARAMS_FILE = 'edob_hydraulics.yaml'
-CONTROLLERS = ('cascade_controller', 'pi_controller', 'arc_controller', 'obcc_controller')
+DEFAULT_CONTROLLER = 'edobnc'
 CLOCK_MODES = ('lockstep', 'realtime')
 STORAGES = ('mcap', 'sqlite3')
 
@@ -53,21 +54,36 @@ def parameters(overrides):
             LaunchConfiguration('params_file'), overrides]
 
 
+def node(executable, overrides, **kwargs):
+    """Return the Node action of one of the package's executables, named as it is."""
+    return Node(package=PACKAGE, executable=executable, name=executable, namespace='',
+                output='screen', emulate_tty=True, parameters=parameters(overrides), **kwargs)
+
+
+def loop_nodes(context):
+    """Return the plant, the controller's node and, where it needs it, the observer."""
+    entry = laws.controller(LaunchConfiguration('controller').perform(context))
+    clock_mode = {'clock_mode': text('clock_mode')}
+    actions = [node('plant_sim', clock_mode), node(entry.node, clock_mode)]
+    if entry.observer is not None:
+        gains = dict.fromkeys(observer.VARIANT_ZEROED_GAINS[entry.observer], 0.0)
+        actions.append(node('edob_observer', {**clock_mode, **gains}))
+    return actions
+
+
 def generate_launch_description():
     """Return the launch description of the simulated closed loop."""
-    controller = LaunchConfiguration('controller')
-    clock_mode = {'clock_mode': text('clock_mode')}
     return LaunchDescription([
         DeclareLaunchArgument(
-            'controller', default_value='cascade_controller', choices=list(CONTROLLERS),
-            description='controller node; edob_observer runs with cascade_controller only'),
+            'controller', default_value=DEFAULT_CONTROLLER, choices=list(laws.names()),
+            description='controller of the table; edob_observer runs with those that need it'),
         DeclareLaunchArgument(
             'params_file',
             default_value=PathJoinSubstitution([FindPackageShare(PACKAGE), 'params', PARAMS_FILE]),
             description='params file applied after the package defaults'),
         DeclareLaunchArgument(
             'clock_mode', default_value='lockstep', choices=list(CLOCK_MODES),
-            description='lockstep (plant publishes /clock, deterministic) or realtime'),
+            description='lockstep (plant waits for each command, deterministic) or realtime'),
         DeclareLaunchArgument(
             'record', default_value='false', description='true: start bag_recorder'),
         DeclareLaunchArgument(
@@ -76,16 +92,7 @@ def generate_launch_description():
         DeclareLaunchArgument(
             'storage', default_value='mcap', choices=list(STORAGES),
             description="bag_recorder's bag.storage"),
-        Node(package=PACKAGE, executable='plant_sim', name='plant_sim', namespace='',
-             output='screen', emulate_tty=True, parameters=parameters(clock_mode)),
-        Node(package=PACKAGE, executable='edob_observer', name='edob_observer', namespace='',
-             output='screen', emulate_tty=True, parameters=parameters(clock_mode),
-             condition=IfCondition(PythonExpression(
-                 ["'", controller, "' == 'cascade_controller'"]))),
-        Node(package=PACKAGE, executable=controller, name=controller, namespace='',
-             output='screen', emulate_tty=True, parameters=parameters(clock_mode)),
-        Node(package=PACKAGE, executable='bag_recorder', name='bag_recorder', namespace='',
-             output='screen', emulate_tty=True,
-             parameters=parameters({'bag.output': text('bag'), 'bag.storage': text('storage')}),
+        OpaqueFunction(function=loop_nodes),
+        node('bag_recorder', {'bag.output': text('bag'), 'bag.storage': text('storage')},
              condition=IfCondition(LaunchConfiguration('record'))),
     ])

@@ -5,7 +5,7 @@
 # Pass it to a node with:  --ros-args --params-file <share>/edob_hydraulics/params/edob_hydraulics.yaml
 #
 # Paper values: Guo et al., Mechatronics 27 (2015), Table 1 (rig) and Table 2 (controller).
-# Values the paper leaves open are the documented choices of design/MODEL.md.
+# Values the paper leaves open are the documented choices of docs/MODEL.md.
 
 /**:
   ros__parameters:
@@ -16,12 +16,12 @@
       piston_area: 5.027e-3           # A1, Table 1 (80 mm bore)
       annulus_area: 2.564e-3          # A2, Table 1 (56 mm rod)
       stroke: 0.7                     # 700 mm cylinder
-      dead_volume_piston: 2.0e-4      # V01, MODEL.md section 1 (not in the paper)
-      dead_volume_rod: 2.0e-3         # V02 > A2 * stroke, MODEL.md section 1
+      dead_volume_piston: 2.0e-4      # V01, docs/MODEL.md section 1 (not in the paper)
+      dead_volume_rod: 2.0e-3         # V02 > A2 * stroke, docs/MODEL.md section 1
       leakage_coefficient: 0.0        # Ct, Table 1
     hydraulics:
       supply_pressure: 2.5e7          # Ps, Table 1
-      tank_pressure: 1.0e5            # Pt, MODEL.md section 1 (Assumption 1 needs Pt > 0)
+      tank_pressure: 1.0e5            # Pt, docs/MODEL.md section 1 (Assumption 1 needs Pt > 0)
       bulk_modulus: 1.0e9             # beta_e, Table 1
     valve:
       flow_gain_piston: 8.91e-8       # kq1 * kx, Table 1
@@ -48,15 +48,17 @@
       reference: /reference
       estimates: /edob_observer/estimates
       controller_state: /controller/state
+      sliding_variable: /controller/sliding_variable
       load_force: /plant_sim/load_force
     state_timeout: 0.05               # controllers: no state for this long -> zero valve command
+    sample_window: 1000               # a counter jump beyond this (1 s) is dropped unless confirmed
     joint_name: rod
     valve_names: [servo_valve]
 
 plant_sim:
   ros__parameters:
     integration_substeps: 10          # RK4 steps per sample: 0.1 ms, below the friction band's time scale
-    initial_position: 0.05            # at rest, MODEL.md pressure balance
+    initial_position: 0.05            # at rest, docs/MODEL.md pressure balance
     run_duration: 0.0                 # simulated seconds before the plant stops; 0 = run until stopped
     lockstep_resend_period: 0.5       # lockstep: resend the state if no command came for this long
     lockstep_min_subscribers: 1       # lockstep: start once this many nodes subscribe to the state
@@ -89,8 +91,7 @@ plant_sim:
       pressure_noise_std: 2.0e4
       velocity_from_difference: false # rig: backward difference of the position (Section 5)
       noise_seed: 1
-    realtime:
-      report_period: 1.0              # /diagnostics period in realtime mode
+    command_timeout: 0.005            # realtime: no fresh command for 5 samples -> valve to 0 V
 
 bag_recorder:
   ros__parameters:
@@ -107,7 +108,7 @@ edob_observer:
       k11: 4.0e10                     # Table 2; 0 gives the DOB
       k12: 1.25e11                    # Table 2; 0 gives the DOB
       k13: 6.0e6                      # Table 2; k11 = k12 = k13 = 0 gives no observer (NC)
-      disturbance_min: -2.0e4         # dmin of eq. 15 (MODEL.md section 3)
+      disturbance_min: -2.0e4         # dmin of eq. 15 (docs/MODEL.md section 3)
       disturbance_max: 2.0e4          # dmax of eq. 15
       initial_b1: 3.54e6              # Table 2
       initial_b2: 2.45e6              # Table 2
@@ -122,7 +123,7 @@ cascade_controller:
       c3: 160.0                       # Table 2, eq. 29
       k31: 1.0                        # Table 2, eq. 29
       eps: 0.05                       # Table 2, Remark 2 boundary layer
-      acceleration_source: desired    # x2' inside a3' (MODEL.md section 4): desired | observer
+      acceleration_source: desired    # x2' inside a3' (docs/MODEL.md section 4): desired | observer
       f3_floor: 1.0e6                 # guard of u = ub / f3 near pressure saturation (Remark 3)
 
 pi_controller:
@@ -135,7 +136,7 @@ pi_controller:
 arc_controller:
   ros__parameters:
     # Adaptive robust control, Yao et al. 2000 as reconstructed in docs/baselines_research.md
-    # (core/arc.py). Tuned on the slow trajectory, solenoid on, 1 ms, 40 s (edob-sim defaults):
+    # (core/laws/arc.py). Tuned on the slow trajectory, solenoid on, 1 ms, 40 s (edob-sim defaults):
     # - research-note start (k1 40, k2 2e4, k3 400, w3 1e-6, Gamma_b 1e12, x2' from the model):
     #   limit cycle at the valve limit, 42 mm max error. Robust terms off, adaptation off and
     #   exact parameters without friction/hysteresis: 4.6 um, so the law itself is right;
@@ -186,7 +187,7 @@ arc_controller:
 obcc_controller:
   ros__parameters:
     # Observer-based cascade control, Pi & Wang 2010 as reconstructed in
-    # docs/baselines_research.md (core/obcc.py). Tuned on the same run as the ARC, with the
+    # docs/baselines_research.md (core/laws/obcc.py). Tuned on the same run as the ARC, with the
     # outer loop critically damped (kp = wn^2, kd = 2 wn) and the same effort as the ARC:
     # - research-note start (wn 30, wq 100, kf 300): max 5.98 mm, RMS 2.9 mm (the observer
     #   lag of the ~4e4 N damper force through the weak outer-loop stiffness m kp);

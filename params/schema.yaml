@@ -3,62 +3,66 @@
 # Nodes turn each entry into an rcl_interfaces/ParameterDescriptor; the offline simulator
 # validates parameter files and --set overrides against the same entries.
 #
-# nodes: the node sections that declare the parameter ('shared' = the /** section, declared
-# by every node listed in 'used_by').
+# section: where the parameter lives in the params file: 'shared' (the /** section) or the
+# section of the one node that declares it.
+# used_by (shared parameters): the nodes that declare it, by name or by a group of the
+# controller table (core/laws/table.py): 'controllers' (every controller node),
+# 'model_controllers' (those whose law carries the nominal model), 'observed_controllers'
+# (those that run with edob_observer).
 # type: double | integer | bool | string | string_array
 # range: [min, max], inclusive.
 
 sample_time:
   {type: double, unit: s, range: [1.0e-4, 1.0e-2], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, cascade_controller, pi_controller, arc_controller, obcc_controller],
+   used_by: [plant_sim, edob_observer, controllers],
    description: Sampling period of measurement, observer and control (ZOH on the valve command)}
 clock_mode:
   {type: string, choices: [lockstep, realtime], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, cascade_controller, pi_controller, arc_controller, obcc_controller],
+   used_by: [plant_sim, edob_observer, controllers],
    description: 'lockstep: plant waits for each command and publishes /clock; realtime: 1 kHz wall clock'}
 
 cylinder.mass:
   {type: double, unit: kg, range: [1.0, 1.0e5], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, cascade_controller, arc_controller, obcc_controller], description: Moving mass m (Table 1)}
+   used_by: [plant_sim, edob_observer, model_controllers], description: Moving mass m (Table 1)}
 cylinder.piston_area:
   {type: double, unit: m^2, range: [1.0e-5, 1.0], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, cascade_controller, arc_controller, obcc_controller], description: Piston-side area A1 (Table 1)}
+   used_by: [plant_sim, edob_observer, model_controllers], description: Piston-side area A1 (Table 1)}
 cylinder.annulus_area:
   {type: double, unit: m^2, range: [1.0e-5, 1.0], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, cascade_controller, arc_controller, obcc_controller], description: Rod-side annulus area A2 (Table 1)}
+   used_by: [plant_sim, edob_observer, model_controllers], description: Rod-side annulus area A2 (Table 1)}
 cylinder.stroke:
   {type: double, unit: m, range: [0.01, 10.0], read_only: true, section: shared,
-   used_by: [plant_sim, cascade_controller, arc_controller, obcc_controller], description: Stroke; end stops at 0 and stroke}
+   used_by: [plant_sim, model_controllers], description: Stroke; end stops at 0 and stroke}
 cylinder.dead_volume_piston:
   {type: double, unit: m^3, range: [1.0e-7, 1.0], read_only: true, section: shared,
-   used_by: [plant_sim, cascade_controller, arc_controller, obcc_controller], description: Piston-side volume V01 at x = 0 (eq. 2)}
+   used_by: [plant_sim, model_controllers], description: Piston-side volume V01 at x = 0 (eq. 2)}
 cylinder.dead_volume_rod:
   {type: double, unit: m^3, range: [1.0e-7, 1.0], read_only: true, section: shared,
-   used_by: [plant_sim, cascade_controller, arc_controller, obcc_controller],
+   used_by: [plant_sim, model_controllers],
    description: Rod-side volume V02 at x = 0 (eq. 2); must exceed annulus_area * stroke}
 cylinder.leakage_coefficient:
   {type: double, unit: m^3/(s Pa), range: [0.0, 1.0e-9], read_only: true, section: shared,
-   used_by: [plant_sim, cascade_controller, arc_controller, obcc_controller], description: Internal leakage Ct (eq. 2)}
+   used_by: [plant_sim, model_controllers], description: Internal leakage Ct (eq. 2)}
 
 hydraulics.supply_pressure:
   {type: double, unit: Pa, range: [1.0e5, 1.0e8], read_only: true, section: shared,
-   used_by: [plant_sim, cascade_controller, arc_controller, obcc_controller], description: Supply pressure Ps (Table 1)}
+   used_by: [plant_sim, model_controllers], description: Supply pressure Ps (Table 1)}
 hydraulics.tank_pressure:
   {type: double, unit: Pa, range: [0.0, 1.0e7], read_only: true, section: shared,
-   used_by: [plant_sim, cascade_controller, arc_controller, obcc_controller], description: Tank pressure Pt (Assumption 1)}
+   used_by: [plant_sim, model_controllers], description: Tank pressure Pt (Assumption 1)}
 hydraulics.bulk_modulus:
   {type: double, unit: Pa, range: [1.0e7, 1.0e10], read_only: true, section: shared,
-   used_by: [plant_sim, cascade_controller, arc_controller, obcc_controller], description: Effective bulk modulus beta_e (Table 1)}
+   used_by: [plant_sim, model_controllers], description: Effective bulk modulus beta_e (Table 1)}
 
 valve.flow_gain_piston:
   {type: double, unit: m^3/(s V sqrt(Pa)), range: [1.0e-12, 1.0e-4], read_only: true,
-   section: shared, used_by: [plant_sim, cascade_controller, arc_controller, obcc_controller], description: kq1 kx of eq. 6}
+   section: shared, used_by: [plant_sim, model_controllers], description: kq1 kx of eq. 6}
 valve.flow_gain_rod:
   {type: double, unit: m^3/(s V sqrt(Pa)), range: [1.0e-12, 1.0e-4], read_only: true,
-   section: shared, used_by: [plant_sim, cascade_controller, arc_controller, obcc_controller], description: kq2 kx of eq. 6}
+   section: shared, used_by: [plant_sim, model_controllers], description: kq2 kx of eq. 6}
 valve.max_command:
   {type: double, unit: V, range: [0.1, 100.0], read_only: true, section: shared,
-   used_by: [plant_sim, cascade_controller, pi_controller, arc_controller, obcc_controller],
+   used_by: [plant_sim, controllers],
    description: Valve input saturation |u| <= max_command}
 
 lyapunov.k2:
@@ -68,66 +72,69 @@ lyapunov.k2:
 
 trajectory.kind:
   {type: string, choices: [slow, fast, point_to_point, csv], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller],
+   used_by: [controllers],
    description: 'Reference: slow (Fig. 6), fast (Fig. 21) sinusoid, point_to_point move or csv file'}
 trajectory.offset:
   {type: double, unit: m, range: [0.0, 10.0], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller], description: Sinusoid centre position}
+   used_by: [controllers], description: Sinusoid centre position}
 trajectory.amplitude:
   {type: double, unit: m, range: [0.0, 5.0], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller], description: Sinusoid amplitude}
+   used_by: [controllers], description: Sinusoid amplitude}
 trajectory.phase:
   {type: double, unit: rad, range: [-7.0, 7.0], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller], description: Sinusoid phase at t = 0}
+   used_by: [controllers], description: Sinusoid phase at t = 0}
 trajectory.slow_angular_frequency:
   {type: double, unit: rad/s, range: [0.0, 100.0], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller], description: Angular frequency of the slow sinusoid}
+   used_by: [controllers], description: Angular frequency of the slow sinusoid}
 trajectory.fast_angular_frequency:
   {type: double, unit: rad/s, range: [0.0, 100.0], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller], description: Angular frequency of the fast sinusoid}
+   used_by: [controllers], description: Angular frequency of the fast sinusoid}
 trajectory.start_position:
   {type: double, unit: m, range: [0.0, 10.0], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller], description: Point-to-point start position}
+   used_by: [controllers], description: Point-to-point start position}
 trajectory.goal_position:
   {type: double, unit: m, range: [0.0, 10.0], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller], description: Point-to-point goal position}
+   used_by: [controllers], description: Point-to-point goal position}
 trajectory.move_start_time:
   {type: double, unit: s, range: [0.0, 1.0e6], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller], description: Time the point-to-point move starts}
+   used_by: [controllers], description: Time the point-to-point move starts}
 trajectory.move_duration:
   {type: double, unit: s, range: [0.01, 1.0e6], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller],
+   used_by: [controllers],
    description: Duration of the point-to-point move (7th-order polynomial, zero jerk at both ends)}
 trajectory.csv_file:
-  {type: string, read_only: false, section: shared, used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller],
+  {type: string, read_only: false, section: shared, used_by: [controllers],
    description: 'CSV with header time,position[,velocity,acceleration,jerk] (SI units)'}
 
 topics.joint_states:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, cascade_controller, pi_controller, arc_controller, obcc_controller, bag_recorder],
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, controllers, bag_recorder],
    description: sensor_msgs/JointState of the rod (position, velocity, driving force)}
 topics.chamber_pressures:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, cascade_controller, pi_controller, arc_controller, obcc_controller, bag_recorder],
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, controllers, bag_recorder],
    description: Float64MultiArray of the chamber pressures P1, P2}
 topics.valve_command:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, cascade_controller, pi_controller, arc_controller, obcc_controller, bag_recorder],
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, controllers, bag_recorder],
    description: Float64MultiArray valve command, one entry per valve (forward_command_controller)}
 topics.reference:
-  {type: string, read_only: true, section: shared, used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller, bag_recorder],
+  {type: string, read_only: true, section: shared, used_by: [controllers, bag_recorder],
    description: Float64MultiArray reference xd and its derivatives}
 topics.estimates:
-  {type: string, read_only: true, section: shared, used_by: [edob_observer, cascade_controller, bag_recorder],
+  {type: string, read_only: true, section: shared, used_by: [edob_observer, observed_controllers, bag_recorder],
    description: Float64MultiArray observer estimates}
 topics.controller_state:
-  {type: string, read_only: true, section: shared, used_by: [edob_observer, cascade_controller, pi_controller, arc_controller, obcc_controller, bag_recorder],
-   description: Float64MultiArray controller internals (u, e, s, a3, z3)}
+  {type: string, read_only: true, section: shared, used_by: [controllers, bag_recorder],
+   description: 'Float64MultiArray controller internals, per law (cascade: u, e, s, a3, z3); for logging'}
+topics.sliding_variable:
+  {type: string, read_only: true, section: shared, used_by: [edob_observer, observed_controllers, bag_recorder],
+   description: 'Float64MultiArray sliding variable s of eq. 19 per sample, for the observer (eq. 26)'}
 topics.load_force:
   {type: string, read_only: true, section: shared, used_by: [plant_sim, bag_recorder],
    description: Float64MultiArray simulated true load force (simulation only, ground truth)}
 joint_name:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, cascade_controller, pi_controller, arc_controller, obcc_controller],
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, controllers],
    description: Joint name of the rod in JointState}
 valve_names:
-  {type: string_array, read_only: true, section: shared, used_by: [plant_sim, cascade_controller, pi_controller, arc_controller, obcc_controller],
+  {type: string_array, read_only: true, section: shared, used_by: [plant_sim, controllers],
    description: Valve names, one command entry each}
 
 integration_substeps:
@@ -215,9 +222,9 @@ sensors.velocity_from_difference:
 sensors.noise_seed:
   {type: integer, unit: '1', range: [0, 2147483647], read_only: true, section: plant_sim,
    description: Seed of the measurement noise generator}
-realtime.report_period:
-  {type: double, unit: s, range: [0.05, 60.0], read_only: true, section: plant_sim,
-   description: Period of the realtime /diagnostics report}
+command_timeout:
+  {type: double, unit: s, range: [1.0e-4, 1.0], read_only: true, section: plant_sim,
+   description: 'Realtime: no fresh valve command for this long sends the valve to 0 V (at least 2 sample times)'}
 
 bag.output:
   {type: string, read_only: true, section: bag_recorder,
@@ -283,9 +290,13 @@ controller.acceleration_source:
 controller.f3_floor:
   {type: double, unit: Pa/(s V), range: [1.0, 1.0e12], read_only: false, section: cascade_controller,
    description: Lower bound of f3 in u = ub / f3 (Remark 3), near pressure saturation}
+sample_window:
+  {type: integer, unit: samples, range: [1, 1000000], read_only: true, section: shared,
+   used_by: [edob_observer, controllers],
+   description: 'Largest forward jump of the sample counter taken without confirmation; a larger one is dropped and counted'}
 state_timeout:
   {type: double, unit: s, range: [0.002, 10.0], read_only: false, section: shared,
-   used_by: [cascade_controller, pi_controller, arc_controller, obcc_controller],
+   used_by: [controllers],
    description: No new state for this long (wall clock) makes the controller publish a zero valve command}
 
 pi.kp:

@@ -38,9 +38,13 @@ def wait_for(condition, timeout=WAIT_TIMEOUT):
 
 
 class Harness:
-    """Nodes under test and a probe node, spinning in their own Context."""
+    """
+    Nodes under test and a probe node, spinning in their own Context.
 
-    def __init__(self, domain, node_classes):
+    ``factories`` maps each node's name to a callable that makes it: ``factory(context=...)``.
+    """
+
+    def __init__(self, domain, factories):
         self._saved = {name: os.environ.get(name) for name in ENVIRONMENT}
         os.environ['ROS_DOMAIN_ID'] = str(domain)
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -51,8 +55,8 @@ class Harness:
         self.executor = None
         self.thread = None
         try:
-            for node_class in node_classes:
-                self.nodes[node_class.ROLE] = node_class(context=self.context)
+            for name, factory in factories.items():
+                self.nodes[name] = factory(context=self.context)
             self.probe = rclpy.create_node('probe', context=self.context)
         except BaseException:
             self._shutdown()

@@ -1,6 +1,9 @@
-"""Adaptive robust controller (core/arc.py): known answer, projection, invariants."""
+"""Adaptive robust controller (core/laws/arc.py): known answer, projection, invariants."""
 
-from edob_hydraulics.core import arc, config, simulation
+from edob_hydraulics.core import config, simulation
+from edob_hydraulics.core.laws import arc
+from edob_hydraulics.core.metrics import summary
+from invariants import assert_physical
 import numpy as np
 import pytest
 
@@ -28,17 +31,6 @@ def _run(overrides, duration=DURATION):
     return simulation.simulate(config.load_parameters(overrides=overrides), 'arc', duration)
 
 
-def _check_invariants(result):
-    values = result.values
-    traces = result.traces
-    assert np.all(np.isfinite(traces['valve_command']))
-    assert np.all(np.isfinite(traces['tracking_error']))
-    assert np.max(np.abs(traces['valve_command'])) <= values['valve.max_command']
-    for name in ('true_piston_pressure', 'true_rod_pressure'):
-        assert np.all(traces[name] >= values['hydraulics.tank_pressure'])
-        assert np.all(traces[name] <= values['hydraulics.supply_pressure'])
-
-
 @pytest.mark.parametrize('solenoid_off', [False, True])
 @pytest.mark.parametrize('adaptation', [True, False])
 def test_ideal_conditions_track_to_micrometres(solenoid_off, adaptation):
@@ -46,9 +38,9 @@ def test_ideal_conditions_track_to_micrometres(solenoid_off, adaptation):
     if not adaptation:
         overrides.update(ADAPTATION_OFF)
     result = _run(overrides)
-    _check_invariants(result)
+    assert_physical(result)
     tolerance = ADAPTIVE_IDEAL_TOLERANCE if adaptation else IDEAL_TOLERANCE
-    assert result.metrics()['max_abs_error_m'] < tolerance
+    assert summary(result)['max_abs_error_m'] < tolerance
 
 
 @pytest.fixture(scope='module')
@@ -58,12 +50,12 @@ def paper_run():
 
 
 def test_paper_disturbances_keep_invariants(paper_run):
-    _check_invariants(paper_run)
-    assert paper_run.metrics()['finite']
+    assert_physical(paper_run)
+    assert summary(paper_run)['finite']
 
 
 def test_paper_disturbances_keep_estimates_bounded(paper_run):
-    metrics = paper_run.metrics()
+    metrics = summary(paper_run)
     assert set(metrics['estimates_bounded']) == set(ESTIMATES)
     assert all(metrics['estimates_bounded'].values())
     low, high = metrics['estimate_ranges']['b1']
@@ -71,7 +63,7 @@ def test_paper_disturbances_keep_estimates_bounded(paper_run):
 
 
 def test_paper_disturbances_track_better_than_a_millimetre(paper_run):
-    metrics = paper_run.metrics()
+    metrics = summary(paper_run)
     assert metrics['max_abs_error_m'] < 1.0e-3
     assert metrics['last_cycle_rms_error_m'] < metrics['max_abs_error_m']
 
@@ -82,8 +74,8 @@ def test_paper_disturbances_track_better_than_a_millimetre(paper_run):
 ])
 def test_projection_keeps_estimate_at_its_bound(name, bound_name, bound):
     result = _run({f'arc.{bound_name}': bound})
-    _check_invariants(result)
-    metrics = result.metrics()
+    assert_physical(result)
+    metrics = summary(result)
     assert metrics['estimates_bounded'][name]
     low, high = metrics['estimate_ranges'][name]
     reached = high if bound_name.startswith('upper') else low
@@ -92,14 +84,14 @@ def test_projection_keeps_estimate_at_its_bound(name, bound_name, bound):
 
 def test_projection_of_one_sample_stops_at_the_bound():
     values = config.load_parameters()
-    params = arc.arc_params(values)
+    params = arc.build_params(values)
     state = arc.initial_state(values)
     state[0] = params.upper_bound[0]
-    out = np.empty(arc.INTERNAL_SIZE)
+    out = np.empty(len(arc.FIELDS))
     # Extending slower than desired: the adaptation asks for a larger b1^.
     measurement = np.array([0.1, 0.05, 1.5e7, 1.0e7])
     reference = np.array([0.1, 0.08, 0.0, 0.0])
-    arc.control(measurement, reference, state, params, out)
+    arc.control(measurement, np.zeros(5), reference, state, params, out)
     assert state[0] == params.upper_bound[0]
     assert state[arc.PARAMETER_COUNT] == 0.0  # the projected rate
 
@@ -112,9 +104,10 @@ def test_initial_estimate_outside_bounds_is_clamped():
 def test_inverted_bounds_are_rejected():
     values = config.load_parameters(overrides={'arc.lower_bound.b1': 2.0e7})
     with pytest.raises(config.ParameterError, match='arc.lower_bound.b1'):
-        arc.arc_params(values)
+        arc.build_params(values)
 
 
 def test_internal_fields_are_reported():
-    assert simulation.controller_internal_fields('arc') == arc.INTERNAL_FIELDS
-    assert len(arc.INTERNAL_FIELDS) == arc.INTERNAL_SIZE <= simulation.INTERNAL_WIDTH
+    run = simulation.simulate(config.load_parameters(), 'arc', 0.01)
+    assert set(arc.FIELDS) <= set(run.names)
+    assert all(run.unit(name) == arc.UNITS[name] for name in arc.FIELDS)

@@ -1,8 +1,10 @@
-"""The cascade controller (core/cascade.py), eqs. 19-34, and its NC/DOBNC/EDOBNC variants."""
+"""The cascade controller (core/laws/cascade.py), eqs. 19-34, and its NC/DOBNC/EDOBNC variants."""
 
 import math
 
-from edob_hydraulics.core import cascade, config, observer, simulation
+from edob_hydraulics.core import config, laws, observer, simulation
+from edob_hydraulics.core.laws import cascade
+from edob_hydraulics.core.metrics import summary
 import numpy as np
 import pytest
 
@@ -24,9 +26,10 @@ def command(values, measurement, estimates=None, reference=(0.2, 0.0, 0.0, 0.0))
     """Return ``(u, internals)`` of one call of the controller."""
     if estimates is None:
         estimates = np.zeros(observer.ESTIMATE_SIZE)
-    out = np.empty(cascade.INTERNAL_SIZE)
+    out = np.empty(len(cascade.FIELDS))
     u = cascade.control(np.asarray(measurement, dtype=float), estimates,
-                        np.asarray(reference, dtype=float), cascade.cascade_params(values), out)
+                        np.asarray(reference, dtype=float), np.zeros(0),
+                        cascade.build_params(values), out)
     return u, out
 
 
@@ -38,7 +41,7 @@ def test_variants_differ_only_by_their_gains(values, controller, zeroed):
     changed = {name for name in values if configured[name] != values[name]}
     assert changed == zeroed
     assert all(configured[name] == 0.0 for name in zeroed)
-    assert simulation.CONTROLLERS[controller][0] == simulation.CASCADE
+    assert laws.controller(controller).law == cascade.__name__
 
 
 def test_variants_use_one_control_law(values):
@@ -46,14 +49,14 @@ def test_variants_use_one_control_law(values):
     by_name = simulation.simulate(values, 'nc', 2.0)
     by_gains = simulation.simulate(
         dict(values, **dict.fromkeys(OBSERVER_GAINS, 0.0)), 'edobnc', 2.0)
-    for name, trace in by_name.traces.items():
-        np.testing.assert_array_equal(trace, by_gains.traces[name], err_msg=name)
+    for name, trace in by_name.signals.items():
+        np.testing.assert_array_equal(trace, by_gains[name], err_msg=name)
 
 
 @pytest.mark.parametrize('controller', CASCADE_VARIANTS)
 def test_ideal_conditions_track_within_micrometres(controller):
     values = config.load_parameters(overrides=IDEAL)
-    result = simulation.simulate(values, controller, 10.0).metrics()
+    result = summary(simulation.simulate(values, controller, 10.0))
     assert result['max_abs_error_m'] < 2.0 * MICROMETRE
 
 
@@ -96,7 +99,7 @@ def test_internals_are_eq_19_and_21(values):
 
 def test_observer_acceleration_source_is_selectable(values):
     tuned = dict(values, **{'controller.acceleration_source': 'observer'})
-    assert cascade.cascade_params(tuned).acceleration_source == cascade.ACCELERATION_OBSERVER
+    assert cascade.build_params(tuned).acceleration_source == cascade.ACCELERATION_OBSERVER
     ratio = values['cylinder.annulus_area'] / values['cylinder.piston_area']
     measurement = [0.2, 1.0e-4, ratio * 1.2e7 + 1.0e4, 1.2e7]  # near force balance: small u
     desired, observed = command(values, measurement)[0], command(tuned, measurement)[0]

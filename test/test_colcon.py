@@ -10,6 +10,7 @@ starts from the install space (its Python package and its params found there, as
 
 import ast
 import os
+import runpy
 import subprocess
 import sys
 
@@ -25,14 +26,18 @@ INSTALLED_SHARE_FILES = ('package.xml', 'params/edob_hydraulics.yaml', 'params/s
 
 
 def setup_nodes():
-    """Return the executable names of setup.py's NODES."""
+    """Return the node executables setup.py installs: its NODES and the table's nodes."""
     with open(os.path.join(ROOT, 'setup.py'), encoding='utf-8') as stream:
         tree = ast.parse(stream.read())
     for statement in tree.body:
         if isinstance(statement, ast.Assign) and \
                 getattr(statement.targets[0], 'id', None) == 'NODES':
-            return sorted(ast.literal_eval(statement.value))
-    raise AssertionError('setup.py has no NODES')
+            fixed = ast.literal_eval(statement.value)
+            break
+    else:
+        raise AssertionError('setup.py has no NODES')
+    table = runpy.run_path(os.path.join(ROOT, PACKAGE, 'core', 'laws', 'table.py'))
+    return sorted(set(fixed) | set(table['nodes']()))
 
 
 def colcon_env():

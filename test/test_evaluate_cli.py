@@ -13,7 +13,8 @@ import subprocess
 import sys
 
 import bag_factory as bf
-from edob_hydraulics import evaluate_cli
+from edob_hydraulics.bag import writer
+from edob_hydraulics.cli import evaluate as evaluate_cli
 import msg_adapters
 import numpy as np
 import pytest
@@ -22,7 +23,6 @@ SAMPLE_TIME = 0.001
 PER_CYCLE = 100
 PERIOD = PER_CYCLE * SAMPLE_TIME
 TOLERANCE = 1e-12
-FIXTURES = '/work/shared/fixtures/rosbag2'
 BAG_FIGURES = {'tracking_error.png', 'tracking.png', 'valve_command.png', 'pressures.png',
                'estimates.png', 'forces.png', 'load_force_velocity.png'}
 
@@ -30,7 +30,8 @@ BAG_FIGURES = {'tracking_error.png', 'tracking.png', 'valve_command.png', 'press
 def write_run(path, amplitudes, storage='mcap', controller='edobnc', custom=True, **kwargs):
     run = bf.sinusoid_run(len(amplitudes), PER_CYCLE, SAMPLE_TIME, amplitudes)
     data = bf.recorder_custom_data(controller=controller, period=PERIOD) if custom else None
-    bf.write_bag(str(path), bf.run_messages(run, **kwargs), storage=storage, custom_data=data)
+    writer.write_bag(str(path), writer.run_messages(run, **kwargs), storage=storage,
+                     custom_data=data)
     return run
 
 
@@ -55,7 +56,7 @@ def test_one_bag_writes_metrics_and_figures(tmp_path, capsys):
     write_run(tmp_path / 'bag', (0.01, 0.002))
     out = tmp_path / 'out'
     assert evaluate_cli.main([str(tmp_path / 'bag'), '--out', str(out)]) == 0
-    assert 'edobnc' in capsys.readouterr().out
+    assert capsys.readouterr().out.startswith('EDOBNC: 201 samples')
     assert set(os.listdir(out)) == BAG_FIGURES | {'metrics.json'}
     metrics = json.loads((out / 'metrics.json').read_text())
     assert abs(metrics['max_abs_error_m'] - 0.01) < TOLERANCE
@@ -69,13 +70,15 @@ def test_csv_exports_the_aligned_series(tmp_path):
     assert evaluate_cli.main([str(tmp_path / 'bag'), '--out', str(out), '--csv']) == 0
     with open(out / 'samples.csv', encoding='utf-8') as stream:
         rows = list(csv.DictReader(stream))
-    assert len(rows) == len(run.sample)
-    error = np.array([float(row['tracking_error_m']) for row in rows])
+    assert len(rows) == len(run['sample'])
+    error = np.array([float(row['tracking_error [m]']) for row in rows])
     np.testing.assert_allclose(error, bf.exact_error(run), rtol=0, atol=TOLERANCE)
-    assert [int(row['stamp_ns']) for row in rows] == run.stamp_ns.tolist()
-    assert float(rows[1]['time_s']) == SAMPLE_TIME
-    assert {'valve_command_v', 'piston_pressure_pa', 'rod_pressure_pa',
-            'load_force_estimate_n', 'true_load_force_n'} <= set(rows[0])
+    assert [int(row['stamp [ns]']) for row in rows] == run['stamp'].tolist()
+    assert [int(row['sample [1]']) for row in rows] == run['sample'].tolist()
+    assert float(rows[1]['time [s]']) == SAMPLE_TIME
+    assert {'valve_command [V]', 'piston_pressure [Pa]', 'rod_pressure [Pa]',
+            'load_force_estimate [N]', 'true_load_force [N]',
+            'damping_extend_estimate [N s^2/m^2]', 'virtual_control [Pa]'} <= set(rows[0])
 
 
 def test_several_bags_are_compared(tmp_path, capsys):
@@ -87,19 +90,22 @@ def test_several_bags_are_compared(tmp_path, capsys):
     assert evaluate_cli.main(argv) == 0
     assert len(capsys.readouterr().out.splitlines()) == 4
     assert {'edob', 'pi', 'plain', 'comparison.json', 'REPORT.md',
-            'comparison_errors.png'} <= set(os.listdir(out))
+            'comparison_errors.png', 'comparison_cycles.png'} <= set(os.listdir(out))
     for name in ('edob', 'pi', 'plain'):
         assert (out / name / 'metrics.json').is_file()
     compared = json.loads((out / 'comparison.json').read_text())
     labels = [entry['label'] for entry in compared['bags']]
-    assert labels == ['edobnc (slow trajectory, solenoid on)',
-                      'pi (slow trajectory, solenoid on)', 'cascade']
+    assert labels == ['EDOBNC', 'PI', 'cascade']
+    assert [entry['scenario'] for entry in compared['bags']] == [
+        'slow trajectory, solenoid on', 'slow trajectory, solenoid on', None]
     assert compared['lowest']['last_cycle_rms_error_m'] == labels[0]
     assert abs(compared['bags'][1]['rms_error_m'] - 0.02 / math.sqrt(2.0)) < 1e-4
     report = (out / 'REPORT.md').read_text()
     table = [line for line in report.splitlines() if line.startswith('| ')]
     assert len(table) == 1 + 3
-    assert '| pi (slow trajectory, solenoid on) | pi |' in report
+    assert table[0].startswith('| run | controller | scenario | max abs e [mm] |')
+    assert '| PI | pi | slow trajectory, solenoid on |' in report
+    assert '| cascade | cascade | n/a |' in report
 
 
 def test_labels_and_period_from_the_command_line(tmp_path):
@@ -113,6 +119,7 @@ def test_labels_and_period_from_the_command_line(tmp_path):
     assert [entry['label'] for entry in compared['bags']] == ['EDOBNC', 'DOBNC']
     metrics = json.loads((out / 'a' / 'metrics.json').read_text())
     assert metrics['settings']['period']['source'] == '--period'
+    assert metrics['label_source'] == '--label'
     assert len(metrics['per_cycle']) == 2 and metrics['valve_saturated_fraction'] == 0.0
     assert (out / 'comparison_cycles.png').is_file()
 
@@ -139,10 +146,11 @@ def test_force_writes_into_a_non_empty_directory(tmp_path, capsys):
 
 # Bad input: one line, status 2, nothing written.
 
+@bf.needs_shared_fixtures
 @pytest.mark.parametrize('name', ['talker-mcap', 'talker-sqlite3'])
 def test_fixture_bag_without_our_topics(tmp_path, capsys, name):
     out = tmp_path / 'out'
-    line = refused(capsys, [f'{FIXTURES}/{name}', '--out', out])
+    line = refused(capsys, [bf.SHARED_FIXTURES / name, '--out', out])
     assert 'missing required topics' in line
     for topic in ('/cylinder/joint_states', '/cylinder/chamber_pressures', '/reference',
                   '/valve_controller/commands'):
@@ -165,30 +173,39 @@ def _truncate(directory, pattern):
     storage.write_bytes(storage.read_bytes()[:storage.stat().st_size * 2 // 3])
 
 
-@pytest.mark.parametrize('damage', ['truncated mcap', 'truncated sqlite3', 'no metadata'])
+@pytest.mark.parametrize('damage', ['truncated mcap', 'truncated sqlite3', 'no metadata',
+                                    'corrupt metadata', 'corrupt sqlite3'])
 def test_truncated_or_corrupt_bag(tmp_path, capsys, damage):
     bag = tmp_path / 'bag'
     write_run(bag, (0.01,), storage='sqlite3' if 'sqlite3' in damage else 'mcap')
     if damage == 'no metadata':
         (bag / 'metadata.yaml').unlink()
+    elif damage == 'corrupt metadata':
+        (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {secret: [1,\n')
+    elif damage == 'corrupt sqlite3':
+        bf.corrupt_sqlite_pages(bag)
     else:
         _truncate(bag, '*.db3' if 'sqlite3' in damage else '*.mcap')
     out = tmp_path / 'out'
     line = refused(capsys, [bag, '--out', out])
-    assert ('incomplete bag' if damage == 'no metadata' else 'truncated or corrupt') in line
+    expected = {'no metadata': 'incomplete bag', 'corrupt metadata': 'corrupt bag: metadata'}
+    assert expected.get(damage, 'truncated or corrupt') in line
+    assert 'secret' not in line
     assert_nothing_written(tmp_path, out)
 
 
 def test_wrong_message_type_or_layout(tmp_path, capsys):
     run = bf.sinusoid_run(1, PER_CYCLE, SAMPLE_TIME, (0.01,))
-    typed = [(topic, bf.STRING, stamp, bf.string_message('x')) if topic == '/reference' else
-             (topic, msgtype, stamp, raw) for topic, msgtype, stamp, raw in bf.run_messages(run)]
-    bf.write_bag(str(tmp_path / 'typed'), typed)
+    typed = [(topic, writer.STRING, stamp, writer.string_message('x')) if topic == '/reference'
+             else (topic, msgtype, stamp, raw)
+             for topic, msgtype, stamp, raw in writer.run_messages(run)]
+    writer.write_bag(str(tmp_path / 'typed'), typed)
     labels = msg_adapters.LOAD_FORCE.labels
-    shaped = [(topic, msgtype, stamp, bf.serialize(bf.stamped_message(labels, 0, stamp, [1.0])))
+    shaped = [(topic, msgtype, stamp, writer.serialize(writer.stamped_message(labels, 0, stamp,
+                                                                              [1.0])))
               if topic == '/cylinder/chamber_pressures' else (topic, msgtype, stamp, raw)
-              for topic, msgtype, stamp, raw in bf.run_messages(run)]
-    bf.write_bag(str(tmp_path / 'shaped'), shaped)
+              for topic, msgtype, stamp, raw in writer.run_messages(run)]
+    writer.write_bag(str(tmp_path / 'shaped'), shaped)
     out = tmp_path / 'out'
     line = refused(capsys, [tmp_path / 'typed', '--out', out])
     assert '/reference has type std_msgs/msg/String' in line
@@ -197,11 +214,25 @@ def test_wrong_message_type_or_layout(tmp_path, capsys):
     assert_nothing_written(tmp_path, out)
 
 
+def test_bad_custom_data_is_one_line(tmp_path, capsys):
+    custom = bf.recorder_custom_data()
+    custom['edob_hydraulics.solenoid_on'] = 'secret'
+    run = bf.sinusoid_run(1, PER_CYCLE, SAMPLE_TIME, (0.01,))
+    writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(run), custom_data=custom)
+    out = tmp_path / 'out'
+    line = refused(capsys, [tmp_path / 'bag', '--out', out])
+    assert 'edob_hydraulics.solenoid_on is not true or false' in line and 'secret' not in line
+    assert_nothing_written(tmp_path, out)
+
+
 def test_one_bad_bag_among_several_writes_nothing(tmp_path, capsys):
     write_run(tmp_path / 'good', (0.01,))
+    bad = tmp_path / 'bad'
+    write_run(bad, (0.01,))
+    _truncate(bad, '*.mcap')
     out = tmp_path / 'out'
-    line = refused(capsys, [tmp_path / 'good', f'{FIXTURES}/talker-mcap', '--out', out])
-    assert 'talker-mcap' in line
+    line = refused(capsys, [tmp_path / 'good', bad, '--out', out])
+    assert str(bad) in line and 'truncated or corrupt' in line
     assert_nothing_written(tmp_path, out)
 
 
@@ -219,7 +250,7 @@ def test_bad_command_lines(tmp_path, capsys):
 def test_installed_entry_point_has_no_traceback(tmp_path):
     (tmp_path / 'folder').mkdir()
     completed = subprocess.run(
-        [sys.executable, '-m', 'edob_hydraulics.evaluate_cli', str(tmp_path / 'folder'),
+        [sys.executable, '-m', 'edob_hydraulics.cli.evaluate', str(tmp_path / 'folder'),
          '--out', str(tmp_path / 'out')], capture_output=True, text=True, check=False)
     assert completed.returncode == 2
     assert completed.stderr.count('\n') == 1 and 'Traceback' not in completed.stderr

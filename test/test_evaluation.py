@@ -1,25 +1,31 @@
 """
-Known-answer tests of the offline bag evaluation (edob_hydraulics.evaluation, bag_decode).
+Known-answer tests of the offline bag evaluation (edob_hydraulics.bag, edob_hydraulics.evaluation).
 
-The bags are written with rosbags directly (test/bag_factory.py), not with the package's
-recorder, from synthetic arrays whose figures are known exactly.
+The bags are written with rosbags directly (edob_hydraulics.bag.writer), not with the
+package's recorder, from synthetic runs whose figures are known exactly (test/bag_factory.py)
+or from the offline simulation.
 """
 
 import math
+import types
 
 import bag_factory as bf
-from edob_hydraulics import bag_decode, evaluation
+from edob_hydraulics import bag, evaluation
+from edob_hydraulics.bag import decode, mcap_chunks, reader, run_info, writer
+from edob_hydraulics.core import config, metrics, simulation
+from edob_hydraulics.core.rundata import RunInfo
 import msg_adapters
 import numpy as np
 import pytest
-from rosbags.rosbag2 import CompressionMode, Reader
+from rosbags.rosbag2 import CompressionMode, Reader, storage_mcap
 
 SAMPLE_TIME = 0.001
 PER_CYCLE = 200                      # samples per reference cycle
 PERIOD = PER_CYCLE * SAMPLE_TIME     # [s]
 AMPLITUDES = (0.01, 0.004, 0.001)    # error amplitude of each cycle [m]
 TOLERANCE = 1e-12
-FIXTURES = '/work/shared/fixtures/rosbag2'
+# The signals a simulation has that no recording can: the plant's true state.
+TRUE_STATE = {'true_position', 'true_velocity', 'true_piston_pressure', 'true_rod_pressure'}
 
 
 def known_rms(amplitudes, per_cycle, extra=1):
@@ -38,25 +44,30 @@ def options(**overrides):
 
 
 def evaluate(path, **overrides):
-    opts = options(**overrides)
-    return evaluation.evaluate(evaluation.read_bag(path, opts), opts)
+    return evaluation.evaluate_bag(path, options(**overrides))
 
 
 def recorder_bag(path, run, storage='mcap', **kwargs):
-    return bf.write_bag(str(path), bf.run_messages(run, **kwargs), storage=storage,
-                        custom_data=bf.recorder_custom_data(period=PERIOD))
+    return writer.write_bag(str(path), writer.run_messages(run, **kwargs), storage=storage,
+                            custom_data=bf.recorder_custom_data(period=PERIOD))
+
+
+def replaced(messages, topic, make):
+    """Return ``messages`` with the raw bytes of ``topic`` replaced by ``make(stamp)``."""
+    return [(name, msgtype, stamp, make(stamp)) if name == topic else (name, msgtype, stamp, raw)
+            for name, msgtype, stamp, raw in messages]
 
 
 # The fast decoder against rosbags' deserializer and msg_adapters, every message type.
 
 def _decode_both(kind, raws, batches=(7, 50), **kwargs):
-    fast = bag_decode.TopicDecoder(kind, bf.TYPESTORE, **kwargs)
+    fast = decode.TopicDecoder(kind, writer.TYPESTORE, **kwargs)
     start = 0
     for size in batches:
         fast.add(raws[start:start + size])
         start += size
     fast.add(raws[start:])
-    slow = bag_decode.TopicDecoder(kind, bf.TYPESTORE, fast=False, **kwargs)
+    slow = decode.TopicDecoder(kind, writer.TYPESTORE, fast=False, **kwargs)
     slow.add(raws)
     return fast, slow
 
@@ -77,21 +88,22 @@ def _stamped_raws(labels, count, rng, bad=True):
     raws = []
     for k in range(count):
         values = rng.normal(size=len(labels) - 3) * 1e6
-        raws.append(bf.serialize(bf.stamped_message(labels, k, 1_700_000_000_123_456_789 + k,
-                                                    values)))
+        raws.append(writer.serialize(writer.stamped_message(
+            labels, k, 1_700_000_000_123_456_789 + k, values)))
     if bad:
-        nan = bf.stamped_message(labels, count, count, [math.nan] * (len(labels) - 3))
-        half = bf.array_message([(label, 1, 1) for label in labels],
-                                [1.5, 0.0, 0.0] + [0.0] * (len(labels) - 3))
-        raws[3:3] = [bf.serialize(nan), bf.serialize(half)]
-        big = bf.TYPESTORE.serialize_cdr(bf.stamped_message(labels, 9, 9, [1.0] * (
-            len(labels) - 3)), bf.ARRAY, little_endian=False)
+        nan = writer.stamped_message(labels, count, count, [math.nan] * (len(labels) - 3))
+        half = writer.array_message([(label, 1, 1) for label in labels],
+                                    [1.5, 0.0, 0.0] + [0.0] * (len(labels) - 3))
+        raws[3:3] = [writer.serialize(nan), writer.serialize(half)]
+        big = writer.TYPESTORE.serialize_cdr(writer.stamped_message(labels, 9, 9, [1.0] * (
+            len(labels) - 3)), writer.ARRAY, little_endian=False)
         raws.append(bytes(big))
     return raws
 
 
 @pytest.mark.parametrize('layout', [msg_adapters.CHAMBER_PRESSURES, msg_adapters.REFERENCE,
-                                    msg_adapters.ESTIMATES, msg_adapters.LOAD_FORCE],
+                                    msg_adapters.ESTIMATES, msg_adapters.SLIDING_VARIABLE,
+                                    msg_adapters.LOAD_FORCE],
                          ids=lambda layout: layout.name)
 def test_fast_decoder_matches_rosbags_on_stamped_arrays(layout):
     raws = _stamped_raws(layout.labels, 120, np.random.default_rng(1))
@@ -100,13 +112,14 @@ def test_fast_decoder_matches_rosbags_on_stamped_arrays(layout):
     assert result.values.shape == (121, len(layout.fields))
 
 
-@pytest.mark.parametrize('kind', sorted(msg_adapters.CONTROLLER_STATES))
-def test_fast_decoder_matches_rosbags_on_controller_states(kind):
-    labels = msg_adapters.CONTROLLER_STATES[kind].labels
+@pytest.mark.parametrize('law', sorted(msg_adapters.controller_state_layouts()))
+def test_fast_decoder_matches_rosbags_on_controller_states(law):
+    labels = msg_adapters.controller_state_layout(law).labels
     raws = _stamped_raws(labels, 90, np.random.default_rng(2))
     fast, slow = _decode_both('controller_state', raws)
     _assert_same(fast, slow)
     assert fast.layout.labels == labels
+    assert msg_adapters.law_of_labels(fast.layout.labels) == law
 
 
 def test_fast_decoder_decodes_an_unregistered_controller_state_by_labels():
@@ -115,38 +128,43 @@ def test_fast_decoder_decodes_an_unregistered_controller_state_by_labels():
                                                                 np.random.default_rng(3)))
     result = _assert_same(fast, slow)
     assert result.fields == labels[3:]
-    assert evaluation._controller_kind(fast.layout) is None
+    assert msg_adapters.law_of_labels(fast.layout.labels) is None
 
 
 def test_fast_decoder_matches_rosbags_on_valve_commands():
     raws = []
     # Sample and stamp digits change length, so several templates are needed.
     for k in list(range(0, 120)) + [9_999, 10_000, 123_456_789]:
-        raws.append(bf.serialize(bf.valve_message(k, k * 1_000_000 + 7, [k / 13.0])))
-    raws.insert(5, bf.serialize(bf.valve_message(5, 5, [math.inf])))
-    raws.insert(9, bf.serialize(bf.array_message([('servo_valve', 1, 1)], [1.0])))
-    raws.insert(11, bf.serialize(bf.array_message(
+        raws.append(writer.serialize(writer.valve_message(k, k * 1_000_000 + 7, [k / 13.0])))
+    raws.insert(5, writer.serialize(writer.valve_message(5, 5, [math.inf])))
+    raws.insert(9, writer.serialize(writer.array_message([('servo_valve', 1, 1)], [1.0])))
+    raws.insert(11, writer.serialize(writer.array_message(
         [('servo_valve', 1, 1), ('sample=1;stamp=0.00000000x', 1, 1)], [1.0])))
-    raws.insert(13, bf.serialize(bf.array_message(
+    raws.insert(13, writer.serialize(writer.array_message(
         [('servo_valve', 1, 1), ('sample=-4;stamp=0.000000004', 1, 1)], [2.0])))
-    result = _assert_same(*_decode_both('valve_command', raws, valve_names=bf.VALVES))
+    result = _assert_same(*_decode_both('valve_command', raws, valve_names=('servo_valve',)))
     assert result.rejected == {'non_finite': 1, 'no_stamp': 1, 'bad_stamp': 1}
     assert -4 in result.sample
 
 
 def test_fast_decoder_matches_rosbags_on_joint_states():
-    raws = [bf.serialize(bf.joint_state_message(k * 1_000_000, 0.1 * k, -0.2 * k, 1e3 * k))
-            for k in range(150)]
-    raws.insert(4, bf.serialize(bf.joint_state_message(17, 0.5, 0.25, 9.0, frame_id='base')))
-    raws.insert(8, bf.serialize(bf.joint_state_message(18, 0.5, math.nan, 9.0)))
-    raws.insert(9, bf.serialize(bf.joint_state_message(19, 0.5, 0.1, 2.0,
-                                                       names=('other', 'rod'))))
-    raws.insert(10, bf.serialize(bf.joint_state_message(-1, 1.0, 2.0, 3.0)))
-    raws.append(bytes(bf.TYPESTORE.serialize_cdr(bf.joint_state_message(5, 1.0, 2.0, 3.0),
-                                                 bf.JOINT_STATE, little_endian=False)))
-    result = _assert_same(*_decode_both('joint_state', raws, joint_name=bf.JOINT))
-    assert result.rejected == {'non_finite': 1}
-    assert result.fields == bag_decode.JOINT_STATE_FIELDS
+    raws = [writer.serialize(writer.joint_state_message(k * 1_000_000, 0.1 * k, -0.2 * k,
+                                                        1e3 * k)) for k in range(150)]
+    raws.insert(4, writer.serialize(writer.joint_state_message(17, 0.5, 0.25, 9.0,
+                                                               frame_id='base')))
+    raws.insert(8, writer.serialize(writer.joint_state_message(18, 0.5, math.nan, 9.0)))
+    raws.insert(9, writer.serialize(writer.joint_state_message(19, 0.5, 0.1, 2.0,
+                                                               names=('other', 'rod'))))
+    # Bad stamps (msg_adapters' bad_stamp): negative seconds, nanoseconds of 1e9 or more.
+    raws.insert(10, writer.serialize(writer.joint_state_message(0, 1.0, 2.0, 3.0,
+                                                                stamp=(-1, 999_999_999))))
+    raws.insert(30, writer.serialize(writer.joint_state_message(
+        0, 1.0, 2.0, 3.0, stamp=(2, msg_adapters.NANOSECONDS + 5))))
+    raws.append(bytes(writer.TYPESTORE.serialize_cdr(
+        writer.joint_state_message(5, 1.0, 2.0, 3.0), writer.JOINT_STATE, little_endian=False)))
+    result = _assert_same(*_decode_both('joint_state', raws, joint_name='rod'))
+    assert result.rejected == {'non_finite': 1, 'bad_stamp': 2}
+    assert result.fields == decode.JOINT_STATE_FIELDS
 
 
 def test_fast_decoder_reports_wrong_layouts_like_msg_adapters():
@@ -155,20 +173,39 @@ def test_fast_decoder_reports_wrong_layouts_like_msg_adapters():
     fast, slow = _decode_both('stamped', wrong, layout=msg_adapters.REFERENCE)
     _assert_same(fast, slow)
     assert fast.rejected == {'wrong_layout': 5}
-    fast, slow = _decode_both('joint_state', [bf.serialize(bf.joint_state_message(
-        1, 1.0, 2.0, 3.0, names=('left',)))], joint_name=bf.JOINT)
+    fast, slow = _decode_both('joint_state', [writer.serialize(writer.joint_state_message(
+        1, 1.0, 2.0, 3.0, names=('left',)))], joint_name='rod')
     assert fast.rejected == slow.rejected == {'wrong_joint': 1}
     fast, slow = _decode_both('stamped', [b'\x00\x01\x00\x00\xff\xff'],
                               layout=msg_adapters.REFERENCE)
     assert fast.rejected == slow.rejected == {'undecodable': 1}
 
 
-def test_factory_fast_encoding_is_what_rosbags_serializes(run):
-    slow = list(bf.run_messages(run))
-    fast = list(bf.run_messages(run, fast=True))
+def test_damaged_messages_are_rejected_not_raised():
+    # Random bytes in valid messages: every one is decoded or rejected with a reason.
+    rng = np.random.default_rng(6)
+    raws = [writer.serialize(writer.stamped_message(msg_adapters.REFERENCE.labels, k, k,
+                                                    [0.1, 0.2, 0.3, 0.4])) for k in range(200)]
+    damaged = []
+    for raw in raws:
+        data = bytearray(raw)
+        for position in rng.integers(0, len(data), size=3):
+            data[position] = int(rng.integers(0, 256))
+        damaged.append(bytes(data))
+    fast, slow = _decode_both('stamped', damaged, layout=msg_adapters.REFERENCE)
+    result = _assert_same(fast, slow)
+    assert result.values.shape[0] + sum(result.rejected.values()) == len(damaged)
+
+
+def test_writer_fast_encoding_is_what_rosbags_serializes(run):
+    slow = list(writer.run_messages(run))
+    fast = list(writer.run_messages(run, fast=True))
     assert [message[:3] for message in slow] == [message[:3] for message in fast]
     assert all(a[3] == b[3] for a, b in zip(slow, fast))
+    assert {message[0] for message in slow} == set(bag.default_contract().topics.values())
 
+
+# Reading the mcap chunks: the scanner, and rosbags' public reader when the internals change.
 
 @pytest.mark.parametrize('compression', [None, CompressionMode.STORAGE,
                                          CompressionMode.MESSAGE, CompressionMode.FILE],
@@ -177,14 +214,14 @@ def test_whole_bag_decodes_the_same_fast_and_slow(tmp_path, compression):
     # Several mcap chunks; the fast path reads the chunks itself, the slow one uses
     # rosbags' Reader.messages and deserialize_cdr, then msg_adapters.
     run = bf.sinusoid_run(8, 1000, SAMPLE_TIME, [0.01] * 8)
-    path = bf.write_bag(str(tmp_path / 'bag'), bf.run_messages(run, fast=True),
-                        compression=compression)
-    opts = options()
-    fast = evaluation.read_bag(path, opts)
-    slow = evaluation.read_bag(path, opts, fast=False)
-    assert fast.topics.keys() == slow.topics.keys() == set(evaluation.TOPIC_KEYS)
+    path = writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(run, fast=True),
+                            compression=compression)
+    fast = bag.read_bag(path)
+    slow = bag.read_bag(path, fast=False)
+    assert fast.topics.keys() == slow.topics.keys() == set(bag.TOPIC_KEYS)
+    assert fast.notes == slow.notes == []
     for key in fast.topics:
-        assert fast.topics[key].messages == slow.topics[key].messages == len(run.sample)
+        assert fast.topics[key].messages == slow.topics[key].messages == len(run['sample'])
         np.testing.assert_array_equal(fast.topics[key].values, slow.topics[key].values)
         np.testing.assert_array_equal(fast.topics[key].stamp_ns, slow.topics[key].stamp_ns)
         np.testing.assert_array_equal(fast.topics[key].sample, slow.topics[key].sample)
@@ -192,12 +229,14 @@ def test_whole_bag_decodes_the_same_fast_and_slow(tmp_path, compression):
 
 def test_mcap_chunks_hold_what_rosbags_reader_yields(tmp_path):
     run = bf.sinusoid_run(8, 1000, SAMPLE_TIME, [0.01] * 8)
-    path = bf.write_bag(str(tmp_path / 'bag'), bf.run_messages(run, fast=True))
-    with Reader(path) as reader:
-        ids = {connection.id for connection in reader.connections}
-        chunks = list(bag_decode.mcap_chunks(reader, ids))
+    path = writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(run, fast=True))
+    with Reader(path) as opened:
+        ids = {connection.id for connection in opened.connections}
+        chunks, note = mcap_chunks.chunk_reader(opened, ids, 'mcap')
+        assert note is None
+        chunks = list(chunks)
         expected = {}
-        for connection, _, raw in reader.messages():
+        for connection, _, raw in opened.messages():
             expected.setdefault(connection.id, []).append(bytes(raw))
     assert len(chunks) > 1
     found = {}
@@ -207,9 +246,56 @@ def test_mcap_chunks_hold_what_rosbags_reader_yields(tmp_path):
     assert found == expected
 
 
+def _renamed_decompress(original):
+    def decompress(raw, kind, length, checksum):  # same behaviour, other parameter names
+        return original(raw, kind, length, checksum)
+    return decompress
+
+
+@pytest.mark.parametrize('change', ['no decompress', 'no read_exact', 'no McapReader',
+                                    'decompress renamed parameters'])
+def test_changed_rosbags_internals_fall_back_to_the_public_reader(tmp_path, monkeypatch,
+                                                                  change):
+    run = bf.sinusoid_run(8, 1000, SAMPLE_TIME, [0.01] * 8)
+    path = writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(run, fast=True),
+                            custom_data=bf.recorder_custom_data(period=1.0))
+    scanned = evaluation.evaluate_bag(path)
+    assert scanned.recording.notes == []
+    if change == 'decompress renamed parameters':
+        monkeypatch.setattr(storage_mcap, 'decompress',
+                            _renamed_decompress(storage_mcap.decompress))
+    else:
+        # A rosbags without the name, as the scanner sees it; rosbags' own code keeps it.
+        gone = change.split()[1]
+        monkeypatch.setattr(mcap_chunks, 'storage_mcap', types.SimpleNamespace(
+            **{name: value for name, value in vars(storage_mcap).items() if name != gone}))
+    fallback = evaluation.evaluate_bag(path)
+    note, = fallback.recording.notes
+    assert note.startswith('mcap chunk scanner not used') and 'Reader.messages' in note
+    for key in scanned.recording.topics:
+        np.testing.assert_array_equal(scanned.recording.topics[key].values,
+                                      fallback.recording.topics[key].values)
+    assert fallback.metrics['notes'] == [note]
+    for key in scanned.metrics:
+        if key != 'notes':
+            assert fallback.metrics[key] == scanned.metrics[key], key
+
+
+def test_a_decoder_bug_is_not_reported_as_a_corrupt_bag(tmp_path, run, monkeypatch):
+    path = recorder_bag(tmp_path / 'bag', run)
+
+    def broken(self, raws):
+        raise IndexError('a bug in the decoder')
+
+    monkeypatch.setattr(decode.TopicDecoder, 'add', broken)
+    for fast in (True, False):
+        with pytest.raises(IndexError, match='a bug in the decoder'):
+            bag.read_bag(path, fast=fast)
+
+
 # Known answers.
 
-@pytest.mark.parametrize('storage', sorted(bf.STORAGES))
+@pytest.mark.parametrize('storage', sorted(writer.STORAGES))
 def test_sinusoidal_error_gives_known_max_and_rms(tmp_path, run, storage):
     result = evaluate(recorder_bag(tmp_path / 'bag', run, storage=storage)).metrics
     assert result['storage'] == storage
@@ -228,21 +314,22 @@ def test_sinusoidal_error_gives_known_max_and_rms(tmp_path, run, storage):
 
 def test_saturation_pressures_and_estimates(tmp_path, run):
     result = evaluate(recorder_bag(tmp_path / 'bag', run)).metrics
-    expected = np.mean(np.abs(run.valve_command) >= 10.0)
+    expected = np.mean(np.abs(run['valve_command']) >= 10.0)
     assert result['valve_saturated_fraction'] == pytest.approx(expected, abs=TOLERANCE)
     assert result['min_pressure_pa'] == bf.PISTON_PRESSURE
     assert result['max_pressure_pa'] == bf.ROD_PRESSURE
-    assert result['pressure_ranges_pa']['rod_pressure_pa'] == [bf.ROD_PRESSURE] * 2
-    last = len(run.sample) - 1
+    assert result['pressure_ranges_pa']['rod_pressure'] == [bf.ROD_PRESSURE] * 2
+    last = len(run['sample']) - 1
     assert result['final_estimates'] == {'b1': 3.54e6 + last, 'b2': 2.45e6 - last,
                                          'd': pytest.approx(100.0)}
     assert result['estimates_bounded'] == {'b1': True, 'b2': True, 'd': True}
     assert result['skipped'].keys() == {'deadline_misses'}
     assert result['settings']['max_command']['source'].startswith('bag custom_data')
+    assert result['settings']['estimates']['source'].startswith('observer estimates')
 
 
 def test_estimate_outside_the_disturbance_bounds_is_reported(tmp_path, run):
-    run.estimates[10, 3] = 3.0e4
+    run['disturbance_estimate'][10] = 3.0e4
     assert not evaluate(recorder_bag(tmp_path / 'bag', run)).metrics[
         'estimates_bounded']['d']
 
@@ -253,7 +340,7 @@ def test_dropped_samples_are_counted_and_left_out(tmp_path, run):
                         drop={'reference': dropped_reference, 'joint_states': [300]})
     result = evaluate(path).metrics
     report = result['sample_report']
-    kept = np.ones(len(run.sample), dtype=bool)
+    kept = np.ones(len(run['sample']), dtype=bool)
     kept[dropped_reference] = kept[300] = False
     error = bf.exact_error(run)[kept]
     assert result['samples'] == report['aligned_samples'] == kept.sum()
@@ -270,8 +357,20 @@ def test_dropped_samples_are_counted_and_left_out(tmp_path, run):
     assert abs(result['rms_error_m'] - np.sqrt(np.mean(error ** 2))) < TOLERANCE
 
 
+def test_optional_topics_are_nan_where_a_sample_is_missing(tmp_path, run):
+    path = recorder_bag(tmp_path / 'bag', run, drop={'estimates': [7, 8], 'load_force': [9]})
+    aligned, _ = evaluation.align(bag.read_bag(path), options())
+    assert aligned.time.size == len(run['sample'])
+    assert np.isnan(aligned['disturbance_estimate'][[7, 8]]).all()
+    assert np.isnan(aligned['true_load_force'][9])
+    kept = np.ones(len(run['sample']), dtype=bool)
+    kept[[7, 8]] = False
+    np.testing.assert_array_equal(aligned['disturbance_estimate'][kept],
+                                  run['disturbance_estimate'][kept])
+
+
 def test_missing_last_samples_count_as_a_gap_at_the_end(tmp_path, run):
-    last = len(run.sample) - 1
+    last = len(run['sample']) - 1
     result = evaluate(recorder_bag(tmp_path / 'bag', run,
                                    drop={'valve_command': [last - 1, last]})).metrics
     assert result['sample_report']['missing_samples'] == 2
@@ -279,14 +378,14 @@ def test_missing_last_samples_count_as_a_gap_at_the_end(tmp_path, run):
 
 
 def test_pairs_by_sample_stamp_not_by_receive_time(tmp_path, run):
-    messages = list(bf.run_messages(run))
+    messages = list(writer.run_messages(run))
     # The bag received the reference late and out of order: the receive times are shuffled.
     rng = np.random.default_rng(5)
     shuffled = [(topic, msgtype, stamp + int(rng.integers(0, 10 ** 8)) if
                  topic == '/reference' else stamp, raw)
                 for topic, msgtype, stamp, raw in messages]
-    path = bf.write_bag(str(tmp_path / 'bag'), shuffled,
-                        custom_data=bf.recorder_custom_data(period=PERIOD))
+    path = writer.write_bag(str(tmp_path / 'bag'), shuffled,
+                            custom_data=bf.recorder_custom_data(period=PERIOD))
     result = evaluate(path).metrics
     assert abs(result['max_abs_error_m'] - max(AMPLITUDES)) < TOLERANCE
     assert abs(result['rms_error_m'] - known_rms(AMPLITUDES, PER_CYCLE)) < TOLERANCE
@@ -294,14 +393,15 @@ def test_pairs_by_sample_stamp_not_by_receive_time(tmp_path, run):
 
 def test_extra_topics_topic_order_and_qos_do_not_matter(tmp_path, run):
     plain = evaluate(recorder_bag(tmp_path / 'plain', run)).metrics
-    messages = list(bf.run_messages(run))
-    extra = [('/chatter', bf.STRING, 0, bf.string_message('hello')),
-             ('/clock', bf.CLOCK, 5, bf.clock_message(5))]
-    qos = {'/cylinder/joint_states': [bf.qos_profile(reliable=False)],
-           '/reference': [bf.qos_profile(transient_local=True, depth=1)]}
-    path = bf.write_bag(str(tmp_path / 'extra'), extra + messages[::-1],
-                        custom_data=bf.recorder_custom_data(period=PERIOD),
-                        extra=[('/rosout_like', bf.STRING), ('/reference', bf.ARRAY)], qos=qos)
+    messages = list(writer.run_messages(run))
+    extra = [('/chatter', writer.STRING, 0, writer.string_message('hello')),
+             ('/clock', writer.CLOCK, 5, writer.clock_message(5))]
+    qos = {'/cylinder/joint_states': [writer.qos_profile(reliable=False)],
+           '/reference': [writer.qos_profile(transient_local=True, depth=1)]}
+    path = writer.write_bag(str(tmp_path / 'extra'), extra + messages[::-1],
+                            custom_data=bf.recorder_custom_data(period=PERIOD),
+                            extra=[('/rosout_like', writer.STRING), ('/reference', writer.ARRAY)],
+                            qos=qos)
     result = evaluate(path).metrics
     for key in ('samples', 'max_abs_error_m', 'rms_error_m', 'per_cycle',
                 'valve_saturated_fraction', 'final_estimates'):
@@ -309,9 +409,10 @@ def test_extra_topics_topic_order_and_qos_do_not_matter(tmp_path, run):
 
 
 def test_ros2_bag_record_bag_uses_params_defaults_and_flags(tmp_path, run):
-    path = bf.write_bag(str(tmp_path / 'bag'), bf.run_messages(run))
+    path = writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(run))
     result = evaluate(path).metrics
     assert result['label'] == 'cascade' and result['label_source'] == 'controller state layout'
+    assert result['controller'] is None and result['controller_law'] == 'cascade'
     assert result['settings']['max_command']['source'] == 'default params valve.max_command'
     assert result['settings']['period']['source'] == 'default params trajectory.kind=slow'
     assert result['per_cycle'] == []                 # a 10 s period; the run is 0.6 s
@@ -326,8 +427,8 @@ def test_ros2_bag_record_bag_uses_params_defaults_and_flags(tmp_path, run):
 
 
 def test_valve_command_from_the_controller_state_alone(tmp_path, run):
-    topics = {key: name for key, name in bf.TOPICS.items() if key != 'valve_command'}
-    path = bf.write_bag(str(tmp_path / 'bag'), bf.run_messages(run, topics=topics))
+    keys = [key for key in bag.TOPIC_KEYS if key != 'valve_command']
+    path = writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(run, only=keys))
     result = evaluate(path).metrics
     assert result['valve_command_topic'] == '/controller/state'
     assert result['max_abs_valve_command_v'] == 10.0
@@ -335,29 +436,146 @@ def test_valve_command_from_the_controller_state_alone(tmp_path, run):
 
 def test_optional_topics_absent_are_skipped(tmp_path):
     run = bf.sinusoid_run(2, PER_CYCLE, SAMPLE_TIME, (0.01, 0.02), with_optional=False)
-    path = bf.write_bag(str(tmp_path / 'bag'), bf.run_messages(run))
-    result = evaluate(path).metrics
+    path = writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(run))
+    evaluated = evaluate(path)
+    result = evaluated.metrics
     assert result['final_estimates'] is None and result['estimates_bounded'] is None
     assert set(result['skipped']) == {'estimates', 'true_load_force', 'deadline_misses'}
     assert '/edob_observer/estimates' in result['skipped']['estimates']
+    assert not {'disturbance_estimate', 'true_load_force', 'sliding_variable'} & set(
+        evaluated.run.names)
 
 
 def test_last_realtime_status_gives_the_deadline_misses(tmp_path, run):
-    run.diagnostics = [(10 ** 9, {'samples': 100, 'deadline_misses': 1}),
-                       (2 * 10 ** 9, {'samples': 600, 'deadline_misses': 4,
-                                      'deadline_miss_percent': 0.5, 'latency_p50_ms': 0.1,
-                                      'latency_p99_ms': 0.4, 'latency_max_ms': 1.25})]
-    result = evaluate(recorder_bag(tmp_path / 'bag', run)).metrics['realtime']
-    assert result['recorded'] and result['deadline_misses'] == 4
-    assert result['samples'] == 600 and result['latency_max_ms'] == 1.25
+    diagnostics = [(10 ** 9, {'samples': 100, 'deadline_misses': 1}),
+                   (2 * 10 ** 9, {'samples': 600, 'deadline_misses': 4,
+                                  'deadline_miss_percent': 0.5, 'latency_p50_ms': 0.1,
+                                  'latency_p99_ms': 0.4, 'latency_max_ms': 1.25})]
+    result = evaluate(recorder_bag(tmp_path / 'bag', run, diagnostics=diagnostics)).metrics
+    realtime = result['realtime']
+    assert realtime['recorded'] and realtime['deadline_misses'] == 4
+    assert realtime['samples'] == 600 and realtime['latency_max_ms'] == 1.25
+
+
+def test_bare_storage_files_are_read(tmp_path, run):
+    for storage, suffix in (('mcap', '.mcap'), ('sqlite3', '.db3')):
+        directory = recorder_bag(tmp_path / storage, run, storage=storage)
+        bare = next((tmp_path / storage).glob('*' + suffix))
+        found = evaluate(bare).metrics
+        assert found['storage'] == storage and found['metadata_version'] is None
+        # No metadata.yaml, so no custom_data: the layout labels the run.
+        assert found['label'] == 'cascade'
+        assert found['rms_error_m'] == evaluate(directory).metrics['rms_error_m']
+
+
+def test_unknown_custom_data_keys_and_disagreeing_fields_are_noted(tmp_path, run):
+    custom = dict(bf.recorder_custom_data(period=PERIOD), **{'edob_hydraulics.future': '1'})
+    labels = msg_adapters.SLIDING_VARIABLE.labels
+    messages = replaced(writer.run_messages(run), '/controller/sliding_variable',
+                        lambda stamp: writer.serialize(writer.stamped_message(
+                            labels, stamp // 10 ** 6, stamp, [1.0])))
+    path = writer.write_bag(str(tmp_path / 'bag'), messages, custom_data=custom)
+    evaluated = evaluate(path)
+    assert evaluated.metrics['notes'] == [
+        'custom_data keys this version does not know, ignored: edob_hydraulics.future',
+        '/controller/state: fields sliding_variable differ from their own topics, whose '
+        'values are used']
+    assert np.all(evaluated.run['sliding_variable'] == 1.0)
+
+
+# A simulated run, written as a bag, is evaluated as the simulation measures it.
+
+def _simulated(controller, duration):
+    return simulation.simulate(config.load_parameters(), controller, duration)
+
+
+@pytest.mark.parametrize('controller', ['edobnc', 'arc'])
+def test_aligned_signals_have_the_simulation_names(tmp_path, controller):
+    simulated = _simulated(controller, 0.05)
+    path = writer.write_run(str(tmp_path / 'bag'), simulated)
+    aligned, report = evaluation.align(bag.read_bag(path), options())
+    # Everything but the plant's true state, in the simulation's order.
+    assert aligned.names == tuple(name for name in simulated.names if name not in TRUE_STATE)
+    assert aligned.units == {name: simulated.unit(name) for name in aligned.names}
+    for name in aligned.names:
+        np.testing.assert_array_equal(aligned[name], simulated[name], err_msg=name)
+    np.testing.assert_allclose(aligned.time, simulated.time, rtol=0, atol=1e-15)
+    assert aligned.info.estimates == simulated.info.estimates
+    assert report['notes'] == []
+
+
+def _assert_same_metrics(found, expected, where='metrics'):
+    if isinstance(expected, dict):
+        assert found.keys() == expected.keys(), where
+        for key in expected:
+            _assert_same_metrics(found[key], expected[key], f'{where}.{key}')
+    elif isinstance(expected, list):
+        assert len(found) == len(expected), where
+        for index, (a, b) in enumerate(zip(found, expected)):
+            _assert_same_metrics(a, b, f'{where}[{index}]')
+    elif isinstance(expected, float) and not isinstance(found, bool):
+        # The bag's time axis is stamp / 1e9, the simulation's k * sample_time: one ulp.
+        assert found == pytest.approx(expected, rel=1e-12, abs=1e-15), where
+    else:
+        assert found == expected, where
+
+
+@pytest.mark.parametrize('controller', ['edobnc', 'arc'])
+def test_simulated_run_as_a_bag_gives_the_simulation_metrics(tmp_path, controller):
+    simulated = _simulated(controller, 10.0)     # one whole cycle of the slow reference
+    path = writer.write_run(str(tmp_path / 'bag'), simulated)
+    result = evaluate(path).metrics
+    expected = metrics.json_ready(metrics.summary(simulated))
+    assert expected['per_cycle'] and expected.get('final_estimates')
+    _assert_same_metrics({key: result[key] for key in expected}, expected)
+    assert result['label'] == simulated.info.label
+    assert result['scenario'] == simulated.info.scenario
+
+
+# The custom_data keys.
+
+def test_custom_data_round_trip():
+    info = simulation.run_info(config.load_parameters(), 'edobnc')
+    custom = run_info.to_custom_data(info)
+    assert set(custom) == {run_info.key(name) for name in run_info.KEYS}
+    recorded, unknown = run_info.from_custom_data(custom)
+    assert unknown == []
+    assert recorded == {'controller': 'edobnc', 'trajectory': info.trajectory,
+                        'solenoid_on': info.solenoid_on, 'sample_time': info.sample_time,
+                        'max_command': info.max_command, 'period': info.period,
+                        'disturbance_bounds': {
+                            name: bounds for name, _, bounds in info.estimates}['d']}
+    pi_info = simulation.run_info(config.load_parameters(), 'pi')
+    assert run_info.key('disturbance_min') not in run_info.to_custom_data(pi_info)
+    none = run_info.to_custom_data(RunInfo())
+    assert run_info.from_custom_data(none) == ({'period': None}, [])
+
+
+@pytest.mark.parametrize('name, value, match', [
+    ('max_command', 'ten', 'max_command is not a number'),
+    ('sample_time', '-0.001', 'sample_time must be positive'),
+    ('trajectory_period', 'nan', 'trajectory_period is not finite'),
+    ('trajectory_period', '-3', 'trajectory_period must not be negative'),
+    ('solenoid_on', 'perhaps', 'solenoid_on is not true or false'),
+    ('disturbance_min', '3e4', 'disturbance_min is above'),
+    ('disturbance_max', '', 'has edob_hydraulics.disturbance_min but no'),
+])
+def test_bad_custom_data_values_are_named(name, value, match):
+    custom = bf.recorder_custom_data()
+    custom[run_info.key(name)] = value
+    with pytest.raises(bag.CustomDataError, match=match) as caught:
+        run_info.from_custom_data(custom)
+    if value:
+        assert value not in str(caught.value).replace(run_info.key(name), '')
 
 
 # Bad input.
 
+@bf.needs_shared_fixtures
 @pytest.mark.parametrize('name', ['talker-mcap', 'talker-sqlite3'])
 def test_real_rosbag2_fixtures_are_read_and_refused_naming_the_topics(name):
-    with pytest.raises(evaluation.EvaluationError) as caught:
-        evaluation.read_bag(f'{FIXTURES}/{name}', options())
+    with pytest.raises(bag.BagError) as caught:
+        bag.read_bag(bf.SHARED_FIXTURES / name)
     message = str(caught.value)
     assert 'missing required topics' in message
     for topic in ('/cylinder/joint_states', '/cylinder/chamber_pressures', '/reference',
@@ -366,51 +584,68 @@ def test_real_rosbag2_fixtures_are_read_and_refused_naming_the_topics(name):
 
 
 def test_wrong_message_type_is_refused(tmp_path, run):
-    messages = [(topic, bf.STRING, stamp, bf.string_message('x')) if
+    messages = [(topic, writer.STRING, stamp, writer.string_message('x')) if
                 topic == '/cylinder/joint_states' else (topic, msgtype, stamp, raw)
-                for topic, msgtype, stamp, raw in bf.run_messages(run)]
-    path = bf.write_bag(str(tmp_path / 'bag'), messages)
-    with pytest.raises(evaluation.EvaluationError, match='/cylinder/joint_states has type '
+                for topic, msgtype, stamp, raw in writer.run_messages(run)]
+    path = writer.write_bag(str(tmp_path / 'bag'), messages)
+    with pytest.raises(bag.BagError, match='/cylinder/joint_states has type '
                        'std_msgs/msg/String, expected sensor_msgs/msg/JointState'):
-        evaluation.read_bag(path, options())
+        bag.read_bag(path)
 
 
 def test_wrong_layout_is_refused(tmp_path, run):
     labels = msg_adapters.ESTIMATES.labels
-    messages = [(topic, msgtype, stamp, bf.serialize(bf.stamped_message(
-        labels, 0, stamp, [0.0] * 5))) if topic == '/reference' else
-        (topic, msgtype, stamp, raw) for topic, msgtype, stamp, raw in bf.run_messages(run)]
-    path = bf.write_bag(str(tmp_path / 'bag'), messages)
-    with pytest.raises(evaluation.EvaluationError, match='/reference: messages of the wrong '
-                       'layout'):
-        evaluation.read_bag(path, options())
+    messages = replaced(writer.run_messages(run), '/reference', lambda stamp: writer.serialize(
+        writer.stamped_message(labels, 0, stamp, [0.0] * 5)))
+    path = writer.write_bag(str(tmp_path / 'bag'), messages)
+    with pytest.raises(bag.BagError, match='/reference: messages of the wrong layout'):
+        bag.read_bag(path)
 
 
 def test_no_common_stamp_is_refused(tmp_path, run):
-    messages = [(topic, msgtype, stamp, bf.serialize(bf.stamped_message(
-        msg_adapters.REFERENCE.labels, 0, stamp + 1, [0.0] * 4))) if topic == '/reference'
-        else (topic, msgtype, stamp, raw) for topic, msgtype, stamp, raw in
-        bf.run_messages(run)]
-    path = bf.write_bag(str(tmp_path / 'bag'), messages)
-    with pytest.raises(evaluation.EvaluationError, match='no sample stamp is common'):
-        evaluation.evaluate(evaluation.read_bag(path, options()), options())
+    messages = replaced(writer.run_messages(run), '/reference', lambda stamp: writer.serialize(
+        writer.stamped_message(msg_adapters.REFERENCE.labels, 0, stamp + 1, [0.0] * 4)))
+    path = writer.write_bag(str(tmp_path / 'bag'), messages)
+    with pytest.raises(bag.BagError, match='no sample stamp is common'):
+        evaluate(path)
 
 
 def test_truncated_and_incomplete_bags_are_refused(tmp_path, run):
     mcap = recorder_bag(tmp_path / 'mcap', run)
     storage = next((tmp_path / 'mcap').glob('*.mcap'))
     storage.write_bytes(storage.read_bytes()[:storage.stat().st_size // 2])
-    with pytest.raises(evaluation.EvaluationError, match='truncated or corrupt'):
-        evaluation.read_bag(mcap, options())
+    with pytest.raises(bag.BagError, match='truncated or corrupt'):
+        bag.read_bag(mcap)
     sqlite = recorder_bag(tmp_path / 'sqlite', run, storage='sqlite3')
     storage = next((tmp_path / 'sqlite').glob('*.db3'))
     storage.write_bytes(storage.read_bytes()[:storage.stat().st_size // 2])
-    with pytest.raises(evaluation.EvaluationError, match='truncated or corrupt'):
-        evaluation.read_bag(sqlite, options())
+    with pytest.raises(bag.BagError, match='truncated or corrupt'):
+        bag.read_bag(sqlite)
     killed = recorder_bag(tmp_path / 'killed', run)
     (tmp_path / 'killed' / 'metadata.yaml').unlink()
-    with pytest.raises(evaluation.EvaluationError, match='incomplete bag'):
-        evaluation.read_bag(killed, options())
+    with pytest.raises(bag.BagError, match='incomplete bag'):
+        bag.read_bag(killed)
+
+
+def test_corrupt_sqlite3_database_is_refused(tmp_path, run):
+    path = recorder_bag(tmp_path / 'bag', run, storage='sqlite3')
+    error = bf.corrupt_sqlite_pages(path)
+    assert reader.ApswError is not reader.sqlite3.Error and isinstance(error, reader.ApswError)
+    with pytest.raises(bag.BagError, match='truncated or corrupt bag'):
+        bag.read_bag(path)
+
+
+@pytest.mark.parametrize('content', ['rosbag2_bagfile_information: {version: 9, secret: [1,',
+                                     '- secret\n- list\n',
+                                     'rosbag2_bagfile_information:\n  custom_data: [secret]\n',
+                                     'rosbag2_bagfile_information:\n  version: 9\n  '
+                                     'storage_identifier: mcap\n  secret: 1\n'])
+def test_corrupt_metadata_is_refused_without_quoting_it(tmp_path, run, content):
+    path = recorder_bag(tmp_path / 'bag', run)
+    (tmp_path / 'bag' / 'metadata.yaml').write_text(content)
+    with pytest.raises(bag.BagError, match='corrupt bag') as caught:
+        bag.read_bag(path)
+    assert 'secret' not in str(caught.value) and '\n' not in str(caught.value)
 
 
 def test_not_a_bag_is_refused(tmp_path):
@@ -418,25 +653,25 @@ def test_not_a_bag_is_refused(tmp_path):
     for path, match in ((tmp_path / 'notes.txt', 'not a rosbag2 bag'),
                         (tmp_path, 'not a rosbag2 bag'),
                         (tmp_path / 'absent', 'no such file')):
-        with pytest.raises(evaluation.EvaluationError, match=match):
-            evaluation.read_bag(path, options())
+        with pytest.raises(bag.BagError, match=match):
+            bag.read_bag(path)
 
 
 def test_bad_custom_data_is_refused(tmp_path, run):
     custom = bf.recorder_custom_data()
-    custom['edob_hydraulics.max_command'] = 'ten'
-    path = bf.write_bag(str(tmp_path / 'bag'), bf.run_messages(run), custom_data=custom)
-    with pytest.raises(evaluation.EvaluationError, match='max_command'):
+    custom['edob_hydraulics.max_command'] = 'ten volts'
+    path = writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(run), custom_data=custom)
+    with pytest.raises(bag.CustomDataError, match='max_command is not a number') as caught:
         evaluate(path)
+    assert 'ten volts' not in str(caught.value)
 
 
 def test_valve_commands_without_sample_stamp_cannot_be_paired(tmp_path, run):
-    topics = {key: name for key, name in bf.TOPICS.items() if key != 'controller_state'}
-    messages = [(topic, msgtype, stamp, bf.serialize(bf.array_message(
-        [('servo_valve', 1, 1)], [1.0]))) if topic == '/valve_controller/commands' else
-        (topic, msgtype, stamp, raw) for topic, msgtype, stamp, raw in
-        bf.run_messages(run, topics=topics)]
-    path = bf.write_bag(str(tmp_path / 'bag'), messages)
-    with pytest.raises(evaluation.EvaluationError, match='without a valid sample: '
+    keys = [key for key in bag.TOPIC_KEYS if key != 'controller_state']
+    messages = replaced(writer.run_messages(run, only=keys), '/valve_controller/commands',
+                        lambda stamp: writer.serialize(writer.array_message(
+                            [('servo_valve', 1, 1)], [1.0])))
+    path = writer.write_bag(str(tmp_path / 'bag'), messages)
+    with pytest.raises(bag.BagError, match='without a valid sample: '
                        r'/valve_controller/commands \(no valid sample: 601 no_stamp\)'):
-        evaluation.read_bag(path, options())
+        bag.read_bag(path)

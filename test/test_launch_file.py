@@ -1,162 +1,111 @@
 """
-Structure of launch/edob_sim.launch.py, read with ``ast``: launch itself is not installed here.
+launch/edob_sim.launch.py as launch reads it: its arguments and the nodes it starts.
 
-This test is structural only. It checks that the file defines generate_launch_description,
-that the executables its ``Node`` actions name are exactly the nodes of setup.py (the
-controller executable is a launch argument: its ``choices`` are the names), and that the
-params file it loads exists in params/. It does not run the launch description, so it
-cannot show that launch_ros accepts the arguments or that the nodes come up together.
+The launch description is built and its OpaqueFunction evaluated for every controller of
+the table with a LaunchContext, without starting any process: the nodes must be plant_sim,
+the controller's node and, for a controller that needs it, edob_observer with the gains of
+its configuration; and every executable must be one that setup.py installs. Running the
+launch file for real is the launch test's job (test_launch.py). Skips where launch_ros is
+not installed (a real Jazzy install has it).
 """
 
-import ast
+from importlib import metadata
+import importlib.util
 import os
 
+from edob_hydraulics.core import laws, observer
 import pytest
+
+launch = pytest.importorskip('launch', reason='launch not installed (a Jazzy install has it)')
+utilities = pytest.importorskip('launch.utilities')
+actions = pytest.importorskip('launch_ros.actions',
+                              reason='launch_ros not installed (a Jazzy install has it)')
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LAUNCH_FILE = os.path.join(ROOT, 'launch', 'edob_sim.launch.py')
-SETUP = os.path.join(ROOT, 'setup.py')
-
-
-def parse(path):
-    """Return the module AST of ``path``."""
-    with open(path, encoding='utf-8') as stream:
-        return ast.parse(stream.read(), path)
-
-
-def module_constants(tree):
-    """Return ``{name: value}`` of the module-level assignments that are literals."""
-    constants = {}
-    for statement in tree.body:
-        if isinstance(statement, ast.Assign) and len(statement.targets) == 1 and \
-                isinstance(statement.targets[0], ast.Name):
-            try:
-                constants[statement.targets[0].id] = ast.literal_eval(statement.value)
-            except ValueError:
-                continue
-    return constants
-
-
-def setup_nodes():
-    """Return the executable names of setup.py's NODES."""
-    nodes = module_constants(parse(SETUP)).get('NODES')
-    assert isinstance(nodes, dict) and nodes, 'setup.py has no literal NODES dict'
-    return set(nodes)
-
-
-def calls(tree, name):
-    """Return the calls of the function or class ``name`` in ``tree``."""
-    return [node for node in ast.walk(tree) if isinstance(node, ast.Call)
-            and isinstance(node.func, ast.Name) and node.func.id == name]
-
-
-def keyword(call, name):
-    """Return the value node of keyword ``name`` of ``call``, or None."""
-    return next((item.value for item in call.keywords if item.arg == name), None)
-
-
-def literal(node, constants):
-    """Return the value of ``node``: a literal, a module constant, or ``list(<constant>)``."""
-    if isinstance(node, ast.Name):
-        return constants[node.id]
-    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and \
-            node.func.id == 'list' and len(node.args) == 1:
-        return list(literal(node.args[0], constants))
-    return ast.literal_eval(node)
-
-
-def launch_argument_choices(tree, constants):
-    """Return ``{argument: choices}`` of the DeclareLaunchArgument calls with choices."""
-    choices = {}
-    for call in calls(tree, 'DeclareLaunchArgument'):
-        given = keyword(call, 'choices')
-        if given is not None:
-            choices[literal(call.args[0], constants)] = literal(given, constants)
-    return choices
-
-
-def local_assignments(function):
-    """Return ``{name: value node}`` of the simple assignments inside ``function``."""
-    return {statement.targets[0].id: statement.value for statement in ast.walk(function)
-            if isinstance(statement, ast.Assign) and len(statement.targets) == 1
-            and isinstance(statement.targets[0], ast.Name)}
-
-
-def named_executables(tree):
-    """
-    Return the executable names the Node actions can start.
-
-    A literal ``executable='x'`` names x; ``executable=LaunchConfiguration('arg')`` (directly
-    or through a local variable) names every choice of launch argument ``arg``.
-    """
-    constants = module_constants(tree)
-    choices = launch_argument_choices(tree, constants)
-    function = next(node for node in tree.body if isinstance(node, ast.FunctionDef)
-                    and node.name == 'generate_launch_description')
-    local = local_assignments(function)
-    names = set()
-    for call in calls(tree, 'Node'):
-        value = keyword(call, 'executable')
-        assert value is not None, f'Node without executable at line {call.lineno}'
-        if isinstance(value, ast.Name) and value.id in local:
-            value = local[value.id]
-        if isinstance(value, ast.Call) and isinstance(value.func, ast.Name) and \
-                value.func.id == 'LaunchConfiguration':
-            argument = literal(value.args[0], constants)
-            assert argument in choices, f'executable from argument {argument!r} without choices'
-            names.update(choices[argument])
-        else:
-            names.add(literal(value, constants))
-    return names
 
 
 @pytest.fixture(scope='module')
-def tree():
-    """Return the AST of the launch file."""
-    assert os.path.isfile(LAUNCH_FILE), LAUNCH_FILE
-    return parse(LAUNCH_FILE)
+def module():
+    """Return the launch file as a module."""
+    spec = importlib.util.spec_from_file_location('edob_sim_launch', LAUNCH_FILE)
+    loaded = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(loaded)
+    return loaded
 
 
-def test_defines_generate_launch_description(tree):
-    functions = [node for node in tree.body if isinstance(node, ast.FunctionDef)]
-    assert 'generate_launch_description' in {function.name for function in functions}
+@pytest.fixture(scope='module')
+def arguments(module):
+    """Return ``{name: DeclareLaunchArgument}`` of the launch description."""
+    description = module.generate_launch_description()
+    return {argument.name: argument for argument in description.get_launch_arguments()}
 
 
-def test_starts_every_node_of_setup_py(tree):
-    missing = setup_nodes() - named_executables(tree)
-    assert not missing, f'setup.py nodes the launch file never starts: {sorted(missing)}'
+def default(argument):
+    """Return the text of a launch argument's default, None if it is not plain text."""
+    if not all(hasattr(item, 'text') for item in argument.default_value):
+        return None
+    return ''.join(item.text for item in argument.default_value)
 
 
-def test_names_only_executables_of_setup_py(tree):
-    unknown = named_executables(tree) - setup_nodes()
-    assert not unknown, f'executables not in setup.py NODES: {sorted(unknown)}'
+def installed_executables():
+    """Return the console scripts of the installed package."""
+    return {entry.name for entry in metadata.distribution('edob_hydraulics').entry_points
+            if entry.group == 'console_scripts'}
 
 
-def test_controller_argument_default_is_a_choice(tree):
-    constants = module_constants(tree)
-    declared = {literal(call.args[0], constants): call
-                for call in calls(tree, 'DeclareLaunchArgument')}
+def executable(context, action):
+    """Return the executable name of a Node action."""
+    return utilities.perform_substitutions(
+        context, utilities.normalize_to_list_of_substitutions(action.node_executable))
+
+
+def nodes_for(module, arguments, controller):
+    """Return the Node actions the launch file starts for ``controller``."""
+    context = launch.LaunchContext()
+    for name, argument in arguments.items():
+        if default(argument) is not None:
+            context.launch_configurations[name] = default(argument)
+    context.launch_configurations['controller'] = controller
+    return [action for action in module.loop_nodes(context) if isinstance(action, actions.Node)], \
+        context
+
+
+def test_arguments_and_their_choices(arguments):
     assert {'controller', 'params_file', 'clock_mode', 'record', 'bag', 'storage'} <= \
-        set(declared)
-    choices = launch_argument_choices(tree, constants)
-    for name, options in choices.items():
-        default = keyword(declared[name], 'default_value')
-        assert literal(default, constants) in options, name
-    assert choices['controller'][0] == 'cascade_controller'
-    assert set(choices['storage']) == {'mcap', 'sqlite3'}
-    assert set(choices['clock_mode']) == {'lockstep', 'realtime'}
+        set(arguments)
+    assert arguments['controller'].choices == list(laws.names())
+    assert set(arguments['clock_mode'].choices) == {'lockstep', 'realtime'}
+    assert set(arguments['storage'].choices) == {'mcap', 'sqlite3'}
+    for name, argument in arguments.items():
+        if argument.choices:
+            assert default(argument) in argument.choices, name
 
 
-def test_params_file_it_loads_exists(tree):
-    constants = module_constants(tree)
-    referenced = {value for value in constants.values()
-                  if isinstance(value, str) and value.endswith('.yaml')}
-    referenced |= {node.value for node in ast.walk(tree) if isinstance(node, ast.Constant)
-                   and isinstance(node.value, str) and node.value.endswith('.yaml')}
-    assert referenced, 'the launch file names no params file'
-    for name in referenced:
-        assert os.path.isfile(os.path.join(ROOT, 'params', name)), name
-    joins = calls(tree, 'PathJoinSubstitution')
-    assert joins and all(
-        isinstance(item, ast.Constant) and item.value == 'params'
-        for join in joins for item in join.args[0].elts[1:2]), 'params file not under params/'
+@pytest.mark.parametrize('controller', laws.names())
+def test_starts_the_loop_of_each_controller(module, arguments, controller):
+    entry = laws.controller(controller)
+    actions, context = nodes_for(module, arguments, controller)
+    executables = [executable(context, action) for action in actions]
+    expected = {'plant_sim', entry.node} | ({'edob_observer'} if entry.observer else set())
+    assert sorted(executables) == sorted(expected)
+    assert set(executables) <= installed_executables()
+
+
+@pytest.mark.parametrize('controller', ['edobnc', 'dobnc', 'nc'])
+def test_observer_runs_in_the_configuration_of_the_controller(module, arguments, controller):
+    actions, context = nodes_for(module, arguments, controller)
+    observer_node = next(action for action in actions
+                         if executable(context, action) == 'edob_observer')
+    overrides = {}
+    for item in observer_node._Node__parameters:   # launch_ros's normalised parameter list
+        if isinstance(item, dict):
+            for key, value in item.items():
+                name = utilities.perform_substitutions(context, list(key))
+                overrides[name] = value
+    zeroed = observer.VARIANT_ZEROED_GAINS[laws.controller(controller).observer]
+    assert {name for name, value in overrides.items() if value == 0.0} == set(zeroed)
+
+
+def test_the_params_file_it_loads_is_installed(module):
+    assert os.path.isfile(os.path.join(ROOT, 'params', module.PARAMS_FILE))

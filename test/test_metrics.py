@@ -3,6 +3,8 @@
 import math
 
 from edob_hydraulics.core import metrics
+from edob_hydraulics.core.metrics import summary
+from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
 import numpy as np
 import pytest
 
@@ -48,15 +50,32 @@ def test_saturated_fraction():
     assert math.isnan(metrics.saturated_fraction([], 10.0))
 
 
+def run_of(error, command, pressures, period=None, estimates=(), true_pressures=None):
+    """Return a RunData of the given signals at 1 ms sampling."""
+    time = np.arange(len(error)) * SAMPLE_TIME
+    signals = {'tracking_error': np.asarray(error, dtype=float),
+               'valve_command': np.asarray(command, dtype=float),
+               'piston_pressure': pressures[:, 0], 'rod_pressure': pressures[:, 1]}
+    if true_pressures is not None:
+        signals['true_piston_pressure'] = true_pressures[:, 0]
+        signals['true_rod_pressure'] = true_pressures[:, 1]
+    for _, signal, values, _ in estimates:
+        signals[signal] = values
+    info = RunInfo(controller='edobnc', max_command=10.0, period=period,
+                   estimates=tuple((name, signal, bounds)
+                                   for name, signal, _, bounds in estimates))
+    return RunData(time, signals, info, units_of(signals))
+
+
 def test_summary_keys_and_bounds():
     time = np.arange(20000) * SAMPLE_TIME
-    error = 1.0e-4 * np.sin(time)
-    command = np.full(time.size, 1.0)
     pressures = np.column_stack([np.full(time.size, 1.0e6), np.full(time.size, 2.0e7)])
-    estimates = {'b1': np.full(time.size, 3.0e6), 'b2': np.full(time.size, 2.0e6),
-                 'd': np.linspace(-3.0e4, 0.0, time.size)}
-    result = metrics.summary(time, error, command, pressures, 10.0, PERIOD, estimates,
-                             {'d': (-2.0e4, 2.0e4)})
+    estimates = (('b1', 'damping_extend_estimate', np.full(time.size, 3.0e6), None),
+                 ('b2', 'damping_retract_estimate', np.full(time.size, 2.0e6), None),
+                 ('d', 'disturbance_estimate', np.linspace(-3.0e4, 0.0, time.size),
+                  (-2.0e4, 2.0e4)))
+    result = summary(run_of(1.0e-4 * np.sin(time), np.full(time.size, 1.0), pressures, PERIOD,
+                            estimates))
     for key in ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
                 'last_cycle_rms_error_m', 'valve_saturated_fraction', 'min_pressure_pa',
                 'max_pressure_pa', 'final_estimates', 'finite'):
@@ -66,18 +85,26 @@ def test_summary_keys_and_bounds():
     assert result['final_estimates'] == {'b1': 3.0e6, 'b2': 2.0e6, 'd': 0.0}
     assert result['estimates_bounded'] == {'b1': True, 'b2': True, 'd': False}
     assert result['finite']
+    assert result['controller'] == 'edobnc'
 
 
 def test_summary_without_period_uses_the_whole_run():
-    time = np.arange(100) * SAMPLE_TIME
     error = np.linspace(0.0, 1.0e-3, 100)
-    result = metrics.summary(time, error, np.zeros(100), np.ones((100, 2)), 10.0)
+    result = summary(run_of(error, np.zeros(100), np.ones((100, 2))))
     assert result['last_cycle_max_abs_error_m'] == result['max_abs_error_m']
     assert 'final_estimates' not in result
 
 
 def test_summary_flags_non_finite():
-    time = np.arange(10) * SAMPLE_TIME
     error = np.zeros(10)
     error[3] = math.nan
-    assert not metrics.summary(time, error, np.zeros(10), np.ones((10, 2)), 10.0)['finite']
+    assert not summary(run_of(error, np.zeros(10), np.ones((10, 2))))['finite']
+
+
+def test_summary_judges_the_true_pressures_where_there_are_any():
+    """A simulation with sensor models is judged on the physics, not on the noisy reading."""
+    measured = np.full((10, 2), 3.0e7)   # a quantised, noisy reading above Ps
+    true = np.full((10, 2), 2.0e7)
+    assert summary(run_of(np.zeros(10), np.zeros(10), measured))['max_pressure_pa'] == 3.0e7
+    assert summary(run_of(np.zeros(10), np.zeros(10), measured,
+                          true_pressures=true))['max_pressure_pa'] == 2.0e7

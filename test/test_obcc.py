@@ -1,6 +1,9 @@
-"""Observer-based cascade controller (core/obcc.py): known answer, estimate, invariants."""
+"""Observer-based cascade controller (core/laws/obcc.py): known answer, estimate, invariants."""
 
-from edob_hydraulics.core import config, obcc, simulation
+from edob_hydraulics.core import config, simulation
+from edob_hydraulics.core.laws import obcc
+from edob_hydraulics.core.metrics import summary
+from invariants import assert_physical
 import numpy as np
 import pytest
 
@@ -15,18 +18,6 @@ def _run(overrides, duration=DURATION, solenoid_on=True):
     return simulation.simulate(config.load_parameters(overrides=overrides), 'obcc', duration)
 
 
-def _check_invariants(result):
-    values = result.values
-    traces = result.traces
-    assert np.all(np.isfinite(traces['valve_command']))
-    assert np.all(np.isfinite(traces['tracking_error']))
-    assert np.all(np.isfinite(traces['disturbance_estimate']))
-    assert np.max(np.abs(traces['valve_command'])) <= values['valve.max_command']
-    for name in ('true_piston_pressure', 'true_rod_pressure'):
-        assert np.all(traces[name] >= values['hydraulics.tank_pressure'])
-        assert np.all(traces[name] <= values['hydraulics.supply_pressure'])
-
-
 IDEAL = {'load.coulomb_friction': 0.0, 'load.hysteresis_model': 'none'}
 
 
@@ -35,24 +26,24 @@ def test_no_load_tracks_to_sub_micrometre():
     for name in ('damping_extend', 'damping_retract'):
         overrides[f'load.solenoid_on_values.{name}'] = 0.0
     result = _run(overrides)
-    _check_invariants(result)
-    assert result.metrics()['max_abs_error_m'] < NO_LOAD_TOLERANCE
+    assert_physical(result, ('disturbance_estimate',))
+    assert summary(result)['max_abs_error_m'] < NO_LOAD_TOLERANCE
     # Only the start-up transient of the filters, against a load of tens of kN otherwise.
-    assert np.max(np.abs(result.traces['disturbance_estimate'])) < NO_LOAD_ESTIMATE_TOLERANCE
+    assert np.max(np.abs(result['disturbance_estimate'])) < NO_LOAD_ESTIMATE_TOLERANCE
 
 
 @pytest.mark.parametrize('solenoid_on', [True, False])
 def test_ideal_conditions_track_to_micrometres(solenoid_on):
     result = _run(IDEAL, solenoid_on=solenoid_on)
-    _check_invariants(result)
-    assert result.metrics()['max_abs_error_m'] < IDEAL_TOLERANCE
+    assert_physical(result, ('disturbance_estimate',))
+    assert summary(result)['max_abs_error_m'] < IDEAL_TOLERANCE
 
 
 @pytest.mark.parametrize('solenoid_on', [True, False])
 def test_paper_disturbances_keep_invariants_and_bounded_estimate(solenoid_on):
     result = _run({}, duration=40.0, solenoid_on=solenoid_on)
-    _check_invariants(result)
-    metrics = result.metrics()
+    assert_physical(result, ('disturbance_estimate',))
+    metrics = summary(result)
     assert metrics['finite']
     assert metrics['estimates_bounded'] == {'d_lumped': True}
     assert metrics['max_abs_error_m'] < 1.0e-3
@@ -60,7 +51,7 @@ def test_paper_disturbances_keep_invariants_and_bounded_estimate(solenoid_on):
 
 def test_estimate_follows_the_true_load():
     result = _run({})
-    traces = result.traces
+    traces = result.signals
     load = traces['true_load_force']
     estimate = traces['disturbance_estimate']
     # The lumped estimate is the load seen through a low-pass filter: same size, small lag.
@@ -71,13 +62,14 @@ def test_estimate_follows_the_true_load():
 
 def test_initial_state_gives_the_initial_estimate():
     values = config.load_parameters(overrides={'obcc.initial_disturbance': 1234.0})
-    params = obcc.obcc_params(values)
+    params = obcc.build_params(values)
     state = obcc.initial_state(values)
-    out = np.empty(obcc.INTERNAL_SIZE)
-    obcc.control(np.array([0.05, 0.0, 0.0, 0.0]), np.zeros(4), state, params, out)
+    out = np.empty(len(obcc.FIELDS))
+    obcc.control(np.array([0.05, 0.0, 0.0, 0.0]), np.zeros(5), np.zeros(4), state, params, out)
     assert out[obcc.DISTURBANCE_ESTIMATE] == pytest.approx(1234.0)
 
 
 def test_internal_fields_are_reported():
-    assert simulation.controller_internal_fields('obcc') == obcc.INTERNAL_FIELDS
-    assert len(obcc.INTERNAL_FIELDS) == obcc.INTERNAL_SIZE <= simulation.INTERNAL_WIDTH
+    run = simulation.simulate(config.load_parameters(), 'obcc', 0.01)
+    assert set(obcc.FIELDS) <= set(run.names)
+    assert all(run.unit(name) == obcc.UNITS[name] for name in obcc.FIELDS)

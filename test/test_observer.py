@@ -1,6 +1,7 @@
 """The extended disturbance observer (core/observer.py), eqs. 12-16 and 26."""
 
 from edob_hydraulics.core import config, observer, simulation
+from edob_hydraulics.core.metrics import summary
 import numpy as np
 import pytest
 
@@ -93,7 +94,7 @@ def test_closed_loop_with_tight_bounds_stays_inside(values):
                                               'observer.disturbance_max=1000.0',
                                               'observer.k13=1.0e9'])
     result = simulation.simulate(tuned, 'edobnc', 5.0)
-    d = result.traces['disturbance_estimate']
+    d = result['disturbance_estimate']
     assert np.all((d >= -1000.0) & (d <= 1000.0))
     assert d.max() == 1000.0 or d.min() == -1000.0  # the projection was active
-    assert result.metrics()['estimates_bounded']['d']
+    assert summary(result)['estimates_bounded']['d']

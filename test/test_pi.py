@@ -1,8 +1,9 @@
-"""The PI controller with velocity feed-forward (core/pi.py), eq. 35."""
+"""The PI controller with velocity feed-forward (core/laws/pi.py), eq. 35."""
 
 import math
 
-from edob_hydraulics.core import config, pi
+from edob_hydraulics.core import config
+from edob_hydraulics.core.laws import pi
 import numpy as np
 import pytest
 
@@ -10,15 +11,15 @@ import pytest
 @pytest.fixture(scope='module')
 def params():
     """Return the PI parameters of the defaults."""
-    return pi.pi_params(config.load_parameters())
+    return pi.build_params(config.load_parameters())
 
 
 def control(params, position, reference, integral=0.0):
     """Return ``(u, integral after, internals)`` of one call."""
     state = np.array([integral])
-    out = np.empty(pi.INTERNAL_SIZE)
-    u = pi.control(np.array([position, 0.0, 1.0e7, 1.0e7]), np.asarray(reference, dtype=float),
-                   state, params, out)
+    out = np.empty(len(pi.FIELDS))
+    u = pi.control(np.array([position, 0.0, 1.0e7, 1.0e7]), np.zeros(5),
+                   np.asarray(reference, dtype=float), state, params, out)
     return u, state[0], out
 
 

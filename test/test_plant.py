@@ -2,7 +2,7 @@
 
 import math
 
-from edob_hydraulics.core import config, plant
+from edob_hydraulics.core import config, model, plant
 import numpy as np
 import pytest
 
@@ -87,9 +87,9 @@ def test_flow_functions_never_take_sqrt_of_negative(command, pressure_name):
     p = params()
     pressure = {'supply': p.supply_pressure, 'tank': p.tank_pressure,
                 'above': 2.0 * p.supply_pressure, 'below': 0.0}[pressure_name]
-    for value in (plant.flow_function_piston(command, pressure, p.supply_pressure,
+    for value in (model.flow_function_piston(command, pressure, p.supply_pressure,
                                              p.tank_pressure),
-                  plant.flow_function_rod(command, pressure, p.supply_pressure,
+                  model.flow_function_rod(command, pressure, p.supply_pressure,
                                           p.tank_pressure)):
         assert math.isfinite(value) and value >= 0.0
 
@@ -97,10 +97,10 @@ def test_flow_functions_never_take_sqrt_of_negative(command, pressure_name):
 def test_flow_functions_follow_eq_9():
     p = params()
     ps, pt = p.supply_pressure, p.tank_pressure
-    assert plant.flow_function_piston(1.0, 1.0e7, ps, pt) == pytest.approx(math.sqrt(ps - 1e7))
-    assert plant.flow_function_piston(-1.0, 1.0e7, ps, pt) == pytest.approx(math.sqrt(1e7 - pt))
-    assert plant.flow_function_rod(1.0, 1.0e7, ps, pt) == pytest.approx(math.sqrt(1e7 - pt))
-    assert plant.flow_function_rod(-1.0, 1.0e7, ps, pt) == pytest.approx(math.sqrt(ps - 1e7))
+    assert model.flow_function_piston(1.0, 1.0e7, ps, pt) == pytest.approx(math.sqrt(ps - 1e7))
+    assert model.flow_function_piston(-1.0, 1.0e7, ps, pt) == pytest.approx(math.sqrt(1e7 - pt))
+    assert model.flow_function_rod(1.0, 1.0e7, ps, pt) == pytest.approx(math.sqrt(1e7 - pt))
+    assert model.flow_function_rod(-1.0, 1.0e7, ps, pt) == pytest.approx(math.sqrt(ps - 1e7))
 
 
 @pytest.mark.parametrize('command, end', [(10.0, 'stroke'), (-10.0, 'zero')])
@@ -140,7 +140,7 @@ def test_command_is_saturated_at_the_valve_limit():
 @pytest.mark.parametrize('position', [0.0, 0.35, 0.7])
 def test_chamber_stiffness_is_positive(position):
     p = params()
-    h1, h2 = plant.chamber_stiffness(position, p)
+    h1, h2 = model.chamber_stiffness(position, p)
     assert h1 == pytest.approx(p.bulk_modulus / (p.dead_volume_piston + p.piston_area * position))
     assert h2 == pytest.approx(p.bulk_modulus / (p.dead_volume_rod - p.annulus_area * position))
     assert h1 > 0.0 and h2 > 0.0

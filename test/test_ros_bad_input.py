@@ -11,16 +11,17 @@ sample after them still gets a finite command, and that once the state stops arr
 longer than ``state_timeout`` the controller sends the zero command (sample -1) and says why.
 No message either node publishes holds a non-finite value.
 
-The probe publishes on two of the topics it records (the estimates and the controller
-state), so it sets aside the messages it sent itself (same layout and the same data bits).
+The probe publishes on two of the topics it records (the estimates and the sliding
+variable), so it sets aside the messages it sent itself (same layout and the same data bits).
 """
 
+import functools
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from edob_hydraulics.nodes import common
-from edob_hydraulics.nodes.controller_node import CascadeController
-from edob_hydraulics.nodes.observer_node import EdobObserver
+from edob_hydraulics.nodes import base
+from edob_hydraulics.nodes.controller import ControllerNode
+from edob_hydraulics.nodes.edob_observer import EdobObserver
 import msg_adapters
 import numpy as np
 import pytest
@@ -32,8 +33,8 @@ from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
 
-CONTROLLER = CascadeController.ROLE
-OBSERVER = EdobObserver.ROLE
+CONTROLLER = 'cascade_controller'
+OBSERVER = 'edob_observer'
 SAMPLE_TIME = 0.001
 JOINT = 'rod'
 VALVES = ('servo_valve',)
@@ -45,9 +46,10 @@ PRESSURE_TOPIC = '/cylinder/chamber_pressures'
 ESTIMATES = '/edob_observer/estimates'
 COMMANDS = '/valve_controller/commands'
 STATE = '/controller/state'
+SLIDING = '/controller/sliding_variable'
 REFERENCE = '/reference'
-OUTPUTS = (ESTIMATES, COMMANDS, STATE, REFERENCE)
-CASCADE_STATE = msg_adapters.CONTROLLER_STATES['cascade']
+OUTPUTS = (ESTIMATES, COMMANDS, STATE, SLIDING, REFERENCE)
+CASCADE_STATE = msg_adapters.controller_state_layout('cascade')
 
 
 def stamp(sample):
@@ -129,15 +131,16 @@ def broken_estimates():
     ]
 
 
-def broken_controller_states():
-    """Return ``[(message, reason)]``: controller states that the observer must drop."""
-    values = (0.1, 1.0e-4, 0.03, 0.0, 0.0)
-    unknown = CASCADE_STATE.labels[:3] + ('u', 'e', 's', 'a3', 'z3')
+def broken_sliding_variables():
+    """Return ``[(message, reason)]``: sliding variables (eq. 26) the observer must drop."""
+    layout = msg_adapters.SLIDING_VARIABLE
+    renamed = layout.labels[:3] + ('s',)
     return [
-        (with_data(stamped(CASCADE_STATE, 4, values), 5, math.nan), 'non_finite'),
-        (stamped(CASCADE_STATE, 4, values, labels=unknown), 'unknown_layout'),
-        (stamped(CASCADE_STATE, 4, values, data=[4.0, 0.0, 4.0e6, 0.1]), 'wrong_length'),
-        (with_data(stamped(CASCADE_STATE, 4, values), 0, -4.0), 'bad_stamp'),
+        (with_data(stamped(layout, 4, (0.03,)), 3, math.nan), 'non_finite'),
+        (stamped(layout, 4, (0.03,), labels=renamed), 'wrong_layout'),
+        (stamped(CASCADE_STATE, 4, (0.1, 1.0e-4, 0.03, 0.0, 0.0)), 'wrong_layout'),
+        (stamped(layout, 4, (0.03,), data=[4.0, 0.0, 4.0e6]), 'wrong_length'),
+        (with_data(stamped(layout, 4, (0.03,)), 0, -4.0), 'bad_stamp'),
     ]
 
 
@@ -160,28 +163,30 @@ def content(message):
 @pytest.fixture(scope='module')
 def ros():
     """Run both nodes and a probe that publishes their inputs and records their outputs."""
-    harness = Harness(domain_id(100, 40), (EdobObserver, CascadeController))
+    harness = Harness(domain_id(100, 40), {
+        OBSERVER: EdobObserver, CONTROLLER: functools.partial(ControllerNode, CONTROLLER)})
     try:
         probe = harness.probe
         harness.publishers = {
-            topic: probe.create_publisher(message_type, topic, common.DATA_QOS)
+            topic: probe.create_publisher(message_type, topic, base.DATA_QOS)
             for topic, message_type in ((JOINT_STATES, JointState),
                                         (PRESSURE_TOPIC, Float64MultiArray),
                                         (ESTIMATES, Float64MultiArray),
-                                        (STATE, Float64MultiArray))}
+                                        (SLIDING, Float64MultiArray))}
         harness.sent = set()   # content() of the arrays the probe published itself
         harness.received = {topic: [] for topic in OUTPUTS + ('/diagnostics',)}
         for topic, received in harness.received.items():
             message_type = DiagnosticArray if topic == '/diagnostics' else Float64MultiArray
-            probe.create_subscription(message_type, topic, received.append, common.DATA_QOS)
+            probe.create_subscription(message_type, topic, received.append, base.DATA_QOS)
         harness.parameter_client = probe.create_client(
             SetParameters, f'/{CONTROLLER}/set_parameters')
         harness.start()
         observer, controller = harness.nodes[OBSERVER], harness.nodes[CONTROLLER]
         matched = (  # each input reaches both nodes, each output reaches the probe
             (harness.publishers[JOINT_STATES], 2), (harness.publishers[PRESSURE_TOPIC], 2),
-            (harness.publishers[ESTIMATES], 2), (harness.publishers[STATE], 2),
-            (observer.pub_estimates, 2), (controller.pub_state, 2),
+            (harness.publishers[ESTIMATES], 2), (harness.publishers[SLIDING], 2),
+            (observer.pub_estimates, 2), (controller.pub_state, 1),
+            (controller.pub_sliding, 2),
             (controller.pub_command, 1), (controller.pub_reference, 1))
         for publisher, count in matched:
             assert wait_for(lambda: publisher.get_subscription_count() >= count), \
@@ -215,9 +220,9 @@ def bad_input(ros):
     both nodes counted every drop: what the nodes published until then answers no sample.
     """
     joints, pressures = broken_joint_states(), broken_pressures()
-    estimates, states = broken_estimates(), broken_controller_states()
+    estimates, slidings = broken_estimates(), broken_sliding_variables()
     for topic, group in ((JOINT_STATES, joints), (PRESSURE_TOPIC, pressures),
-                         (ESTIMATES, estimates), (STATE, states)):
+                         (ESTIMATES, estimates), (SLIDING, slidings)):
         for message, _ in group:
             publish(ros, topic, message)
     # Valid halves whose other half was broken: kept waiting, never a sample.
@@ -225,7 +230,7 @@ def bad_input(ros):
     publish(ros, PRESSURE_TOPIC, stamped(msg_adapters.CHAMBER_PRESSURES, 1, PRESSURES))
     expected = {
         OBSERVER: expected_drops(('joint_states', joints), ('chamber_pressures', pressures),
-                                 ('controller_state', states)),
+                                 ('sliding_variable', slidings)),
         CONTROLLER: expected_drops(('joint_states', joints), ('chamber_pressures', pressures),
                                    ('estimates', estimates)),
     }
@@ -277,12 +282,12 @@ def test_each_broken_message_is_dropped_and_counted(ros, bad_input):
     assert ros.nodes[OBSERVER].dropped['joint_states: wrong_length'] == 2
     assert ros.nodes[CONTROLLER].dropped['chamber_pressures: bad_stamp'] == 3
     assert ros.nodes[CONTROLLER].dropped['estimates: non_finite'] == 1
-    assert ros.nodes[OBSERVER].dropped['controller_state: unknown_layout'] == 1
+    assert ros.nodes[OBSERVER].dropped['sliding_variable: wrong_layout'] == 2
 
 
 def test_broken_messages_produce_no_output(ros, bad_input):
     end = bad_input['end']
-    for topic in (ESTIMATES, STATE, REFERENCE):
+    for topic in (ESTIMATES, STATE, SLIDING, REFERENCE):
         own = [message for message in ros.received[topic][:end[topic]]
                if content(message) not in ros.sent]
         assert own == [], topic
@@ -329,9 +334,9 @@ def test_valid_sample_still_gets_a_finite_command(ros, valid_sample):
                                         CASCADE_STATE)
     assert state[0] == VALID_SAMPLE
     assert state[2][0] == values[0]   # the state's valve_command is the command sent
-    assert ros.nodes[CONTROLLER].last_sample == VALID_SAMPLE
+    assert ros.nodes[CONTROLLER].sequence.last_computed == VALID_SAMPLE
     # The observer took s of the valid sample and advanced its state: no drop was added.
-    assert wait_for(lambda: ros.nodes[OBSERVER].advanced)
+    assert wait_for(lambda: ros.nodes[OBSERVER].sequence.advanced)
 
 
 def test_controller_commands_zero_after_the_state_stops(ros, timed_out):
@@ -359,6 +364,8 @@ def test_no_node_publishes_a_non_finite_value(ros, timed_out):
     decoders = {
         ESTIMATES: lambda message: msg_adapters.decode_stamped(message, msg_adapters.ESTIMATES),
         STATE: lambda message: msg_adapters.decode_stamped(message, CASCADE_STATE),
+        SLIDING: lambda message: msg_adapters.decode_stamped(message,
+                                                             msg_adapters.SLIDING_VARIABLE),
         REFERENCE: lambda message: msg_adapters.decode_stamped(message,
                                                                msg_adapters.REFERENCE),
         COMMANDS: lambda message: msg_adapters.decode_valve_command(message, VALVES),
@@ -375,5 +382,5 @@ def test_no_node_publishes_a_non_finite_value(ros, timed_out):
     for status in reports:
         for value in status.values:
             if value.key not in ('sample', 'commands_sent', 'zero_commands_sent') and \
-                    not value.key.startswith('dropped '):
+                    not value.key.startswith(('dropped ', 'condition ', 'samples ')):
                 assert math.isfinite(float(value.value)), value.key

@@ -62,16 +62,16 @@ def test_every_sample_is_recorded(edobnc_run):
     assert report['aligned_samples'] == 20000
     assert report['missing_samples'] == 0
     assert report['stamps_with_another_sample_counter'] == 0
-    np.testing.assert_array_equal(aligned.sample, np.arange(20000))
+    np.testing.assert_array_equal(aligned['sample'], np.arange(20000))
 
 
 def test_tracking_error_from_the_bag(edobnc_run):
     """The recorded run tracks as the paper's controller should (issue 2's bound)."""
     recording, aligned, _ = edobnc_run
-    error = aligned.columns['tracking_error_m']
+    error = aligned['tracking_error']
     assert np.all(np.isfinite(error))
     assert np.max(np.abs(error)) <= SLOW_ON_MAX_ERROR
-    assert np.all(np.abs(aligned.columns['valve_command_v']) <= 10.0)
+    assert np.all(np.abs(aligned['valve_command']) <= 10.0)
     assert recording.custom['edob_hydraulics.controller'] == 'edobnc'
 
 
@@ -79,14 +79,13 @@ def test_lockstep_equals_the_offline_simulator(edobnc_run):
     """Same error trace as edob-sim within 1e-9 m at every sample, and the same estimates."""
     _, aligned, _ = edobnc_run
     reference = offline('edobnc', 20.0)
-    difference = np.abs(aligned.columns['tracking_error_m'] - reference.error)
+    difference = np.abs(aligned['tracking_error'] - reference.error)
     assert np.max(difference) <= EQUIVALENCE_TOLERANCE
-    np.testing.assert_allclose(aligned.columns['valve_command_v'],
-                               reference.traces['valve_command'], rtol=0.0, atol=1e-9)
-    estimate_columns = [name for name in aligned.columns if name.startswith('disturbance')]
-    assert estimate_columns, 'the estimates were recorded'
-    np.testing.assert_allclose(aligned.columns[estimate_columns[0]],
-                               reference.traces['disturbance_estimate'], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(aligned['valve_command'], reference['valve_command'], rtol=0.0,
+                               atol=1e-9)
+    assert 'disturbance_estimate' in aligned, 'the estimates were recorded'
+    np.testing.assert_allclose(aligned['disturbance_estimate'], reference['disturbance_estimate'],
+                               rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.parametrize('controller, offset', [('nc', 1), ('pi', 2), ('arc', 3), ('obcc', 4)])
@@ -95,6 +94,5 @@ def test_other_controllers_equal_the_offline_simulator(tmp_path, controller, off
     _, aligned, report = run_nodes(tmp_path, controller, 1.0, offset)
     reference = offline(controller, 1.0)
     assert report['missing_samples'] == 0
-    assert aligned.sample.size == reference.error.size
-    assert np.max(np.abs(aligned.columns['tracking_error_m'] - reference.error)) \
-        <= EQUIVALENCE_TOLERANCE
+    assert aligned['sample'].size == reference.error.size
+    assert np.max(np.abs(aligned['tracking_error'] - reference.error)) <= EQUIVALENCE_TOLERANCE

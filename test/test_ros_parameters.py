@@ -11,12 +11,14 @@ compared with the core's law evaluated with the old and the new gains. A refused
 come back with its reason and leave the snapshot object as it was.
 """
 
+import functools
 import math
 
-from edob_hydraulics.core import cascade, config
+from edob_hydraulics.core import config
+from edob_hydraulics.core.laws import cascade
 from edob_hydraulics.core.trajectory import trajectory_from_parameters
-from edob_hydraulics.nodes.controller_node import CascadeController
-from edob_hydraulics.nodes.observer_node import EdobObserver
+from edob_hydraulics.nodes.controller import ControllerNode
+from edob_hydraulics.nodes.edob_observer import EdobObserver
 import msg_adapters
 import numpy as np
 import pytest
@@ -29,8 +31,8 @@ from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
 
-CONTROLLER = CascadeController.ROLE
-OBSERVER = EdobObserver.ROLE
+CONTROLLER = 'cascade_controller'
+OBSERVER = 'edob_observer'
 SAMPLE = 500                         # the sample fed to the controller, t = 0.5 s
 # Inputs of that sample: 0.1 mm and 1 mm/s off the reference, unsaturated command.
 POSITION_OFFSET = 1.0e-4
@@ -51,7 +53,8 @@ RESTORED = ('controller.k', 'controller.c1', 'controller.c2', 'controller.c3',
 @pytest.fixture(scope='module')
 def ros():
     """Run both nodes and a probe with parameter clients and a valve-command subscription."""
-    harness = Harness(domain_id(60, 40), (CascadeController, EdobObserver))
+    harness = Harness(domain_id(60, 40), {
+        CONTROLLER: functools.partial(ControllerNode, CONTROLLER), OBSERVER: EdobObserver})
     try:
         probe = harness.probe
         harness.clients = {
@@ -124,8 +127,8 @@ def expected_command(overrides):
     """Return the core law's command of SAMPLE with the defaults and ``overrides``."""
     values = dict(config.load_parameters(), **overrides)
     measurement, estimates, reference = sample_inputs()
-    return cascade.control(measurement, estimates, reference, cascade.cascade_params(values),
-                           np.empty(cascade.INTERNAL_SIZE))
+    return cascade.control(measurement, estimates, reference, np.zeros(0),
+                           cascade.build_params(values), np.empty(len(cascade.FIELDS)))
 
 
 def command_of_sample(ros):

@@ -1,11 +1,15 @@
-"""The edob-sim command line (sim_cli.py) and its figures (figures.py)."""
+"""The edob-sim command line (cli/sim.py), the reproduction it runs and the run figures."""
 
 import json
 import os
 import subprocess
 import sys
 
-from edob_hydraulics import figures, sim_cli
+from edob_hydraulics import plotting
+from edob_hydraulics.cli import sim
+from edob_hydraulics.core import laws
+from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
+from edob_hydraulics.reproduction import claims, matrix, verdict
 import numpy as np
 import pytest
 
@@ -15,7 +19,7 @@ RUN_KEYS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
             'max_pressure_pa', 'final_estimates', 'scenario',
             'parameters_differing_from_defaults')
 OBSERVER_FIGURES = {'tracking_error.png', 'tracking.png', 'estimates.png', 'valve_command.png',
-                    'pressures.png', 'forces.png'}
+                    'pressures.png', 'forces.png', 'load_force_velocity.png'}
 
 
 def read_json(path):
@@ -26,7 +30,7 @@ def read_json(path):
 
 def run_cli(capsys, *argv):
     """Return ``(status, stdout, stderr)`` of ``edob-sim argv``."""
-    status = sim_cli.main(list(argv))
+    status = sim.main(list(argv))
     captured = capsys.readouterr()
     return status, captured.out, captured.err
 
@@ -82,18 +86,17 @@ def test_run_from_params_file_and_csv(tmp_path, capsys):
 def reproduced(tmp_path_factory):
     """Run ``edob-sim reproduce`` with a short duration once; return its output directory."""
     out = str(tmp_path_factory.mktemp('reproduce'))
-    assert sim_cli.main(['reproduce', '--out', out, '--duration', SHORT,
-                         '--figures', 'comparison']) == 0
+    assert sim.main(['reproduce', '--out', out, '--duration', SHORT,
+                     '--figures', 'comparison']) == 0
     return out
 
 
 def test_reproduce_writes_summary_report_and_runs(reproduced):
     summary = read_json(os.path.join(reproduced, 'summary.json'))
-    expected = {f'{solenoid}_{kind}_{controller}' for solenoid in sim_cli.REPRODUCE_SOLENOID
-                for kind in sim_cli.REPRODUCE_TRAJECTORIES
-                for controller in sim_cli.REPRODUCE_CONTROLLERS}
+    expected = {f'{solenoid}_{kind}_{controller}' for solenoid in matrix.SOLENOIDS
+                for kind in matrix.TRAJECTORIES for controller in matrix.CONTROLLERS}
     expected |= {f'{scenario}_{controller}'
-                 for scenario, controllers in sim_cli.REPRODUCE_EXTRA_CONTROLLERS.items()
+                 for scenario, controllers in matrix.EXTRA_CONTROLLERS.items()
                  for controller in controllers}
     assert {'on_slow_arc', 'on_slow_obcc'} <= expected
     assert set(summary['runs']) == expected
@@ -101,16 +104,21 @@ def test_reproduce_writes_summary_report_and_runs(reproduced):
         assert os.path.isfile(os.path.join(reproduced, name, 'metrics.json'))
     for name in summary['comparison_figures']:
         assert os.path.isfile(os.path.join(reproduced, name))
-    assert len(summary['claims']) == len(sim_cli.CLAIMS)
+    assert len(summary['claims']) == len(claims.CLAIMS)
     for claim in summary['claims']:
         assert claim['held'] in (True, False, None)
         assert claim['text'] and claim['source']
     report = open(os.path.join(reproduced, 'REPORT.md'), encoding='utf-8').read()
     assert '| scenario | controller | max abs e [mm]' in report
-    assert report.count('| on_slow |') == len(sim_cli.scenario_controllers('on_slow'))
-    for claim in summary['claims']:
-        assert claim['text'] in report
-    assert 'HELD' in report
+    assert report.count('| on_slow |') == len(matrix.scenario_controllers('on_slow'))
+    # Every claim is listed with its own verdict, and the claims section marks as many HELD
+    # and NOT HELD as summary.json has ('HELD' in report would match 'NOT HELD' as well).
+    claims_section = report[report.index("## The paper's claims"):]
+    for index, claim in enumerate(summary['claims'], start=1):
+        assert f'{index}. **{verdict.verdict(claim["held"])}**: {claim["text"]}' in claims_section
+    for held, word in ((True, '**HELD**'), (False, '**NOT HELD**'), (None, '**NOT EVALUATED**')):
+        assert claims_section.count(word) == sum(claim['held'] is held
+                                                 for claim in summary['claims'])
 
 
 def test_reproduce_evaluates_the_fig22_claims(reproduced):
@@ -138,11 +146,11 @@ def test_reproduce_evaluates_the_fig22_claims(reproduced):
 
 
 def test_extra_comparisons_only_name_runs_that_exist():
-    for extra in sim_cli.EXTRA_COMPARISONS:
-        assert set(extra.controllers) <= set(sim_cli.scenario_controllers(extra.scenario))
-        assert any(extra.source in claim.source for claim in sim_cli.CLAIMS)
-    for controllers in sim_cli.REPRODUCE_EXTRA_CONTROLLERS.values():
-        assert set(controllers) <= set(sim_cli.simulation.CONTROLLERS)
+    for extra in matrix.EXTRA_COMPARISONS:
+        assert set(extra.controllers) <= set(matrix.scenario_controllers(extra.scenario))
+        assert any(extra.source in claim.source for claim in claims.CLAIMS)
+    for controllers in matrix.EXTRA_CONTROLLERS.values():
+        assert set(controllers) <= set(laws.CONTROLLERS)
 
 
 def test_reproduce_reports_the_saturated_scenario(reproduced):
@@ -159,12 +167,12 @@ def test_reproduce_subset_of_scenarios(tmp_path, capsys):
     status, _, _ = run_cli(capsys, 'reproduce', '--scenario', 'on_slow', '--duration', '1.0',
                            '--out', out)
     assert status == 0
-    for controller in sim_cli.scenario_controllers('on_slow'):  # every run's figures
+    for controller in matrix.scenario_controllers('on_slow'):  # every run's figures
         assert 'tracking_error.png' in os.listdir(os.path.join(out, f'on_slow_{controller}'))
     summary = read_json(os.path.join(out, 'summary.json'))
     assert summary['scenarios'] == ['on_slow']
     held = {claim['text']: claim['held'] for claim in summary['claims']}
-    assert held[sim_cli.CLAIMS[0].text] is None  # needs off_slow: not evaluated
+    assert held[claims.CLAIMS[0].text] is None  # needs off_slow: not evaluated
 
 
 def test_reproduce_without_on_slow_leaves_fig22_unevaluated(tmp_path, capsys):
@@ -189,19 +197,19 @@ def fake_runs(edobnc, dobnc):
 
 @pytest.mark.parametrize('edobnc, dobnc, held', [(1e-4, 2e-4, True), (3e-4, 2e-4, False)])
 def test_claims_are_data(edobnc, dobnc, held):
-    claim = sim_cli.Claim('EDOBNC beats DOBNC', 'test', (sim_cli.Condition(
-        sim_cli.Quantity('on_slow', 'edobnc', 'rms_error_m'), '<',
-        sim_cli.Quantity('on_slow', 'dobnc', 'rms_error_m')),))
-    result = sim_cli.evaluate_claim(claim, fake_runs(edobnc, dobnc))
+    claim = claims.Claim('EDOBNC beats DOBNC', 'test', (claims.Condition(
+        claims.Quantity('on_slow', 'edobnc', 'rms_error_m'), '<',
+        claims.Quantity('on_slow', 'dobnc', 'rms_error_m')),))
+    result = verdict.evaluate_claim(claim, fake_runs(edobnc, dobnc))
     assert result['held'] is held
     assert result['numbers'] == {'on_slow EDOBNC rms_error_m': edobnc,
                                  'on_slow DOBNC rms_error_m': dobnc}
 
 
 def test_claim_on_a_missing_run_is_not_evaluated():
-    claim = sim_cli.Claim('ARC close', 'test', (sim_cli.Condition(
-        sim_cli.Quantity('on_slow', 'arc', 'rms_error_m'), '<=', 1.0),))
-    result = sim_cli.evaluate_claim(claim, fake_runs(1e-4, 2e-4))
+    claim = claims.Claim('ARC close', 'test', (claims.Condition(
+        claims.Quantity('on_slow', 'arc', 'rms_error_m'), '<=', 1.0),))
+    result = verdict.evaluate_claim(claim, fake_runs(1e-4, 2e-4))
     assert result['held'] is None and result['missing']
 
 
@@ -209,7 +217,7 @@ def test_claim_on_a_missing_run_is_not_evaluated():
     ('per_cycle.0.x', 1.0), ('per_cycle.-1.x', 1.0), ('per_cycle.3.x', None),
     ('rms_error_m', 1e-4), ('nothing.here', None)])
 def test_metric_paths(path, expected):
-    assert sim_cli.metric_value(fake_runs(1e-4, 2e-4)[('on_slow', 'edobnc')], path) == expected
+    assert verdict.metric_value(fake_runs(1e-4, 2e-4)[('on_slow', 'edobnc')], path) == expected
 
 
 def params_file(tmp_path, body):
@@ -281,26 +289,47 @@ def test_console_process_exit_status(tmp_path):
     """The real process: status 2, one line, no traceback."""
     bad = params_file(tmp_path, '    cylinder:\n      mass: 1\n')
     process = subprocess.run(
-        [sys.executable, '-m', 'edob_hydraulics.sim_cli', 'run', '--params', bad, '--out',
+        [sys.executable, '-m', 'edob_hydraulics.cli.sim', 'run', '--params', bad, '--out',
          str(tmp_path / 'out')], capture_output=True, text=True, check=False)
     assert process.returncode == 2
     assert process.stderr.strip().splitlines() == [process.stderr.strip()]
     assert 'cylinder.mass' in process.stderr and 'Traceback' not in process.stderr
 
 
-def test_figures_write_pngs(tmp_path):
-    time = np.linspace(0.0, 1.0, 50)
+def synthetic_run(samples=50):
+    """Return a RunData with every signal the figures draw, and the observer's estimates."""
+    time = np.linspace(0.0, 1.0, samples)
     signal = np.sin(time)
+    names = ('tracking_error', 'rod_position', 'reference_position', 'rod_velocity',
+             'damping_extend_estimate', 'damping_retract_estimate', 'disturbance_estimate',
+             'valve_command', 'piston_pressure', 'rod_pressure', 'driving_force',
+             'true_load_force', 'load_force_estimate')
+    info = RunInfo(controller='edobnc', label='EDOBNC', trajectory='slow', solenoid_on=True,
+                   sample_time=0.02, max_command=10.0, period=None, pressure_limits=(0.0, 1.0),
+                   estimates=(('b1', 'damping_extend_estimate', None),
+                              ('b2', 'damping_retract_estimate', None),
+                              ('d', 'disturbance_estimate', (-1.0, 1.0))))
+    return RunData(time=time, signals={name: signal for name in names}, info=info,
+                   units=units_of(names))
+
+
+def test_figures_write_pngs(tmp_path):
+    run = synthetic_run()
+    # Only the driving force: the load-force panel stays empty.
+    driving_only = RunData(
+        time=run.time, signals={name: values for name, values in run.signals.items()
+                                if name not in ('load_force_estimate', 'true_load_force')},
+        info=run.info, units=run.units)
     paths = [
-        figures.tracking_error(time, signal, str(tmp_path / 'a.png'), 'title'),
-        figures.tracking(time, signal, signal, str(tmp_path / 'b.png')),
-        figures.estimates(time, signal, signal, signal, str(tmp_path / 'c.png'),
-                          disturbance_bounds=(-1.0, 1.0)),
-        figures.valve_command(time, signal, str(tmp_path / 'd.png'), 10.0),
-        figures.pressures(time, signal, signal, str(tmp_path / 'e.png'), limits=(0.0, 1.0)),
-        figures.forces(time, signal, str(tmp_path / 'f.png'), signal, signal),
-        figures.forces(time, signal, str(tmp_path / 'g.png')),
-        figures.compare_errors(time, {'A': signal, 'B': -signal}, str(tmp_path / 'h.png')),
+        plotting.tracking_error(run, str(tmp_path / 'a.png'), 'title'),
+        plotting.tracking(run, str(tmp_path / 'b.png')),
+        plotting.estimates(run, str(tmp_path / 'c.png')),
+        plotting.valve_command(run, str(tmp_path / 'd.png')),
+        plotting.pressures(run, str(tmp_path / 'e.png')),
+        plotting.forces(run, str(tmp_path / 'f.png')),
+        plotting.forces(driving_only, str(tmp_path / 'g.png')),
+        plotting.compare_errors({'A': run, 'B': driving_only}, str(tmp_path / 'h.png')),
+        plotting.load_force_velocity(run, str(tmp_path / 'i.png')),
     ]
     for path in paths:
         with open(path, 'rb') as stream:

@@ -1,6 +1,9 @@
 """Closed-loop runs (core/simulation.py): invariants of every run and the paper's claims."""
 
-from edob_hydraulics.core import config, simulation
+from edob_hydraulics.core import config, laws, simulation
+from edob_hydraulics.core.laws import cascade
+from edob_hydraulics.core.metrics import summary
+from invariants import assert_physical
 import numpy as np
 import pytest
 
@@ -20,12 +23,12 @@ def claim_runs():
         values = config.load_parameters(overrides={'load.solenoid_on': solenoid,
                                                    'trajectory.kind': 'slow'})
         for controller in PAPER_CONTROLLERS:
-            runs[(solenoid, controller)] = simulation.simulate(values, controller,
-                                                               CLAIM).metrics()
+            runs[(solenoid, controller)] = summary(simulation.simulate(values, controller,
+                                                                       CLAIM))
     return runs
 
 
-@pytest.mark.parametrize('controller', sorted(simulation.CONTROLLERS))
+@pytest.mark.parametrize('controller', laws.names())
 @pytest.mark.parametrize('scenario', [
     ['load.solenoid_on=true', 'trajectory.kind=slow'],
     ['load.solenoid_on=true', 'trajectory.kind=fast'],
@@ -36,27 +39,19 @@ def claim_runs():
 def test_every_run_stays_physical(controller, scenario):
     values = config.load_parameters(overrides=scenario)
     result = simulation.simulate(values, controller, SHORT)
-    traces = result.traces
-    for name, trace in traces.items():
-        if not name.endswith('_estimate') or controller in ('edobnc', 'dobnc', 'nc'):
-            assert np.all(np.isfinite(trace)), name
+    assert_physical(result, also_finite=result.names)
     low, high = values['hydraulics.tank_pressure'], values['hydraulics.supply_pressure']
-    for name in ('true_piston_pressure', 'true_rod_pressure'):
-        assert np.all((traces[name] >= low) & (traces[name] <= high)), name
-    assert np.all(np.abs(traces['valve_command']) <= values['valve.max_command'])
-    assert np.all((traces['true_position'] >= 0.0)
-                  & (traces['true_position'] <= values['cylinder.stroke']))
-    summary = result.metrics()
-    assert summary['finite']
-    assert low <= summary['min_pressure_pa'] <= summary['max_pressure_pa'] <= high
+    figures = summary(result)
+    assert figures['finite']
+    assert low <= figures['min_pressure_pa'] <= figures['max_pressure_pa'] <= high
 
 
 def test_runs_are_deterministic():
     values = config.load_parameters(overrides=REALISTIC)
     first = simulation.simulate(values, 'edobnc', 1.0)
     second = simulation.simulate(values, 'edobnc', 1.0)
-    for name, trace in first.traces.items():
-        np.testing.assert_array_equal(trace, second.traces[name], err_msg=name)
+    for name, trace in first.signals.items():
+        np.testing.assert_array_equal(trace, second[name], err_msg=name)
 
 
 def test_traces_and_metrics_shape():
@@ -64,15 +59,15 @@ def test_traces_and_metrics_shape():
     result = simulation.simulate(values, 'edobnc', 1.0)
     assert result.time.size == int(round(1.0 / values['sample_time']))
     for name in simulation.MEASURED + simulation.TRUE + simulation.REFERENCE:
-        assert result.traces[name].shape == result.time.shape
-    assert set(simulation.controller_internal_fields('edobnc')) <= set(result.traces)
-    np.testing.assert_array_equal(result.error, result.traces['tracking_error'])
+        assert result[name].shape == result.time.shape
+    assert set(cascade.FIELDS) <= set(result.names)
+    np.testing.assert_array_equal(result.error, result['tracking_error'])
 
 
 def test_pi_run_has_no_estimates():
     result = simulation.simulate(config.load_parameters(), 'pi', 1.0)
-    assert 'disturbance_estimate' not in result.traces
-    assert 'final_estimates' not in result.metrics()
+    assert 'disturbance_estimate' not in result
+    assert 'final_estimates' not in summary(result)
 
 
 def test_unknown_controller_and_short_duration():

@@ -1,5 +1,5 @@
 """
-Actuator force ``F_L = A1 P1 - A2 P2`` and its single-rod flow mapping, for ARC and OBCC.
+Actuator force ``F_L = A1 P1 - A2 P2`` and its single-rod flow mapping.
 
 Differentiating F_L along the pressure equations (eqs. 2-3 with the nominal model) gives,
 exactly for the design model::
@@ -15,31 +15,36 @@ of the required rate (the single-rod inversion of Guo's Remark 3, in force coord
 ``g = A1 f3``). Both baselines use these functions, so that the comparison isolates their
 control laws (docs/baselines_research.md, section 4).
 
-The parameter tuple ``p`` is any NamedTuple with the nominal model fields of
-cascade.CascadeParams (piston_area, annulus_area, stroke, dead volumes, leakage, pressures,
-bulk_modulus, flow gains, max_command) and ``flow_gain_floor``.
+The parameter tuple ``p`` is any NamedTuple with the fields of model.NOMINAL_MODEL
+(piston_area, annulus_area, stroke, dead volumes, leakage, pressures, bulk_modulus, flow
+gains, max_command) and ``flow_gain_floor``.
 """
 
 import math
 
-from edob_hydraulics.core import plant
+from edob_hydraulics.core import model
 from edob_hydraulics.core.jit import jit
 
 
 @jit
 def force(piston_pressure, rod_pressure, p):
-    """Return the actuator force ``A1 P1 - A2 P2`` [N]."""
+    """
+    Return the actuator (driving) force ``A1 P1 - A2 P2`` [N]: the one place it is computed.
+
+    Scalars inside the compiled per-sample code, arrays in the analysis; ``p`` is any tuple
+    with ``piston_area`` and ``annulus_area``.
+    """
     return p.piston_area * piston_pressure - p.annulus_area * rod_pressure
 
 
 @jit
 def force_drift(position, velocity, piston_pressure, rod_pressure, p):
     """Return ``f``, the valve-independent part of the force rate [N/s] (nominal model)."""
-    h1, h2 = plant.chamber_stiffness(position, p)
+    h1, h2 = model.chamber_stiffness(position, p)
     a1 = p.piston_area
     a2 = p.annulus_area
     return (-(a1 * a1 * h1 + a2 * a2 * h2) * velocity
-            - p.leakage * (piston_pressure - rod_pressure) * (a1 * h1 + a2 * h2))
+            - p.leakage_coefficient * (piston_pressure - rod_pressure) * (a1 * h1 + a2 * h2))
 
 
 @jit
@@ -50,10 +55,10 @@ def force_gain(position, piston_pressure, rod_pressure, direction, p):
     ``direction`` is the sign the command will have (that of the required force rate); it
     selects the square-root branch of each chamber.
     """
-    h1, h2 = plant.chamber_stiffness(position, p)
-    g1 = plant.flow_function_piston(direction, piston_pressure, p.supply_pressure,
+    h1, h2 = model.chamber_stiffness(position, p)
+    g1 = model.flow_function_piston(direction, piston_pressure, p.supply_pressure,
                                     p.tank_pressure)
-    g2 = plant.flow_function_rod(direction, rod_pressure, p.supply_pressure, p.tank_pressure)
+    g2 = model.flow_function_rod(direction, rod_pressure, p.supply_pressure, p.tank_pressure)
     return (p.piston_area * h1 * p.flow_gain_piston * g1
             + p.annulus_area * h2 * p.flow_gain_rod * g2)
 

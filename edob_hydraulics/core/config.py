@@ -16,6 +16,7 @@ import os
 import re
 import sys
 
+from edob_hydraulics.core.errors import ParameterError
 import yaml
 
 PARAMS_FILE_NAME = 'edob_hydraulics.yaml'
@@ -25,10 +26,6 @@ PACKAGE_NAME = 'edob_hydraulics'
 PARAMS_DIR_ENV = 'EDOB_HYDRAULICS_PARAMS_DIR'
 
 TYPES = ('double', 'integer', 'bool', 'string', 'string_array')
-
-
-class ParameterError(ValueError):
-    """A parameter file, name or value is invalid; the message names the culprit."""
 
 
 class _Yaml12Loader(yaml.SafeLoader):
@@ -138,9 +135,37 @@ def load_schema(path=None):
     return schema
 
 
+# ``used_by`` entries that stand for a group of nodes of the controller table.
+CONTROLLERS_TOKEN = 'controllers'              # every controller node
+MODEL_CONTROLLERS_TOKEN = 'model_controllers'  # those whose law carries the nominal model
+OBSERVED_CONTROLLERS_TOKEN = 'observed_controllers'  # those that run with edob_observer
+
+
+def node_groups(node_name):
+    """Return the names a schema entry's ``used_by`` can give ``node_name`` under."""
+    from edob_hydraulics.core import laws
+    groups = {node_name}
+    if node_name in laws.nodes():
+        entry = laws.node_entry(node_name)
+        groups.add(CONTROLLERS_TOKEN)
+        if laws.law_module(entry).NOMINAL_MODEL:
+            groups.add(MODEL_CONTROLLERS_TOKEN)
+        if entry.observer is not None:
+            groups.add(OBSERVED_CONTROLLERS_TOKEN)
+    return groups
+
+
 def node_parameters(schema, node_name):
-    """Return the specs a node declares (those whose ``used_by`` names it)."""
-    return {name: spec for name, spec in schema.items() if node_name in spec.used_by}
+    """
+    Return the specs a node declares.
+
+    Those of its own section, and the shared ones whose ``used_by`` names it or a group it
+    belongs to (``controllers``, ``model_controllers``, ``observed_controllers``, from the
+    controller table).
+    """
+    groups = node_groups(node_name)
+    return {name: spec for name, spec in schema.items()
+            if spec.section == node_name or groups & set(spec.used_by)}
 
 
 def _flatten(tree, prefix=''):
@@ -316,6 +341,9 @@ _CONSISTENCY_RULES = (
                     f'cylinder.piston_area ({a1:g} m^2)'),
     (('initial_position', 'cylinder.stroke'), lambda x0, stroke: 0.0 <= x0 <= stroke,
      lambda x0, stroke: f'initial_position ({x0:g} m) must lie within [0, {stroke:g}] m'),
+    (('command_timeout', 'sample_time'), lambda timeout, period: timeout >= 2.0 * period,
+     lambda timeout, period: f'command_timeout ({timeout:g} s) must be at least two sample '
+                             f'times ({2.0 * period:g} s)'),
     (('observer.disturbance_min', 'observer.disturbance_max'), lambda low, high: low < high,
      lambda low, high: f'observer.disturbance_min ({low:g} N) must be below '
                        f'observer.disturbance_max ({high:g} N)'),

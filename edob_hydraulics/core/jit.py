@@ -22,8 +22,8 @@ _CORE = pathlib.Path(__file__).resolve().parent
 
 def _cache_directory():
     digest = hashlib.sha1()
-    for source in sorted(_CORE.glob('*.py')):
-        digest.update(source.name.encode())
+    for source in sorted(_CORE.rglob('*.py')):
+        digest.update(str(source.relative_to(_CORE)).encode())
         digest.update(source.read_bytes())
     name = digest.hexdigest()[:16]
     roots = [os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'), '.cache'),
@@ -45,3 +45,8 @@ if not os.environ.get('NUMBA_CACHE_DIR'):
         numba.config.CACHE_DIR = str(_DIRECTORY)
 
 jit = numba.njit(cache=True, nogil=True)
+# For functions that take another compiled function as an argument (the closed loop takes
+# the law's ``control``): their cache index would name the argument's module, so one run with
+# a law from elsewhere (a test's) would break every later process that loads the index.
+# They are small and compile in well under a second once their callees are cached.
+jit_uncached = numba.njit(cache=False, nogil=True)

@@ -1,8 +1,9 @@
 """
 Figures of merit of a run: tracking error, per cycle, saturation, pressures, estimates.
 
-Used by the offline simulator and by the offline bag evaluation, so both report the same
-figures in the same units (SI: m, Pa, V; fractions in [0, 1]).
+``summary`` takes a RunData, so the offline simulator and the offline bag evaluation report
+the same figures, computed the same way, in the same units (SI: m, Pa, V; fractions in
+[0, 1]).
 """
 
 import math
@@ -58,35 +59,44 @@ def saturated_fraction(valve_command, max_command):
     return float(np.mean(np.abs(valve_command) >= max_command * (1.0 - 1e-9)))
 
 
-def summary(time, error, valve_command, pressures, max_command, period=None, estimates=None,
-            estimate_bounds=None):
+def pressure_signals(run):
     """
-    Return the metrics dictionary of a run (the keys of metrics.json).
+    Return ``(P1, P2)`` [Pa] for the pressure figures of a run.
+
+    The true pressures where the run has them (a simulation with sensor models must be
+    judged on the physics, not on the quantised, noisy measurement), else the measured ones.
+    """
+    if 'true_piston_pressure' in run and 'true_rod_pressure' in run:
+        return run['true_piston_pressure'], run['true_rod_pressure']
+    return run['piston_pressure'], run['rod_pressure']
+
+
+def summary(run):
+    """
+    Return the metrics dictionary of a run (the common keys of every metrics.json).
 
     Parameters
     ----------
-    time, error, valve_command : array_like
-        Per-sample time [s], tracking error x1 - xd [m] and valve command [V].
-    pressures : array_like
-        (n, 2) chamber pressures P1, P2 [Pa].
-    max_command : float
-        Valve limit [V].
-    period : float, optional
-        Reference period [s]; gives the per-cycle and last-cycle figures. Without it the
-        last-cycle figures are those of the whole run.
-    estimates : dict, optional
-        ``{'b1': array, 'b2': array, 'd': array}`` of observer estimates.
-    estimate_bounds : dict, optional
-        ``{'d': (dmin, dmax)}``: the bounds the estimates must stay in.
+    run : RunData
+        A simulated or recorded run. Its ``info`` gives the valve limit, the reference
+        period (None: the last-cycle figures are those of the whole run) and the estimates
+        with their bounds.
+
+    Returns
+    -------
+    dict
+        Error figures [m], per cycle, valve saturation, pressure range [Pa], finiteness,
+        and the estimates' final values, ranges and whether they stayed bounded.
 
     """
-    time = np.asarray(time, dtype=float)
-    error = np.asarray(error, dtype=float)
-    pressures = np.asarray(pressures, dtype=float).reshape(-1, 2)
+    info = run.info
+    time = np.asarray(run.time, dtype=float)
+    error = np.asarray(run.error, dtype=float)
+    valve_command = np.asarray(run['valve_command'], dtype=float)
+    pressures = np.column_stack(pressure_signals(run)).astype(float)
     peak, rms = tracking_figures(error)
-    per_cycle = per_cycle_figures(time, error, period)
+    per_cycle = per_cycle_figures(time, error, info.period)
     last = per_cycle[-1] if per_cycle else {'max_abs_error_m': peak, 'rms_error_m': rms}
-    valve_command = np.asarray(valve_command, dtype=float)
     result = {
         'samples': int(time.size),
         'duration_s': float(time[-1] - time[0]) if time.size else 0.0,
@@ -95,7 +105,7 @@ def summary(time, error, valve_command, pressures, max_command, period=None, est
         'last_cycle_max_abs_error_m': last['max_abs_error_m'],
         'last_cycle_rms_error_m': last['rms_error_m'],
         'per_cycle': per_cycle,
-        'valve_saturated_fraction': saturated_fraction(valve_command, max_command),
+        'valve_saturated_fraction': saturated_fraction(valve_command, info.max_command),
         'max_abs_valve_command_v': float(np.max(np.abs(valve_command))) if valve_command.size
         else math.nan,
         'min_pressure_pa': float(np.min(pressures)) if pressures.size else math.nan,
@@ -103,15 +113,22 @@ def summary(time, error, valve_command, pressures, max_command, period=None, est
         'finite': bool(np.all(np.isfinite(error)) and np.all(np.isfinite(valve_command))
                        and np.all(np.isfinite(pressures))),
     }
+    estimates = {name: np.asarray(run[signal], dtype=float)
+                 for name, signal, _ in info.estimates if signal in run}
     if estimates:
         result['final_estimates'] = {name: float(values[-1]) for name, values in estimates.items()}
         result['estimate_ranges'] = {name: [float(np.min(values)), float(np.max(values))]
                                      for name, values in estimates.items()}
         bounded = {name: bool(np.all(np.isfinite(values))) for name, values in estimates.items()}
-        for name, (low, high) in (estimate_bounds or {}).items():
-            values = estimates[name]
-            bounded[name] = bounded[name] and bool(np.all((values >= low) & (values <= high)))
+        for name, _, bounds in info.estimates:
+            if bounds is not None and name in estimates:
+                low, high = bounds
+                values = estimates[name]
+                bounded[name] = bounded[name] and bool(np.all((values >= low) & (values <= high)))
         result['estimates_bounded'] = bounded
+    result['controller'] = info.controller
+    result['trajectory'] = info.trajectory
+    result['solenoid_on'] = info.solenoid_on
     return result
 
 

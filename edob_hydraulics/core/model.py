@@ -1,38 +1,92 @@
 """
-The nominal model of cylinder, valve and supply that the model-based controllers use.
+The hydraulic model shared by the plant and the model-based controllers (eqs. 2-9).
 
-Table 1 of the paper. The cascade controller, ARC and OBCC each carry it in their
-parameter NamedTuple, built here from one list, with the same field names the plant uses,
-so ``plant.chamber_stiffness`` and ``plant.flow_function_*`` serve them all.
+Two parts:
+
+- ``chamber_stiffness`` (h1, h2 of eq. 9) and the valve flow functions ``flow_function_*``
+  (g1, g2 of eq. 9): the plant integrates them with its true parameters, the controllers
+  invert them with their nominal ones. Each takes a parameter tuple with the field names of
+  NOMINAL_MODEL, so one function serves both.
+- NOMINAL_MODEL, the Table 1 fields that the cascade controller, ARC and OBCC carry in
+  their parameter NamedTuples (``params_type``), and ``gather``, which fills any such
+  NamedTuple from the flat parameters by the names its fields have there.
 """
 
+import math
 from typing import NamedTuple
 
-# (field of the parameter tuple, parameter name)
-NOMINAL_MODEL = (
-    ('mass', 'cylinder.mass'),
-    ('piston_area', 'cylinder.piston_area'),
-    ('annulus_area', 'cylinder.annulus_area'),
-    ('stroke', 'cylinder.stroke'),
-    ('dead_volume_piston', 'cylinder.dead_volume_piston'),
-    ('dead_volume_rod', 'cylinder.dead_volume_rod'),
-    ('leakage', 'cylinder.leakage_coefficient'),
-    ('supply_pressure', 'hydraulics.supply_pressure'),
-    ('tank_pressure', 'hydraulics.tank_pressure'),
-    ('bulk_modulus', 'hydraulics.bulk_modulus'),
-    ('flow_gain_piston', 'valve.flow_gain_piston'),
-    ('flow_gain_rod', 'valve.flow_gain_rod'),
-    ('max_command', 'valve.max_command'),
-)
+from edob_hydraulics.core.jit import jit
+
+# The fields of the nominal model (Table 1), named as their parameters end.
+NOMINAL_MODEL = ('mass', 'piston_area', 'annulus_area', 'stroke', 'dead_volume_piston',
+                 'dead_volume_rod', 'leakage_coefficient', 'supply_pressure', 'tank_pressure',
+                 'bulk_modulus', 'flow_gain_piston', 'flow_gain_rod', 'max_command')
+# Where the nominal model's parameters live.
+NOMINAL_PREFIXES = ('cylinder.', 'hydraulics.', 'valve.')
 
 
-def params_type(name, doc, fields):
-    """Return a NamedTuple class of the nominal model's fields followed by ``fields``."""
-    tuple_type = NamedTuple(name, [(field, float) for field, _ in NOMINAL_MODEL] + list(fields))
+def params_type(name, doc, fields, module):
+    """
+    Return a NamedTuple class of the nominal model's fields followed by ``fields``.
+
+    ``module`` is the ``__name__`` of the module that binds the class to ``name``: numba's
+    disk cache keys compiled code on the class by its module and name, so a class that
+    cannot be found there would make every process compile its laws anew.
+    """
+    tuple_type = NamedTuple(name, [(field, float) for field in NOMINAL_MODEL] + list(fields))
     tuple_type.__doc__ = doc
+    tuple_type.__module__ = module
     return tuple_type
 
 
-def nominal_values(values):
-    """Return the nominal model's fields from validated flat parameters."""
-    return {field: values[name] for field, name in NOMINAL_MODEL}
+def gather(values, tuple_type, prefixes, given=None):
+    """
+    Return a ``tuple_type`` whose fields are taken from the flat parameters ``values``.
+
+    Field ``f`` is ``given[f]`` where given, else ``values[prefix + f]`` for the one prefix
+    of ``prefixes`` under which it exists (``''`` stands for a top-level parameter). So the
+    parameter tuples of the core are built by name, not by a hand-written list each.
+
+    Raises
+    ------
+    KeyError
+        A field exists under no prefix, or under several (a mistake in the code, not in
+        the parameters: every parameter has a default).
+
+    """
+    given = given or {}
+    fields = {}
+    for field in tuple_type._fields:
+        if field in given:
+            fields[field] = given[field]
+            continue
+        found = [prefix + field for prefix in prefixes if prefix + field in values]
+        if len(found) != 1:
+            raise KeyError(f'{tuple_type.__name__}.{field}: found as {found or "nothing"} '
+                           f'under {prefixes}')
+        fields[field] = values[found[0]]
+    return tuple_type(**fields)
+
+
+@jit
+def flow_function_piston(command, piston_pressure, supply_pressure, tank_pressure):
+    """Return g1 of eq. 9, with the square-root arguments clamped at 0."""
+    if command >= 0.0:
+        return math.sqrt(max(supply_pressure - piston_pressure, 0.0))
+    return math.sqrt(max(piston_pressure - tank_pressure, 0.0))
+
+
+@jit
+def flow_function_rod(command, rod_pressure, supply_pressure, tank_pressure):
+    """Return g2 of eq. 9, with the square-root arguments clamped at 0."""
+    if command >= 0.0:
+        return math.sqrt(max(rod_pressure - tank_pressure, 0.0))
+    return math.sqrt(max(supply_pressure - rod_pressure, 0.0))
+
+
+@jit
+def chamber_stiffness(position, p):
+    """Return (h1, h2) of eq. 9, with the position kept within the stroke."""
+    position = min(max(position, 0.0), p.stroke)
+    return (p.bulk_modulus / (p.dead_volume_piston + p.piston_area * position),
+            p.bulk_modulus / (p.dead_volume_rod - p.annulus_area * position))

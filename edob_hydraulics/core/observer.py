@@ -15,7 +15,7 @@ EDOB, DOB (k11 = k12 = 0) and no observer (k11 = k12 = k13 = 0, the NC) differ o
 
 from typing import NamedTuple
 
-from edob_hydraulics.core import load
+from edob_hydraulics.core import actuator, load, model
 from edob_hydraulics.core.jit import jit
 import numpy as np
 
@@ -55,20 +55,8 @@ class ObserverParams(NamedTuple):
 
 
 def observer_params(values):
-    """Build ObserverParams from validated flat parameters."""
-    return ObserverParams(
-        sample_time=values['sample_time'],
-        mass=values['cylinder.mass'],
-        piston_area=values['cylinder.piston_area'],
-        annulus_area=values['cylinder.annulus_area'],
-        w1=values['observer.w1'],
-        k11=values['observer.k11'],
-        k12=values['observer.k12'],
-        k13=values['observer.k13'],
-        k2=values['lyapunov.k2'],
-        disturbance_min=values['observer.disturbance_min'],
-        disturbance_max=values['observer.disturbance_max'],
-    )
+    """Build ObserverParams from validated flat parameters (Table 2 gains)."""
+    return model.gather(values, ObserverParams, ('', 'cylinder.', 'observer.', 'lyapunov.'))
 
 
 def initial_state(values, initial_velocity=0.0):
@@ -104,8 +92,7 @@ def output(state, measurement, p, out):
 def update(state, measurement, sliding_variable, p):
     """Integrate the observer from this sample to the next (eqs. 12, 14, 15, 26)."""
     velocity = measurement[1]
-    # A1 x3b, the driving force
-    driving_force = p.piston_area * measurement[2] - p.annulus_area * measurement[3]
+    driving_force = actuator.force(measurement[2], measurement[3], p)      # A1 x3b
     velocity_error = velocity - state[VELOCITY_ESTIMATE]                     # x2~
     extend = velocity * velocity if velocity >= 0.0 else 0.0                 # sg(x2) x2^2
     retract = velocity * velocity if velocity < 0.0 else 0.0                 # sg(-x2) x2^2

@@ -17,10 +17,9 @@ P1, P2, optionally quantised (16-bit A/D), noisy, and with the velocity from the
 difference of the position (Section 5).
 """
 
-import math
 from typing import NamedTuple
 
-from edob_hydraulics.core import load
+from edob_hydraulics.core import actuator, load, model
 from edob_hydraulics.core.jit import jit
 import numpy as np
 
@@ -44,14 +43,14 @@ class PlantParams(NamedTuple):
     """True plant parameters (numba-friendly: floats, ints and bools only)."""
 
     sample_time: float
-    substeps: int
+    integration_substeps: int
     mass: float
     piston_area: float
     annulus_area: float
     stroke: float
     dead_volume_piston: float
     dead_volume_rod: float
-    leakage: float
+    leakage_coefficient: float
     supply_pressure: float
     tank_pressure: float
     bulk_modulus: float
@@ -67,8 +66,8 @@ class PlantParams(NamedTuple):
     coulomb_friction: float
     friction_velocity_band: float
     valve_dynamics: bool
-    valve_natural_frequency: float
-    valve_damping_ratio: float
+    natural_frequency: float
+    damping_ratio: float
     quantisation: bool
     adc_levels: float
     pressure_full_scale: float
@@ -80,43 +79,14 @@ class PlantParams(NamedTuple):
 
 def plant_params(values):
     """Build PlantParams from validated flat parameters (see config.load_parameters)."""
-    on = values['load.solenoid_on']
-    solenoid = 'load.solenoid_on_values.' if on else 'load.solenoid_off_values.'
-    return PlantParams(
-        sample_time=values['sample_time'],
-        substeps=values['integration_substeps'],
-        mass=values['cylinder.mass'],
-        piston_area=values['cylinder.piston_area'],
-        annulus_area=values['cylinder.annulus_area'],
-        stroke=values['cylinder.stroke'],
-        dead_volume_piston=values['cylinder.dead_volume_piston'],
-        dead_volume_rod=values['cylinder.dead_volume_rod'],
-        leakage=values['cylinder.leakage_coefficient'],
-        supply_pressure=values['hydraulics.supply_pressure'],
-        tank_pressure=values['hydraulics.tank_pressure'],
-        bulk_modulus=values['hydraulics.bulk_modulus'],
-        flow_gain_piston=values['valve.flow_gain_piston'],
-        flow_gain_rod=values['valve.flow_gain_rod'],
-        max_command=values['valve.max_command'],
-        hysteresis_model=load.HYSTERESIS_MODELS[values['load.hysteresis_model']],
-        damping_extend=values[solenoid + 'damping_extend'],
-        damping_retract=values[solenoid + 'damping_retract'],
-        hysteresis_force=values[solenoid + 'hysteresis_force'],
-        hysteresis_length=values['load.hysteresis_length'],
-        maxwell_time_constant=values['load.maxwell_time_constant'],
-        coulomb_friction=values['load.coulomb_friction'],
-        friction_velocity_band=values['load.friction_velocity_band'],
-        valve_dynamics=values['valve_dynamics.enabled'],
-        valve_natural_frequency=values['valve_dynamics.natural_frequency'],
-        valve_damping_ratio=values['valve_dynamics.damping_ratio'],
-        quantisation=values['sensors.quantisation'],
-        adc_levels=float(2 ** values['sensors.adc_bits'] - 1),
-        pressure_full_scale=values['sensors.pressure_full_scale'],
-        noise=values['sensors.noise'],
-        position_noise_std=values['sensors.position_noise_std'],
-        pressure_noise_std=values['sensors.pressure_noise_std'],
-        velocity_from_difference=values['sensors.velocity_from_difference'],
-    )
+    solenoid = ('load.solenoid_on_values.' if values['load.solenoid_on']
+                else 'load.solenoid_off_values.')
+    return model.gather(values, PlantParams, (
+        '', 'cylinder.', 'hydraulics.', 'valve.', 'load.', solenoid, 'valve_dynamics.',
+        'sensors.'), given={
+            'hysteresis_model': load.HYSTERESIS_MODELS[values['load.hysteresis_model']],
+            'valve_dynamics': values['valve_dynamics.enabled'],
+            'adc_levels': float(2 ** values['sensors.adc_bits'] - 1)})
 
 
 def rest_pressures(params):
@@ -124,7 +94,7 @@ def rest_pressures(params):
     Return (P1, P2) of the zero-load, zero-flow balance of a critically lapped valve.
 
     ``P2 = (Ps + Pt / a^2) / (a + 1 / a^2)`` and ``P1 = a P2`` with ``a = A2 / A1``
-    (MODEL.md section 1), so that ``P1 A1 = P2 A2``.
+    (docs/MODEL.md section 1), so that ``P1 A1 = P2 A2``.
     """
     ratio = params.annulus_area / params.piston_area
     rod_pressure = ((params.supply_pressure + params.tank_pressure / ratio ** 2)
@@ -148,30 +118,6 @@ def initial_sensor_state(state):
 
 
 @jit
-def flow_function_piston(command, piston_pressure, supply_pressure, tank_pressure):
-    """Return g1 of eq. 9, with the square-root arguments clamped at 0."""
-    if command >= 0.0:
-        return math.sqrt(max(supply_pressure - piston_pressure, 0.0))
-    return math.sqrt(max(piston_pressure - tank_pressure, 0.0))
-
-
-@jit
-def flow_function_rod(command, rod_pressure, supply_pressure, tank_pressure):
-    """Return g2 of eq. 9, with the square-root arguments clamped at 0."""
-    if command >= 0.0:
-        return math.sqrt(max(rod_pressure - tank_pressure, 0.0))
-    return math.sqrt(max(supply_pressure - rod_pressure, 0.0))
-
-
-@jit
-def chamber_stiffness(position, p):
-    """Return (h1, h2) of eq. 9, with the position kept within the stroke."""
-    position = min(max(position, 0.0), p.stroke)
-    return (p.bulk_modulus / (p.dead_volume_piston + p.piston_area * position),
-            p.bulk_modulus / (p.dead_volume_rod - p.annulus_area * position))
-
-
-@jit
 def true_load_force(state, p):
     """Return the true load force [N] of the state (ground truth, simulation only)."""
     return load.load_force(p.hysteresis_model, state[HYSTERESIS], state[ROD_VELOCITY],
@@ -187,20 +133,20 @@ def derivatives(state, command, p, out):
     rod_pressure = state[ROD_PRESSURE]
     if p.valve_dynamics:
         spool = min(max(state[SPOOL], -p.max_command), p.max_command)
-        omega = p.valve_natural_frequency
+        omega = p.natural_frequency
         out[SPOOL] = state[SPOOL_RATE]
         out[SPOOL_RATE] = (omega * omega * (command - state[SPOOL])
-                           - 2.0 * p.valve_damping_ratio * omega * state[SPOOL_RATE])
+                           - 2.0 * p.damping_ratio * omega * state[SPOOL_RATE])
     else:
         spool = command
         out[SPOOL] = 0.0
         out[SPOOL_RATE] = 0.0
-    h1, h2 = chamber_stiffness(state[ROD_POSITION], p)
-    g1 = flow_function_piston(spool, piston_pressure, p.supply_pressure, p.tank_pressure)
-    g2 = flow_function_rod(spool, rod_pressure, p.supply_pressure, p.tank_pressure)
-    leakage_flow = p.leakage * (piston_pressure - rod_pressure)
+    h1, h2 = model.chamber_stiffness(state[ROD_POSITION], p)
+    g1 = model.flow_function_piston(spool, piston_pressure, p.supply_pressure, p.tank_pressure)
+    g2 = model.flow_function_rod(spool, rod_pressure, p.supply_pressure, p.tank_pressure)
+    leakage_flow = p.leakage_coefficient * (piston_pressure - rod_pressure)
     out[ROD_POSITION] = velocity                                                  # eq. 8
-    out[ROD_VELOCITY] = (p.piston_area * piston_pressure - p.annulus_area * rod_pressure
+    out[ROD_VELOCITY] = (actuator.force(piston_pressure, rod_pressure, p)
                          - true_load_force(state, p)) / p.mass                    # eq. 1
     out[PISTON_PRESSURE] = h1 * (-p.piston_area * velocity - leakage_flow
                                  + p.flow_gain_piston * spool * g1)               # eqs. 2, 6
@@ -231,16 +177,16 @@ def step(state, valve_command, p):
     """
     Advance ``state`` in place by one sample under the held ``valve_command`` [V].
 
-    The command is saturated at the valve limit; RK4 with ``p.substeps`` fixed steps.
+    The command is saturated at the valve limit; RK4 with ``p.integration_substeps`` fixed steps.
     """
     command = min(max(valve_command, -p.max_command), p.max_command)
-    h = p.sample_time / p.substeps
+    h = p.sample_time / p.integration_substeps
     k1 = np.empty(STATE_SIZE)
     k2 = np.empty(STATE_SIZE)
     k3 = np.empty(STATE_SIZE)
     k4 = np.empty(STATE_SIZE)
     trial = np.empty(STATE_SIZE)
-    for _ in range(p.substeps):
+    for _ in range(p.integration_substeps):
         derivatives(state, command, p, k1)
         for i in range(STATE_SIZE):
             trial[i] = state[i] + 0.5 * h * k1[i]

@@ -5,53 +5,34 @@ The data flow of sample k is the one the ROS nodes follow in lockstep:
 
 1. the plant's measurement y_k (``plant.measure``);
 2. the observer's estimates of k from its state and y_k (``observer.output``);
-3. the controller's u_k and internals from y_k, the estimates and the reference r_k;
+3. the controller's u_k and internals from y_k, the estimates and the reference r_k
+   (the law's ``control``);
 4. the observer advanced to k+1 with y_k and the controller's s_k (``observer.update``);
 5. the plant advanced to k+1 under u_k held (``plant.step``).
 
-ARC and OBCC carry their own estimators in their controller state (the adapted parameters,
-the disturbance observer's filters): for them steps 2 and 4 are part of step 3.
+A controller without an observer (``Controller.observer`` None: PI, ARC, OBCC) skips steps 2
+and 4; whatever it estimates is part of its own law state.
 
-The loop itself is compiled (numba), and calls the very functions the nodes call.
+The loop is compiled (numba) and takes the law's compiled ``control`` as an argument, so any
+law of the controller table runs in it, and it calls the very functions the nodes call.
+Only the selected controller's parameters (and the observer's, where it runs one) are
+built, so an invalid parameter of another law does not stop this run.
 """
 
-import dataclasses
-
-from edob_hydraulics.core import arc, cascade, metrics, obcc, observer, pi, plant, trajectory
-from edob_hydraulics.core.jit import jit
+from edob_hydraulics.core import actuator, laws, observer, plant, trajectory
+from edob_hydraulics.core.jit import jit, jit_uncached
+from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
 import numpy as np
-
-CASCADE = 0
-PI = 1
-ARC = 2
-OBCC = 3
-
-# Each controller of the package: its control law and the observer configuration it runs with.
-CONTROLLERS = {
-    'edobnc': (CASCADE, 'edob'),
-    'dobnc': (CASCADE, 'dob'),
-    'nc': (CASCADE, 'none'),
-    'pi': (PI, None),
-    'arc': (ARC, None),
-    'obcc': (OBCC, None),
-}
-
-INTERNAL_WIDTH = max(cascade.INTERNAL_SIZE, pi.INTERNAL_SIZE, arc.INTERNAL_SIZE,
-                     obcc.INTERNAL_SIZE)
-_INTERNAL_FIELDS = {CASCADE: cascade.INTERNAL_FIELDS, PI: pi.INTERNAL_FIELDS,
-                    ARC: arc.INTERNAL_FIELDS, OBCC: obcc.INTERNAL_FIELDS}
 
 MEASURED = plant.MEASUREMENT_FIELDS
 TRUE = ('true_position', 'true_velocity', 'true_piston_pressure', 'true_rod_pressure',
         'true_load_force')
 REFERENCE = tuple('reference_' + name for name in trajectory.REFERENCE_FIELDS)
-# Metric names of ARC's adapted parameters (those of the EDOB where they mean the same).
-_ARC_ESTIMATES = ('b1', 'b2', 'friction', 'd')
+_FIRST_ESTIMATE = len(MEASURED) + len(TRUE)
 
-
-def controller_internal_fields(controller):
-    """Return the names of a controller's internals (its controller-state message fields)."""
-    return _INTERNAL_FIELDS[CONTROLLERS[controller][0]]
+# The estimates of the observer checked by the metrics: (metric name, signal).
+OBSERVER_ESTIMATES = (('b1', 'damping_extend_estimate'), ('b2', 'damping_retract_estimate'),
+                      ('d', 'disturbance_estimate'))
 
 
 def configure(values, controller):
@@ -60,97 +41,92 @@ def configure(values, controller):
 
     NC, DOBNC and EDOBNC differ only here: the gains observer.VARIANT_ZEROED_GAINS names are 0.
     """
-    if controller not in CONTROLLERS:
-        raise ValueError(f'unknown controller {controller!r} (known: {", ".join(CONTROLLERS)})')
+    entry = laws.controller(controller)
     configured = dict(values)
-    variant = CONTROLLERS[controller][1]
-    for name in observer.VARIANT_ZEROED_GAINS.get(variant, ()):
+    for name in observer.VARIANT_ZEROED_GAINS.get(entry.observer, ()):
         configured[name] = 0.0
     return configured
 
 
 @jit
-def _closed_loop(plant_state, sensor_state, plant_p, observer_state, observer_p, kind,
-                 cascade_p, pi_p, pi_state, references, record, arc_p, arc_state, obcc_p,
-                 obcc_state):
-    measurement = np.empty(plant.MEASUREMENT_SIZE)
-    estimates = np.full(observer.ESTIMATE_SIZE, np.nan)
-    internals = np.full(INTERNAL_WIDTH, np.nan)
-    for k in range(references.shape[0]):
-        reference = references[k]
-        plant.measure(plant_state, sensor_state, plant_p, measurement)
-        if kind == CASCADE:
+def _record(row, measurement, plant_state, plant_p, law_out, reference, law_column):
+    row[0:4] = measurement
+    row[4:8] = plant_state[0:4]
+    row[8] = plant.true_load_force(plant_state, plant_p)
+    row[law_column:law_column + law_out.size] = law_out
+    row[law_column + law_out.size:] = reference
+
+
+def _make_loops(control):
+    """
+    Return the compiled closed loops of a law: with the observer and without.
+
+    The law's ``control`` is a constant of the closure, so each law gets loops of its own,
+    compiled once per process (numba cannot cache a closure; the law's own functions and
+    the plant's come from the disk cache). Passing ``control`` as an argument instead would
+    key numba's cache on the function object, which no later process matches: every run
+    would compile anew and add an entry to the cache.
+    """
+
+    @jit_uncached
+    def with_observer(law_p, law_state, observer_state, observer_p, sliding, plant_state,
+                      sensor_state, plant_p, references, record):
+        measurement = np.empty(plant.MEASUREMENT_SIZE)
+        estimates = np.empty(observer.ESTIMATE_SIZE)
+        law_column = _FIRST_ESTIMATE + observer.ESTIMATE_SIZE
+        law_out = np.empty(record.shape[1] - law_column - references.shape[1])
+        for k in range(references.shape[0]):
+            reference = references[k]
+            plant.measure(plant_state, sensor_state, plant_p, measurement)
             observer.output(observer_state, measurement, observer_p, estimates)
-            command = cascade.control(measurement, estimates, reference, cascade_p, internals)
-            observer.update(observer_state, measurement, internals[cascade.SLIDING_VARIABLE],
-                            observer_p)
-        elif kind == ARC:
-            command = arc.control(measurement, reference, arc_state, arc_p, internals)
-        elif kind == OBCC:
-            command = obcc.control(measurement, reference, obcc_state, obcc_p, internals)
-        else:
-            command = pi.control(measurement, reference, pi_state, pi_p, internals)
-        row = record[k]
-        row[0:4] = measurement
-        row[4:8] = plant_state[0:4]
-        row[8] = plant.true_load_force(plant_state, plant_p)
-        row[9:9 + observer.ESTIMATE_SIZE] = estimates
-        column = 9 + observer.ESTIMATE_SIZE
-        row[column:column + INTERNAL_WIDTH] = internals
-        column += INTERNAL_WIDTH
-        row[column:column + 4] = reference
-        plant.step(plant_state, command, plant_p)
+            command = control(measurement, estimates, reference, law_state, law_p, law_out)
+            observer.update(observer_state, measurement, law_out[sliding], observer_p)
+            record[k, _FIRST_ESTIMATE:law_column] = estimates
+            _record(record[k], measurement, plant_state, plant_p, law_out, reference,
+                    law_column)
+            plant.step(plant_state, command, plant_p)
+
+    @jit_uncached
+    def alone(law_p, law_state, plant_state, sensor_state, plant_p, references, record):
+        measurement = np.empty(plant.MEASUREMENT_SIZE)
+        no_estimates = np.full(observer.ESTIMATE_SIZE, np.nan)
+        law_out = np.empty(record.shape[1] - _FIRST_ESTIMATE - references.shape[1])
+        for k in range(references.shape[0]):
+            reference = references[k]
+            plant.measure(plant_state, sensor_state, plant_p, measurement)
+            command = control(measurement, no_estimates, reference, law_state, law_p, law_out)
+            _record(record[k], measurement, plant_state, plant_p, law_out, reference,
+                    _FIRST_ESTIMATE)
+            plant.step(plant_state, command, plant_p)
+
+    return with_observer, alone
 
 
-@dataclasses.dataclass
-class SimulationResult:
-    """Per-sample traces of one run and what produced them."""
+_LOOPS = {}
 
-    controller: str
-    values: dict
-    trajectory: trajectory.Trajectory
-    traces: dict
 
-    @property
-    def time(self):
-        """Return the sample times [s]."""
-        return self.traces['time']
+def _loops(law):
+    if law.name not in _LOOPS or _LOOPS[law.name][0] is not law.control:
+        _LOOPS[law.name] = (law.control, _make_loops(law.control))
+    return _LOOPS[law.name][1]
 
-    @property
-    def error(self):
-        """Return the measured tracking error x1 - xd [m]."""
-        return self.traces['tracking_error']
 
-    def metrics(self):
-        """Return the metrics dictionary (metrics.json) of this run."""
-        estimates = None
-        bounds = None
-        kind = CONTROLLERS[self.controller][0]
-        if kind == CASCADE:
-            estimates = {'b1': self.traces['damping_extend_estimate'],
-                         'b2': self.traces['damping_retract_estimate'],
-                         'd': self.traces['disturbance_estimate']}
-            bounds = {'d': (self.values['observer.disturbance_min'],
-                            self.values['observer.disturbance_max'])}
-        elif kind == ARC:
-            # The adapted parameters, each with its projection bounds.
-            estimates = {name: self.traces[field] for name, field in zip(
-                _ARC_ESTIMATES, arc.INTERNAL_FIELDS[arc.FIRST_ESTIMATE:])}
-            bounds = {name: (self.values[f'arc.lower_bound.{parameter}'],
-                             self.values[f'arc.upper_bound.{parameter}'])
-                      for name, parameter in zip(_ARC_ESTIMATES, arc.PARAMETER_NAMES)}
-        elif kind == OBCC:
-            # The lumped disturbance has no projection: bounded means finite.
-            estimates = {'d_lumped': self.traces['disturbance_estimate']}
-        result = metrics.summary(
-            self.time, self.error, self.traces['valve_command'],
-            np.column_stack([self.traces['true_piston_pressure'],
-                             self.traces['true_rod_pressure']]),
-            self.values['valve.max_command'], self.trajectory.period, estimates, bounds)
-        result['controller'] = self.controller
-        result['trajectory'] = self.trajectory.kind
-        result['solenoid_on'] = self.values['load.solenoid_on']
-        return result
+def run_info(values, controller, law=None, source='simulation'):
+    """Return the RunInfo of ``controller`` run with the flat parameters ``values``."""
+    entry = laws.controller(controller)
+    law = law or laws.law_module(entry)
+    reference = trajectory.trajectory_from_parameters(values)
+    estimates = [(name, field, bounds) for name, (field, bounds) in law.estimates(values).items()]
+    if entry.observer is not None:
+        bounds = {'d': (values['observer.disturbance_min'], values['observer.disturbance_max'])}
+        estimates = [(name, signal, bounds.get(name)) for name, signal in OBSERVER_ESTIMATES]
+    return RunInfo(controller=controller, observer=entry.observer, label=entry.label,
+                   trajectory=values['trajectory.kind'],
+                   solenoid_on=values['load.solenoid_on'], sample_time=values['sample_time'],
+                   max_command=values['valve.max_command'], period=reference.period,
+                   pressure_limits=(values['hydraulics.tank_pressure'],
+                                    values['hydraulics.supply_pressure']),
+                   estimates=tuple(estimates), source=source)
 
 
 def simulate(values, controller, duration):
@@ -162,17 +138,27 @@ def simulate(values, controller, duration):
     values : dict
         Validated flat parameters (config.load_parameters).
     controller : str
-        One of CONTROLLERS.
+        A name of the controller table (laws.CONTROLLERS).
     duration : float
         Simulated time [s]; ``round(duration / sample_time)`` samples.
 
     Returns
     -------
-    SimulationResult
+    RunData
+        Measured and true signals, estimates (with an observer), the law's internals, the
+        reference, the driving force, sample counter and stamps.
+
+    Raises
+    ------
+    ValueError
+        Unknown controller, or a duration shorter than one sample.
+    ParameterError, TrajectoryError
+        The selected law's (or the observer's) parameters are invalid together.
 
     """
+    entry = laws.controller(controller)
+    law = laws.law_module(entry)
     values = configure(values, controller)
-    kind = CONTROLLERS[controller][0]
     sample_time = values['sample_time']
     samples = int(round(duration / sample_time))
     if samples < 1:
@@ -184,31 +170,24 @@ def simulate(values, controller, duration):
     plant_state = plant.initial_state(plant_p, values['initial_position'])
     sensor_state = plant.initial_sensor_state(plant_state)
     plant.seed_noise(values['sensors.noise_seed'])
-    observer_p = observer.observer_params(values)
-    observer_state = observer.initial_state(values)
-    cascade_p = cascade.cascade_params(values)
-    pi_p = pi.pi_params(values)
-    pi_state = np.zeros(1)
-    arc_p = arc.arc_params(values)
-    arc_state = arc.initial_state(values)
-    obcc_p = obcc.obcc_params(values)
-    obcc_state = obcc.initial_state(values, plant_state[plant.ROD_VELOCITY])
-    internal_fields = controller_internal_fields(controller)
-    columns = (MEASURED + TRUE + observer.ESTIMATE_FIELDS
-               + tuple(f'internal_{i}' for i in range(INTERNAL_WIDTH)) + REFERENCE)
+    law_p = law.build_params(values)
+    law_state = law.initial_state(values, plant_state[plant.ROD_VELOCITY])
+    estimate_fields = observer.ESTIMATE_FIELDS if entry.observer is not None else ()
+    columns = MEASURED + TRUE + estimate_fields + tuple(law.FIELDS) + REFERENCE
     record = np.empty((samples, len(columns)))
-    _closed_loop(plant_state, sensor_state, plant_p, observer_state, observer_p, kind,
-                 cascade_p, pi_p, pi_state, references, record, arc_p, arc_state, obcc_p,
-                 obcc_state)
-    traces = {'time': times}
+    run_with_observer, run_alone = _loops(law)
+    if entry.observer is not None:
+        observer_p = observer.observer_params(values)
+        observer_state = observer.initial_state(values)
+        run_with_observer(law_p, law_state, observer_state, observer_p, law.SLIDING_VARIABLE,
+                          plant_state, sensor_state, plant_p, references, record)
+    else:
+        run_alone(law_p, law_state, plant_state, sensor_state, plant_p, references, record)
+    signals = {'sample': np.arange(samples, dtype=np.int64),
+               'stamp': np.arange(samples, dtype=np.int64) * int(round(sample_time * 1e9))}
     for index, name in enumerate(columns):
-        traces[name] = record[:, index]
-    if kind != CASCADE:
-        # Before the internals are named: ARC and OBCC report estimates under the same names.
-        for name in observer.ESTIMATE_FIELDS:
-            del traces[name]
-    for index, name in enumerate(internal_fields):
-        traces[name] = traces.pop(f'internal_{index}')
-    for index in range(len(internal_fields), INTERNAL_WIDTH):
-        del traces[f'internal_{index}']
-    return SimulationResult(controller, values, reference_trajectory, traces)
+        signals[name] = record[:, index]
+    signals['driving_force'] = actuator.force(signals['piston_pressure'], signals['rod_pressure'],
+                                              plant_p)
+    return RunData(time=times, signals=signals, info=run_info(values, controller, law),
+                   units=units_of(signals, law.UNITS), parameters=values)

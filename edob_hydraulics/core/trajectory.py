@@ -17,15 +17,12 @@ import csv
 import dataclasses
 import math
 
+from edob_hydraulics.core.errors import TrajectoryError
 import numpy as np
 
 REFERENCE_FIELDS = ('position', 'velocity', 'acceleration', 'jerk')
 REFERENCE_SIZE = 4
 CSV_COLUMNS = ('time',) + REFERENCE_FIELDS
-
-
-class TrajectoryError(ValueError):
-    """A trajectory cannot be built; the message names the culprit."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -13,7 +13,8 @@ import os
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from edob_hydraulics.nodes import common
+from edob_hydraulics.core.errors import ParameterError
+from edob_hydraulics.nodes import base, runner
 from rclpy.qos import QoSProfile
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import StoragePlugin
@@ -31,6 +32,7 @@ TOPIC_TYPES = {
     'topics.reference': Float64MultiArray,
     'topics.estimates': Float64MultiArray,
     'topics.controller_state': Float64MultiArray,
+    'topics.sliding_variable': Float64MultiArray,
     'topics.load_force': Float64MultiArray,
 }
 
@@ -41,17 +43,18 @@ def ros_type_name(message_class):
     return f'{module}/msg/{message_class.__name__}'
 
 
-class BagRecorder(common.EdobNode):
+NODE_NAME = 'bag_recorder'
+
+
+class BagRecorder(base.EdobNode):
     """Writes every package topic (and /diagnostics, optionally /clock) to one bag."""
 
-    ROLE = 'bag_recorder'
-
-    def __init__(self):
-        super().__init__()
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
         output = self.value('bag.output') or os.path.join(
             'bags', datetime.datetime.now().strftime('edob_%Y%m%d_%H%M%S'))
         if os.path.exists(output):
-            raise common.config.ParameterError(f'bag.output: {output} exists already')
+            raise ParameterError(f'bag.output: {output} exists already')
         parent = os.path.dirname(os.path.abspath(output))
         os.makedirs(parent, exist_ok=True)
         self.output = output
@@ -79,7 +82,7 @@ class BagRecorder(common.EdobNode):
 
     def subscribe(self, topic, message_class):
         """Record ``topic`` raw into its own connection."""
-        qos = common.DATA_QOS if topic != '/diagnostics' else QoSProfile(depth=100)
+        qos = base.DATA_QOS if topic != '/diagnostics' else QoSProfile(depth=100)
         connection = self.writer.add_connection(
             topic, ros_type_name(message_class), typestore=self.typestore,
             offered_qos_profiles=())
@@ -104,7 +107,7 @@ class BagRecorder(common.EdobNode):
 
 def main(args=None):
     """Run bag_recorder."""
-    return common.main_for(BagRecorder, args)
+    return runner.main_for(NODE_NAME, BagRecorder, args)
 
 
 if __name__ == '__main__':

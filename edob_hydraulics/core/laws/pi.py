@@ -8,10 +8,12 @@ integral is a forward rectangle over the sample.
 import math
 from typing import NamedTuple
 
+from edob_hydraulics.core import model
 from edob_hydraulics.core.jit import jit
+import numpy as np
 
-INTERNAL_FIELDS = ('valve_command', 'tracking_error', 'error_integral')
-INTERNAL_SIZE = 3
+FIELDS = ('valve_command', 'tracking_error', 'error_integral')
+UNITS = {'valve_command': 'V', 'tracking_error': 'm', 'error_integral': 'm s'}
 
 
 class PIParams(NamedTuple):
@@ -24,27 +26,32 @@ class PIParams(NamedTuple):
     max_command: float
 
 
-def pi_params(values):
+def build_params(values):
     """Build PIParams from validated flat parameters."""
-    return PIParams(sample_time=values['sample_time'], kp=values['pi.kp'], ki=values['pi.ki'],
-                    kv=values['pi.kv'], max_command=values['valve.max_command'])
+    return model.gather(values, PIParams, ('', 'pi.', 'valve.'))
+
+
+def initial_state(values, initial_velocity=0.0):
+    """Return the state: the integral of the error, zero at the start."""
+    return np.zeros(1)
 
 
 @jit
-def control(measurement, reference, integral_state, p, out):
+def control(measurement, estimates, reference, state, p, out):
     """
-    Compute the command of one sample; write INTERNAL_FIELDS into ``out``.
+    Compute the command of one sample; write FIELDS into ``out``.
 
-    ``integral_state[0]`` holds ``int (xd - x1) dt`` up to this sample and is advanced here.
+    ``state[0]`` holds ``int (xd - x1) dt`` up to this sample and is advanced here;
+    ``estimates`` is unused.
     The tracking error reported is ``x1 - xd``, as for the other controllers.
     """
     position_error = reference[0] - measurement[0]
-    integral = integral_state[0]
+    integral = state[0]
     command = p.kp * position_error + p.ki * integral + p.kv * reference[1]    # eq. 35
     command = min(max(command, -p.max_command), p.max_command)
     if not math.isfinite(command):
         command = 0.0
-    integral_state[0] = integral + p.sample_time * position_error
+    state[0] = integral + p.sample_time * position_error
     out[0] = command
     out[1] = -position_error
     out[2] = integral

@@ -2,15 +2,17 @@
 Vectorised decoding of the topic contract's messages from raw CDR, as rosbags stores them.
 
 Decoding every message through ``rosbags``' ``deserialize_cdr`` and then through
-:mod:`msg_adapters` costs several microseconds a message, too slow for a 10-minute 1 kHz bag.
-The messages of one topic differ only in their values, though: every byte that describes the
-layout (labels, names, sequence lengths) repeats from message to message. A *template* is
-one message that rosbags deserialises and msg_adapters accepts; every other message of the
-same length whose layout bytes equal the template's is decoded by slicing its value bytes
-out with numpy, many messages at a time. Any message that fits no template goes the slow way,
-through rosbags and msg_adapters, so the fast path never decides anything on its own: it
-only repeats, for byte-identical layouts, what the reference decoders decided for the
-template. ``test_evaluation`` checks the two paths against each other on every message type.
+:mod:`msg_adapters` costs several microseconds a message, too slow for a 10-minute 1 kHz bag
+(measured: the template path is about 35 times faster). The messages of one topic differ
+only in their values, though: every byte that describes the layout (labels, names, sequence
+lengths) repeats from message to message. A *template* is one message that rosbags
+deserialises and msg_adapters accepts; every other message of the same length whose layout
+bytes equal the template's is decoded by slicing its value bytes out with numpy, many
+messages at a time. Any message that fits no template, or whose values the vectorised
+checks do not accept, goes the slow way, through rosbags and msg_adapters. So the fast path
+never decides anything on its own: it only repeats, for byte-identical layouts, what the
+reference decoders decided for the template. ``test_evaluation`` checks the two paths
+against each other on every message type.
 
 Only little-endian CDR (what every ROS 2 middleware writes on x86 and ARM) takes the fast
 path; anything else is still decoded, slowly.
@@ -18,16 +20,13 @@ path; anything else is still decoded, slowly.
 
 import collections
 import dataclasses
-import struct
 
+from edob_hydraulics.bag.contract import FLOAT64_MULTI_ARRAY, JOINT_STATE
 from msg_adapters import (decode_joint_state, decode_stamped, decode_valve_command,
                           MessageError, NANOSECONDS, STAMP_FIELDS, StampedLayout)
 import numpy as np
-from rosbags.rosbag2 import storage_mcap
 from rosbags.serde import SerdeError
 
-JOINT_STATE = 'sensor_msgs/msg/JointState'
-FLOAT64_MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
 JOINT_STATE_FIELDS = ('position', 'velocity', 'effort')
 
 # Reasons that say the topic does not hold what the contract says (the bag is unusable);
@@ -142,6 +141,10 @@ class Decoded:
     messages: int
 
 
+class _NoTemplate(Exception):
+    """A message's layout is not one the fast path can slice (it is decoded slowly)."""
+
+
 class _Cursor:
     """Read the layout of a little-endian CDR buffer; alignment counts from the body."""
 
@@ -156,7 +159,7 @@ class _Cursor:
         self.align(UINT32_SIZE)
         end = self.pos + UINT32_SIZE
         if end > len(self.raw):
-            raise IndexError('buffer too short')
+            raise _NoTemplate('buffer too short')
         value = int.from_bytes(self.raw[self.pos:end], 'little')
         self.pos = end
         return value
@@ -167,7 +170,7 @@ class _Cursor:
         start = self.pos
         self.pos += size
         if size == 0 or self.pos > len(self.raw):
-            raise IndexError('bad string')
+            raise _NoTemplate('bad string')
         return start, self.pos - 1
 
     def float64_sequence(self):
@@ -178,7 +181,7 @@ class _Cursor:
         start = self.pos
         self.pos += FLOAT64_SIZE * count
         if self.pos > len(self.raw):
-            raise IndexError('sequence too long')
+            raise _NoTemplate('sequence too long')
         return start, count
 
 
@@ -245,7 +248,7 @@ def _joint_state_plan(raw, index):
     for _ in JOINT_STATE_FIELDS:
         start, count = cursor.float64_sequence()
         if index >= count:
-            raise IndexError('sequence shorter than the names')
+            raise _NoTemplate('sequence shorter than the names')
         runs.append((start + FLOAT64_SIZE * index, 1))
     variable = [(CDR_HEADER_SIZE, CDR_HEADER_SIZE + STAMP_SIZE)]
     variable += [(offset, offset + FLOAT64_SIZE) for offset, _ in runs]
@@ -367,7 +370,7 @@ class TopicDecoder:
             if self.kind == 'valve_command':
                 return _float64_multi_array_plan(raw, label_dim=1)
             return _float64_multi_array_plan(raw)
-        except (IndexError, ValueError):
+        except _NoTemplate:
             return None
 
     def _apply(self, plan, raws, order):
@@ -380,10 +383,11 @@ class TopicDecoder:
             stamps = np.ascontiguousarray(rows[:, CDR_HEADER_SIZE:CDR_HEADER_SIZE + STAMP_SIZE])
             sec = stamps[:, :4].copy().view('<i4')[:, 0].astype(np.int64)
             nanosec = stamps[:, 4:].copy().view('<u4')[:, 0].astype(np.int64)
-            finite = np.all(np.isfinite(values), axis=1)
-            self._keep(order[finite], sec[finite] * NANOSECONDS + nanosec[finite],
-                       np.full(int(finite.sum()), -1, dtype=np.int64), values[finite])
-            return order[~finite]
+            # msg_adapters' rules; the slow path rejects the others with their reason.
+            good = np.all(np.isfinite(values), axis=1) & (sec >= 0) & (nanosec < NANOSECONDS)
+            self._keep(order[good], sec[good] * NANOSECONDS + nanosec[good],
+                       np.full(int(good.sum()), -1, dtype=np.int64), values[good])
+            return order[~good]
         if self.kind == 'valve_command':
             start, end = plan.label
             good, sample, stamp_ns = _valve_samples(np.ascontiguousarray(rows[:, start:end]))
@@ -487,103 +491,3 @@ class TopicDecoder:
         return Decoded(order, stamp_ns, sample, values.reshape(len(order), width), self.fields,
                        collections.Counter(self.rejected), dict(self.first_rejection),
                        self.messages)
-
-
-# Reading mcap chunks straight into per-topic lists.
-#
-# rosbags' own ``Reader.messages`` merges every chunk into receive-time order, one Python
-# object per message: a few microseconds a message, more than the whole budget. The
-# evaluation orders by sample stamp itself, so it only needs each topic's raw messages, in
-# file order. For an indexed mcap bag (what rosbag2 and rosbags write) :func:`mcap_chunks`
-# reads the chunks that rosbags' index lists, decompresses and checks them with rosbags' own
-# ``decompress``, and scans their records (with file compression: the files rosbags has
-# decompressed). Any other bag (sqlite3, unindexed mcap, per-message compression) goes
-# through ``Reader.messages``. This uses rosbags' mcap reader internals (its index and
-# ``decompress``), pinned with rosbags in tools/requirements.txt; test_evaluation checks that
-# the chunks hold exactly what ``Reader.messages`` yields.
-
-MCAP_MESSAGE_OPCODE = 0x05
-MCAP_RECORD_HEAD = struct.Struct('<BQH')     # opcode, record length, channel id
-MCAP_RECORD_HEAD_SIZE = 9                    # opcode and length
-MCAP_MESSAGE_HEAD_SIZE = 22                  # channel, sequence, log time, publish time
-MCAP_CHUNK_CRC_OFFSET = 9 + 24               # after opcode, length, start, end, size
-MCAP_CHUNK_DATA_OFFSET = 9 + 40              # + crc, compression length, records length
-UINT32 = struct.Struct('<I')
-
-
-def _storages(reader):
-    """Return ``[(mcap storage, {storage connection id: reader connection id})]`` or None."""
-    storage = reader.storage
-    if isinstance(storage, storage_mcap.McapReader):
-        pairs = [(storage, {c.id: c.id for c in storage.connections})]
-    else:
-        storages = getattr(storage, 'storages', None)
-        metadata = getattr(storage, 'metadata', None)
-        if not storages or metadata is None or metadata.compression_mode == 'message':
-            return None
-        pairs = []
-        for item in storages:
-            if not isinstance(item, storage_mcap.McapReader):
-                return None
-            mapping = {}
-            for own in item.connections:
-                for connection in reader.connections:
-                    if (connection.topic == own.topic and connection.msgtype == own.msgtype
-                            and connection.ext == own.ext):
-                        mapping[own.id] = connection.id
-                        break
-            pairs.append((item, mapping))
-    if not all(item.chunks and item.bio for item, _ in pairs):
-        return None
-    return pairs
-
-
-def mcap_chunks(reader, connection_ids):
-    """
-    Yield ``{connection id: [raw, ...]}`` per mcap chunk, or return None if not applicable.
-
-    Parameters
-    ----------
-    reader : rosbags.rosbag2.Reader
-        An open reader.
-    connection_ids : collection of int
-        The reader connections wanted.
-
-    Returns
-    -------
-    generator or None
-        None when the bag is not an indexed, chunk-compressed mcap bag.
-
-    """
-    pairs = _storages(reader)
-    if pairs is None:
-        return None
-    return _chunk_messages(pairs, set(connection_ids))
-
-
-def _chunk_messages(pairs, wanted):
-    head = MCAP_RECORD_HEAD.unpack_from
-    start_of_data = MCAP_RECORD_HEAD_SIZE + MCAP_MESSAGE_HEAD_SIZE
-    for storage, mapping in pairs:
-        channels = {own: mapping[own] for own in mapping if mapping[own] in wanted}
-        bio = storage.bio
-        for chunk in storage.chunks:
-            if not any(chunk.channel_count.get(own) for own in channels):
-                continue
-            bio.seek(chunk.chunk_start_offset + MCAP_CHUNK_CRC_OFFSET)
-            (crc,) = UINT32.unpack(storage_mcap.read_exact(bio, UINT32.size))
-            bio.seek(chunk.chunk_start_offset + MCAP_CHUNK_DATA_OFFSET + len(chunk.compression))
-            data = storage_mcap.decompress(storage_mcap.read_exact(bio, chunk.compressed_size),
-                                           chunk.compression, chunk.uncompressed_size, crc)
-            lists = {own: [] for own in channels}
-            appenders = {own: found.append for own, found in lists.items()}
-            position, end = 0, len(data)
-            while position < end:
-                opcode, length, channel = head(data, position)
-                if opcode == MCAP_MESSAGE_OPCODE and channel in appenders:
-                    appenders[channel](data[position + start_of_data:
-                                            position + MCAP_RECORD_HEAD_SIZE + length])
-                position += MCAP_RECORD_HEAD_SIZE + length
-            if position != end:
-                raise storage_mcap.ReaderError('chunk records overrun the chunk')
-            yield {channels[own]: found for own, found in lists.items() if found}

@@ -67,7 +67,7 @@ the four projected rates of the last sample.
 import math
 
 from edob_hydraulics.core import actuator, model
-from edob_hydraulics.core.config import ParameterError
+from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.core.jit import jit
 import numpy as np
 
@@ -79,27 +79,33 @@ PARAMETER_NAMES = ('b1', 'b2', 'friction', 'disturbance')
 PARAMETER_COUNT = 4
 STATE_SIZE = 2 * PARAMETER_COUNT
 
-INTERNAL_FIELDS = ('valve_command', 'tracking_error', 'velocity_error', 'virtual_control',
-                   'force_error', 'damping_extend_estimate', 'damping_retract_estimate',
-                   'friction_estimate', 'disturbance_estimate')
-INTERNAL_SIZE = 9
+FIELDS = ('valve_command', 'tracking_error', 'velocity_error', 'virtual_control',
+          'force_error', 'damping_extend_estimate', 'damping_retract_estimate',
+          'friction_estimate', 'disturbance_estimate')
+UNITS = {'valve_command': 'V', 'tracking_error': 'm', 'velocity_error': 'm/s',
+         'virtual_control': 'N', 'force_error': 'N', 'damping_extend_estimate': 'N s^2/m^2',
+         'damping_retract_estimate': 'N s^2/m^2', 'friction_estimate': 'N',
+         'disturbance_estimate': 'N'}
 FIRST_ESTIMATE = 5
+NOMINAL_MODEL = True
+# Metric names of the adapted parameters (those of the EDOB where they mean the same).
+ESTIMATE_NAMES = ('b1', 'b2', 'friction', 'd')
 
 
 ARCParams = model.params_type(
     'ARCParams', 'Nominal model, gains, adaptation gains and parameter bounds of the ARC.', [
         ('sample_time', float), ('flow_gain_floor', float), ('k1', float), ('k2', float),
-        ('k3', float), ('w3', float), ('kappa2', float), ('kappa3', float),
+        ('k3', float), ('step2_weight', float), ('kappa2', float), ('kappa3', float),
         ('uncertainty_force', float), ('uncertainty_force_rate', float),
         ('friction_velocity', float), ('acceleration_source', int), ('adaptation_gain', tuple),
-        ('lower_bound', tuple), ('upper_bound', tuple)])
+        ('lower_bound', tuple), ('upper_bound', tuple)], __name__)
 
 
 def _vector(values, group):
     return tuple(float(values[f'arc.{group}.{name}']) for name in PARAMETER_NAMES)
 
 
-def arc_params(values):
+def build_params(values):
     """
     Build ARCParams from validated flat parameters.
 
@@ -115,39 +121,33 @@ def arc_params(values):
         if not low < high:
             raise ParameterError(f'arc.lower_bound.{name} ({low:g}) must be below '
                                  f'arc.upper_bound.{name} ({high:g})')
-    return ARCParams(
-        **model.nominal_values(values),
-        sample_time=values['sample_time'],
-        flow_gain_floor=values['arc.flow_gain_floor'],
-        k1=values['arc.k1'],
-        k2=values['arc.k2'],
-        k3=values['arc.k3'],
-        w3=values['arc.step2_weight'],
-        kappa2=values['arc.kappa2'],
-        kappa3=values['arc.kappa3'],
-        uncertainty_force=values['arc.uncertainty_force'],
-        uncertainty_force_rate=values['arc.uncertainty_force_rate'],
-        friction_velocity=values['arc.friction_velocity'],
-        acceleration_source=ACCELERATION_SOURCES[values['arc.acceleration_source']],
-        adaptation_gain=_vector(values, 'adaptation_gain'),
-        lower_bound=lower,
-        upper_bound=upper,
-    )
+    return model.gather(values, ARCParams, model.NOMINAL_PREFIXES + ('', 'arc.'), given={
+        'acceleration_source': ACCELERATION_SOURCES[values['arc.acceleration_source']],
+        'adaptation_gain': _vector(values, 'adaptation_gain'), 'lower_bound': lower,
+        'upper_bound': upper})
 
 
-def initial_state(values):
+def initial_state(values, initial_velocity=0.0):
     """
     Return the controller state: the initial estimates, clamped into their bounds, zero rates.
 
     The initial estimates are read-only parameters; the projection would clamp them at the
     first sample anyway, so clamping here keeps the recorded estimates inside the bounds.
     """
-    params = arc_params(values)
+    params = build_params(values)
     state = np.zeros(STATE_SIZE)
     for index, name in enumerate(PARAMETER_NAMES):
         state[index] = min(max(values[f'arc.initial_estimate.{name}'],
                                params.lower_bound[index]), params.upper_bound[index])
     return state
+
+
+def estimates(values):
+    """Return the adapted parameters, each with its projection bounds."""
+    return {name: (field, (values[f'arc.lower_bound.{parameter}'],
+                           values[f'arc.upper_bound.{parameter}']))
+            for name, field, parameter in zip(ESTIMATE_NAMES, FIELDS[FIRST_ESTIMATE:],
+                                              PARAMETER_NAMES)}
 
 
 @jit
@@ -158,14 +158,16 @@ def _robust(bound, error, kappa):
 
 
 @jit
-def control(measurement, reference, state, p, out):
+def control(measurement, estimates, reference, state, p, out):
     """
-    Compute the valve command of one sample, advance the estimates; write INTERNAL_FIELDS.
+    Compute the valve command of one sample, advance the estimates; write FIELDS.
 
     Parameters
     ----------
     measurement : ndarray
         ``[x1, x2, P1, P2]`` of this sample.
+    estimates : ndarray
+        Unused: ARC adapts its own estimates.
     reference : ndarray
         ``[xd, xd', xd'', xd''']`` of this sample.
     state : ndarray
@@ -249,7 +251,7 @@ def control(measurement, reference, state, p, out):
     bound3 = abs(alpha2_x2) * spread / p.mass + p.uncertainty_force_rate
     robust3, _, _ = _robust(bound3, z3, p.kappa3)
     drift = actuator.force_drift(position, velocity, piston_pressure, rod_pressure, p)
-    required_rate = -drift + alpha2_rate - z2 / p.w3 - p.k3 * z3 - robust3      # A11
+    required_rate = -drift + alpha2_rate - z2 / p.step2_weight - p.k3 * z3 - robust3      # A11
     command = actuator.invert(required_rate, position, piston_pressure, rod_pressure, p)
     out[0] = command
     out[1] = error
@@ -259,7 +261,7 @@ def control(measurement, reference, state, p, out):
     for i in range(PARAMETER_COUNT):
         out[FIRST_ESTIMATE + i] = state[i]
     # Adaptation (A4, A5) with the discrete projection: clamp the Euler step into the bounds.
-    composite = z2 - p.w3 * alpha2_x2 / p.mass * z3
+    composite = z2 - p.step2_weight * alpha2_x2 / p.mass * z3
     if not math.isfinite(composite):
         composite = 0.0
     for i in range(PARAMETER_COUNT):

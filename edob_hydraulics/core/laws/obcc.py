@@ -45,29 +45,23 @@ FORCE_FILTER = 0
 VELOCITY_FILTER = 2
 STATE_SIZE = 4
 
-INTERNAL_FIELDS = ('valve_command', 'tracking_error', 'desired_force', 'force_error',
-                   'disturbance_estimate')
-INTERNAL_SIZE = 5
+FIELDS = ('valve_command', 'tracking_error', 'desired_force', 'force_error',
+          'disturbance_estimate')
+UNITS = {'valve_command': 'V', 'tracking_error': 'm', 'desired_force': 'N', 'force_error': 'N',
+         'disturbance_estimate': 'N'}
 DISTURBANCE_ESTIMATE = 4
+NOMINAL_MODEL = True
 
 
 OBCCParams = model.params_type(
     'OBCCParams', 'Nominal model and gains of the OBCC.', [
         ('sample_time', float), ('flow_gain_floor', float), ('kp', float), ('kd', float),
-        ('kf', float), ('filter_bandwidth', float)])
+        ('kf', float), ('filter_bandwidth', float)], __name__)
 
 
-def obcc_params(values):
+def build_params(values):
     """Build OBCCParams from validated flat parameters."""
-    return OBCCParams(
-        **model.nominal_values(values),
-        sample_time=values['sample_time'],
-        flow_gain_floor=values['obcc.flow_gain_floor'],
-        kp=values['obcc.kp'],
-        kd=values['obcc.kd'],
-        kf=values['obcc.kf'],
-        filter_bandwidth=values['obcc.filter_bandwidth'],
-    )
+    return model.gather(values, OBCCParams, model.NOMINAL_PREFIXES + ('', 'obcc.'))
 
 
 def initial_state(values, initial_velocity=0.0):
@@ -84,6 +78,11 @@ def initial_state(values, initial_velocity=0.0):
     return state
 
 
+def estimates(values):
+    """Return the lumped disturbance D^: it has no projection, so bounded means finite."""
+    return {'d_lumped': ('disturbance_estimate', None)}
+
+
 @jit
 def _filter_rate(first, second, bandwidth, value):
     """Return xi2' of the binomial filter ``xi1' = xi2, xi2' = -w^2 xi1 - 2 w xi2 + r``."""
@@ -91,14 +90,16 @@ def _filter_rate(first, second, bandwidth, value):
 
 
 @jit
-def control(measurement, reference, state, p, out):
+def control(measurement, estimates, reference, state, p, out):
     """
-    Compute the valve command of one sample, advance the observer; write INTERNAL_FIELDS.
+    Compute the valve command of one sample, advance the observer; write FIELDS.
 
     Parameters
     ----------
     measurement : ndarray
         ``[x1, x2, P1, P2]`` of this sample.
+    estimates : ndarray
+        Unused: OBCC's disturbance observer is part of the law.
     reference : ndarray
         ``[xd, xd', xd'', xd''']`` of this sample.
     state : ndarray

@@ -8,52 +8,47 @@ The derivative of the virtual control a3 (eq. 29) needs the rod acceleration, wh
 leaves open. By default (``acceleration_source: desired``) it is replaced by the desired
 acceleration xd'' (the desired-compensation idea of Yao's ARC): then ``s' = k (x2 - xd')`` and
 ``d/dt (b^ x2^2) = 2 b^ x2 xd''``. The alternative (``observer``) takes the model acceleration
-``(A1 x3b - F_l^) / m``; MODEL.md measured it unstable with the solenoid on, and
+``(A1 x3b - F_l^) / m``; docs/MODEL.md measured it unstable with the solenoid on, and
 docs/MODEL_CHOICES.md shows it. The rates of the estimates are left out of a3' (they are slow
 next to the pressure loop).
 """
 
 import math
 
-from edob_hydraulics.core import model, plant
+from edob_hydraulics.core import model
 from edob_hydraulics.core.jit import jit
 
 ACCELERATION_DESIRED = 0
 ACCELERATION_OBSERVER = 1
 ACCELERATION_SOURCES = {'desired': ACCELERATION_DESIRED, 'observer': ACCELERATION_OBSERVER}
 
-INTERNAL_FIELDS = ('valve_command', 'tracking_error', 'sliding_variable', 'virtual_control',
-                   'pressure_error')
-INTERNAL_SIZE = 5
+FIELDS = ('valve_command', 'tracking_error', 'sliding_variable', 'virtual_control',
+          'pressure_error')
+UNITS = {'valve_command': 'V', 'tracking_error': 'm', 'sliding_variable': 'm/s',
+         'virtual_control': 'Pa', 'pressure_error': 'Pa'}
 SLIDING_VARIABLE = 2
+NOMINAL_MODEL = True
 
 
 CascadeParams = model.params_type(
     'CascadeParams', 'Nominal model and gains of the cascade controller.', [
         ('k', float), ('c1', float), ('c2', float), ('c3', float), ('k31', float),
-        ('k2', float), ('eps', float), ('acceleration_source', int), ('f3_floor', float)])
+        ('k2', float), ('eps', float), ('acceleration_source', int), ('f3_floor', float)],
+    __name__)
 
 
-def cascade_params(values):
-    """Build CascadeParams from validated flat parameters."""
-    return CascadeParams(
-        **model.nominal_values(values),
-        k=values['controller.k'],
-        c1=values['controller.c1'],
-        c2=values['controller.c2'],
-        c3=values['controller.c3'],
-        k31=values['controller.k31'],
-        k2=values['lyapunov.k2'],
-        eps=values['controller.eps'],
-        acceleration_source=ACCELERATION_SOURCES[values['controller.acceleration_source']],
-        f3_floor=values['controller.f3_floor'],
-    )
+def build_params(values):
+    """Build CascadeParams from validated flat parameters (Table 2 gains)."""
+    source = ACCELERATION_SOURCES[values['controller.acceleration_source']]
+    return model.gather(values, CascadeParams,
+                        model.NOMINAL_PREFIXES + ('controller.', 'lyapunov.'),
+                        given={'acceleration_source': source})
 
 
 @jit
-def control(measurement, estimates, reference, p, out):
+def control(measurement, estimates, reference, state, p, out):
     """
-    Compute the valve command of one sample; write INTERNAL_FIELDS into ``out``.
+    Compute the valve command of one sample; write FIELDS into ``out``.
 
     Parameters
     ----------
@@ -63,10 +58,12 @@ def control(measurement, estimates, reference, p, out):
         Observer output of this sample (observer.ESTIMATE_FIELDS).
     reference : ndarray
         ``[xd, xd', xd'', xd''']`` of this sample.
+    state : ndarray
+        Unused (empty): the law keeps no state of its own.
     p : CascadeParams
         Nominal model and gains.
     out : ndarray
-        Receives ``[u, e, s, a3, z3]``.
+        Receives FIELDS: ``[u, e, s, a3, z3]``.
 
     Returns
     -------
@@ -104,13 +101,13 @@ def control(measurement, estimates, reference, p, out):
     a3_rate = (load_rate + p.mass * (jd - p.k * (acceleration - ad) - p.c1 * s_rate
                                      - p.c2 * (1.0 - switching * switching) * s_rate / p.eps)
                ) / p.piston_area
-    h1, h2 = plant.chamber_stiffness(position, p)                    # eq. 9, nominal model
+    h1, h2 = model.chamber_stiffness(position, p)                    # eq. 9, nominal model
     f1 = h1 * p.piston_area + ratio * h2 * p.annulus_area           # eq. 11
     f2 = h1 + ratio * h2
-    ub = (f1 * velocity + f2 * p.leakage * (piston_pressure - rod_pressure) + a3_rate
+    ub = (f1 * velocity + f2 * p.leakage_coefficient * (piston_pressure - rod_pressure) + a3_rate
           - p.c3 * z3 - p.k31 / p.k2 * p.piston_area / p.mass * s)   # eq. 34
-    g1 = plant.flow_function_piston(ub, piston_pressure, p.supply_pressure, p.tank_pressure)
-    g2 = plant.flow_function_rod(ub, rod_pressure, p.supply_pressure, p.tank_pressure)
+    g1 = model.flow_function_piston(ub, piston_pressure, p.supply_pressure, p.tank_pressure)
+    g2 = model.flow_function_rod(ub, rod_pressure, p.supply_pressure, p.tank_pressure)
     f3 = max(p.flow_gain_piston * h1 * g1 + ratio * p.flow_gain_rod * h2 * g2, p.f3_floor)
     command = min(max(ub / f3, -p.max_command), p.max_command)     # eq. 34, Remark 3
     if not math.isfinite(command):

@@ -1,0 +1,19 @@
+"""
+rosbag2 bags of the topic contract, with rosbags only (no rclpy): read, decode, write.
+
+- ``contract``: which topics a bag has, of which type, carrying which RunData signals;
+- ``reader``: :func:`read_bag` to a :class:`Recording` of decoded :class:`Topic` samples;
+- ``decode``: the vectorised template decoder, checked against rosbags and msg_adapters;
+- ``mcap_chunks``: the mcap chunk scanner, with the fallback to rosbags' public reader;
+- ``run_info``: the one owner of the bag's ``custom_data`` keys ``edob_hydraulics.*``;
+- ``writer``: contract bags written with rosbags, from a RunData;
+- ``errors``: BagError and CustomDataError, each one line.
+"""
+
+from edob_hydraulics.bag.contract import Contract, default_contract, TOPIC_KEYS
+from edob_hydraulics.bag.errors import BagError, CustomDataError
+from edob_hydraulics.bag.reader import read_bag, Recording, STORAGE_SUFFIXES, Topic
+from edob_hydraulics.bag.run_info import from_custom_data, to_custom_data
+
+__all__ = ['BagError', 'Contract', 'CustomDataError', 'default_contract', 'from_custom_data',
+           'read_bag', 'Recording', 'STORAGE_SUFFIXES', 'to_custom_data', 'Topic', 'TOPIC_KEYS']

@@ -1,0 +1,102 @@
+"""
+The topic contract as a bag holds it: which topics, of which type, carrying which signals.
+
+The README's "Topic contract" says what each topic carries; this module says how a bag's
+topics map to the signals of a RunData (``core.rundata``), for the reader and the writer
+alike, so both use one name per signal.
+"""
+
+import dataclasses
+
+from edob_hydraulics.core import config
+import msg_adapters
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+FLOAT64_MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
+DIAGNOSTICS_TOPIC = '/diagnostics'
+DIAGNOSTICS_MSGTYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+REALTIME_STATUS = 'plant_sim: realtime'
+REALTIME_KEYS = ('samples', 'deadline_misses', 'deadline_miss_percent', 'latency_p50_ms',
+                 'latency_p99_ms', 'latency_max_ms')
+
+# Topic keys are the ``topics.*`` parameter names.
+TOPIC_KEYS = ('joint_states', 'chamber_pressures', 'valve_command', 'reference', 'estimates',
+              'controller_state', 'sliding_variable', 'load_force')
+REQUIRED_KEYS = ('joint_states', 'chamber_pressures', 'reference')
+VALVE_KEYS = ('valve_command', 'controller_state')   # one of the two must give the command
+OPTIONAL_KEYS = ('estimates', 'sliding_variable', 'load_force')
+MSGTYPES = {key: JOINT_STATE if key == 'joint_states' else FLOAT64_MULTI_ARRAY
+            for key in TOPIC_KEYS}
+STAMPED_LAYOUTS = {
+    'chamber_pressures': msg_adapters.CHAMBER_PRESSURES,
+    'reference': msg_adapters.REFERENCE,
+    'estimates': msg_adapters.ESTIMATES,
+    'sliding_variable': msg_adapters.SLIDING_VARIABLE,
+    'load_force': msg_adapters.LOAD_FORCE,
+}
+
+# The RunData signals of the JointState's position, velocity and effort of the rod.
+JOINT_SIGNALS = ('rod_position', 'rod_velocity', 'driving_force')
+REFERENCE_PREFIX = 'reference_'
+VALVE_SIGNAL = 'valve_command'
+# Controller-state fields that do not join as signals: the valve command comes from its own
+# topic where recorded, and the tracking error is always x1 - xd of the recorded topics.
+DERIVED_STATE_FIELDS = ('valve_command', 'tracking_error')
+
+
+def topic_signals(key, fields=None):
+    """
+    Return the RunData signal names of topic ``key``'s value fields, in field order.
+
+    Parameters
+    ----------
+    key : str
+        A topic key of TOPIC_KEYS other than ``valve_command`` (one signal, VALVE_SIGNAL) and
+        ``controller_state`` (its fields are the law's signal names).
+    fields : sequence of str, optional
+        The decoded fields; the layout's by default.
+
+    """
+    if key == 'joint_states':
+        return JOINT_SIGNALS
+    fields = STAMPED_LAYOUTS[key].fields if fields is None else fields
+    if key == 'reference':
+        return tuple(REFERENCE_PREFIX + field for field in fields)
+    return tuple(fields)
+
+
+@dataclasses.dataclass(frozen=True)
+class Contract:
+    """
+    The names a bag's topics go by (params ``topics.*``, ``joint_name``, ``valve_names``).
+
+    Attributes
+    ----------
+    topics : dict
+        ``{topic key: topic name}`` for every key of TOPIC_KEYS.
+    joint_name : str
+        The rod's joint in JointState.
+    valve_names : tuple
+        The valves of the valve command.
+
+    """
+
+    topics: dict
+    joint_name: str
+    valve_names: tuple
+
+    @classmethod
+    def from_parameters(cls, values):
+        """Return the contract of flat validated parameters (config.load_parameters)."""
+        return cls(topics={key: values[f'topics.{key}'] for key in TOPIC_KEYS},
+                   joint_name=values['joint_name'], valve_names=tuple(values['valve_names']))
+
+
+_DEFAULT = []
+
+
+def default_contract():
+    """Return the contract of the package's params file (read once)."""
+    if not _DEFAULT:
+        _DEFAULT.append(Contract.from_parameters(config.load_parameters()))
+    return _DEFAULT[0]

@@ -1,0 +1,198 @@
+"""
+Reading the raw messages of an indexed mcap bag chunk by chunk, with a public fallback.
+
+rosbags' own ``Reader.messages`` merges every chunk into receive-time order, one Python
+object per message: a few microseconds a message, more than the whole budget of a 10-minute
+1 kHz bag. The evaluation orders by sample stamp itself, so it only needs each topic's raw
+messages, in file order. For an indexed mcap bag (what rosbag2 and rosbags write),
+:func:`chunk_reader` reads the chunks that rosbags' index lists, decompresses and checks
+them with rosbags' own ``decompress``, and scans their records; with file compression it
+reads the files rosbags has decompressed. That is about 2.8 times faster than
+``Reader.messages``, measured.
+
+It reads rosbags' mcap reader internals (``storage_mcap``: the chunk index, ``decompress``,
+``read_exact``), which rosbags does not promise to keep. So :func:`chunk_reader` checks up
+front that every name and attribute it uses is there, with the signature it calls; when one
+is not (a rosbags upgrade), it returns None and a note, and the caller reads through the
+public ``Reader.messages``: slower, same result. A bag the scanner does not apply to
+(sqlite3, an unindexed mcap, per-message compression) takes the public reader without a note.
+``test_evaluation`` checks that the chunks hold exactly what ``Reader.messages`` yields, and
+that the fallback gives the same evaluation.
+"""
+
+import importlib.metadata
+import inspect
+import struct
+
+from rosbags.rosbag2 import ReaderError, storage_mcap
+
+MCAP_MESSAGE_OPCODE = 0x05
+MCAP_RECORD_HEAD = struct.Struct('<BQH')     # opcode, record length, channel id
+MCAP_RECORD_HEAD_SIZE = 9                    # opcode and length
+MCAP_MESSAGE_HEAD_SIZE = 22                  # channel, sequence, log time, publish time
+MCAP_CHUNK_CRC_OFFSET = 9 + 24               # after opcode, length, start, end, size
+MCAP_CHUNK_DATA_OFFSET = 9 + 40              # + crc, compression length, records length
+UINT32 = struct.Struct('<I')
+
+# What the scanner uses of rosbags' internals: module names and their parameters, the
+# attributes of an open McapReader, and the fields of its chunk index entries.
+MODULE_FUNCTIONS = {'decompress': ('data', 'compression', 'size', 'crc'),
+                    'read_exact': ('bio', 'size')}
+READER_ATTRIBUTES = ('chunks', 'bio', 'connections')
+CHUNK_FIELDS = ('chunk_start_offset', 'compression', 'compressed_size', 'uncompressed_size',
+                'channel_count')
+MCAP_STORAGE = 'mcap'
+
+
+class _Mismatch(Exception):
+    """rosbags' internals are not what the scanner reads; the message says which."""
+
+
+def _check_module():
+    reader_class = getattr(storage_mcap, 'McapReader', None)
+    if not isinstance(reader_class, type):
+        raise _Mismatch('no storage_mcap.McapReader')
+    for name, parameters in MODULE_FUNCTIONS.items():
+        function = getattr(storage_mcap, name, None)
+        if not callable(function):
+            raise _Mismatch(f'no storage_mcap.{name}')
+        try:
+            found = tuple(inspect.signature(function).parameters)
+        except (TypeError, ValueError):
+            raise _Mismatch(f'storage_mcap.{name} has no signature') from None
+        if found != parameters:
+            raise _Mismatch(f'storage_mcap.{name}({", ".join(found)}) instead of '
+                            f'({", ".join(parameters)})')
+    return reader_class
+
+
+def _check_storage(storage):
+    missing = [name for name in READER_ATTRIBUTES if not hasattr(storage, name)]
+    if missing:
+        raise _Mismatch(f'McapReader has no {", ".join(missing)}')
+    if not isinstance(storage.chunks, list):
+        raise _Mismatch('McapReader.chunks is not a list')
+    for chunk in storage.chunks[:1]:
+        missing = [name for name in CHUNK_FIELDS if not hasattr(chunk, name)]
+        if missing:
+            raise _Mismatch(f'mcap chunk index entries have no {", ".join(missing)}')
+
+
+def _mcap_storages(reader):
+    """
+    Return ``[(mcap storage, {storage connection id: reader connection id})]``, or None.
+
+    None: the scanner does not apply (per-message compression, an unindexed file).
+
+    Raises
+    ------
+    _Mismatch
+        rosbags' internals are not what the scanner reads.
+
+    """
+    reader_class = _check_module()
+    storage = reader.storage
+    if isinstance(storage, reader_class):
+        _check_storage(storage)
+        pairs = [(storage, {c.id: c.id for c in storage.connections})]
+    else:
+        storages = getattr(storage, 'storages', None)
+        metadata = getattr(storage, 'metadata', None)
+        if not isinstance(storages, list) or not hasattr(metadata, 'compression_mode'):
+            raise _Mismatch('the bag directory reader has no storages or compression_mode')
+        if metadata.compression_mode == 'message':
+            return None
+        pairs = []
+        for item in storages:
+            if not isinstance(item, reader_class):
+                raise _Mismatch(f'an mcap bag opened with {type(item).__name__}')
+            _check_storage(item)
+            mapping = {}
+            for own in item.connections:
+                for connection in reader.connections:
+                    if (connection.topic == own.topic and connection.msgtype == own.msgtype
+                            and connection.ext == own.ext):
+                        mapping[own.id] = connection.id
+                        break
+            pairs.append((item, mapping))
+    if not pairs or not all(item.chunks and item.bio for item, _ in pairs):
+        return None
+    return pairs
+
+
+def chunk_reader(reader, connection_ids, storage):
+    """
+    Return the chunk scanner over an open bag, or None and why, when it cannot be used.
+
+    Parameters
+    ----------
+    reader : rosbags.rosbag2.Reader
+        An open reader.
+    connection_ids : collection of int
+        The reader connections wanted.
+    storage : str
+        The bag's storage identifier (``mcap``, ``sqlite3``).
+
+    Returns
+    -------
+    tuple
+        ``(chunks, note)``. ``chunks`` yields ``{connection id: [raw, ...]}`` per mcap chunk,
+        or is None: read with ``Reader.messages``. ``note`` is None, or one line saying that
+        rosbags' internals changed and the public reader is used.
+
+    """
+    if storage != MCAP_STORAGE:
+        return None, None
+    try:
+        pairs = _mcap_storages(reader)
+    except _Mismatch as mismatch:
+        try:
+            version = importlib.metadata.version('rosbags')
+        except importlib.metadata.PackageNotFoundError:
+            version = 'unknown'
+        return None, (f'mcap chunk scanner not used: the internals of rosbags {version} differ '
+                      f"from what it reads ({mismatch}); read with rosbags' Reader.messages "
+                      f'(slower, same result)')
+    if pairs is None:
+        return None, None
+    return _chunk_messages(pairs, set(connection_ids)), None
+
+
+def _chunk_messages(pairs, wanted):
+    """
+    Yield ``{reader connection id: [raw, ...]}`` of every chunk that holds a wanted one.
+
+    Raises
+    ------
+    rosbags.rosbag2.ReaderError
+        A chunk that does not decompress, fails its checksum, or whose records overrun it.
+
+    """
+    head = MCAP_RECORD_HEAD.unpack_from
+    start_of_data = MCAP_RECORD_HEAD_SIZE + MCAP_MESSAGE_HEAD_SIZE
+    for storage, mapping in pairs:
+        channels = {own: mapping[own] for own in mapping if mapping[own] in wanted}
+        bio = storage.bio
+        for chunk in storage.chunks:
+            if not any(chunk.channel_count.get(own) for own in channels):
+                continue
+            bio.seek(chunk.chunk_start_offset + MCAP_CHUNK_CRC_OFFSET)
+            (crc,) = UINT32.unpack(storage_mcap.read_exact(bio, UINT32.size))
+            bio.seek(chunk.chunk_start_offset + MCAP_CHUNK_DATA_OFFSET + len(chunk.compression))
+            data = storage_mcap.decompress(storage_mcap.read_exact(bio, chunk.compressed_size),
+                                           chunk.compression, chunk.uncompressed_size, crc)
+            lists = {own: [] for own in channels}
+            appenders = {own: found.append for own, found in lists.items()}
+            position, end = 0, len(data)
+            try:
+                while position < end:
+                    opcode, length, channel = head(data, position)
+                    if opcode == MCAP_MESSAGE_OPCODE and channel in appenders:
+                        appenders[channel](data[position + start_of_data:
+                                                position + MCAP_RECORD_HEAD_SIZE + length])
+                    position += MCAP_RECORD_HEAD_SIZE + length
+            except struct.error:
+                raise ReaderError('a chunk record is cut short') from None
+            if position != end:
+                raise ReaderError('chunk records overrun the chunk')
+            yield {channels[own]: found for own, found in lists.items() if found}

@@ -1,0 +1,470 @@
+"""
+Reading a rosbag2 bag of the topic contract: its metadata and each topic's decoded samples.
+
+Reads bags as Jazzy's ``ros2 bag record`` writes them (mcap or sqlite3, metadata version 4
+to 9) and the package's own recorder bags, with ``rosbags`` only (no rclpy). Indexed mcap
+bags are read chunk by chunk (:mod:`edob_hydraulics.bag.mcap_chunks`), anything else
+through rosbags' public ``Reader.messages``; messages are decoded by
+:mod:`edob_hydraulics.bag.decode`.
+
+A bad file is refused with a BagError of one line: the errors rosbags, its sqlite (apsw),
+zstd and lz4 and PyYAML raise for a file they cannot read are caught around the calls that
+read the file, and only there. A decoder bug is not one of them, so it surfaces as what it
+is instead of passing for a corrupt bag.
+"""
+
+import contextlib
+import dataclasses
+import os
+import sqlite3
+import struct
+import sys
+
+from edob_hydraulics.bag import contract as topic_contract
+from edob_hydraulics.bag import mcap_chunks
+from edob_hydraulics.bag.decode import LAYOUT_REASONS, TopicDecoder
+from edob_hydraulics.bag.errors import BagError
+import msg_adapters
+import numpy as np
+from rosbags.rosbag2 import Reader, ReaderError
+from rosbags.serde import SerdeError
+from rosbags.typesys import get_typestore, Stores
+import yaml
+
+if sys.version_info >= (3, 14):  # rosbags' own choice of zstd module
+    from compression.zstd import ZstdError
+else:
+    from backports.zstd import ZstdError
+try:  # rosbags reads sqlite3 bags with apsw
+    from apsw import Error as ApswError
+except ImportError:
+    ApswError = sqlite3.Error
+
+METADATA_FILE = 'metadata.yaml'
+METADATA_ROOT = 'rosbag2_bagfile_information'
+STORAGE_SUFFIXES = ('.mcap', '.db3')
+BATCH = 1 << 16             # messages decoded at a time (bounded memory)
+MESSAGE_LIMIT = 200         # characters of a reader's error message kept in the one line
+
+# What reading a damaged file raises, by who raises it: rosbags (ReaderError; struct.error,
+# OverflowError and UnicodeDecodeError from its mcap record parser on bad lengths and
+# strings; MemoryError when a damaged length asks it to read more than memory holds), apsw
+# and sqlite3 (a corrupt database), OSError (unreadable, vanished), zstd (ZstdError; EOFError
+# for a cut-off zstd file) and lz4 (RuntimeError on a corrupt frame).
+READ_ERRORS = (ReaderError, ApswError, sqlite3.Error, OSError, EOFError, ZstdError,
+               RuntimeError, struct.error, OverflowError, UnicodeDecodeError, MemoryError)
+# Opening also parses the mcap header, where rosbags' McapReader calls ord() on the byte
+# after the magic: a TypeError for a file that ends there.
+OPEN_ERRORS = READ_ERRORS + (TypeError,)
+
+
+@dataclasses.dataclass(eq=False)
+class Topic:
+    """
+    The decoded samples of one topic, sorted by stamp, duplicate stamps removed.
+
+    Attributes
+    ----------
+    name : str
+        The topic name.
+    stamp_ns, sample : numpy.ndarray
+        Sample stamp [ns] and counter (-1 for JointState, which has none) of each sample.
+    values : numpy.ndarray
+        ``(samples, len(fields))`` values, SI units.
+    fields : tuple
+        The names of the columns of ``values``: the message's fields.
+    messages : int
+        Messages on the topic.
+    rejected, first_rejection : dict
+        ``{reason: count}`` of the dropped messages, and the detail of the first of each.
+    duplicates : int
+        Messages dropped because an earlier one had the same stamp.
+
+    """
+
+    name: str
+    stamp_ns: np.ndarray
+    sample: np.ndarray
+    values: np.ndarray
+    fields: tuple
+    messages: int
+    rejected: dict
+    first_rejection: dict
+    duplicates: int
+
+    def column(self, field):
+        """Return the values of ``field``."""
+        return self.values[:, self.fields.index(field)]
+
+
+@dataclasses.dataclass
+class Recording:
+    """
+    What a bag holds, decoded.
+
+    Attributes
+    ----------
+    path : str
+        The bag.
+    storage : str
+        ``mcap`` or ``sqlite3``.
+    metadata_version, ros_distro : object
+        From metadata.yaml (None for a bare storage file).
+    custom : dict
+        The bag's custom_data ``{key: str}``.
+    topics : dict
+        ``{topic key: Topic}`` of every contract topic with a valid sample.
+    contract : Contract
+        The topic names the bag was read with.
+    law : str or None
+        The law (``cascade``, ``pi``, ...) whose layout the controller state has; None
+        without a controller state or for a layout of no law of the controller table.
+    diagnostics : dict or None
+        ``{key: value}`` of the last realtime status on /diagnostics.
+    notes : list
+        What the reading noticed, one line each.
+
+    """
+
+    path: str
+    storage: str
+    metadata_version: object
+    ros_distro: object
+    custom: dict
+    topics: dict
+    contract: object
+    law: object
+    diagnostics: object
+    notes: list
+
+
+def _one_line(error):
+    """Return the first line of a reader's message: later lines quote the file."""
+    lines = str(error).strip().splitlines()
+    text = ' '.join(lines[0].split()) if lines else ''
+    return (text[:MESSAGE_LIMIT] or type(error).__name__).rstrip('.')
+
+
+def _corrupt(path, error):
+    if isinstance(error, MemoryError):
+        return BagError(f'{path}: truncated or corrupt bag: a record claims more bytes than '
+                        'there is memory for')
+    return BagError(f'{path}: truncated or corrupt bag: {_one_line(error)}')
+
+
+def _check_path(path):
+    """Raise BagError unless ``path`` looks like a bag rosbags can open."""
+    if not os.path.exists(path):
+        raise BagError(f'{path}: no such file or directory')
+    if os.path.isdir(path):
+        if not os.path.isfile(os.path.join(path, METADATA_FILE)):
+            storage = [name for name in sorted(os.listdir(path))
+                       if name.endswith(STORAGE_SUFFIXES)]
+            if storage:
+                raise BagError(
+                    f'{path}: incomplete bag, {storage[0]} but no {METADATA_FILE} (was the '
+                    f'recorder killed mid-write? `ros2 bag reindex` can rebuild it)')
+            raise BagError(f'{path}: not a rosbag2 bag (no {METADATA_FILE})')
+    elif not path.endswith(STORAGE_SUFFIXES):
+        raise BagError(f'{path}: not a rosbag2 bag (a bag directory, or a '
+                       f'{" or ".join(STORAGE_SUFFIXES)} file)')
+
+
+def _bag_metadata(path):
+    """
+    Return ``(version, storage)`` of a bag from metadata.yaml, checked.
+
+    A bare storage file has no metadata: ``(None, storage of its suffix)``.
+    """
+    if not os.path.isdir(path):
+        return None, 'mcap' if path.endswith('.mcap') else 'sqlite3'
+    name = os.path.join(path, METADATA_FILE)
+    try:
+        with open(name, encoding='utf-8') as stream:
+            content = yaml.safe_load(stream)
+    except yaml.YAMLError as error:
+        mark = getattr(error, 'problem_mark', None)
+        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
+        raise BagError(f'{path}: corrupt bag: {METADATA_FILE} is not valid YAML{where}') \
+            from None
+    except UnicodeDecodeError:
+        raise BagError(f'{path}: corrupt bag: {METADATA_FILE} is not UTF-8 text') from None
+    except OSError as error:
+        raise BagError(f'{path}: cannot read {METADATA_FILE}: {error.strerror}') from None
+    info = content.get(METADATA_ROOT) if isinstance(content, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f'{path}: corrupt bag: {METADATA_FILE} has no {METADATA_ROOT} mapping')
+    custom = info.get('custom_data')
+    if custom is not None and not isinstance(custom, dict):
+        raise BagError(f'{path}: corrupt bag: custom_data in {METADATA_FILE} is not a mapping')
+    return info.get('version'), info.get('storage_identifier')
+
+
+@contextlib.contextmanager
+def _open_reader(path):
+    """Yield an open rosbags Reader; a file it cannot open is a BagError."""
+    try:
+        reader = Reader(path)
+        reader.open()
+    except OPEN_ERRORS as error:
+        raise _corrupt(path, error) from None
+    try:
+        yield reader
+    finally:
+        with contextlib.suppress(*READ_ERRORS):
+            reader.close()
+
+
+def _guarded(path, iterator):
+    """Yield from a reader's iterator; what it raises for a damaged file is a BagError."""
+    while True:
+        try:
+            item = next(iterator)
+        except StopIteration:
+            return
+        except READ_ERRORS as error:
+            raise _corrupt(path, error) from None
+        yield item
+
+
+def read_bag(path, contract=None, typestore=None, fast=True):
+    """
+    Read and decode the contract's topics of one bag.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Bag directory (or a bare .mcap / .db3 file).
+    contract : Contract, optional
+        Topic, joint and valve names (anything with ``topics``, ``joint_name`` and
+        ``valve_names``, such as evaluation's Options); the package's params file by default.
+    typestore : rosbags.typesys.store.Typestore, optional
+        Jazzy's by default.
+    fast : bool
+        False decodes every message through rosbags and msg_adapters, read with
+        ``Reader.messages`` (slow; the reference for tests).
+
+    Returns
+    -------
+    Recording
+        The decoded bag.
+
+    Raises
+    ------
+    BagError
+        Not a bag, unreadable or corrupt, required topics missing, wrong message type or
+        layout.
+
+    """
+    path = os.fspath(path)
+    _check_path(path)
+    contract = contract or topic_contract.default_contract()
+    typestore = typestore or get_typestore(Stores.ROS2_JAZZY)
+    version, storage = _bag_metadata(path)
+    with _open_reader(path) as reader:
+        connections = reader.connections
+        custom = {str(key): '' if value is None else str(value)
+                  for key, value in (reader.storage.metadata.custom or {}).items()}
+        ros_distro = reader.ros_distro
+        selected, decoders, notes = _select(path, connections, contract, typestore, fast)
+        diagnostics = _read_messages(path, reader, storage, connections, selected, decoders,
+                                     typestore, fast, notes, contract.topics)
+    topics, empty = {}, {}
+    law = None
+    for key, decoder in decoders.items():
+        decoded = decoder.result()
+        _check_rejections(path, contract.topics[key], decoded)
+        if decoded.values.shape[0] == 0:
+            empty[key] = _reasons_text(decoded.rejected)
+            notes.append(f'{contract.topics[key]}: no valid sample ({empty[key]})')
+            continue
+        if key == 'valve_command':
+            decoded, zeros = _without_watchdog_commands(decoded)
+            if zeros:
+                notes.append(f'{contract.topics[key]}: {zeros} watchdog zero commands '
+                             f'(sample {msg_adapters.STALE_SAMPLE}: no state or estimates '
+                             'in time) left out of the samples')
+        topics[key] = _topic(contract.topics[key], decoded)
+        if key == 'controller_state':
+            law = msg_adapters.law_of_labels(decoder.layout.labels)
+    _require(path, contract, topics, empty)
+    return Recording(path=path, storage=storage, metadata_version=version,
+                     ros_distro=ros_distro, custom=custom, topics=topics, contract=contract,
+                     law=law, diagnostics=diagnostics, notes=notes)
+
+
+def _select(path, connections, contract, typestore, fast):
+    """Return ``{connection id: topic key}`` to read, a decoder per present topic, notes."""
+    by_topic = {}
+    for connection in connections:
+        by_topic.setdefault(connection.topic, []).append(connection)
+    selected, decoders, notes = {}, {}, []
+    for key in topic_contract.TOPIC_KEYS:
+        name = contract.topics[key]
+        found = by_topic.get(name, [])
+        if not found:
+            continue
+        expected = topic_contract.MSGTYPES[key]
+        wrong = sorted({c.msgtype for c in found} - {expected})
+        if wrong:
+            raise BagError(f'{path}: topic {name} has type {wrong[0]}, expected {expected}')
+        selected.update({connection.id: key for connection in found})
+        decoders[key] = _decoder(key, contract, typestore, fast)
+    _require(path, contract, decoders)
+    diagnostics = by_topic.get(topic_contract.DIAGNOSTICS_TOPIC, [])
+    if any(c.msgtype != topic_contract.DIAGNOSTICS_MSGTYPE for c in diagnostics):
+        notes.append(f'{topic_contract.DIAGNOSTICS_TOPIC}: not '
+                     f'{topic_contract.DIAGNOSTICS_MSGTYPE}, ignored')
+    else:
+        selected.update({connection.id: topic_contract.DIAGNOSTICS_TOPIC
+                         for connection in diagnostics})
+    return selected, decoders, notes
+
+
+def _decoder(key, contract, typestore, fast):
+    if key == 'joint_states':
+        return TopicDecoder('joint_state', typestore, joint_name=contract.joint_name, fast=fast)
+    if key == 'valve_command':
+        return TopicDecoder('valve_command', typestore, valve_names=contract.valve_names,
+                            fast=fast)
+    if key == 'controller_state':
+        return TopicDecoder('controller_state', typestore, fast=fast)
+    return TopicDecoder('stamped', typestore, layout=topic_contract.STAMPED_LAYOUTS[key],
+                        fast=fast)
+
+
+def _read_messages(path, reader, storage, connections, selected, decoders, typestore, fast,
+                   notes, names):
+    """Feed every selected message to its decoder; return the last realtime status."""
+    if not selected:
+        return None
+    buffers = {key: [] for key in decoders}
+    diagnostics = []
+    targets = {cid: diagnostics if key == topic_contract.DIAGNOSTICS_TOPIC else buffers[key]
+               for cid, key in selected.items()}
+    chunks, note = mcap_chunks.chunk_reader(reader, selected, storage) if fast else (None, None)
+    if note:
+        notes.append(note)
+    count = 0
+    if chunks is not None:
+        for found in _guarded(path, chunks):
+            for cid, raws in found.items():
+                targets[cid].extend(raws)
+                count += len(raws)
+            if count >= BATCH:
+                _flush(path, names, buffers, decoders)
+                count = 0
+    else:
+        wanted = [connection for connection in connections if connection.id in selected]
+        appenders = {cid: target.append for cid, target in targets.items()}
+        for connection, _, raw in _guarded(path, reader.messages(connections=wanted)):
+            appenders[connection.id](raw)
+            count += 1
+            if count >= BATCH:
+                _flush(path, names, buffers, decoders)
+                count = 0
+    _flush(path, names, buffers, decoders)
+    return _last_realtime_status(diagnostics, typestore)
+
+
+def _flush(path, names, buffers, decoders):
+    for key, raws in buffers.items():
+        if raws:
+            decoders[key].add(raws)
+            raws.clear()
+            _check_rejections(path, names[key], decoders[key])
+
+
+def _check_rejections(path, name, decoded):
+    """Raise BagError when a topic holds messages of the wrong layout."""
+    for reason in sorted(LAYOUT_REASONS & set(decoded.rejected)):
+        raise BagError(f'{path}: topic {name}: messages of the wrong layout '
+                       f'({decoded.first_rejection[reason]})')
+
+
+def _reasons_text(rejected):
+    return ', '.join(f'{count} {reason}' for reason, count in sorted(rejected.items())) \
+        or 'no messages'
+
+
+def _topic(name, decoded):
+    """Sort by stamp (stable: the first of duplicate stamps stays) and drop duplicates."""
+    order = np.argsort(decoded.stamp_ns, kind='stable')
+    stamp_ns = decoded.stamp_ns[order]
+    keep = np.ones(stamp_ns.size, dtype=bool)
+    keep[1:] = stamp_ns[1:] != stamp_ns[:-1]
+    order = order[keep]
+    return Topic(name=name, stamp_ns=decoded.stamp_ns[order], sample=decoded.sample[order],
+                 values=decoded.values[order], fields=tuple(decoded.fields),
+                 messages=decoded.messages, rejected=dict(decoded.rejected),
+                 first_rejection=dict(decoded.first_rejection),
+                 duplicates=int((~keep).sum()))
+
+
+def _without_watchdog_commands(decoded):
+    """
+    Return the decoded valve commands without the controller watchdog's zero commands.
+
+    A controller that has no state (or no estimates) for longer than ``state_timeout``
+    commands zero with sample ``msg_adapters.STALE_SAMPLE``: a safety action that belongs to
+    no sample. In lockstep its stamp 0 is also sample 0's, so it must go before duplicate
+    stamps are removed. Returns the filtered samples and how many such commands there were.
+    """
+    keep = decoded.sample != msg_adapters.STALE_SAMPLE
+    zeros = int(np.count_nonzero(~keep))
+    if zeros == 0:
+        return decoded, 0
+    return dataclasses.replace(decoded, order=decoded.order[keep],
+                               stamp_ns=decoded.stamp_ns[keep], sample=decoded.sample[keep],
+                               values=decoded.values[keep]), zeros
+
+
+def _require(path, contract, topics, empty=None):
+    """
+    Raise BagError naming every required topic without a usable sample.
+
+    ``topics`` holds the keys present (before reading) or decoded (after); ``empty`` maps the
+    keys of topics recorded without a valid sample to the reasons.
+    """
+    empty = empty or {}
+
+    def name(key):
+        found = contract.topics[key]
+        return f'{found} (no valid sample: {empty[key]})' if key in empty else found
+
+    missing = [name(key) for key in topic_contract.REQUIRED_KEYS if key not in topics]
+    state = topics.get('controller_state')
+    has_valve = 'valve_command' in topics or (
+        state is not None and (not isinstance(state, Topic)
+                               or topic_contract.VALVE_SIGNAL in state.fields))
+    if not has_valve:
+        missing.append(f'{name("valve_command")} or {name("controller_state")} '
+                       f'({topic_contract.VALVE_SIGNAL})')
+    if missing:
+        what = 'required topics without a valid sample' if empty else 'missing required topics'
+        raise BagError(f'{path}: {what}: {", ".join(missing)}')
+
+
+def _last_realtime_status(raws, typestore):
+    """Return ``{key: value}`` of the last 'plant_sim: realtime' status, or None."""
+    last = None
+    for raw in raws:
+        try:
+            message = typestore.deserialize_cdr(raw, topic_contract.DIAGNOSTICS_MSGTYPE)
+        except SerdeError:
+            continue
+        for status in message.status:
+            if status.name == topic_contract.REALTIME_STATUS:
+                last = {pair.key: pair.value for pair in status.values}
+    if last is None:
+        return None
+    return {key: _number(value) for key, value in last.items()}
+
+
+def _number(text):
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text

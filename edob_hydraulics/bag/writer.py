@@ -1,0 +1,342 @@
+"""
+Writing contract bags with rosbags: a RunData as the topics of the topic contract.
+
+The bags are what ``ros2 bag record`` writes (metadata version 9, mcap or sqlite3), so a
+simulated run (``simulation.simulate``) or a synthetic one with known figures can be
+evaluated exactly as a recording is. Each topic of the contract is written when the run has
+every signal it carries (the names of :mod:`edob_hydraulics.bag.contract`): the controller
+state in the layout of the law of ``run.info.controller``, the sliding variable for a
+controller that runs the observer. The custom_data is that of
+:func:`edob_hydraulics.bag.run_info.to_custom_data`.
+
+Messages are the typestore's own classes serialised by ``typestore.serialize_cdr``; for big
+bags (the benchmark) :func:`fast_raw` builds the same bytes from a serialised template,
+which ``test_evaluation`` checks byte for byte against ``serialize_cdr``.
+"""
+
+import struct
+
+from edob_hydraulics.bag import contract as topic_contract
+from edob_hydraulics.bag import run_info
+from edob_hydraulics.core import laws
+import msg_adapters
+import numpy as np
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                QosReliability, QosTime)
+from rosbags.rosbag2 import CompressionFormat, StoragePlugin, Writer
+from rosbags.typesys import get_typestore, Stores
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+JOINT_STATE = topic_contract.JOINT_STATE
+ARRAY = topic_contract.FLOAT64_MULTI_ARRAY
+DIAGNOSTICS = topic_contract.DIAGNOSTICS_MSGTYPE
+STRING = 'std_msgs/msg/String'
+CLOCK = 'rosgraph_msgs/msg/Clock'
+BAG_VERSION = 9   # what Jazzy's rosbag2 writes
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+CDR_LITTLE_ENDIAN_HEADER = b'\x00\x01\x00\x00'
+FLOAT64_SIZE = 8
+
+
+# Messages built from the typestore's classes.
+
+def _dimension(label, size=1, stride=1):
+    dimension = TYPESTORE.types['std_msgs/msg/MultiArrayDimension']
+    return dimension(label=label, size=size, stride=stride)
+
+
+def array_message(dims, data):
+    """Return a Float64MultiArray of ``dims`` ``[(label, size, stride)]`` and ``data``."""
+    layout = TYPESTORE.types['std_msgs/msg/MultiArrayLayout'](
+        dim=[_dimension(*dim) for dim in dims], data_offset=0)
+    return TYPESTORE.types[ARRAY](layout=layout, data=np.asarray(data, dtype=np.float64))
+
+
+def stamped_message(labels, sample, stamp_ns, values):
+    """Return a stamped Float64MultiArray as msg_adapters.encode_stamped builds it."""
+    sec, nanosec = msg_adapters.split_ns(stamp_ns)
+    return array_message([(label, 1, 1) for label in labels],
+                         [float(sample), float(sec), float(nanosec)] + [float(v) for v in values])
+
+
+def _valve_dims(valve_names, sample, stamp_ns):
+    sec, nanosec = msg_adapters.split_ns(stamp_ns)
+    return [(','.join(valve_names), len(valve_names), len(valve_names)),
+            (f'sample={int(sample)};stamp={sec}.{nanosec:09d}', 1, 1)]
+
+
+def valve_message(sample, stamp_ns, commands, valve_names=('servo_valve',)):
+    """Return a valve command as msg_adapters.encode_valve_command builds it."""
+    return array_message(_valve_dims(valve_names, sample, stamp_ns), commands)
+
+
+def _time(stamp_ns):
+    sec, nanosec = msg_adapters.split_ns(stamp_ns)
+    return TYPESTORE.types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec)
+
+
+def joint_state_message(stamp_ns, position, velocity, effort, names=('rod',), frame_id='',
+                        stamp=None):
+    """
+    Return a JointState; scalar values are repeated for every name.
+
+    ``stamp`` ``(sec, nanosec)`` sets the stamp as given, also one no sample has (tests).
+    """
+    time = _time(stamp_ns) if stamp is None else TYPESTORE.types['builtin_interfaces/msg/Time'](
+        sec=stamp[0], nanosec=stamp[1])
+    header = TYPESTORE.types['std_msgs/msg/Header'](stamp=time, frame_id=frame_id)
+
+    def column(value):
+        return np.broadcast_to(np.asarray(value, dtype=np.float64), (len(names),)).copy()
+
+    return TYPESTORE.types[JOINT_STATE](header=header, name=list(names),
+                                        position=column(position), velocity=column(velocity),
+                                        effort=column(effort))
+
+
+def diagnostics_message(stamp_ns, values, name=topic_contract.REALTIME_STATUS):
+    """Return a DiagnosticArray with one status ``name`` of ``values`` {key: value}."""
+    types = TYPESTORE.types
+    header = types['std_msgs/msg/Header'](stamp=_time(stamp_ns), frame_id='')
+    status = types['diagnostic_msgs/msg/DiagnosticStatus'](
+        level=0, name=name, message='', hardware_id='',
+        values=[types['diagnostic_msgs/msg/KeyValue'](key=k, value=str(v))
+                for k, v in values.items()])
+    return types[DIAGNOSTICS](header=header, status=[status])
+
+
+def serialize(message):
+    """Return the CDR bytes of a typestore message."""
+    return bytes(TYPESTORE.serialize_cdr(message, message.__msgtype__))
+
+
+def string_message(text):
+    """Return the CDR bytes of a std_msgs/String."""
+    return serialize(TYPESTORE.types[STRING](data=text))
+
+
+def clock_message(stamp_ns):
+    """Return the CDR bytes of a rosgraph_msgs/Clock."""
+    return serialize(TYPESTORE.types[CLOCK](clock=_time(stamp_ns)))
+
+
+# Fast raw messages from a template (the benchmark's millions of messages).
+
+_TEMPLATES = {}
+
+
+def encode_array(dims, data):
+    """Return the little-endian CDR of a Float64MultiArray, written out by hand."""
+    out = bytearray(CDR_LITTLE_ENDIAN_HEADER)
+
+    def align(size):
+        out.extend(bytes((-(len(out) - len(CDR_LITTLE_ENDIAN_HEADER))) % size))
+
+    out += struct.pack('<I', len(dims))
+    for label, size, stride in dims:
+        text = label.encode() + b'\x00'
+        align(4)
+        out += struct.pack('<I', len(text)) + text
+        align(4)
+        out += struct.pack('<II', size, stride)
+    align(4)
+    out += struct.pack('<II', 0, len(data))
+    if len(data):
+        align(FLOAT64_SIZE)
+        out += struct.pack(f'<{len(data)}d', *data)
+    return bytes(out)
+
+
+def _array_prefix(labels):
+    if labels not in _TEMPLATES:
+        raw = serialize(stamped_message(labels, 0, 0, [0.0] * (len(labels) - 3)))
+        _TEMPLATES[labels] = raw[:len(raw) - FLOAT64_SIZE * len(labels)]
+    return _TEMPLATES[labels]
+
+
+def _joint_template(joint_name):
+    if ('joint', joint_name) not in _TEMPLATES:
+        raw = serialize(joint_state_message(0, 1.0, 2.0, 3.0, names=(joint_name,)))
+        marks = [raw.index(struct.pack('<d', value)) for value in (1.0, 2.0, 3.0)]
+        middle = (raw[12:marks[0]], raw[marks[0] + 8:marks[1]], raw[marks[1] + 8:marks[2]])
+        _TEMPLATES['joint', joint_name] = (raw[:4], middle)
+    return _TEMPLATES['joint', joint_name]
+
+
+def fast_raw(kind, sample, stamp_ns, values, labels=None, joint_name='rod',
+             valve_names=('servo_valve',)):
+    """
+    Return the CDR bytes of one message, patched into a serialised template.
+
+    ``kind`` is ``'stamped'`` (with ``labels``), ``'valve'`` or ``'joint_state'``.
+    """
+    if kind == 'joint_state':
+        prefix, middle = _joint_template(joint_name)
+        sec, nanosec = msg_adapters.split_ns(stamp_ns)
+        return (prefix + struct.pack('<iI', sec, nanosec) + middle[0]
+                + struct.pack('<d', values[0]) + middle[1] + struct.pack('<d', values[1])
+                + middle[2] + struct.pack('<d', values[2]))
+    if kind == 'valve':
+        return encode_array(_valve_dims(valve_names, sample, stamp_ns), values)
+    sec, nanosec = msg_adapters.split_ns(stamp_ns)
+    return _array_prefix(tuple(labels)) + struct.pack(f'<{3 + len(values)}d', sample, sec,
+                                                      nanosec, *values)
+
+
+# A RunData as contract topics.
+
+def state_layout(run):
+    """Return the controller-state layout of ``run.info.controller``'s law, or None."""
+    entry = laws.CONTROLLERS.get(run.info.controller)
+    if entry is None:
+        return None
+    return msg_adapters.controller_state_layout(msg_adapters.law_name(entry.law))
+
+
+def _streams(run):
+    """Return ``[(key, msgtype, kind, labels, values (n, m))]`` of the topics ``run`` has."""
+    entry = laws.CONTROLLERS.get(run.info.controller)
+    state = state_layout(run)
+    wanted = [
+        ('joint_states', JOINT_STATE, 'joint_state', None,
+         topic_contract.topic_signals('joint_states')),
+        ('valve_command', ARRAY, 'valve', None, (topic_contract.VALVE_SIGNAL,)),
+        ('controller_state', ARRAY, 'stamped', state.labels if state else None,
+         state.fields if state else None),
+    ]
+    for key, layout in topic_contract.STAMPED_LAYOUTS.items():
+        if key == 'sliding_variable' and (entry is None or entry.observer is None):
+            continue  # only a controller that runs the observer publishes it
+        wanted.append((key, ARRAY, 'stamped', layout.labels, topic_contract.topic_signals(key)))
+    streams = []
+    for key, msgtype, kind, labels, signals in wanted:
+        if signals and all(name in run for name in signals):
+            values = np.column_stack([np.asarray(run[name], dtype=np.float64)
+                                      for name in signals])
+            streams.append((key, msgtype, kind, labels, values))
+    order = {key: index for index, key in enumerate(topic_contract.TOPIC_KEYS)}
+    return sorted(streams, key=lambda stream: order[stream[0]])
+
+
+def run_messages(run, contract=None, only=None, fast=False, drop=None, diagnostics=()):
+    """
+    Yield ``(topic, msgtype, stamp_ns, raw)`` of every sample of ``run``, sample-interleaved.
+
+    Parameters
+    ----------
+    run : RunData
+        A run with ``sample`` and ``stamp`` signals (a simulation has them).
+    contract : Contract, optional
+        Topic, joint and valve names (one valve); the package's params file by default.
+    only : collection of str, optional
+        The topic keys to write (default: every topic the run has the signals of).
+    fast : bool
+        Build the bytes from templates (:func:`fast_raw`) instead of ``serialize_cdr``.
+    drop : dict, optional
+        ``{topic key: sample indices}`` left out of that topic.
+    diagnostics : sequence, optional
+        ``[(stamp_ns, {key: value})]`` realtime statuses on /diagnostics, after the samples.
+
+    """
+    contract = contract or topic_contract.default_contract()
+    if len(contract.valve_names) != 1:
+        raise ValueError('a RunData has one valve command; the contract names '
+                         f'{len(contract.valve_names)} valves')
+    if 'sample' not in run or 'stamp' not in run:
+        raise ValueError('the run has no sample and stamp signals')
+    drop = {key: set(np.atleast_1d(indices).tolist()) for key, indices in (drop or {}).items()}
+    streams = [stream for stream in _streams(run) if only is None or stream[0] in only]
+    samples = np.asarray(run['sample'], dtype=np.int64).tolist()
+    stamps = np.asarray(run['stamp'], dtype=np.int64).tolist()
+    rows = [values.tolist() for _, _, _, _, values in streams]
+    for index, (sample, stamp_ns) in enumerate(zip(samples, stamps)):
+        for (key, msgtype, kind, labels, _), values in zip(streams, rows):
+            if index in drop.get(key, ()):
+                continue
+            row = values[index]
+            if fast:
+                raw = fast_raw(kind, sample, stamp_ns, row, labels, contract.joint_name,
+                               contract.valve_names)
+            elif kind == 'joint_state':
+                raw = serialize(joint_state_message(stamp_ns, *row,
+                                                    names=(contract.joint_name,)))
+            elif kind == 'valve':
+                raw = serialize(valve_message(sample, stamp_ns, row, contract.valve_names))
+            else:
+                raw = serialize(stamped_message(labels, sample, stamp_ns, row))
+            yield contract.topics[key], msgtype, stamp_ns, raw
+    for stamp_ns, values in diagnostics:
+        yield (topic_contract.DIAGNOSTICS_TOPIC, DIAGNOSTICS, stamp_ns,
+               serialize(diagnostics_message(stamp_ns, values)))
+
+
+def write_bag(path, messages, storage='mcap', custom_data=None, extra=(), compression=None,
+              qos=None):
+    """
+    Write ``messages`` ``(topic, msgtype, stamp_ns, raw)`` to a version-9 rosbag2 bag.
+
+    Parameters
+    ----------
+    path : str
+        The bag directory to create.
+    messages : iterable
+        ``(topic, msgtype, receive stamp [ns], raw CDR)``, in the order to write.
+    storage : str
+        ``mcap`` or ``sqlite3``.
+    custom_data : dict, optional
+        ``{key: value}`` (:func:`run_info.to_custom_data`).
+    extra : sequence, optional
+        ``(topic, msgtype)`` connections registered before the messages' topics, so the
+        topic order differs from the contract's.
+    compression : rosbags.rosbag2.CompressionMode, optional
+        zstd compression by file, chunk (STORAGE) or message.
+    qos : dict, optional
+        ``{topic: [Qos]}`` offered QoS profiles stored in the metadata (:func:`qos_profile`).
+
+    Returns
+    -------
+    str
+        ``path``.
+
+    """
+    qos = qos or {}
+    connections = {}
+    writer = Writer(path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
+    if compression is not None:
+        writer.set_compression(compression, CompressionFormat.ZSTD)
+    with writer:
+        for key, value in (custom_data or {}).items():
+            writer.set_custom_data(key, str(value))
+        for topic, msgtype in extra:
+            connections[topic] = writer.add_connection(topic, msgtype, typestore=TYPESTORE,
+                                                       offered_qos_profiles=qos.get(topic, ()))
+        for topic, msgtype, stamp_ns, raw in messages:
+            if topic not in connections:
+                connections[topic] = writer.add_connection(
+                    topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=qos.get(topic, ()))
+            writer.write(connections[topic], stamp_ns, raw)
+    return path
+
+
+def write_run(path, run, storage='mcap', contract=None, custom_data=True, fast=True,
+              compression=None, diagnostics=()):
+    """
+    Write ``run`` (a RunData) as a contract bag, as the package's recorder would record it.
+
+    ``custom_data`` True records ``run.info`` (:func:`run_info.to_custom_data`); a dict is
+    written as given, None writes none (as ``ros2 bag record`` does). Returns ``path``.
+    """
+    if custom_data is True:
+        custom_data = run_info.to_custom_data(run.info)
+    return write_bag(path, run_messages(run, contract=contract, fast=fast,
+                                        diagnostics=diagnostics),
+                     storage=storage, custom_data=custom_data, compression=compression)
+
+
+def qos_profile(reliable=True, transient_local=False, depth=10):
+    """Return one offered QoS profile as rosbags stores it in the metadata."""
+    zero = QosTime(0, 0)
+    return Qos(QosHistory.KEEP_LAST, depth,
+               QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+               QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+               zero, zero, QosLiveliness.AUTOMATIC, zero, False)

@@ -1,0 +1,52 @@
+"""
+The human side of an evaluation: REPORT.md of several runs and the one line per run.
+
+The table is ``display.run_table``'s, the same writer as ``edob-sim reproduce``'s; values
+are SI in the comparison and converted only here (mm, MPa, percent), labelled in the header.
+"""
+
+from edob_hydraulics import display
+
+
+def _text(value):
+    return display.MISSING if value is None else str(value)
+
+
+LEADING = (
+    ('run', lambda entry: entry['label']),
+    ('controller', lambda entry: entry['controller'] or entry['controller_law']
+     or display.MISSING),
+    ('scenario', lambda entry: entry['scenario'] or display.MISSING),
+)
+TRAILING = (
+    ('samples', lambda entry: _text(entry['samples'])),
+    ('P min [MPa]', lambda entry: display.mpa(entry['min_pressure_pa'])),
+    ('P max [MPa]', lambda entry: display.mpa(entry['max_pressure_pa'])),
+    ('missing samples', lambda entry: _text(entry['missing_samples'])),
+    ('deadline misses', lambda entry: _text(entry['deadline_misses'])),
+)
+
+
+def report_markdown(compared):
+    """Return REPORT.md of comparison.json's content: one table row per bag."""
+    lines = ['# Evaluation of recorded runs', '']
+    lines += display.run_table(compared['bags'], LEADING, TRAILING)
+    lines += ['', 'Tracking error e = x1 - xd, paired by sample stamp. "Last cycle" is the '
+              'last complete reference cycle (the whole run without a period). Per-bag '
+              'details, and where each setting came from, are in each metrics.json; the '
+              'figures are comparison_errors.png and comparison_cycles.png.', '']
+    for key, label in compared['lowest'].items():
+        lines.append(f'- lowest {key}: {label}')
+    return '\n'.join(lines) + '\n'
+
+
+def _mm(value):
+    return display.MISSING if value is None else f'{display.mm(value)} mm'
+
+
+def summary_line(metrics):
+    """Return the one line ``edob-evaluate`` prints for a bag."""
+    return (f'{metrics["label"]}: {metrics["samples"]} samples, max |e| '
+            f'{_mm(metrics["max_abs_error_m"])}, RMS e {_mm(metrics["rms_error_m"])}, last '
+            f'cycle RMS e {_mm(metrics["last_cycle_rms_error_m"])}, missing '
+            f'{metrics["sample_report"]["missing_samples"]}')

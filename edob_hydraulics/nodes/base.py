@@ -1,0 +1,214 @@
+"""
+The base of the package's nodes: parameters, QoS, drop counters, conditions, diagnostics.
+
+Parameters are declared from params/schema.yaml with the defaults of
+params/edob_hydraulics.yaml (the installed share/ copy), so ``ros2 param describe`` shows
+each description, unit and range, and ``--params-file`` overrides them as usual; the
+snapshot swap is in ``parameters``. A node only does the plumbing: it decodes with
+msg_adapters, sequences with ``edob_hydraulics.sequencing``, makes one core call per sample
+and publishes.
+"""
+
+import collections
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from edob_hydraulics.core import config
+from edob_hydraulics.nodes.parameters import descriptor, SnapshotSwap
+from msg_adapters import MessageError
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Every package topic: reliable (lockstep must not lose a sample), volatile, a deep queue so
+# a slow subscriber (the recorder) can fall behind briefly without losing messages.
+DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+# Realtime: a subscriber keeps only the newest messages, so a late node catches up on the
+# present instead of working through a backlog (a late sample is a missed deadline anyway).
+REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+DIAGNOSTICS_PERIOD = 1.0   # s of wall time between /diagnostics reports
+DROP_LOG_PERIOD = 5.0      # s between log lines about dropped messages
+LOCKSTEP = 'lockstep'
+LEVEL_NAMES = {DiagnosticStatus.OK: 'OK', DiagnosticStatus.WARN: 'WARN',
+               DiagnosticStatus.ERROR: 'ERROR', DiagnosticStatus.STALE: 'STALE'}
+
+
+def wall_time():
+    """Return a monotonic wall-clock time [s] for latency and timeout figures."""
+    return time.monotonic()
+
+
+def key_values(figures):
+    """Return diagnostic KeyValue pairs of a ``{name: value}`` mapping."""
+    return [KeyValue(key=str(key), value=f'{value:.6g}' if isinstance(value, float)
+                     else str(value)) for key, value in figures.items()]
+
+
+class EdobNode(Node):
+    """
+    Base of the package's nodes.
+
+    Subclasses pass their node name and implement ``build_snapshot(values)``, which turns
+    the flat parameter values into the immutable snapshot the sample loop reads (NamedTuples
+    of the core). Values valid alone but not together raise ParameterError or
+    TrajectoryError there and are refused.
+    """
+
+    def __init__(self, node_name, **kwargs):
+        super().__init__(node_name, **kwargs)
+        specs = config.node_parameters(config.load_schema(), node_name)
+        defaults = config.parse_params_file(config.default_params_file())
+        for name, spec in sorted(specs.items()):
+            value = defaults[name]
+            self.declare_parameter(name, list(value) if spec.type == 'string_array' else value,
+                                   descriptor(spec))
+        values = {name: self._read(specs[name], name) for name in specs}
+        self.parameters = SnapshotSwap(specs, values, self.build_snapshot)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.lockstep = values.get('clock_mode', LOCKSTEP) == LOCKSTEP
+        self.wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self.dropped = collections.Counter()      # 'topic: reason' -> count
+        self._conditions = {}                     # key -> (level, message)
+        self._last_drop_log = {}
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics,
+                                                    clock=self.wall_clock)
+
+    # -- parameters -------------------------------------------------------------------------
+
+    def _read(self, spec, name):
+        value = self.get_parameter(name).value
+        return tuple(value) if spec.type == 'string_array' else value
+
+    def build_snapshot(self, values):
+        """Return the immutable parameter snapshot of the sample loop (subclasses)."""
+        raise NotImplementedError
+
+    @property
+    def snapshot(self):
+        """Return the parameter snapshot of the current sample."""
+        return self.parameters.snapshot
+
+    def value(self, name):
+        """Return the current value of one of this node's parameters."""
+        return self.parameters.values[name]
+
+    def _validate_parameters(self, parameters):
+        reason = self.parameters.validate({item.name: item.value for item in parameters})
+        return SetParametersResult(successful=reason is None, reason=reason or '')
+
+    def _apply_parameters(self, parameters):
+        changes = {item.name: item.value for item in parameters
+                   if item.name in self.parameters.specs}
+        if not changes:
+            return
+        self.parameters.apply(changes)
+        self.on_parameters_applied(changes)
+        self.get_logger().info('parameters applied: ' + ', '.join(
+            f'{name}={value!r}' for name, value in changes.items()))
+
+    def on_parameters_applied(self, changes):
+        """React to applied parameter changes beyond the snapshot (subclasses)."""
+
+    def use_sim_time(self):
+        """Run this node on the plant's /clock (its timers and stamps then follow it)."""
+        self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+
+    # -- topics -------------------------------------------------------------------------------
+
+    def data_publisher(self, message_type, topic):
+        """
+        Return a publisher of a package topic (DATA_QOS).
+
+        Without rclpy's default QoS-event handlers: each is one more waitable that the
+        executor rebuilds its wait set with on every callback, which bounds lockstep speed.
+        """
+        return self.create_publisher(
+            message_type, topic, DATA_QOS,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+    def data_subscription(self, message_type, topic, callback, qos=None, raw=False):
+        """Return a subscription to a package topic (see data_publisher and REALTIME_QOS)."""
+        if qos is None:
+            qos = DATA_QOS if self.lockstep else REALTIME_QOS
+        return self.create_subscription(
+            message_type, topic, callback, qos, raw=raw,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+
+    # -- what went wrong ------------------------------------------------------------------------
+
+    def drop(self, topic, error):
+        """Count a dropped message by topic and reason; log it, at most every few seconds."""
+        reason = error.reason if isinstance(error, MessageError) else str(error)
+        key = f'{topic}: {reason}'
+        self.dropped[key] += 1
+        now = wall_time()
+        if now - self._last_drop_log.get(key, -DROP_LOG_PERIOD) >= DROP_LOG_PERIOD:
+            self._last_drop_log[key] = now
+            detail = ' '.join(str(error).split())[:200]
+            self.get_logger().warning(f'dropped a message on {topic}: {detail} '
+                                      f'({self.dropped[key]} so far)')
+
+    def decode(self, topic, decoder, message, *args):
+        """Return ``decoder(message, *args)``, or None once the message is dropped and counted."""
+        try:
+            return decoder(message, *args)
+        except MessageError as error:
+            self.drop(topic, error)
+            return None
+
+    def condition(self, key, level, message=''):
+        """Set a named condition reported on /diagnostics; level None clears it."""
+        if level is None:
+            self._conditions.pop(key, None)
+        else:
+            self._conditions[key] = (level, message)
+
+    def has_condition(self, key):
+        """Return whether condition ``key`` is set."""
+        return key in self._conditions
+
+    # -- diagnostics ----------------------------------------------------------------------------
+
+    def diagnostic_values(self):
+        """Return extra ``{key: value}`` pairs for /diagnostics (subclasses extend)."""
+        return {}
+
+    def status(self):
+        """Return this node's DiagnosticStatus: the worst condition decides the level."""
+        level = DiagnosticStatus.OK
+        messages = []
+        for key, (condition_level, message) in sorted(self._conditions.items()):
+            level = max(level, condition_level)
+            messages.append(message or key)
+        if self.dropped:
+            level = max(level, DiagnosticStatus.WARN)
+            messages.append(f'{sum(self.dropped.values())} malformed messages dropped')
+        values = {f'dropped {key}': count for key, count in sorted(self.dropped.items())}
+        values.update({f'condition {key}': LEVEL_NAMES[condition_level]
+                       for key, (condition_level, _) in sorted(self._conditions.items())})
+        values.update(self.diagnostic_values())
+        return DiagnosticStatus(level=level, name=f'{self.get_name()}: status',
+                                message='; '.join(messages) or 'ok',
+                                hardware_id='edob_hydraulics', values=key_values(values))
+
+    def extra_statuses(self):
+        """Return further DiagnosticStatus messages to publish (subclasses extend)."""
+        return []
+
+    def publish_diagnostics(self):
+        """Publish this node's status (and its extra statuses) on /diagnostics."""
+        array = DiagnosticArray(status=[self.status()] + list(self.extra_statuses()))
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
+
+    def on_shutdown(self):
+        """Last words before the node is destroyed (subclasses extend)."""

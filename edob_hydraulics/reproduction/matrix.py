@@ -1,0 +1,243 @@
+"""
+The paper's comparison matrix: its scenarios, its runs, the overlays, and summary.json.
+
+The matrix of Section 4 (Figs. 7-11, 13-21) is solenoid off/on x slow/fast reference x
+CONTROLLERS; the paper compares ARC and OBCC with EDOBNC on the slow reference with the
+solenoid on only (Section 5, Fig. 22), so EXTRA_CONTROLLERS run in the scenarios they name.
+The matrix names controllers of the controller table (``core.laws``), which gives their
+laws and labels; it names the paper's controllers, so a controller registered later is not
+added to it.
+
+``reproduce`` runs the matrix, writes every run's directory (``runs.simulate_and_write``),
+overlays the tracking errors per scenario (Figs. 13, 18, 21) and as EXTRA_COMPARISONS say
+(Fig. 22), decides the claims (``verdict``) and writes ``summary.json`` and ``REPORT.md``
+(``report``).
+"""
+
+import dataclasses
+import json
+import os
+
+from edob_hydraulics import plotting
+from edob_hydraulics.core import capacity, config, laws, metrics
+from edob_hydraulics.reproduction import report, runs, verdict
+
+SOLENOID_STATES = {'off': False, 'on': True}
+SOLENOIDS = ('off', 'on')
+TRAJECTORIES = ('slow', 'fast')
+CONTROLLERS = ('edobnc', 'dobnc', 'nc', 'pi')
+EXTRA_CONTROLLERS = {'on_slow': ('arc', 'obcc')}
+# The parameters a scenario sets; the others are common to every run of the matrix.
+SCENARIO_PARAMETERS = ('load.solenoid_on', 'trajectory.kind')
+
+SUMMARY_FILE = 'summary.json'
+REPORT_FILE = 'REPORT.md'
+
+
+class ScenarioError(ValueError):
+    """A scenario name, or the matrix it asks for, is invalid; the message names it."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """
+    One scenario: the shock absorber's solenoid and the reference.
+
+    Attributes
+    ----------
+    solenoid : str
+        ``off`` or ``on`` (SOLENOID_STATES).
+    trajectory : str
+        A reference kind of the schema's ``trajectory.kind`` (``slow``, ``fast``, ...).
+
+    """
+
+    solenoid: str
+    trajectory: str
+
+    @property
+    def name(self):
+        """Return ``<solenoid>_<trajectory>``, e.g. ``on_slow``."""
+        return f'{self.solenoid}_{self.trajectory}'
+
+    @property
+    def solenoid_on(self):
+        """Return the value of ``load.solenoid_on``."""
+        return SOLENOID_STATES[self.solenoid]
+
+    @classmethod
+    def parse(cls, name):
+        """
+        Return the scenario of a name such as ``on_slow``.
+
+        Raises
+        ------
+        ScenarioError
+            The name is not ``<off|on>_<trajectory kind>``.
+
+        """
+        kinds = config.load_schema()['trajectory.kind'].choices
+        solenoid, _, kind = name.partition('_')
+        if solenoid not in SOLENOID_STATES or kind not in kinds:
+            known = ', '.join(cls(state, each).name for state in SOLENOID_STATES
+                              for each in kinds)
+            raise ScenarioError(f'unknown scenario {name!r} (known: {known})')
+        return cls(solenoid, kind)
+
+    @classmethod
+    def of(cls, values):
+        """Return the scenario that the flat parameters ``values`` describe."""
+        return cls('on' if values['load.solenoid_on'] else 'off', values['trajectory.kind'])
+
+    def apply(self, common):
+        """
+        Return ``common`` with this scenario's parameters set, checked together.
+
+        Raises
+        ------
+        ParameterError
+            The parameters are valid alone but not together (config.check_consistency).
+
+        """
+        values = dict(common)
+        values['load.solenoid_on'] = self.solenoid_on
+        values['trajectory.kind'] = self.trajectory
+        config.check_consistency(values)
+        return values
+
+
+def scenarios():
+    """Return the scenarios of the paper's matrix, in run order."""
+    return [Scenario(solenoid, kind) for solenoid in SOLENOIDS for kind in TRAJECTORIES]
+
+
+def scenario_controllers(scenario):
+    """Return the controllers the matrix runs in the scenario named ``scenario``, in order."""
+    return CONTROLLERS + tuple(name for name in EXTRA_CONTROLLERS.get(scenario, ())
+                               if name not in CONTROLLERS)
+
+
+def run_name(scenario, controller):
+    """Return the directory name of one run of the matrix, e.g. ``on_slow_edobnc``."""
+    return f'{scenario}_{controller}'
+
+
+@dataclasses.dataclass(frozen=True)
+class Comparison:
+    """
+    An overlay of the tracking errors of some controllers of one scenario.
+
+    Besides the ``compare_<scenario>.png`` of every scenario, an extra comparison reproduces
+    one figure of the paper (``source``); REPORT.md gives it a section with the errors of
+    ``controllers``, ``note`` and the claims whose source names ``source``.
+    """
+
+    figure: str
+    scenario: str
+    controllers: tuple
+    source: str
+    note: str = ''
+
+
+EXTRA_COMPARISONS = (
+    Comparison('compare_on_slow_fig22.png', 'on_slow', ('edobnc', 'arc', 'obcc'),
+               'Fig. 22',
+               "EDOBNC runs with the paper's gains (Table 2). ARC and OBCC are reconstructions "
+               'of the cited designs (core/laws/arc.py, core/laws/obcc.py) whose gains were '
+               'tuned here on this very scenario (params/edob_hydraulics.yaml, arc_controller '
+               'and obcc_controller): their equations and gains could not be read from the '
+               'original papers (docs/baselines_research.md, section 0), so this comparison '
+               "measures our baselines, not the paper's."),
+)
+
+
+def comparisons(scenario):
+    """Return the overlays of the scenario named ``scenario``: the plain one, then extras."""
+    return [Comparison(f'compare_{scenario}.png', scenario, CONTROLLERS, '')] + [
+        extra for extra in EXTRA_COMPARISONS if extra.scenario == scenario]
+
+
+def _write_comparison(comparison, scenario, scenario_runs, out):
+    missing = [name for name in comparison.controllers if name not in scenario_runs]
+    if missing:
+        raise ScenarioError(f'{comparison.figure} needs runs of {", ".join(missing)} in '
+                            f'{scenario.name} (EXTRA_CONTROLLERS)')
+    plotting.compare_errors(
+        {laws.label(name): scenario_runs[name] for name in comparison.controllers},
+        os.path.join(out, comparison.figure),
+        f'Tracking errors, {scenario.trajectory} trajectory, solenoid {scenario.solenoid}'
+        + (f' ({comparison.source})' if comparison.source else ''))
+
+
+def reproduce(common, duration, out, chosen=None, defaults=None, params_file=None,
+              with_figures=True):
+    """
+    Run the matrix; write the runs, the overlays, summary.json and REPORT.md into ``out``.
+
+    Parameters
+    ----------
+    common : dict
+        Validated flat parameters for every run; each scenario then sets
+        SCENARIO_PARAMETERS.
+    duration : float
+        Simulated time per run [s].
+    out : str
+        Output directory (created if needed).
+    chosen : list of Scenario, optional
+        The scenarios to run (default: all of ``scenarios()``).
+    defaults : dict, optional
+        The default parameters (loaded when not given).
+    params_file : str, optional
+        The params file ``common`` came from, recorded in each run's metrics.
+    with_figures : bool
+        Write every run's figures; the overlays are written either way.
+
+    Returns
+    -------
+    dict
+        The content of summary.json: ``runs`` (metrics per run name), ``capacity`` per
+        scenario (``core.capacity``), ``claims`` (``verdict.evaluate_claims``), the overlay
+        figures and the settings.
+
+    """
+    chosen = scenarios() if chosen is None else list(chosen)
+    defaults = config.load_parameters() if defaults is None else defaults
+    os.makedirs(out, exist_ok=True)
+    measured = {}        # (scenario, controller): metrics, for the claims
+    named = {}           # run name: metrics, for summary.json
+    capacities = {}
+    figures = []
+    extra_comparisons = []
+    for scenario in chosen:
+        values = scenario.apply(common)
+        capacities[scenario.name] = capacity.capacity(values)
+        scenario_runs = {}
+        for controller in scenario_controllers(scenario.name):
+            name = run_name(scenario.name, controller)
+            summary, run = runs.simulate_and_write(
+                values, controller, duration, os.path.join(out, name), scenario.name,
+                defaults, params_file, with_figures)
+            measured[(scenario.name, controller)] = summary
+            named[name] = summary
+            scenario_runs[controller] = run
+        for comparison in comparisons(scenario.name):
+            _write_comparison(comparison, scenario, scenario_runs, out)
+            figures.append(comparison.figure)
+            if comparison.source:
+                extra_comparisons.append(dataclasses.asdict(comparison))
+    names = [scenario.name for scenario in chosen]
+    summary = metrics.json_ready({
+        'duration_s': duration, 'sample_time_s': common['sample_time'],
+        'controllers': list(CONTROLLERS),
+        'extra_controllers': {name: list(EXTRA_CONTROLLERS[name])
+                              for name in names if name in EXTRA_CONTROLLERS},
+        'scenarios': names,
+        'parameters_differing_from_defaults': runs.differing_parameters(
+            {name: value for name, value in common.items()
+             if name not in SCENARIO_PARAMETERS}, defaults),
+        'runs': named, 'capacity': capacities, 'claims': verdict.evaluate_claims(measured),
+        'comparison_figures': figures, 'extra_comparisons': extra_comparisons})
+    with open(os.path.join(out, SUMMARY_FILE), 'w', encoding='utf-8') as stream:
+        json.dump(summary, stream, indent=2)
+    report.write_report(os.path.join(out, REPORT_FILE), summary)
+    return summary

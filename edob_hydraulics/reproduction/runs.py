@@ -1,0 +1,181 @@
+"""
+One simulated run as the reproduction records it: its metrics and its files.
+
+``run_metrics`` is ``metrics.summary`` (the figures every run has, simulated or recorded)
+plus what the paper's claims read of a simulation: the scenario, the parameters that differ
+from the defaults, whether the physical limits held, the true load parameters, and for a run
+with the observer the load-force estimation error and how the estimates move over the cycles
+(the limit cycles of Figs. 10, 19). ``simulate_and_write`` runs one simulation and writes its
+``metrics.json`` and figures (``plotting.run_figures``) into a directory.
+"""
+
+import json
+import math
+import os
+
+from edob_hydraulics import plotting
+from edob_hydraulics.core import config, metrics, simulation
+import numpy as np
+
+METRICS_FILE = 'metrics.json'
+# The damping estimates whose cycle-to-cycle motion the claims read: (metric name, signal).
+DAMPING_ESTIMATES = (('b1', 'damping_extend_estimate'), ('b2', 'damping_retract_estimate'))
+
+
+def _rms(values):
+    values = np.asarray(values, dtype=float)
+    return float(np.sqrt(np.mean(values * values))) if values.size else math.nan
+
+
+def differing_parameters(values, defaults):
+    """Return ``{name: value}`` of the parameters whose value differs from the default."""
+    return {name: value for name, value in sorted(values.items())
+            if defaults.get(name) != value}
+
+
+def true_load_parameters(values):
+    """Return the true damping coefficients ``{'b1', 'b2'}`` [N s^2/m^2] of the scenario."""
+    group = ('load.solenoid_on_values.' if values['load.solenoid_on']
+             else 'load.solenoid_off_values.')
+    return {'b1': values[group + 'damping_extend'], 'b2': values[group + 'damping_retract']}
+
+
+def load_force_estimation(run):
+    """Return the RMS error of F_l^ against the true F_l [N], absolute and relative."""
+    error = _rms(run['load_force_estimate'] - run['true_load_force'])
+    size = _rms(run['true_load_force'])
+    return {'rms_error_n': error, 'rms_load_force_n': size,
+            'relative_rms_error': error / size if size > 0.0 else math.nan}
+
+
+def last_cycle_variation(run, spans):
+    """
+    Return the peak-to-peak of b1^, b2^ over the last cycle, relative to their mean there.
+
+    Above a few per cent the estimates have not settled to constants (Figs. 10, 19). Without
+    a complete cycle the whole run counts.
+    """
+    first, last = spans[-1] if spans else (0, run.time.size)
+    variation = {}
+    for name, signal in DAMPING_ESTIMATES:
+        window = run[signal][first:last]
+        mean = abs(float(np.mean(window)))
+        variation[name] = float(np.ptp(window)) / mean if mean > 0.0 else math.nan
+    return variation
+
+
+def estimate_drift(run, spans):
+    """
+    Return how the cycle means of b1^, b2^ move: per cycle, first and last change.
+
+    ``first`` is the change of the mean from cycle 1 to 2, ``last`` from the next-to-last to
+    the last cycle, both relative to the first cycle's mean; None with fewer than 3 cycles.
+    A shrinking change means the estimates settle into a limit cycle (Figs. 10, 19).
+    """
+    drift = {}
+    for name, signal in DAMPING_ESTIMATES:
+        means = [float(np.mean(run[signal][first:last])) for first, last in spans]
+        entry = {'cycle_means': means, 'first': None, 'last': None}
+        if len(means) >= 3 and means[0] != 0.0:
+            entry['first'] = abs(means[1] - means[0]) / abs(means[0])
+            entry['last'] = abs(means[-1] - means[-2]) / abs(means[0])
+        drift[name] = entry
+    return drift
+
+
+def run_metrics(run, scenario, defaults, params_file=None):
+    """
+    Return the metrics.json dictionary of a simulated run.
+
+    Parameters
+    ----------
+    run : RunData
+        A simulation (``simulation.simulate``): ``run.parameters`` are the parameters it ran
+        with, the controller's zeroed observer gains included.
+    scenario : str
+        Its scenario name (``on_slow``).
+    defaults : dict
+        The default parameters, against which the differing ones are listed.
+    params_file : str, optional
+        The params file the parameters came from, recorded as given.
+
+    Returns
+    -------
+    dict
+        ``metrics.summary(run)`` (with ``final_estimates`` None for a run without estimates),
+        ``scenario``, ``parameters_differing_from_defaults``, ``pressure_limits_pa``,
+        ``pressures_within_limits``, ``valve_within_limit``, ``true_load_parameters``, and
+        with the observer ``load_force_estimation``, ``last_cycle_estimate_variation`` and
+        ``estimate_drift``.
+
+    """
+    values = run.parameters
+    summary = metrics.summary(run)
+    summary.setdefault('final_estimates', None)
+    low, high = values['hydraulics.tank_pressure'], values['hydraulics.supply_pressure']
+    summary['scenario'] = {
+        'name': scenario, 'controller': run.info.controller,
+        'trajectory': values['trajectory.kind'], 'solenoid_on': values['load.solenoid_on'],
+        'duration_s': float(run.time[-1] + values['sample_time']),
+        'sample_time_s': values['sample_time'], 'params_file': params_file}
+    summary['parameters_differing_from_defaults'] = differing_parameters(values, defaults)
+    summary['pressure_limits_pa'] = [low, high]
+    summary['pressures_within_limits'] = bool(
+        summary['min_pressure_pa'] >= low and summary['max_pressure_pa'] <= high)
+    summary['valve_within_limit'] = bool(
+        summary['max_abs_valve_command_v'] <= values['valve.max_command'])
+    if 'load_force_estimate' in run:
+        # Only the observer estimates F_l (eq. 26); its b1^, b2^ come with it.
+        summary['load_force_estimation'] = load_force_estimation(run)
+        spans = metrics.cycles(run.time, run.info.period)
+        summary['last_cycle_estimate_variation'] = last_cycle_variation(run, spans)
+        summary['estimate_drift'] = estimate_drift(run, spans)
+    summary['true_load_parameters'] = true_load_parameters(values)
+    return summary
+
+
+def write_metrics(summary, directory):
+    """Write ``summary`` as ``directory``/metrics.json (NaN as null); return the path."""
+    path = os.path.join(directory, METRICS_FILE)
+    with open(path, 'w', encoding='utf-8') as stream:
+        json.dump(metrics.json_ready(summary), stream, indent=2)
+    return path
+
+
+def simulate_and_write(values, controller, duration, directory, scenario, defaults=None,
+                       params_file=None, with_figures=True):
+    """
+    Run one simulation; write its metrics.json and (``with_figures``) its figures.
+
+    Parameters
+    ----------
+    values : dict
+        Validated flat parameters of the scenario.
+    controller : str
+        A name of the controller table.
+    duration : float
+        Simulated time [s], at least one sample.
+    directory : str
+        Where to write; created if needed.
+    scenario : str
+        The scenario name recorded in the metrics.
+    defaults : dict, optional
+        The default parameters (loaded when not given).
+    params_file : str, optional
+        The params file the values came from.
+    with_figures : bool
+        Write the run's figures (``plotting.run_figures``).
+
+    Returns
+    -------
+    tuple
+        ``(metrics dict, RunData)``; the dict lists the figures written under ``figures``.
+
+    """
+    run = simulation.simulate(values, controller, duration)
+    os.makedirs(directory, exist_ok=True)
+    summary = run_metrics(run, scenario, config.load_parameters() if defaults is None
+                          else defaults, params_file)
+    summary['figures'] = plotting.run_figures(run, directory) if with_figures else []
+    write_metrics(summary, directory)
+    return summary, run

@@ -1,0 +1,88 @@
+"""
+The sample sequence of the observer node: estimate, wait for s_k, advance, estimate again.
+
+The EDOB gives the estimates of sample k from its state at k and the measurement of k
+(``observer.output``), and then advances its state to k+1 with the same measurement and the
+controller's sliding variable s_k (``observer.update``, eq. 26). ObserverSequencer orders
+these steps as measurements and sliding variables arrive:
+
+- a measurement is judged by a SampleGate (gate.py): a repeat is answered with the estimates
+  already sent, a restart (or a resync) starts the observer over from its initial state;
+- lockstep: the state is advanced past sample k only with s of sample k, so the run is
+  deterministic; realtime: with the newest s there is when the next measurement is due;
+- s of a sample already advanced past, or older, is stale and counted.
+
+``next_step`` returns one step at a time: ``('update', sample, measurement, s)`` or
+``('output', sample, stamp_ns, measurement)``; the node runs the core call of each. No rclpy.
+"""
+
+from edob_hydraulics.sequencing import gate
+
+UPDATE = 'update'
+OUTPUT = 'output'
+STALE_SLIDING_VARIABLE = 'stale_sliding_variable'
+SLIDING_HORIZON = 64
+
+
+class ObserverSequencer(gate.GatedSequence):
+    """
+    Orders the observer's output and update steps (module docstring).
+
+    Attributes
+    ----------
+    current : tuple or None
+        ``(sample, stamp_ns, measurement)`` of the last estimates handed out.
+    advanced : bool
+        Whether the state has been moved past ``current``.
+
+    """
+
+    def __init__(self, settings):
+        super().__init__(settings)
+        self.current = None
+        self.advanced = True
+        self._sliding = {}                          # sample -> s
+        self._latest_sliding = 0.0
+
+    def start_over(self, sample):
+        """Void the old run's sliding variables and the current sample."""
+        self._sliding = {key: value for key, value in self._sliding.items() if key == sample}
+        self._latest_sliding = 0.0
+        self.forget_current()
+
+    def on_sliding_variable(self, sample, value):
+        """Take s of a sample from the controller; return False when it is stale."""
+        if self.current is not None and (sample < self.current[0] or (
+                sample == self.current[0] and self.advanced)):
+            self.counts[STALE_SLIDING_VARIABLE] += 1
+            return False
+        self._sliding[sample] = value
+        self._latest_sliding = value
+        while len(self._sliding) > SLIDING_HORIZON:
+            del self._sliding[min(self._sliding)]
+        return True
+
+    def next_step(self):
+        """Return the next step to run (module docstring), or None while waiting."""
+        if self.current is not None and not self.advanced:
+            sample, _, measurement = self.current
+            value = self._sliding.pop(sample, None)
+            if value is None:
+                if self.lockstep or not self._pending:
+                    return None   # eq. 26 needs s of this sample: wait for the controller
+                value = self._latest_sliding
+            for key in [key for key in self._sliding if key < sample]:
+                del self._sliding[key]
+            self.advanced = True
+            return UPDATE, sample, measurement, value
+        if not self._pending:
+            return None
+        sample, (stamp_ns, measurement) = self._pending.popitem(last=False)
+        self.current = (sample, stamp_ns, measurement)
+        self.advanced = False
+        return OUTPUT, sample, stamp_ns, measurement
+
+    def forget_current(self):
+        """Drop the current sample without advancing (its estimates were not finite)."""
+        self.current = None
+        self.advanced = True

@@ -1,0 +1,255 @@
+"""
+The sample sequence of the plant side (plant_sim, and the hardware bridge later).
+
+Two clock modes, two classes, no rclpy:
+
+- LockstepPlant: sample k+1 is computed only once the valve command of sample k has come.
+  It starts once enough subscribers have matched (and a start delay has passed, so that
+  the other pairs of nodes have matched too), resends an unanswered sample after a period
+  (a late subscriber still gets it), and reports itself stalled when no answer comes.
+- RealtimePlant: samples on the wall clock and applies the newest command. A sample whose
+  command did not come before the next sample is a deadline miss; the state-to-command
+  latency is kept; its own late ticks are overruns. No fresh command for
+  ``command_timeout`` sends the valve to its safe value and says so, so a dead or silent
+  controller cannot leave the cylinder driving.
+
+Times are seconds of a monotonic clock, passed in by the caller.
+"""
+
+import collections
+import dataclasses
+
+import numpy as np
+
+START = 'start'
+RESEND = 'resend'
+ADVANCE = 'advance'
+# Why a command was not taken.
+NOT_STARTED = 'not_started'
+FINISHED = 'finished'
+NOT_THIS_SAMPLE = 'not_this_sample'
+WATCHDOG_COMMAND = 'watchdog_command'
+
+
+@dataclasses.dataclass(frozen=True)
+class LockstepSettings:
+    """
+    How the lockstep plant starts, resends and judges a stall.
+
+    Attributes
+    ----------
+    min_subscribers : int
+        Subscribers to the measurement before sample 0 goes out.
+    start_delay : float
+        [s] after that, for the rest of discovery.
+    resend_period : float
+        [s] without an answer before the sample is sent again.
+    stall_after : float
+        [s] without an answer before the loop counts as stalled.
+    max_samples : int
+        Samples to run (0: until stopped).
+
+    """
+
+    min_subscribers: int
+    start_delay: float
+    resend_period: float
+    stall_after: float
+    max_samples: int = 0
+
+
+class LockstepPlant:
+    """Lockstep sequencing of the plant (module docstring) with LockstepSettings."""
+
+    def __init__(self, settings):
+        self.settings = settings
+        self.sample = 0
+        self.started = False
+        self.finished = False
+        self.resends = 0
+        self._subscribed_since = None
+        self._sent_at = None
+        self._waiting_since = None
+
+    def poll(self, now, subscribers):
+        """Return START (send sample 0), RESEND (send the current sample again) or None."""
+        if self.finished:
+            return None
+        if not self.started:
+            if subscribers < self.settings.min_subscribers:
+                self._subscribed_since = None
+                return None
+            if self._subscribed_since is None:
+                self._subscribed_since = now
+            if now - self._subscribed_since < self.settings.start_delay:
+                return None
+            self.started = True
+            self._sent_at = self._waiting_since = now
+            return START
+        if now - self._sent_at > self.settings.resend_period:
+            self._sent_at = now
+            self.resends += 1
+            return RESEND
+        return None
+
+    def on_command(self, sample, now):
+        """
+        Return ADVANCE when the command answers the current sample, else why not.
+
+        After ADVANCE the caller steps the plant and sends the new current sample, unless
+        ``finished`` is now set (``max_samples`` reached).
+        """
+        if sample is not None and sample < 0:
+            return WATCHDOG_COMMAND   # a controller's zero command answers no sample
+        if not self.started:
+            return NOT_STARTED
+        if self.finished:
+            return FINISHED
+        if sample != self.sample:
+            return NOT_THIS_SAMPLE    # a repeat, a late or a foreign answer
+        self.sample += 1
+        if self.settings.max_samples and self.sample >= self.settings.max_samples:
+            self.finished = True
+        self._sent_at = self._waiting_since = now
+        return ADVANCE
+
+    def stalled_for(self, now):
+        """Return [s] the current sample has waited for its command beyond ``stall_after``."""
+        if not self.started or self.finished or self._waiting_since is None:
+            return 0.0
+        waited = now - self._waiting_since
+        return waited if waited > self.settings.stall_after else 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class RealtimeSettings:
+    """
+    The realtime plant's clock, command timeout and statistics.
+
+    Attributes
+    ----------
+    sample_time : float
+        [s].
+    command_timeout : float
+        [s] without a fresh command before the valve goes to ``safe_command``.
+    safe_command : float
+        The valve's safe value [V] (0 V: closed, centred spool).
+    overrun_factor : float
+        A tick later than this many sample times after the previous is an overrun.
+    latency_horizon : int
+        Samples whose send time is kept for the latency of a late command.
+    latency_window : int
+        The newest latencies kept for the percentiles (bounded memory in a long run).
+    max_samples : int
+        Samples to run (0: until stopped).
+
+    """
+
+    sample_time: float
+    command_timeout: float
+    safe_command: float = 0.0
+    overrun_factor: float = 1.5
+    latency_horizon: int = 1000
+    latency_window: int = 100_000
+    max_samples: int = 0
+
+
+class RealtimePlant:
+    """Realtime sequencing of the plant (module docstring) with RealtimeSettings."""
+
+    def __init__(self, settings):
+        self.settings = settings
+        self.sample = 0
+        self.finished = False
+        self.started_at = None
+        self.last_tick = None
+        self.deadline_misses = 0
+        self.overruns = 0
+        self.commands = 0
+        self.timed_out = False
+        self.timeouts = 0
+        self.latencies = collections.deque(maxlen=settings.latency_window)
+        self.latency_max = 0.0
+        self.answered = 0
+        self._command = settings.safe_command
+        self._command_at = None
+        self._answered = True
+        self._sent = collections.OrderedDict()   # sample -> time its measurement went out
+
+    def tick(self, now):
+        """
+        Return ``(advance, command)`` for a tick of the sample timer.
+
+        ``advance``: step the plant from the current sample under ``command`` before sending
+        the next measurement (False on the first tick: sample 0 is sent as it is).
+        """
+        if self.started_at is None:
+            self.started_at = self.last_tick = now
+            return False, self.settings.safe_command
+        if now - self.last_tick > self.settings.overrun_factor * self.settings.sample_time:
+            self.overruns += 1
+        self.last_tick = now
+        if not self._answered:
+            self.deadline_misses += 1
+        self._answered = False
+        self.sample += 1
+        if self.settings.max_samples and self.sample >= self.settings.max_samples:
+            self.finished = True
+        return True, self.command(now)
+
+    def sent(self, sample, now):
+        """Note that the measurement of ``sample`` went out at ``now``."""
+        self._sent[sample] = now
+        while len(self._sent) > self.settings.latency_horizon:
+            self._sent.popitem(last=False)
+
+    def on_command(self, sample, value, now):
+        """Take a valve command (``sample`` None: one without a sample, held as well)."""
+        if sample is not None and sample < 0:
+            return WATCHDOG_COMMAND
+        self.commands += 1
+        self._command = value
+        self._command_at = now
+        if self.timed_out:
+            self.timed_out = False
+        sent = self._sent.pop(sample, None) if sample is not None else None
+        if sent is not None:
+            latency = now - sent                 # late ones count too
+            self.latencies.append(latency)
+            self.latency_max = max(self.latency_max, latency)
+            self.answered += 1
+        if sample == self.sample:
+            self._answered = True
+        return ADVANCE
+
+    def command(self, now):
+        """Return the command to hold now: the newest, or the safe value after the timeout."""
+        since = self._command_at if self._command_at is not None else self.started_at
+        if since is not None and now - since > self.settings.command_timeout:
+            if not self.timed_out:
+                self.timed_out = True
+                self.timeouts += 1
+            return self.settings.safe_command
+        return self._command
+
+    def figures(self):
+        """
+        Return the realtime statistics: samples, misses, overruns, latency percentiles.
+
+        The percentiles are those of the newest ``latency_window`` commands, the maximum
+        that of the whole run.
+        """
+        samples = max(self.sample, 1)
+        figures = {'samples': self.sample, 'deadline_misses': self.deadline_misses,
+                   'deadline_miss_percent': 100.0 * self.deadline_misses / samples,
+                   'commands_received': self.commands,
+                   'commands_answering_a_sample': self.answered,
+                   'sample_overruns': self.overruns, 'command_timeouts': self.timeouts}
+        if self.started_at is not None and self.last_tick > self.started_at:
+            figures['achieved_sample_rate_hz'] = self.sample / (self.last_tick - self.started_at)
+        if self.latencies:
+            latencies = np.asarray(self.latencies) * 1e3
+            figures.update({'latency_p50_ms': float(np.percentile(latencies, 50)),
+                            'latency_p99_ms': float(np.percentile(latencies, 99)),
+                            'latency_max_ms': self.latency_max * 1e3})
+        return figures

@@ -1,0 +1,22 @@
+"""The physical invariants every simulated run must keep, shared by the law tests."""
+
+import numpy as np
+
+
+def assert_physical(run, also_finite=()):
+    """
+    Assert that a simulated run stayed physical.
+
+    The valve command is finite and within its limit, the tracking error finite, the true
+    pressures within [Pt, Ps] and the rod within its stroke; the signals ``also_finite``
+    are finite too.
+    """
+    values = run.parameters
+    for name in ('valve_command', 'tracking_error') + tuple(also_finite):
+        assert np.all(np.isfinite(run[name])), name
+    assert np.max(np.abs(run['valve_command'])) <= values['valve.max_command']
+    low, high = values['hydraulics.tank_pressure'], values['hydraulics.supply_pressure']
+    for name in ('true_piston_pressure', 'true_rod_pressure'):
+        assert np.all((run[name] >= low) & (run[name] <= high)), name
+    assert np.all((run['true_position'] >= 0.0)
+                  & (run['true_position'] <= values['cylinder.stroke']))

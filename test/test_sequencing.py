@@ -1,0 +1,376 @@
+"""
+The protocol logic of the nodes (edob_hydraulics/sequencing), without ROS.
+
+SampleGate, ControllerSequencer, ObserverSequencer, LockstepPlant and RealtimePlant are fed
+sample counters, stamps and times by hand: repeats, skips, gaps, restarts (the counter going
+back), stale data, out-of-order arrival, forged counters, and the plant's resend, stall,
+deadline and command-timeout rules. Each case takes microseconds.
+"""
+
+from edob_hydraulics.sequencing import controller as controller_sequencing
+from edob_hydraulics.sequencing import (ControllerSequencer, gate, GateSettings, LockstepPlant,
+                                        LockstepSettings, ObserverSequencer, RealtimePlant,
+                                        RealtimeSettings)
+from edob_hydraulics.sequencing import observer as observer_sequencing
+from edob_hydraulics.sequencing import plant as plant_sequencing
+import numpy as np
+import pytest
+
+SAMPLE_NS = 1_000_000            # 1 ms
+LOCKSTEP = GateSettings(sample_ns=SAMPLE_NS, lockstep=True, window=100, confirm=3)
+REALTIME = GateSettings(sample_ns=SAMPLE_NS, lockstep=False, window=100, confirm=3,
+                        future_tolerance_ns=10 * SAMPLE_NS)
+
+
+def stamp(sample):
+    """Return the lockstep stamp of a sample."""
+    return sample * SAMPLE_NS
+
+
+def measurement(sample):
+    """Return a distinguishable measurement of a sample."""
+    return np.array([float(sample), 0.0, 1.0e6, 2.0e6])
+
+
+# -- SampleGate -------------------------------------------------------------------------------
+
+def test_gate_takes_a_run_of_samples():
+    sample_gate = gate.SampleGate(LOCKSTEP)
+    verdicts = [sample_gate.judge(k, stamp(k)) for k in range(5)]
+    assert verdicts == [gate.START] + [gate.NEXT] * 4
+    assert sample_gate.last_sample == 4
+
+
+def test_gate_knows_a_repeat():
+    sample_gate = gate.SampleGate(LOCKSTEP)
+    sample_gate.judge(7, stamp(7))
+    assert sample_gate.judge(7, stamp(7)) == gate.REPEAT
+    assert sample_gate.last_sample == 7
+
+
+def test_gate_takes_a_gap_within_the_window():
+    sample_gate = gate.SampleGate(LOCKSTEP)
+    sample_gate.judge(10, stamp(10))
+    assert sample_gate.judge(60, stamp(60)) == gate.GAP
+    assert sample_gate.last_sample == 60
+
+
+def test_lockstep_gate_refuses_a_stamp_that_is_not_k_sample_times():
+    sample_gate = gate.SampleGate(LOCKSTEP)
+    sample_gate.judge(10, stamp(10))
+    assert sample_gate.judge(11, stamp(11) + 1) == gate.INCONSISTENT_STAMP
+    assert sample_gate.judge(10 ** 15, stamp(3)) == gate.INCONSISTENT_STAMP
+    assert sample_gate.last_sample == 10
+
+
+def test_forged_jump_is_dropped_and_the_real_samples_go_on():
+    """One forged sample 1e15 (stamp consistent with it) cannot freeze the loop."""
+    sample_gate = gate.SampleGate(LOCKSTEP)
+    for k in range(3):
+        sample_gate.judge(k, stamp(k))
+    forged = 10 ** 15
+    assert sample_gate.judge(forged, stamp(forged)) == gate.SAMPLE_JUMP
+    assert sample_gate.judge(3, stamp(3)) == gate.NEXT
+    assert sample_gate.judge(4, stamp(4)) == gate.NEXT
+
+
+def test_a_confirmed_jump_is_a_resync():
+    """A node stopped for longer than the window catches up once the jump is confirmed."""
+    sample_gate = gate.SampleGate(REALTIME)
+    sample_gate.judge(0, stamp(0))
+    verdicts = [sample_gate.judge(k, stamp(k)) for k in (5000, 5001, 5002, 5003)]
+    assert verdicts == [gate.SAMPLE_JUMP, gate.SAMPLE_JUMP, gate.RESYNC, gate.NEXT]
+
+
+def test_unconfirmed_jumps_stay_dropped():
+    sample_gate = gate.SampleGate(REALTIME)
+    sample_gate.judge(0, stamp(0))
+    verdicts = [sample_gate.judge(k, stamp(k)) for k in (5000, 9000, 5001, 12000)]
+    assert verdicts == [gate.SAMPLE_JUMP] * 4
+    assert sample_gate.last_sample == 0
+
+
+@pytest.mark.parametrize('settings', [LOCKSTEP, REALTIME], ids=['lockstep', 'realtime'])
+def test_counter_going_back_is_a_restart(settings):
+    sample_gate = gate.SampleGate(settings)
+    for k in range(100, 110):
+        sample_gate.judge(k, stamp(k))
+    assert sample_gate.judge(0, stamp(0)) == gate.RESTART
+    assert sample_gate.judge(1, stamp(1)) == gate.NEXT
+
+
+def test_realtime_stamp_going_back_is_a_restart():
+    """Realtime stamps are wall time: the same counter with an older stamp is a new run."""
+    sample_gate = gate.SampleGate(REALTIME)
+    sample_gate.judge(5, 50 * SAMPLE_NS)
+    assert sample_gate.judge(6, 40 * SAMPLE_NS) == gate.RESTART
+
+
+def test_realtime_stamp_from_the_future_is_dropped():
+    sample_gate = gate.SampleGate(REALTIME)
+    now = 1_000 * SAMPLE_NS
+    assert sample_gate.judge(1, now, now_ns=now) == gate.START
+    assert sample_gate.judge(2, now + 11 * SAMPLE_NS, now_ns=now) == gate.FUTURE_STAMP
+    assert sample_gate.judge(2, now + 5 * SAMPLE_NS, now_ns=now) == gate.NEXT
+
+
+# -- ControllerSequencer ----------------------------------------------------------------------
+
+def test_controller_without_observer_computes_each_sample_once():
+    sequence = ControllerSequencer(LOCKSTEP, needs_estimates=False)
+    for k in range(3):
+        assert sequence.on_measurement(k, stamp(k), measurement(k)) in gate.TAKEN
+        ready = sequence.next_ready()
+        assert ready[0] == k and ready[3] is None
+        assert sequence.next_ready() is None
+    assert sequence.on_measurement(2, stamp(2), measurement(2)) == gate.REPEAT
+    assert sequence.next_ready() is None
+
+
+@pytest.mark.parametrize('estimates_first', [False, True])
+def test_controller_pairs_measurement_and_estimates_in_either_order(estimates_first):
+    sequence = ControllerSequencer(LOCKSTEP, needs_estimates=True)
+    estimates = np.arange(5.0)
+    if estimates_first:
+        assert sequence.on_estimates(0, stamp(0), estimates)
+    sequence.on_measurement(0, stamp(0), measurement(0))
+    if not estimates_first:
+        assert sequence.next_ready() is None   # lockstep waits for the observer
+        assert sequence.waiting_for_estimates
+        sequence.on_estimates(0, stamp(0), estimates)
+    sample, stamp_ns, taken, paired = sequence.next_ready()
+    assert (sample, stamp_ns) == (0, stamp(0))
+    np.testing.assert_array_equal(taken, measurement(0))
+    np.testing.assert_array_equal(paired, estimates)
+    assert not sequence.waiting_for_estimates
+
+
+def test_controller_refuses_stale_estimates():
+    sequence = ControllerSequencer(LOCKSTEP, needs_estimates=True)
+    sequence.on_measurement(5, stamp(5), measurement(5))
+    sequence.on_estimates(5, stamp(5), np.zeros(5))
+    sequence.next_ready()
+    assert not sequence.on_estimates(5, stamp(5), np.ones(5))    # already computed
+    assert not sequence.on_estimates(3, stamp(3), np.ones(5))    # older still
+    assert sequence.counts[controller_sequencing.STALE_ESTIMATES] == 2
+
+
+def test_controller_pairs_only_equal_stamps():
+    sequence = ControllerSequencer(REALTIME, needs_estimates=True)
+    sequence.on_measurement(1, 100 * SAMPLE_NS, measurement(1))
+    sequence.on_estimates(1, 99 * SAMPLE_NS, np.zeros(5))        # same counter, other run
+    assert sequence.next_ready() is None
+    assert sequence.counts[controller_sequencing.ESTIMATE_STAMP_MISMATCH] == 1
+
+
+def measured(sequence, *samples):
+    """Feed the measurements of ``samples``; return the sequence."""
+    for sample in samples:
+        sequence.on_measurement(sample, stamp(sample), measurement(sample))
+    return sequence
+
+
+def test_realtime_controller_skips_a_sample_whose_estimates_never_came():
+    sequence = measured(ControllerSequencer(REALTIME, needs_estimates=True), 1, 2)
+    assert sequence.next_ready() is None
+    sequence.on_estimates(2, stamp(2), np.zeros(5))
+    assert sequence.next_ready()[0] == 2
+    assert sequence.counts[controller_sequencing.SKIPPED_NO_ESTIMATES] == 1
+
+
+def test_lockstep_controller_never_skips():
+    sequence = measured(ControllerSequencer(LOCKSTEP, needs_estimates=True), 1, 2)
+    sequence.on_estimates(2, stamp(2), np.zeros(5))
+    assert sequence.next_ready() is None                          # waits for sample 1's
+    sequence.on_estimates(1, stamp(1), np.ones(5))
+    assert [sequence.next_ready()[0], sequence.next_ready()[0]] == [1, 2]
+
+
+def test_controller_restart_forgets_the_old_run():
+    sequence = ControllerSequencer(LOCKSTEP, needs_estimates=True)
+    for k in range(10, 13):
+        sequence.on_measurement(k, stamp(k), measurement(k))
+        sequence.on_estimates(k, stamp(k), np.zeros(5))
+        sequence.next_ready()
+    sequence.on_estimates(13, stamp(13), np.zeros(5))   # the old run's, never used
+    assert sequence.on_measurement(0, stamp(0), measurement(0)) == gate.RESTART
+    assert sequence.last_computed is None
+    assert sequence.next_ready() is None                # no estimates of the new run yet
+    sequence.on_estimates(0, stamp(0), np.ones(5))
+    assert sequence.next_ready()[0] == 0
+    assert sequence.counts[gate.RESTART] == 1
+
+
+def test_controller_counts_the_forged_and_goes_on():
+    sequence = ControllerSequencer(LOCKSTEP, needs_estimates=False)
+    sequence.on_measurement(0, stamp(0), measurement(0))
+    sequence.next_ready()
+    forged = 10 ** 15
+    assert sequence.on_measurement(forged, stamp(forged), measurement(0)) == gate.SAMPLE_JUMP
+    assert sequence.next_ready() is None
+    sequence.on_measurement(1, stamp(1), measurement(1))
+    assert sequence.next_ready()[0] == 1
+    assert sequence.counts[gate.SAMPLE_JUMP] == 1
+
+
+# -- ObserverSequencer ------------------------------------------------------------------------
+
+def steps(sequence):
+    """Return every step the observer sequencer has ready."""
+    found = []
+    step = sequence.next_step()
+    while step is not None:
+        found.append(step)
+        step = sequence.next_step()
+    return found
+
+
+def test_observer_outputs_then_waits_for_s_then_advances():
+    sequence = ObserverSequencer(LOCKSTEP)
+    sequence.on_measurement(0, stamp(0), measurement(0))
+    assert [step[:2] for step in steps(sequence)] == [(observer_sequencing.OUTPUT, 0)]
+    sequence.on_measurement(1, stamp(1), measurement(1))
+    assert steps(sequence) == []                       # eq. 26 needs s_0 first
+    sequence.on_sliding_variable(0, 0.25)
+    found = steps(sequence)
+    assert [step[:2] for step in found] == [(observer_sequencing.UPDATE, 0),
+                                            (observer_sequencing.OUTPUT, 1)]
+    assert found[0][3] == 0.25
+
+
+def test_observer_takes_s_before_its_measurement():
+    sequence = ObserverSequencer(LOCKSTEP)
+    sequence.on_measurement(0, stamp(0), measurement(0))
+    steps(sequence)
+    sequence.on_sliding_variable(0, 0.1)
+    sequence.on_sliding_variable(1, 0.2)               # s_1 ahead of measurement 1
+    sequence.on_measurement(1, stamp(1), measurement(1))
+    found = steps(sequence)   # s_1 is in already: the state moves on to sample 2 at once
+    assert [step[:2] for step in found] == [(observer_sequencing.UPDATE, 0),
+                                            (observer_sequencing.OUTPUT, 1),
+                                            (observer_sequencing.UPDATE, 1)]
+    assert [found[0][3], found[2][3]] == [0.1, 0.2]
+
+
+def test_observer_repeat_and_stale_s():
+    sequence = ObserverSequencer(LOCKSTEP)
+    sequence.on_measurement(0, stamp(0), measurement(0))
+    steps(sequence)
+    assert sequence.on_measurement(0, stamp(0), measurement(0)) == gate.REPEAT
+    sequence.on_sliding_variable(0, 0.1)
+    steps(sequence)
+    assert not sequence.on_sliding_variable(0, 0.3)    # already advanced past sample 0
+    assert sequence.counts[observer_sequencing.STALE_SLIDING_VARIABLE] == 1
+
+
+def test_realtime_observer_advances_with_the_newest_s_when_the_next_sample_is_due():
+    sequence = ObserverSequencer(REALTIME)
+    sequence.on_measurement(0, stamp(0), measurement(0))
+    steps(sequence)
+    sequence.on_sliding_variable(0, 0.5)
+    steps(sequence)
+    sequence.on_measurement(1, stamp(1), measurement(1))
+    steps(sequence)
+    assert steps(sequence) == []                       # waits for s_1 while nothing is due
+    sequence.on_measurement(2, stamp(2), measurement(2))
+    found = steps(sequence)
+    assert found[0][:2] == (observer_sequencing.UPDATE, 1) and found[0][3] == 0.5
+    assert found[1][:2] == (observer_sequencing.OUTPUT, 2)
+
+
+def test_observer_restart_starts_over():
+    sequence = ObserverSequencer(LOCKSTEP)
+    for k in range(50, 53):
+        sequence.on_measurement(k, stamp(k), measurement(k))
+        sequence.on_sliding_variable(k, 0.1)
+        steps(sequence)
+    assert sequence.on_measurement(0, stamp(0), measurement(0)) == gate.RESTART
+    assert [step[:2] for step in steps(sequence)] == [(observer_sequencing.OUTPUT, 0)]
+
+
+# -- plant sequencing -------------------------------------------------------------------------
+
+def test_lockstep_plant_starts_after_subscribers_and_delay():
+    plant = LockstepPlant(LockstepSettings(min_subscribers=2, start_delay=1.0,
+                                           resend_period=0.5, stall_after=0.5))
+    assert plant.poll(0.0, 1) is None
+    assert plant.poll(0.1, 2) is None                   # enough, but the delay runs
+    assert plant.poll(0.5, 1) is None                   # one went away: the delay restarts
+    assert plant.poll(0.6, 2) is None
+    assert plant.poll(1.7, 2) == plant_sequencing.START
+    assert plant.on_command(0, 1.8) == plant_sequencing.ADVANCE
+    assert plant.sample == 1
+
+
+def test_lockstep_plant_takes_only_the_answer_to_the_current_sample():
+    plant = LockstepPlant(LockstepSettings(1, 0.0, 0.5, 0.5))
+    assert plant.on_command(0, 0.0) == plant_sequencing.NOT_STARTED
+    plant.poll(0.0, 1)
+    assert plant.on_command(-1, 0.1) == plant_sequencing.WATCHDOG_COMMAND
+    assert plant.on_command(5, 0.1) == plant_sequencing.NOT_THIS_SAMPLE
+    assert plant.on_command(0, 0.1) == plant_sequencing.ADVANCE
+    assert plant.on_command(0, 0.2) == plant_sequencing.NOT_THIS_SAMPLE   # a repeat
+
+
+def test_lockstep_plant_resends_and_reports_a_stall():
+    plant = LockstepPlant(LockstepSettings(1, 0.0, resend_period=0.5, stall_after=0.5))
+    plant.poll(0.0, 1)
+    assert plant.poll(0.4, 1) is None
+    assert plant.poll(0.6, 1) == plant_sequencing.RESEND
+    assert plant.stalled_for(0.4) == 0.0
+    assert plant.stalled_for(2.0) == pytest.approx(2.0)
+    plant.on_command(0, 2.1)
+    assert plant.stalled_for(2.2) == 0.0
+
+
+def test_lockstep_plant_finishes_after_max_samples():
+    plant = LockstepPlant(LockstepSettings(1, 0.0, 0.5, 0.5, max_samples=2))
+    plant.poll(0.0, 1)
+    plant.on_command(0, 0.0)
+    assert not plant.finished
+    plant.on_command(1, 0.0)
+    assert plant.finished
+    assert plant.on_command(2, 0.0) == plant_sequencing.FINISHED
+
+
+def test_realtime_plant_counts_misses_and_latency():
+    plant = RealtimePlant(RealtimeSettings(sample_time=0.001, command_timeout=0.005))
+    assert plant.tick(0.0) == (False, 0.0)
+    plant.sent(0, 0.0)
+    plant.on_command(0, 1.5, 0.0004)                   # answered in 0.4 ms
+    assert plant.tick(0.001) == (True, 1.5)
+    plant.sent(1, 0.001)
+    advance, command = plant.tick(0.002)               # sample 1 never answered
+    assert advance and command == 1.5
+    figures = plant.figures()
+    assert figures['deadline_misses'] == 1
+    assert figures['latency_p50_ms'] == pytest.approx(0.4)
+
+
+def test_realtime_plant_sends_the_valve_safe_after_the_command_timeout():
+    """One +2 V command and silence: the plant holds 0 V from the timeout on, and says so."""
+    plant = RealtimePlant(RealtimeSettings(sample_time=0.001, command_timeout=0.005))
+    plant.tick(0.0)
+    plant.on_command(0, 2.0, 0.0005)
+    commands = [plant.tick(0.001 * k)[1] for k in range(1, 12)]
+    assert commands[:5] == [2.0] * 5
+    assert commands[6:] == [0.0] * 5
+    assert plant.timed_out and plant.figures()['command_timeouts'] == 1
+    plant.on_command(11, 1.0, 0.0115)                  # a fresh command: driving again
+    assert not plant.timed_out
+    assert plant.tick(0.012)[1] == 1.0
+
+
+def test_realtime_plant_without_any_command_holds_the_safe_value():
+    plant = RealtimePlant(RealtimeSettings(sample_time=0.001, command_timeout=0.005,
+                                           safe_command=0.0))
+    plant.tick(0.0)
+    assert [plant.tick(0.001 * k)[1] for k in range(1, 10)] == [0.0] * 9
+    assert plant.timed_out
+
+
+def test_realtime_plant_counts_its_own_overruns():
+    plant = RealtimePlant(RealtimeSettings(sample_time=0.001, command_timeout=1.0))
+    for now in (0.0, 0.001, 0.002, 0.0045, 0.0055):
+        plant.tick(now)
+    assert plant.figures()['sample_overruns'] == 1
