@@ -15,6 +15,7 @@ NODES = {
     'plant_sim': 'edob_hydraulics.nodes.plant_sim:main',
     'edob_observer': 'edob_hydraulics.nodes.edob_observer:main',
     'bag_recorder': 'edob_hydraulics.nodes.bag_recorder:main',
+    'edob_container': 'edob_hydraulics.nodes.container:main',
 }
 NODES.update({node: f'edob_hydraulics.nodes.controller:main_{node}'
               for node in TABLE['nodes']()})

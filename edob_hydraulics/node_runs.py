@@ -1,17 +1,17 @@
 """
 Runs of a scenario through the ROS nodes as separate processes: start, watch, stop, record.
 
-For this machine, where ``ros2 launch`` is not available, and for scripted comparisons
-(``edob-run``). On a Jazzy install, ``ros2 launch edob_hydraulics edob_sim.launch.py`` starts
-the same nodes.
+For scripted comparisons (``edob-run``); ``ros2 launch edob_hydraulics edob_sim.launch.py``
+starts the same nodes.
 
 For a controller it starts, each in its own process and process group, with the installed
 params file plus a per-run overlay params file (a later ``--params-file`` wins; a
 node-specific section of the first file would beat ``-p``): bag_recorder, edob_observer
-(controllers that run with it), the controller node, and plant_sim last. plant_sim stops by
-itself after the duration; the others are then stopped with SIGINT to their process group
-(SIGKILL to the group if one does not end in time: ``ros2 run`` and wrappers do not pass
-signals on), so no node outlives a run.
+(controllers that run with it), the controller node, and plant_sim last. Composed, they
+run in one process instead (edob_container).
+plant_sim stops by itself after the duration; the others are then stopped with SIGINT to
+their process group (SIGKILL to the group if one does not end in time: ``ros2 run`` and
+wrappers do not pass signals on), so no node outlives a run.
 """
 
 import os
@@ -45,10 +45,17 @@ def executable(name):
 
 
 def node_names(controller):
-    """Return the nodes a run of ``controller`` starts, plant_sim last."""
+    """Return the nodes a run of ``controller`` has, plant_sim last."""
     entry = laws.controller(controller)
     names = ['bag_recorder'] + (['edob_observer'] if entry.observer is not None else [])
     return names + [entry.node, 'plant_sim']
+
+
+def processes(controller, composed=False):
+    """Return ``[(executable, arguments)]`` to start for a run, the plant's process last."""
+    if composed:   # the recorder too: drained by a timer, it adds no callback per message
+        return [('edob_container', ['--controller', controller, '--recorder'])]
+    return [(name, []) for name in node_names(controller)]
 
 
 def overlay(values, controller, duration, bag, storage):
@@ -62,7 +69,7 @@ def overlay(values, controller, duration, bag, storage):
     defaults = config.load_parameters()
     changed = {name: value for name, value in values.items() if value != defaults[name]}
     changed['run_duration'] = float(duration)
-    changed['lockstep_min_subscribers'] = len(node_names(controller)) - 1
+    changed['start_subscribers'] = len(node_names(controller)) - 1
     sections = {}
     for name, value in sorted(changed.items()):
         section = schema[name].section
@@ -88,8 +95,8 @@ def environment(domain_id=None):
 class NodeProcess:
     """One node in its own process group, logging to a file."""
 
-    def __init__(self, name, params_files, logs, env):
-        command = [executable(name), '--ros-args']
+    def __init__(self, name, params_files, logs, env, arguments=()):
+        command = [executable(name), *arguments, '--ros-args']
         for path in params_files:
             command += ['--params-file', path]
         self.name = name
@@ -127,7 +134,7 @@ def _signal_group(pgid, number):
 
 
 def run_controller(values, controller, duration, clock_mode, storage, directory, env,
-                   params=None):
+                   params=None, composed=False):
     """
     Run one controller through the nodes; return the bag path.
 
@@ -147,19 +154,18 @@ def run_controller(values, controller, duration, clock_mode, storage, directory,
         yaml.safe_dump(overlay(values, controller, duration, bag, storage), stream,
                        sort_keys=True)
     params_files = [config.default_params_file()] + ([params] if params else []) + [run_params]
-    *names, last = node_names(controller)
-    processes = []
+    *others, (last, arguments) = processes(controller, composed)
+    started = []
     try:
-        for name in names:
-            processes.append(NodeProcess(name, params_files, logs, env))
-        plant = NodeProcess(last, params_files, logs, env)
-        processes.append(plant)
-        _wait_for_plant(plant, processes[:-1], duration, clock_mode, logs)
+        for name, extra in others:
+            started.append(NodeProcess(name, params_files, logs, env, extra))
+        plant = NodeProcess(last, params_files, logs, env, arguments)
+        started.append(plant)
+        _wait_for_plant(plant, started[:-1], duration, clock_mode, logs)
     finally:
-        codes = {process.name: process.stop() for process in reversed(processes)}
+        codes = {process.name: process.stop() for process in reversed(started)}
     if codes.get(last) != 0:
-        raise RunError(f'plant_sim failed (exit code {codes.get(last)}); see '
-                       f'{logs}/plant_sim.log')
+        raise RunError(f'{last} failed (exit code {codes.get(last)}); see {logs}/{last}.log')
     if not os.path.isfile(os.path.join(bag, 'metadata.yaml')):
         raise RunError(f'the recorder wrote no complete bag; see {logs}/bag_recorder.log')
     return bag
@@ -174,5 +180,5 @@ def _wait_for_plant(plant, others, duration, clock_mode, logs):
         if dead:
             raise RunError(f'{dead[0].name} exited early (code {dead[0].poll()}); see {logs}')
         if time.monotonic() - started > budget:
-            raise RunError(f'plant_sim did not finish within {budget:.0f} s; see {logs}')
+            raise RunError(f'{plant.name} did not finish within {budget:.0f} s; see {logs}')
         time.sleep(POLL_PERIOD)

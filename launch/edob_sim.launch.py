@@ -20,6 +20,8 @@ Launch arguments:
   wall clock).
 - ``record``: true starts bag_recorder; ``bag`` is its bag.output ('' = bags/edob_<date>),
   ``storage`` its bag.storage (mcap or sqlite3).
+- ``composed``: true runs the nodes (the recorder too) in one process and one executor,
+  edob_container (manual composition: the same nodes, names, parameters and topics).
 
 The launch arguments reach the nodes as a parameter dictionary after the files. Each node
 has an explicit name and namespace, so launch_ros writes that dictionary under the node's
@@ -30,7 +32,6 @@ own name rather than ``/**``: a node-specific section of the defaults (e.g. bag_
 from edob_hydraulics.core import laws, observer
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
@@ -61,13 +62,25 @@ def node(executable, overrides, **kwargs):
 
 
 def loop_nodes(context):
-    """Return the plant, the controller's node and, where it needs it, the observer."""
+    """Return the plant, the controller's node, the observer where it needs it, the recorder."""
     entry = laws.controller(LaunchConfiguration('controller').perform(context))
     clock_mode = {'clock_mode': text('clock_mode')}
+    record = LaunchConfiguration('record').perform(context).lower() == 'true'
+    if LaunchConfiguration('composed').perform(context).lower() == 'true':
+        arguments = ['--controller', entry.name]
+        if record:
+            arguments += ['--recorder', '--bag', LaunchConfiguration('bag'), '--storage',
+                          LaunchConfiguration('storage')]
+        # No name: it would rename every node of the process.
+        return [Node(package=PACKAGE, executable='edob_container', output='screen',
+                     emulate_tty=True, arguments=arguments, parameters=parameters(clock_mode))]
     actions = [node('plant_sim', clock_mode), node(entry.node, clock_mode)]
     if entry.observer is not None:
         gains = dict.fromkeys(observer.VARIANT_ZEROED_GAINS[entry.observer], 0.0)
         actions.append(node('edob_observer', {**clock_mode, **gains}))
+    if record:
+        actions.append(node('bag_recorder', {'bag.output': text('bag'),
+                                             'bag.storage': text('storage')}))
     return actions
 
 
@@ -85,14 +98,16 @@ def generate_launch_description():
             'clock_mode', default_value='lockstep', choices=list(CLOCK_MODES),
             description='lockstep (plant waits for each command, deterministic) or realtime'),
         DeclareLaunchArgument(
-            'record', default_value='false', description='true: start bag_recorder'),
+            'record', default_value='false', choices=['true', 'false'],
+            description='true: start bag_recorder'),
         DeclareLaunchArgument(
             'bag', default_value='',
             description="bag_recorder's bag.output ('' = bags/edob_<date>_<time>)"),
         DeclareLaunchArgument(
             'storage', default_value='mcap', choices=list(STORAGES),
             description="bag_recorder's bag.storage"),
+        DeclareLaunchArgument(
+            'composed', default_value='false', choices=['true', 'false'],
+            description='true: every node in one process and executor (edob_container)'),
         OpaqueFunction(function=loop_nodes),
-        node('bag_recorder', {'bag.output': text('bag'), 'bag.storage': text('storage')},
-             condition=IfCondition(LaunchConfiguration('record'))),
     ])

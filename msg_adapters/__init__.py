@@ -2,23 +2,25 @@
 Conversions between ROS messages and the core's arrays: the one place that knows a layout.
 
 The topic contract is in the README ("Topic contract"); ``layouts`` says which field sits
-where, ``codec`` encodes and decodes, ``assembler`` pairs the two halves of a measurement,
-``errors`` holds MessageError. The nodes and the offline tools share all of it.
+where, ``codec`` encodes and decodes message objects, ``wire`` the same messages as CDR
+bytes (what the nodes publish and read), ``errors`` holds MessageError. The nodes and the
+offline tools share all of it.
 """
 
-from msg_adapters.assembler import measurement, MeasurementAssembler
+from msg_adapters import wire
+
 from msg_adapters.codec import (decode_joint_state, decode_stamped, decode_valve_command,
                                 encode_joint_state, encode_stamped, encode_valve_command)
 from msg_adapters.errors import MessageError
 from msg_adapters.layouts import (CHAMBER_PRESSURES, controller_state_layout,
                                   controller_state_layouts, ESTIMATES, law_name, law_of_labels,
-                                  LOAD_FORCE, NANOSECONDS, REFERENCE, sample_stamp_ns,
-                                  SLIDING_VARIABLE, split_ns, STALE_SAMPLE, STAMP_FIELDS,
-                                  stamp_to_ns, StampedLayout)
+                                  LOAD_FORCE, MEASUREMENT, NANOSECONDS, REFERENCE,
+                                  sample_stamp_ns, SLIDING_VARIABLE, split_ns, STALE_SAMPLE,
+                                  STAMP_FIELDS, stamp_to_ns, StampedLayout)
 
 __all__ = ['CHAMBER_PRESSURES', 'controller_state_layout', 'controller_state_layouts',
            'decode_joint_state', 'decode_stamped', 'decode_valve_command', 'encode_joint_state',
            'encode_stamped', 'encode_valve_command', 'ESTIMATES', 'law_name', 'law_of_labels',
-           'LOAD_FORCE', 'measurement', 'MeasurementAssembler', 'MessageError', 'NANOSECONDS',
-           'REFERENCE', 'sample_stamp_ns', 'SLIDING_VARIABLE', 'split_ns', 'STALE_SAMPLE',
-           'STAMP_FIELDS', 'stamp_to_ns', 'StampedLayout']
+           'LOAD_FORCE', 'MEASUREMENT', 'MessageError', 'NANOSECONDS', 'REFERENCE',
+           'sample_stamp_ns', 'SLIDING_VARIABLE', 'split_ns', 'STALE_SAMPLE', 'STAMP_FIELDS',
+           'stamp_to_ns', 'StampedLayout', 'wire']

@@ -63,10 +63,33 @@ def decode_stamped(message, layout):
         Wrong labels or length, a non-finite value, or a stamp that is not an integer.
 
     """
-    labels = tuple(dim.label for dim in message.layout.dim)
+    dims = message.layout.dim
+    if len(dims) != layout.size:   # before reading any label: a huge layout is cheap to drop
+        raise MessageError('wrong_layout', f'{layout.name} has {len(dims)} labels, expected '
+                                           f'{layout.size}')
+    labels = tuple(dim.label for dim in dims)
     if labels != layout.labels:
-        raise MessageError('wrong_layout', f'{layout.name} labels {",".join(labels)}')
-    data = np.asarray(message.data, dtype=float)
+        raise MessageError('wrong_layout', f'{layout.name} labels ' + _shown(labels))
+    return check_stamped_data(np.asarray(message.data, dtype=float), layout)
+
+
+def _shown(labels, limit=120):
+    """Return labels as text, cut to ``limit`` characters (a drop log stays one short line)."""
+    text = ','.join(labels)
+    return text if len(text) <= limit else text[:limit] + '...'
+
+
+def check_stamped_data(data, layout):
+    """
+    Return ``(sample, stamp_ns, values)`` of a stamped array's data, checked.
+
+    Raises
+    ------
+    MessageError
+        Wrong length, a non-finite value, or a sample or stamp that is not a whole number
+        (or negative, or nanoseconds of 1e9 and more).
+
+    """
     if data.size != layout.size:
         raise MessageError('wrong_length', f'{layout.name} has {data.size} values, '
                                            f'expected {layout.size}')
@@ -125,14 +148,28 @@ def decode_joint_state(message, joint_name):
     return (stamp_to_ns(stamp),) + tuple(values)
 
 
-def encode_valve_command(valve_names, commands, sample, stamp_ns):
-    """Return the valve command: one entry per valve, the sample in the layout."""
+def checked_commands(valve_names, commands):
+    """
+    Return the valve commands as floats, one per valve, all finite.
+
+    Raises
+    ------
+    MessageError
+        Not one entry per valve, or a non-finite entry (never published).
+
+    """
     commands = [float(command) for command in commands]
     if len(commands) != len(valve_names):
         raise MessageError('wrong_length', f'{len(commands)} commands for '
                                            f'{len(valve_names)} valves')
     if not all(math.isfinite(command) for command in commands):
         raise MessageError('non_finite', 'valve command is not finite')
+    return commands
+
+
+def encode_valve_command(valve_names, commands, sample, stamp_ns):
+    """Return the valve command: one entry per valve, the sample in the layout."""
+    commands = checked_commands(valve_names, commands)
     array_type, dimension_type = _float64_multi_array()
     message = array_type()
     sec, nanosec = split_ns(stamp_ns)
@@ -156,21 +193,26 @@ def decode_valve_command(message, valve_names):
     Raises
     ------
     MessageError
-        Not one finite entry per valve, or a malformed sample label.
+        Not one finite entry per valve, a valve axis that names other valves, more than the
+        two dimensions, or a malformed sample label.
 
     """
+    dims = message.layout.dim
+    if len(dims) > 2:
+        raise MessageError('wrong_layout', f'valve command has {len(dims)} dimensions')
     commands = np.asarray(message.data, dtype=float)
     if commands.size != len(valve_names):
         raise MessageError('wrong_length', f'{commands.size} commands for '
                                            f'{len(valve_names)} valves')
     if not np.all(np.isfinite(commands)):
         raise MessageError('non_finite', 'valve command is not finite')
-    dims = list(message.layout.dim)
+    if dims and dims[0].label != ','.join(valve_names):
+        raise MessageError('wrong_layout', 'valve command for valves ' + _shown([dims[0].label]))
     if len(dims) < 2:
         return None, None, commands
     match = _VALVE_SAMPLE.match(dims[1].label)
     if match is None:
-        raise MessageError('bad_stamp', f'valve command sample label {dims[1].label!r}')
+        raise MessageError('bad_stamp', 'valve command sample label ' + _shown([dims[1].label]))
     sample = int(match.group(1))
     stamp_ns = int(match.group(2)) * NANOSECONDS + int(match.group(3))
     return sample, stamp_ns, commands

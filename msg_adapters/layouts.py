@@ -36,7 +36,10 @@ class StampedLayout:
         return len(STAMP_FIELDS) + len(self.fields)
 
 
-CHAMBER_PRESSURES = StampedLayout('chamber_pressures', plant.MEASUREMENT_FIELDS[2:])
+MEASUREMENT = StampedLayout('measurement', plant.MEASUREMENT_FIELDS)
+# Before the measurement travelled in one message (version 0.1), the pressures had their own
+# topic beside the JointState; the offline evaluation still reads such bags.
+CHAMBER_PRESSURES = StampedLayout('chamber_pressures', ('piston_pressure', 'rod_pressure'))
 REFERENCE = StampedLayout('reference', trajectory.REFERENCE_FIELDS)
 ESTIMATES = StampedLayout('estimates', observer.ESTIMATE_FIELDS)
 LOAD_FORCE = StampedLayout('load_force', ('true_load_force',))

@@ -11,6 +11,8 @@
   ros__parameters:
     sample_time: 0.001                # 1 ms control and measurement sampling (Section 5)
     clock_mode: lockstep              # lockstep (deterministic, sim time) or realtime
+    executor: events                  # events (EventsExecutor) or single_threaded (README, Runtime)
+    realtime_priority: 0              # > 0: SCHED_FIFO for plant and controller (README, Runtime)
     cylinder:
       mass: 200.0                     # Table 1
       piston_area: 5.027e-3           # A1, Table 1 (80 mm bore)
@@ -42,8 +44,9 @@
       move_duration: 2.0
       csv_file: ''                    # csv: columns time, position[, velocity, acceleration, jerk]
     topics:
+      measurement: /cylinder/measurement
       joint_states: /cylinder/joint_states
-      chamber_pressures: /cylinder/chamber_pressures
+      chamber_pressures: /cylinder/chamber_pressures   # offline tools: older bags only
       valve_command: /valve_controller/commands
       reference: /reference
       estimates: /edob_observer/estimates
@@ -52,6 +55,7 @@
       load_force: /plant_sim/load_force
     state_timeout: 0.05               # controllers: no state for this long -> zero valve command
     sample_window: 1000               # a counter jump beyond this (1 s) is dropped unless confirmed
+    estimate_age: 3                   # realtime: estimates up to 3 samples old serve a command
     joint_name: rod
     valve_names: [servo_valve]
 
@@ -61,8 +65,8 @@ plant_sim:
     initial_position: 0.05            # at rest, docs/MODEL.md pressure balance
     run_duration: 0.0                 # simulated seconds before the plant stops; 0 = run until stopped
     lockstep_resend_period: 0.5       # lockstep: resend the state if no command came for this long
-    lockstep_min_subscribers: 1       # lockstep: start once this many nodes subscribe to the state
-    lockstep_start_delay: 1.0         # lockstep: then wait this long for the rest of discovery
+    start_subscribers: 1              # start once this many nodes subscribe to the measurement
+    start_delay: 1.0                  # then wait this long for the rest of discovery
     load:
       solenoid_on: true               # shock absorber solenoid valve switched on (Figs. 9-11)
       hysteresis_model: bouc_wen      # none | bouc_wen | maxwell (docs/MODEL_CHOICES.md)
@@ -100,6 +104,8 @@ bag_recorder:
       storage: mcap                   # mcap (the Jazzy default) or sqlite3
       custom_data: ['recorder=edob_hydraulics/bag_recorder']   # key=value, into metadata.yaml
       record_clock: false             # also record /clock
+      record_joint_states: false      # also record the JointState (for the standard tools)
+      drain_period: 0.005             # write what has come every 5 ms (no callback per message)
 
 edob_observer:
   ros__parameters:

@@ -16,6 +16,14 @@ sample_time:
   {type: double, unit: s, range: [1.0e-4, 1.0e-2], read_only: true, section: shared,
    used_by: [plant_sim, edob_observer, controllers],
    description: Sampling period of measurement, observer and control (ZOH on the valve command)}
+executor:
+  {type: string, choices: [events, single_threaded], read_only: true, section: shared,
+   used_by: [plant_sim, edob_observer, controllers, bag_recorder],
+   description: 'events: rclpy.experimental.EventsExecutor, spun with a timeout (cheapest here); single_threaded: SingleThreadedExecutor'}
+realtime_priority:
+  {type: integer, unit: '1', range: [0, 99], read_only: true, section: shared,
+   used_by: [plant_sim, edob_observer, controllers, bag_recorder],
+   description: 'Above 0: SCHED_FIFO at this priority for the plant and the controller (every thread), niceness 10 for the others; needs root or CAP_SYS_NICE. 0 leaves scheduling alone'}
 clock_mode:
   {type: string, choices: [lockstep, realtime], read_only: true, section: shared,
    used_by: [plant_sim, edob_observer, controllers],
@@ -106,12 +114,15 @@ trajectory.csv_file:
   {type: string, read_only: false, section: shared, used_by: [controllers],
    description: 'CSV with header time,position[,velocity,acceleration,jerk] (SI units)'}
 
+topics.measurement:
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, controllers, bag_recorder],
+   description: 'Float64MultiArray of one whole measurement sample: x1, x2, P1, P2, Ps (the loop reads this topic)'}
 topics.joint_states:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, controllers, bag_recorder],
-   description: sensor_msgs/JointState of the rod (position, velocity, driving force)}
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, bag_recorder],
+   description: 'sensor_msgs/JointState of the rod (position, velocity, driving force), for the standard tools'}
 topics.chamber_pressures:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, controllers, bag_recorder],
-   description: Float64MultiArray of the chamber pressures P1, P2}
+  {type: string, read_only: true, section: shared, used_by: [],
+   description: 'Float64MultiArray of P1, P2 in bags recorded before the one-message measurement (offline tools)'}
 topics.valve_command:
   {type: string, read_only: true, section: shared, used_by: [plant_sim, controllers, bag_recorder],
    description: Float64MultiArray valve command, one entry per valve (forward_command_controller)}
@@ -131,7 +142,7 @@ topics.load_force:
   {type: string, read_only: true, section: shared, used_by: [plant_sim, bag_recorder],
    description: Float64MultiArray simulated true load force (simulation only, ground truth)}
 joint_name:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, controllers],
+  {type: string, read_only: true, section: shared, used_by: [plant_sim],
    description: Joint name of the rod in JointState}
 valve_names:
   {type: string_array, read_only: true, section: shared, used_by: [plant_sim, controllers],
@@ -149,13 +160,13 @@ run_duration:
 lockstep_resend_period:
   {type: double, unit: s, range: [0.01, 60.0], read_only: true, section: plant_sim,
    description: 'Lockstep: wall time after which an unanswered state is published again'}
-lockstep_min_subscribers:
+start_subscribers:
   {type: integer, unit: '1', range: [0, 100], read_only: true, section: plant_sim,
-   description: 'Lockstep: subscribers of the joint states to wait for before sample 0'}
-lockstep_start_delay:
+   description: 'Subscribers of the measurement to wait for before sample 0 (both clock modes)'}
+start_delay:
   {type: double, unit: s, range: [0.0, 60.0], read_only: true, section: plant_sim,
-   description: 'Lockstep: wall time between enough subscribers and sample 0, so that every
-     other pair of nodes (e.g. controller to recorder) has matched too'}
+   description: 'Wall time between enough subscribers and sample 0, so that the other pairs
+     of nodes (e.g. observer to controller) have matched too'}
 load.solenoid_on:
   {type: bool, read_only: false, section: plant_sim,
    description: Shock absorber solenoid valve on (doubled damping, larger hysteresis)}
@@ -237,6 +248,12 @@ bag.custom_data:
    description: 'key=value entries written to the custom_data of metadata.yaml (run labels)'}
 bag.record_clock:
   {type: bool, read_only: true, section: bag_recorder, description: Also record /clock}
+bag.drain_period:
+  {type: double, unit: s, range: [0.001, 1.0], read_only: true, section: bag_recorder,
+   description: 'How often the recorder takes what its subscriptions received and writes it'}
+bag.record_joint_states:
+  {type: bool, read_only: true, section: bag_recorder,
+   description: 'Also record the JointState (the measurement topic holds all it says; the plant builds it only for a subscriber)'}
 
 observer.w1:
   {type: double, unit: N s/m, range: [0.0, 1.0e8], read_only: false, section: edob_observer,
@@ -290,6 +307,10 @@ controller.acceleration_source:
 controller.f3_floor:
   {type: double, unit: Pa/(s V), range: [1.0, 1.0e12], read_only: false, section: cascade_controller,
    description: Lower bound of f3 in u = ub / f3 (Remark 3), near pressure saturation}
+estimate_age:
+  {type: integer, unit: samples, range: [0, 100], read_only: true, section: shared,
+   used_by: [observed_controllers],
+   description: 'Realtime: a command is computed as soon as its measurement is in, with the newest observer estimates at most this many samples older (0: its own only); lockstep always waits for its own'}
 sample_window:
   {type: integer, unit: samples, range: [1, 1000000], read_only: true, section: shared,
    used_by: [edob_observer, controllers],

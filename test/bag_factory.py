@@ -27,6 +27,8 @@ needs_shared_fixtures = pytest.mark.skipif(
     reason=f'no genuine rosbag2 bags at {SHARED_FIXTURES} (../shared beside the repository)')
 PISTON_PRESSURE = 5.0e6
 ROD_PRESSURE = 8.0e6
+SUPPLY_PRESSURE = 2.5e7
+DRIVING_FORCE = 1000.0   # the JointState effort; not A1 P1 - A2 P2, so its source shows
 DISTURBANCE_BOUNDS = (-2.0e4, 2.0e4)
 MAX_COMMAND = 10.0
 CASCADE = laws.law_module(laws.controller('edobnc'))
@@ -73,10 +75,11 @@ def sinusoid_run(cycles, samples_per_cycle, sample_time, amplitudes, offset=0.2,
         'rod_position': reference + error, 'rod_velocity': velocity,
         'piston_pressure': np.full(count, PISTON_PRESSURE),
         'rod_pressure': np.full(count, ROD_PRESSURE),
+        'supply_pressure': np.full(count, SUPPLY_PRESSURE),
         'valve_command': valve, 'tracking_error': (reference + error) - reference,
         'reference_position': reference, 'reference_velocity': velocity,
         'reference_acceleration': np.zeros(count), 'reference_jerk': np.zeros(count),
-        'driving_force': np.full(count, 1000.0),
+        'driving_force': np.full(count, DRIVING_FORCE),
     }
     if with_optional:
         estimates = dict(zip(observer.ESTIMATE_FIELDS, (

@@ -1,11 +1,13 @@
 """
 The package builds with colcon as ament_python and its install space works.
 
-Builds once per module into a temporary directory with the venv's colcon, then checks what
-``ros2 run`` and ``ros2 launch`` rely on: the executables under lib/<package>, the ament index
-entry, the installed package.xml, params and launch file; and that an installed executable
-starts from the install space (its Python package and its params found there, as after
-``source install/setup.bash``) far enough to refuse a bad parameter with one line.
+The session's colcon build (conftest.py, ``installed``) is checked for what ``ros2 run`` and
+``ros2 launch`` rely on: the executables under lib/<package> (every node of setup.py and of
+the controller table, the container and the offline tools), the ament index entry, the
+installed package.xml, params and launch file; that an installed executable starts from the
+install space far enough to refuse a bad parameter with one line; and, where the ros2
+command line is installed, that ``ros2 pkg`` and ``ros2 run`` find the package and its
+offline tools, as the README says.
 """
 
 import ast
@@ -15,14 +17,16 @@ import subprocess
 import sys
 
 import pytest
+from ros_install import colcon, PACKAGE, ROOT, ros2
 
 pytestmark = pytest.mark.colcon
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PACKAGE = 'edob_hydraulics'
-VENV_BIN = os.path.dirname(sys.executable)
+DOMAIN = 150 + os.getpid() % 50
 INSTALLED_SHARE_FILES = ('package.xml', 'params/edob_hydraulics.yaml', 'params/schema.yaml',
                          'launch/edob_sim.launch.py')
+TOOLS = ('edob-sim', 'edob-evaluate', 'edob-run')
+NO_ROS2 = pytest.mark.skipif(ros2() is None, reason='the ros2 command line is not installed '
+                             '(a Jazzy install has it)')
 
 
 def setup_nodes():
@@ -40,59 +44,6 @@ def setup_nodes():
     return sorted(set(fixed) | set(table['nodes']()))
 
 
-def colcon_env():
-    """Return the environment of the colcon calls: the venv's tools first on PATH."""
-    env = dict(os.environ)
-    env['PATH'] = VENV_BIN + os.pathsep + env.get('PATH', '')
-    return env
-
-
-def colcon(*arguments, cwd):
-    """Run the venv's colcon; return the completed process."""
-    return subprocess.run([os.path.join(VENV_BIN, 'colcon'), *arguments], cwd=cwd,
-                          env=colcon_env(), capture_output=True, text=True, check=False)
-
-
-@pytest.fixture(scope='module')
-def install(tmp_path_factory):
-    """Build the package once into a temporary directory; return the install base."""
-    base = tmp_path_factory.mktemp('colcon')
-    process = colcon('--log-base', str(base / 'log'), 'build', '--base-paths', ROOT,
-                     '--build-base', str(base / 'build'), '--install-base',
-                     str(base / 'install'), cwd=str(base))
-    assert process.returncode == 0, process.stdout + process.stderr
-    return base / 'install'
-
-
-def package_prefix(install):
-    """Return the package's install prefix (isolated layout)."""
-    return install / PACKAGE
-
-
-def site_packages(install):
-    """Return the install's site-packages directory."""
-    lib = package_prefix(install) / 'lib'
-    found = sorted(lib.glob('python3*/site-packages'))
-    assert found, f'no site-packages under {lib}'
-    return found[0]
-
-
-def install_env(install):
-    """
-    Return the environment ``source install/setup.bash`` would give, for a fresh process.
-
-    Own ROS_DOMAIN_ID and localhost-only discovery so parallel runs cannot meet.
-    """
-    env = {key: value for key, value in os.environ.items()
-           if key not in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'EDOB_HYDRAULICS_PARAMS_DIR')}
-    env['PATH'] = VENV_BIN + os.pathsep + env.get('PATH', '')
-    env['PYTHONPATH'] = str(site_packages(install))
-    env['AMENT_PREFIX_PATH'] = str(package_prefix(install))
-    env['ROS_DOMAIN_ID'] = str(150 + os.getpid() % 50)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    return env
-
-
 def test_colcon_sees_an_ament_python_package(tmp_path):
     process = colcon('list', '--base-paths', ROOT, cwd=str(tmp_path))
     assert process.returncode == 0, process.stderr
@@ -101,48 +52,86 @@ def test_colcon_sees_an_ament_python_package(tmp_path):
     assert '(ros.ament_python)' in lines[0]
 
 
-@pytest.mark.parametrize('executable', setup_nodes())
-def test_node_executables_installed(install, executable):
-    path = package_prefix(install) / 'lib' / PACKAGE / executable
+@pytest.mark.parametrize('executable', setup_nodes() + list(TOOLS))
+def test_executables_installed(installed, executable):
+    path = installed.executable(executable)
     assert path.is_file(), path
     assert os.access(path, os.X_OK), f'{path} is not executable'
 
 
-def test_ament_index_entry(install):
-    marker = package_prefix(install) / 'share' / 'ament_index' / 'resource_index' / \
-        'packages' / PACKAGE
+def test_ament_index_entry(installed):
+    marker = installed.prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / \
+        PACKAGE
     assert marker.is_file(), marker
 
 
 @pytest.mark.parametrize('relative', INSTALLED_SHARE_FILES)
-def test_share_files_installed(install, relative):
-    installed = package_prefix(install) / 'share' / PACKAGE / relative
-    assert installed.is_file(), installed
+def test_share_files_installed(installed, relative):
+    path = installed.prefix / 'share' / PACKAGE / relative
+    assert path.is_file(), path
     with open(os.path.join(ROOT, relative), 'rb') as source:
-        assert installed.read_bytes() == source.read(), f'{relative} differs from the source'
+        assert path.read_bytes() == source.read(), f'{relative} differs from the source'
 
 
-def test_install_space_is_what_runs(install):
+def test_install_space_is_what_runs(installed):
     """The package and its params resolve to the install space, not the source tree."""
     process = subprocess.run(
         [sys.executable, '-c', 'import edob_hydraulics; from edob_hydraulics.core import config;'
          ' print(edob_hydraulics.__file__); print(config.params_dir())'],
-        env=install_env(install), cwd=str(install), capture_output=True, text=True,
+        env=installed.env(DOMAIN), cwd=str(installed.base), capture_output=True, text=True,
         check=False)
     assert process.returncode == 0, process.stderr
     module, params = process.stdout.splitlines()
-    assert module.startswith(str(site_packages(install))), module
-    assert params == str(package_prefix(install) / 'share' / PACKAGE / 'params'), params
+    assert module.startswith(str(installed.site_packages)), module
+    assert params == str(installed.prefix / 'share' / PACKAGE / 'params'), params
 
 
-def test_installed_node_rejects_a_bad_parameter(install):
-    executable = package_prefix(install) / 'lib' / PACKAGE / 'plant_sim'
+def test_installed_node_rejects_a_bad_parameter(installed):
     process = subprocess.run(
-        [str(executable), '--ros-args', '-p', 'sample_time:=-1.0'], env=install_env(install),
-        cwd=str(install), capture_output=True, text=True, timeout=120, check=False)
+        [str(installed.executable('plant_sim')), '--ros-args', '-p', 'sample_time:=-1.0'],
+        env=installed.env(DOMAIN), cwd=str(installed.base), capture_output=True, text=True,
+        timeout=120, check=False)
     output = process.stdout + process.stderr
     assert process.returncode == 2, output
     assert 'Traceback' not in output
     lines = process.stderr.strip().splitlines()
     assert len(lines) == 1, process.stderr
     assert lines[0].startswith('plant_sim: error: ') and 'sample_time' in lines[0]
+
+
+@NO_ROS2
+def test_ros2_pkg_finds_the_package(installed):
+    process = subprocess.run([ros2(), 'pkg', 'prefix', PACKAGE], env=installed.env(DOMAIN),
+                             capture_output=True, text=True, timeout=120, check=False)
+    assert process.returncode == 0, process.stderr
+    assert process.stdout.strip() == str(installed.prefix)
+    process = subprocess.run([ros2(), 'pkg', 'executables', PACKAGE],
+                             env=installed.env(DOMAIN), capture_output=True, text=True,
+                             timeout=120, check=False)
+    listed = {line.split()[1] for line in process.stdout.splitlines() if line.strip()}
+    assert set(setup_nodes()) | set(TOOLS) <= listed
+
+
+@NO_ROS2
+@pytest.mark.parametrize('tool', TOOLS)
+def test_ros2_run_starts_the_offline_tools(installed, tool):
+    """The README's ``ros2 run edob_hydraulics edob-evaluate ...`` after a colcon install."""
+    process = subprocess.run([ros2(), 'run', PACKAGE, tool, '--help'],
+                             env=installed.env(DOMAIN), capture_output=True, text=True,
+                             timeout=120, check=False)
+    assert process.returncode == 0, process.stderr
+    assert f'usage: {tool}' in process.stdout
+
+
+@NO_ROS2
+def test_ros2_run_evaluates_a_bag(installed, tmp_path):
+    """edob-evaluate through ros2 run reads a bag and writes its metrics."""
+    from edob_hydraulics.bag import writer
+    from edob_hydraulics.core import config, simulation
+    run = simulation.simulate(config.load_parameters(), 'pi', 1.0)
+    writer.write_run(tmp_path / 'bag', run)
+    process = subprocess.run([ros2(), 'run', PACKAGE, 'edob-evaluate', str(tmp_path / 'bag'),
+                              '--out', str(tmp_path / 'evaluation')], env=installed.env(DOMAIN),
+                             capture_output=True, text=True, timeout=300, check=False)
+    assert process.returncode == 0, process.stdout + process.stderr
+    assert (tmp_path / 'evaluation' / 'metrics.json').is_file()

@@ -13,7 +13,7 @@ import subprocess
 import sys
 
 import bag_factory as bf
-from edob_hydraulics.bag import writer
+from edob_hydraulics.bag import TOPIC_KEYS, writer
 from edob_hydraulics.cli import evaluate as evaluate_cli
 import msg_adapters
 import numpy as np
@@ -23,6 +23,8 @@ SAMPLE_TIME = 0.001
 PER_CYCLE = 100
 PERIOD = PER_CYCLE * SAMPLE_TIME
 TOLERANCE = 1e-12
+BOTH_FORMS = ('/cylinder/measurement (or the older /cylinder/joint_states and '
+              '/cylinder/chamber_pressures)')
 BAG_FIGURES = {'tracking_error.png', 'tracking.png', 'valve_command.png', 'pressures.png',
                'estimates.png', 'forces.png', 'load_force_velocity.png'}
 
@@ -151,11 +153,35 @@ def test_force_writes_into_a_non_empty_directory(tmp_path, capsys):
 def test_fixture_bag_without_our_topics(tmp_path, capsys, name):
     out = tmp_path / 'out'
     line = refused(capsys, [bf.SHARED_FIXTURES / name, '--out', out])
-    assert 'missing required topics' in line
-    for topic in ('/cylinder/joint_states', '/cylinder/chamber_pressures', '/reference',
-                  '/valve_controller/commands'):
+    assert 'missing required topics' in line and BOTH_FORMS in line
+    for topic in ('/reference', '/valve_controller/commands'):
         assert topic in line
     assert_nothing_written(tmp_path, out)
+
+
+@pytest.mark.parametrize('older', [False, True], ids=['measurement', 'older contract'])
+def test_bag_with_neither_measurement_form(tmp_path, capsys, older):
+    # Everything but the measurement: no measurement topic, no chamber pressures.
+    keys = set(TOPIC_KEYS) - {'measurement', 'chamber_pressures'}
+    write_run(tmp_path / 'bag', (0.01,), only=keys, older=older)
+    out = tmp_path / 'out'
+    line = refused(capsys, [tmp_path / 'bag', '--out', out])
+    assert line == (f'edob-evaluate: error: {tmp_path / "bag"}: missing required topics: '
+                    f'{BOTH_FORMS}')
+    assert_nothing_written(tmp_path, out)
+
+
+@pytest.mark.parametrize('older', [False, True], ids=['measurement', 'older contract'])
+def test_either_measurement_form_is_evaluated(tmp_path, capsys, older):
+    write_run(tmp_path / 'bag', (0.01, 0.002), older=older)
+    out = tmp_path / 'out'
+    assert evaluate_cli.main([str(tmp_path / 'bag'), '--out', str(out)]) == 0
+    assert capsys.readouterr().out.startswith('EDOBNC: 201 samples')
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['measurement_topics'] == (
+        ['/cylinder/joint_states', '/cylinder/chamber_pressures'] if older
+        else ['/cylinder/measurement'])
+    assert abs(metrics['last_cycle_rms_error_m'] - 0.002 / math.sqrt(2.0)) < TOLERANCE
 
 
 def test_path_that_is_not_a_bag(tmp_path, capsys):
@@ -203,14 +229,14 @@ def test_wrong_message_type_or_layout(tmp_path, capsys):
     labels = msg_adapters.LOAD_FORCE.labels
     shaped = [(topic, msgtype, stamp, writer.serialize(writer.stamped_message(labels, 0, stamp,
                                                                               [1.0])))
-              if topic == '/cylinder/chamber_pressures' else (topic, msgtype, stamp, raw)
+              if topic == '/cylinder/measurement' else (topic, msgtype, stamp, raw)
               for topic, msgtype, stamp, raw in writer.run_messages(run)]
     writer.write_bag(str(tmp_path / 'shaped'), shaped)
     out = tmp_path / 'out'
     line = refused(capsys, [tmp_path / 'typed', '--out', out])
     assert '/reference has type std_msgs/msg/String' in line
     line = refused(capsys, [tmp_path / 'shaped', '--out', out])
-    assert '/cylinder/chamber_pressures: messages of the wrong layout' in line
+    assert '/cylinder/measurement: messages of the wrong layout' in line
     assert_nothing_written(tmp_path, out)
 
 

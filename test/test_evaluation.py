@@ -6,6 +6,7 @@ package's recorder, from synthetic runs whose figures are known exactly (test/ba
 or from the offline simulation.
 """
 
+import dataclasses
 import math
 import types
 
@@ -13,7 +14,7 @@ import bag_factory as bf
 from edob_hydraulics import bag, evaluation
 from edob_hydraulics.bag import decode, mcap_chunks, reader, run_info, writer
 from edob_hydraulics.core import config, metrics, simulation
-from edob_hydraulics.core.rundata import RunInfo
+from edob_hydraulics.core.rundata import RunData, RunInfo
 import msg_adapters
 import numpy as np
 import pytest
@@ -26,6 +27,11 @@ AMPLITUDES = (0.01, 0.004, 0.001)    # error amplitude of each cycle [m]
 TOLERANCE = 1e-12
 # The signals a simulation has that no recording can: the plant's true state.
 TRUE_STATE = {'true_position', 'true_velocity', 'true_piston_pressure', 'true_rod_pressure'}
+# The topics a bag of the current contract has, and one recorded before the measurement topic.
+CURRENT_KEYS = set(bag.TOPIC_KEYS) - {'chamber_pressures'}
+OLDER_KEYS = set(bag.TOPIC_KEYS) - {'measurement'}
+BOTH_FORMS = ('/cylinder/measurement (or the older /cylinder/joint_states and '
+              '/cylinder/chamber_pressures)')
 
 
 def known_rms(amplitudes, per_cycle, extra=1):
@@ -101,9 +107,9 @@ def _stamped_raws(labels, count, rng, bad=True):
     return raws
 
 
-@pytest.mark.parametrize('layout', [msg_adapters.CHAMBER_PRESSURES, msg_adapters.REFERENCE,
-                                    msg_adapters.ESTIMATES, msg_adapters.SLIDING_VARIABLE,
-                                    msg_adapters.LOAD_FORCE],
+@pytest.mark.parametrize('layout', [msg_adapters.MEASUREMENT, msg_adapters.CHAMBER_PRESSURES,
+                                    msg_adapters.REFERENCE, msg_adapters.ESTIMATES,
+                                    msg_adapters.SLIDING_VARIABLE, msg_adapters.LOAD_FORCE],
                          ids=lambda layout: layout.name)
 def test_fast_decoder_matches_rosbags_on_stamped_arrays(layout):
     raws = _stamped_raws(layout.labels, 120, np.random.default_rng(1))
@@ -197,12 +203,32 @@ def test_damaged_messages_are_rejected_not_raised():
     assert result.values.shape[0] + sum(result.rejected.values()) == len(damaged)
 
 
-def test_writer_fast_encoding_is_what_rosbags_serializes(run):
-    slow = list(writer.run_messages(run))
-    fast = list(writer.run_messages(run, fast=True))
+@pytest.mark.parametrize('older', [False, True], ids=['measurement', 'older contract'])
+def test_writer_fast_encoding_is_what_rosbags_serializes(run, older):
+    slow = list(writer.run_messages(run, older=older))
+    fast = list(writer.run_messages(run, fast=True, older=older))
     assert [message[:3] for message in slow] == [message[:3] for message in fast]
     assert all(a[3] == b[3] for a, b in zip(slow, fast))
-    assert {message[0] for message in slow} == set(bag.default_contract().topics.values())
+    topics = bag.default_contract().topics
+    assert {message[0] for message in slow} == {topics[key] for key in (
+        OLDER_KEYS if older else CURRENT_KEYS)}
+
+
+def test_writer_takes_the_supply_pressure_from_the_run_info_or_refuses():
+    run = bf.sinusoid_run(1, PER_CYCLE, SAMPLE_TIME, (0.01,))
+    signals = {name: run[name] for name in run.names if name != 'supply_pressure'}
+    bare = RunData(time=run.time, signals=signals, info=run.info,
+                   units={name: run.unit(name) for name in signals})
+    with pytest.raises(ValueError, match='no supply_pressure signal'):
+        list(writer.run_messages(bare))
+    assert {message[0] for message in writer.run_messages(bare, older=True)} >= {
+        '/cylinder/joint_states', '/cylinder/chamber_pressures'}
+    limited = dataclasses.replace(bare, info=dataclasses.replace(run.info,
+                                                                 pressure_limits=(1e5, 2e7)))
+    decoder = decode.TopicDecoder('stamped', writer.TYPESTORE, layout=msg_adapters.MEASUREMENT)
+    decoder.add([raw for topic, _, _, raw in writer.run_messages(limited)
+                 if topic == '/cylinder/measurement'])
+    np.testing.assert_array_equal(decoder.result().values[:, -1], np.full(PER_CYCLE + 1, 2e7))
 
 
 # Reading the mcap chunks: the scanner, and rosbags' public reader when the internals change.
@@ -213,9 +239,11 @@ def test_writer_fast_encoding_is_what_rosbags_serializes(run):
 def test_whole_bag_decodes_the_same_fast_and_slow(tmp_path, compression):
     # Several mcap chunks; the fast path reads the chunks itself, the slow one uses
     # rosbags' Reader.messages and deserialize_cdr, then msg_adapters.
+    # Every topic of the contract: the measurement and the older chamber pressures too.
     run = bf.sinusoid_run(8, 1000, SAMPLE_TIME, [0.01] * 8)
-    path = writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(run, fast=True),
-                            compression=compression)
+    messages = sorted(list(writer.run_messages(run, fast=True)) + list(writer.run_messages(
+        run, fast=True, older=True, only=['chamber_pressures'])), key=lambda item: item[2])
+    path = writer.write_bag(str(tmp_path / 'bag'), messages, compression=compression)
     fast = bag.read_bag(path)
     slow = bag.read_bag(path, fast=False)
     assert fast.topics.keys() == slow.topics.keys() == set(bag.TOPIC_KEYS)
@@ -334,10 +362,13 @@ def test_estimate_outside_the_disturbance_bounds_is_reported(tmp_path, run):
         'estimates_bounded']['d']
 
 
-def test_dropped_samples_are_counted_and_left_out(tmp_path, run):
+@pytest.mark.parametrize('older', [False, True], ids=['measurement', 'older contract'])
+def test_dropped_samples_are_counted_and_left_out(tmp_path, run, older):
+    # A sample missing from the measurement (in older bags: from the JointState) is lost.
     dropped_reference = np.arange(100, 110)
-    path = recorder_bag(tmp_path / 'bag', run,
-                        drop={'reference': dropped_reference, 'joint_states': [300]})
+    measured = 'joint_states' if older else 'measurement'
+    path = recorder_bag(tmp_path / 'bag', run, older=older,
+                        drop={'reference': dropped_reference, measured: [300]})
     result = evaluate(path).metrics
     report = result['sample_report']
     kept = np.ones(len(run['sample']), dtype=bool)
@@ -352,7 +383,7 @@ def test_dropped_samples_are_counted_and_left_out(tmp_path, run):
     assert report['topics']['/reference']['sample_counter_gaps'] == 10
     assert report['topics']['/reference']['largest_sample_counter_gap'] == 10
     assert report['topics']['/reference']['stamps_missing'] == 10
-    assert report['topics']['/cylinder/joint_states']['stamps_missing'] == 1
+    assert report['topics'][bag.default_contract().topics[measured]]['stamps_missing'] == 1
     assert abs(result['max_abs_error_m'] - np.max(np.abs(error))) < TOLERANCE
     assert abs(result['rms_error_m'] - np.sqrt(np.mean(error ** 2))) < TOLERANCE
 
@@ -483,6 +514,142 @@ def test_unknown_custom_data_keys_and_disagreeing_fields_are_noted(tmp_path, run
     assert np.all(evaluated.run['sliding_variable'] == 1.0)
 
 
+# The measurement in one message, or (older bags) in the JointState and the pressures.
+
+def _areas():
+    values = config.load_parameters()
+    return values['cylinder.piston_area'], values['cylinder.annulus_area']
+
+
+def test_measurement_alone_gives_the_driving_force_from_the_pressures(tmp_path, run):
+    keys = CURRENT_KEYS - {'joint_states'}
+    alone = evaluate(recorder_bag(tmp_path / 'alone', run, only=keys))
+    beside = evaluate(recorder_bag(tmp_path / 'beside', run))
+    piston_area, annulus_area = _areas()
+    computed = piston_area * bf.PISTON_PRESSURE - annulus_area * bf.ROD_PRESSURE
+    assert computed != bf.DRIVING_FORCE
+    np.testing.assert_allclose(alone.run['driving_force'], computed, rtol=1e-15, atol=0)
+    np.testing.assert_array_equal(beside.run['driving_force'], run['driving_force'])
+    found = alone.metrics['settings']
+    assert found['driving_force']['value'] == evaluation.settings.COMPUTED_FORCE
+    assert found['driving_force']['source'] == (
+        'computed from the pressures of /cylinder/measurement with the cylinder_areas '
+        'setting (the bag has no /cylinder/joint_states sample)')
+    assert found['cylinder_areas'] == {
+        'value': [piston_area, annulus_area],
+        'source': 'default params cylinder.piston_area/annulus_area'}
+    assert beside.metrics['settings']['driving_force'] == {
+        'value': evaluation.settings.EFFORT,
+        'source': '/cylinder/joint_states effort, paired by sample stamp'}
+    assert alone.metrics['measurement_topics'] == beside.metrics['measurement_topics'] == [
+        '/cylinder/measurement']
+    np.testing.assert_array_equal(alone.run['supply_pressure'], run['supply_pressure'])
+    assert alone.metrics['pressure_ranges_pa']['supply_pressure'] == [bf.SUPPLY_PRESSURE] * 2
+    assert alone.metrics['notes'] == beside.metrics['notes'] == []
+    for key in metrics.summary(beside.run):
+        assert alone.metrics[key] == beside.metrics[key], key
+
+
+def test_measurement_alone_of_a_simulated_run_gives_its_driving_force(tmp_path):
+    # The simulation computes A1 P1 - A2 P2 with actuator.force and the same areas.
+    simulated = _simulated('edobnc', 0.05)
+    keys = CURRENT_KEYS - {'joint_states'}
+    path = writer.write_bag(str(tmp_path / 'bag'), writer.run_messages(simulated, only=keys),
+                            custom_data=run_info.to_custom_data(simulated.info))
+    aligned, _ = evaluation.align(bag.read_bag(path), options())
+    np.testing.assert_array_equal(aligned['driving_force'], simulated['driving_force'])
+    assert aligned.names == tuple(name for name in simulated.names if name not in TRUE_STATE)
+
+
+def test_a_joint_state_missing_or_differing_beside_the_measurement_is_noted(tmp_path, run):
+    messages = replaced(writer.run_messages(run, drop={'joint_states': [4, 5]}),
+                        '/cylinder/joint_states',
+                        lambda stamp: writer.serialize(writer.joint_state_message(
+                            stamp, 9.0, 0.0, 1.0)))
+    evaluated = evaluate(writer.write_bag(str(tmp_path / 'bag'), messages,
+                                          custom_data=bf.recorder_custom_data(period=PERIOD)))
+    assert evaluated.metrics['notes'] == [
+        '/cylinder/joint_states: 2 aligned samples without a JointState, their driving_force '
+        'is NaN',
+        '/cylinder/joint_states: rod_position, rod_velocity differ from /cylinder/measurement, '
+        'whose values are used']
+    assert evaluated.metrics['samples'] == len(run['sample'])
+    assert np.isnan(evaluated.run['driving_force'][[4, 5]]).all()
+    np.testing.assert_array_equal(evaluated.run['rod_position'], run['rod_position'])
+
+
+def _older_and_current(tmp_path, source):
+    if source == 'synthetic':
+        run = bf.sinusoid_run(len(AMPLITUDES), PER_CYCLE, SAMPLE_TIME, AMPLITUDES)
+        current = recorder_bag(tmp_path / 'current', run)
+        older = recorder_bag(tmp_path / 'older', run, older=True)
+    else:
+        run = _simulated('edobnc', 1.0)
+        current = writer.write_run(str(tmp_path / 'current'), run)
+        older = writer.write_run(str(tmp_path / 'older'), run, older=True)
+    return run, evaluate(current), evaluate(older)
+
+
+@pytest.mark.parametrize('source', ['synthetic', 'simulated'])
+def test_older_contract_bag_gives_the_same_metrics(tmp_path, source):
+    run, current, older = _older_and_current(tmp_path, source)
+    assert bag.read_bag(older.metrics['bag']).topics.keys() <= OLDER_KEYS
+    assert older.metrics['measurement_topics'] == ['/cylinder/joint_states',
+                                                   '/cylinder/chamber_pressures']
+    # Everything but the bag's name, its measurement topics and the supply pressure, which
+    # an older bag does not have.
+    different = {'bag', 'measurement_topics', 'pressure_ranges_pa', 'sample_report'}
+    assert current.metrics.keys() == older.metrics.keys()
+    for key in current.metrics.keys() - different:
+        assert older.metrics[key] == current.metrics[key], key
+    ranges = current.metrics['pressure_ranges_pa']
+    assert older.metrics['pressure_ranges_pa'] == {
+        name: ranges[name] for name in ('piston_pressure', 'rod_pressure')}
+    assert 'supply_pressure' in ranges
+    reports = current.metrics['sample_report'], older.metrics['sample_report']
+    for key in reports[0].keys() - {'topics'}:
+        assert reports[1][key] == reports[0][key], key
+    assert older.run.names == tuple(name for name in current.run.names
+                                    if name != 'supply_pressure')
+    for name in older.run.names:
+        np.testing.assert_array_equal(older.run[name], current.run[name], err_msg=name)
+
+
+def test_a_bag_with_both_forms_uses_the_measurement(tmp_path, run):
+    messages = list(writer.run_messages(run)) + list(writer.run_messages(
+        run, older=True, only=['chamber_pressures'], drop={'chamber_pressures': [3]}))
+    evaluated = evaluate(writer.write_bag(str(tmp_path / 'bag'), messages))
+    assert evaluated.metrics['measurement_topics'] == ['/cylinder/measurement']
+    assert evaluated.metrics['samples'] == len(run['sample'])
+    assert evaluated.metrics['notes'] == [
+        '/cylinder/chamber_pressures: not used, /cylinder/measurement carries the pressures']
+
+
+@pytest.mark.parametrize('keys', [CURRENT_KEYS - {'measurement'},
+                                  OLDER_KEYS - {'joint_states', 'chamber_pressures'}],
+                         ids=['joint states only', 'neither'])
+def test_a_bag_without_either_measurement_form_is_refused_naming_both(tmp_path, run, keys):
+    path = recorder_bag(tmp_path / 'bag', run, older='chamber_pressures' in keys, only=keys)
+    with pytest.raises(bag.BagError) as caught:
+        bag.read_bag(path)
+    assert str(caught.value) == f'{path}: missing required topics: {BOTH_FORMS}'
+
+
+def test_a_measurement_without_a_valid_sample_is_refused_naming_both_forms(tmp_path, run):
+    labels = msg_adapters.MEASUREMENT.labels
+    messages = replaced(writer.run_messages(run), '/cylinder/measurement',
+                        lambda stamp: writer.serialize(writer.stamped_message(
+                            labels, stamp // 10 ** 6, stamp, [math.nan] * 5)))
+    path = writer.write_bag(str(tmp_path / 'bag'), messages)
+    with pytest.raises(bag.BagError) as caught:
+        bag.read_bag(path)
+    count = len(run['sample'])
+    assert str(caught.value) == (
+        f'{path}: required topics without a valid sample: /cylinder/measurement (no valid '
+        f'sample: {count} non_finite) (or the older /cylinder/joint_states and '
+        '/cylinder/chamber_pressures)')
+
+
 # A simulated run, written as a bag, is evaluated as the simulation measures it.
 
 def _simulated(controller, duration):
@@ -523,8 +690,12 @@ def _assert_same_metrics(found, expected, where='metrics'):
 @pytest.mark.parametrize('controller', ['edobnc', 'arc'])
 def test_simulated_run_as_a_bag_gives_the_simulation_metrics(tmp_path, controller):
     simulated = _simulated(controller, 10.0)     # one whole cycle of the slow reference
+    assert 'supply_pressure' in simulated.names
     path = writer.write_run(str(tmp_path / 'bag'), simulated)
-    result = evaluate(path).metrics
+    evaluated = evaluate(path)
+    result = evaluated.metrics
+    np.testing.assert_array_equal(evaluated.run['supply_pressure'],
+                                  simulated['supply_pressure'])
     expected = metrics.json_ready(metrics.summary(simulated))
     assert expected['per_cycle'] and expected.get('final_estimates')
     _assert_same_metrics({key: result[key] for key in expected}, expected)
@@ -577,9 +748,8 @@ def test_real_rosbag2_fixtures_are_read_and_refused_naming_the_topics(name):
     with pytest.raises(bag.BagError) as caught:
         bag.read_bag(bf.SHARED_FIXTURES / name)
     message = str(caught.value)
-    assert 'missing required topics' in message
-    for topic in ('/cylinder/joint_states', '/cylinder/chamber_pressures', '/reference',
-                  '/valve_controller/commands'):
+    assert 'missing required topics' in message and BOTH_FORMS in message
+    for topic in ('/reference', '/valve_controller/commands'):
         assert topic in message
 
 

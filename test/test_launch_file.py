@@ -60,20 +60,21 @@ def executable(context, action):
         context, utilities.normalize_to_list_of_substitutions(action.node_executable))
 
 
-def nodes_for(module, arguments, controller):
-    """Return the Node actions the launch file starts for ``controller``."""
+def nodes_for(module, arguments, controller, **given):
+    """Return the Node actions the launch file starts for ``controller`` (and ``given``)."""
     context = launch.LaunchContext()
     for name, argument in arguments.items():
         if default(argument) is not None:
             context.launch_configurations[name] = default(argument)
     context.launch_configurations['controller'] = controller
+    context.launch_configurations.update(given)
     return [action for action in module.loop_nodes(context) if isinstance(action, actions.Node)], \
         context
 
 
 def test_arguments_and_their_choices(arguments):
-    assert {'controller', 'params_file', 'clock_mode', 'record', 'bag', 'storage'} <= \
-        set(arguments)
+    assert {'controller', 'params_file', 'clock_mode', 'record', 'bag', 'storage',
+            'composed'} <= set(arguments)
     assert arguments['controller'].choices == list(laws.names())
     assert set(arguments['clock_mode'].choices) == {'lockstep', 'realtime'}
     assert set(arguments['storage'].choices) == {'mcap', 'sqlite3'}
@@ -109,3 +110,19 @@ def test_observer_runs_in_the_configuration_of_the_controller(module, arguments,
 
 def test_the_params_file_it_loads_is_installed(module):
     assert os.path.isfile(os.path.join(ROOT, 'params', module.PARAMS_FILE))
+
+
+def test_records_when_asked(module, arguments):
+    actions, context = nodes_for(module, arguments, 'edobnc', record='true')
+    assert 'bag_recorder' in [executable(context, action) for action in actions]
+
+
+@pytest.mark.parametrize('record', ['false', 'true'])
+def test_composed_runs_one_container(module, arguments, record):
+    actions, context = nodes_for(module, arguments, 'dobnc', composed='true', record=record)
+    assert [executable(context, action) for action in actions] == ['edob_container']
+    words = [utilities.perform_substitutions(
+        context, utilities.normalize_to_list_of_substitutions(argument))
+        for argument in actions[0]._Node__arguments]   # launch_ros keeps them as given
+    assert words[:2] == ['--controller', 'dobnc']
+    assert ('--recorder' in words) == (record == 'true')

@@ -13,8 +13,8 @@ def values():
 
 
 def measurement(velocity, piston_pressure=1.0e7, rod_pressure=1.0e7):
-    """Return a measurement vector ``[x1, x2, P1, P2]``."""
-    return np.array([0.2, velocity, piston_pressure, rod_pressure])
+    """Return a measurement vector ``[x1, x2, P1, P2, Ps]``."""
+    return np.array([0.2, velocity, piston_pressure, rod_pressure, 2.5e7])
 
 
 @pytest.mark.parametrize('velocity, expected', [(0.1, 'extend'), (-0.1, 'retract')])
@@ -98,3 +98,18 @@ def test_closed_loop_with_tight_bounds_stays_inside(values):
     assert np.all((d >= -1000.0) & (d <= 1000.0))
     assert d.max() == 1000.0 or d.min() == -1000.0  # the projection was active
     assert summary(result)['estimates_bounded']['d']
+
+
+def test_reevaluate_gives_the_load_estimate_at_the_new_velocity():
+    """Eq. 12 at this sample's velocity, with the parameters the observer last gave."""
+    values = config.load_parameters()
+    state = observer.initial_state(values)
+    p = observer.observer_params(values)
+    earlier = np.empty(observer.ESTIMATE_SIZE)
+    observer.output(state, measurement(0.02), p, earlier)
+    now = np.empty(observer.ESTIMATE_SIZE)
+    observer.output(state, measurement(-0.05), p, now)
+    again = np.empty(observer.ESTIMATE_SIZE)
+    observer.reevaluate(earlier, measurement(-0.05), again)
+    np.testing.assert_array_equal(again, now)
+    assert again[observer.LOAD_FORCE_ESTIMATE] != earlier[observer.LOAD_FORCE_ESTIMATE]

@@ -162,7 +162,8 @@ def test_measurement_is_the_state_by_default():
     sensor = plant.initial_sensor_state(state)
     out = np.empty(plant.MEASUREMENT_SIZE)
     plant.measure(state, sensor, p, out)
-    np.testing.assert_array_equal(out, state[:plant.MEASUREMENT_SIZE])
+    np.testing.assert_array_equal(out[:4], state[:4])
+    assert out[4] == p.supply_pressure   # Ps, as the rig's supply transducer reads it
 
 
 def test_quantised_measurement_is_on_the_adc_grid():

@@ -3,8 +3,8 @@ Malformed input to edob_observer and cascade_controller: dropped, counted, never
 
 Both nodes run in-process (own Context, own ROS_DOMAIN_ID in 100-139, localhost discovery,
 no plant). A probe node publishes hand-made broken messages on their input topics (NaN and
-infinite values, wrong lengths, wrong layout labels, a wrong joint name, JointState arrays
-shorter than ``name``, invalid sample stamps), then a valid sample, and records every message
+infinite values, wrong lengths, wrong layout labels, no layout, invalid sample stamps), then
+a valid sample, and records every message
 on the nodes' output topics and /diagnostics. It shows that each broken message is dropped
 and counted under its topic and reason, that /diagnostics reports the counts, that a valid
 sample after them still gets a finite command, and that once the state stops arriving for
@@ -28,7 +28,6 @@ import pytest
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from ros_harness import domain_id, Harness, wait_for
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
@@ -36,13 +35,12 @@ pytestmark = pytest.mark.ros
 CONTROLLER = 'cascade_controller'
 OBSERVER = 'edob_observer'
 SAMPLE_TIME = 0.001
-JOINT = 'rod'
 VALVES = ('servo_valve',)
 VALID_SAMPLE = 10
 # A measurement at rest at the start of the slow sinusoid (xd(0) = 0.05 m).
-POSITION, VELOCITY, PRESSURES = 0.05, 0.0, (3.0e6, 5.88e6)
-JOINT_STATES = '/cylinder/joint_states'
-PRESSURE_TOPIC = '/cylinder/chamber_pressures'
+POSITION, VELOCITY, PRESSURES, SUPPLY = 0.05, 0.0, (3.0e6, 5.88e6), 2.5e7
+MEASURED = (POSITION, VELOCITY) + PRESSURES + (SUPPLY,)
+MEASUREMENT = '/cylinder/measurement'
 ESTIMATES = '/edob_observer/estimates'
 COMMANDS = '/valve_controller/commands'
 STATE = '/controller/state'
@@ -57,9 +55,9 @@ def stamp(sample):
     return msg_adapters.sample_stamp_ns(sample, SAMPLE_TIME)
 
 
-def joint_state(sample, position=POSITION, velocity=VELOCITY, force=0.0):
-    """Return the rod's JointState of a sample (the encoder does not check values)."""
-    return msg_adapters.encode_joint_state(JOINT, stamp(sample), position, velocity, force)
+def measurement(sample):
+    """Return a valid measurement of a sample."""
+    return msg_adapters.encode_stamped(msg_adapters.MEASUREMENT, sample, stamp(sample), MEASURED)
 
 
 def stamped(layout, sample, values, data=None, labels=None):
@@ -81,40 +79,22 @@ def with_data(message, index, value):
     return message
 
 
-def broken_joint_states():
-    """Return ``[(message, reason)]``: JointStates that both nodes must drop."""
-    nan_position = joint_state(1, position=math.nan)
-    nan_effort = joint_state(1, force=math.nan)
-    wrong_joint = joint_state(1)
-    wrong_joint.name = ['piston']
-    short_velocity = joint_state(1)
-    short_velocity.velocity = []
-    two_names = joint_state(1)
-    two_names.name = ['other', JOINT]
-    late_nanosec = joint_state(1)
-    late_nanosec.header.stamp.nanosec = 1_500_000_000
-    negative = joint_state(1)
-    negative.header.stamp.sec = -1
-    return [(nan_position, 'non_finite'), (nan_effort, 'non_finite'),
-            (wrong_joint, 'wrong_joint'), (short_velocity, 'wrong_length'),
-            (two_names, 'wrong_length'), (late_nanosec, 'bad_stamp'),
-            (negative, 'bad_stamp')]
-
-
-def broken_pressures():
-    """Return ``[(message, reason)]``: chamber pressures that both nodes must drop."""
-    layout = msg_adapters.CHAMBER_PRESSURES
+def broken_measurements():
+    """Return ``[(message, reason)]``: measurements that both nodes must drop."""
+    layout = msg_adapters.MEASUREMENT
     swapped = layout.labels[:3] + layout.labels[:2:-1]
-    plain = Float64MultiArray(data=[2.0, 0.0, 2.0e6, 3.0e6, 5.88e6])   # no layout at all
+    plain = Float64MultiArray(data=[2.0, 0.0, 2.0e6] + list(MEASURED))   # no layout at all
     return [
-        (with_data(stamped(layout, 2, PRESSURES), 3, math.nan), 'non_finite'),
-        (with_data(stamped(layout, 2, PRESSURES), 4, math.inf), 'non_finite'),
-        (stamped(layout, 2, PRESSURES, data=[2.0, 0.0, 2.0e6, 3.0e6]), 'wrong_length'),
-        (stamped(layout, 2, PRESSURES, labels=swapped), 'wrong_layout'),
+        (with_data(measurement(2), 3, math.nan), 'non_finite'),
+        (with_data(measurement(2), 6, math.inf), 'non_finite'),
+        (stamped(layout, 2, MEASURED, data=[2.0, 0.0, 2.0e6] + list(MEASURED[:4])),
+         'wrong_length'),
+        (stamped(layout, 2, MEASURED, labels=swapped), 'wrong_layout'),
+        (stamped(msg_adapters.CHAMBER_PRESSURES, 2, PRESSURES), 'wrong_layout'),
         (plain, 'wrong_layout'),
-        (with_data(stamped(layout, 2, PRESSURES), 0, 2.5), 'bad_stamp'),
-        (with_data(stamped(layout, 2, PRESSURES), 0, -2.0), 'bad_stamp'),
-        (with_data(stamped(layout, 2, PRESSURES), 2, 1.0e9), 'bad_stamp'),
+        (with_data(measurement(2), 0, 2.5), 'bad_stamp'),
+        (with_data(measurement(2), 0, -2.0), 'bad_stamp'),
+        (with_data(measurement(2), 2, 1.0e9), 'bad_stamp'),
     ]
 
 
@@ -169,21 +149,20 @@ def ros():
         probe = harness.probe
         harness.publishers = {
             topic: probe.create_publisher(message_type, topic, base.DATA_QOS)
-            for topic, message_type in ((JOINT_STATES, JointState),
-                                        (PRESSURE_TOPIC, Float64MultiArray),
+            for topic, message_type in ((MEASUREMENT, Float64MultiArray),
                                         (ESTIMATES, Float64MultiArray),
                                         (SLIDING, Float64MultiArray))}
         harness.sent = set()   # content() of the arrays the probe published itself
         harness.received = {topic: [] for topic in OUTPUTS + ('/diagnostics',)}
         for topic, received in harness.received.items():
             message_type = DiagnosticArray if topic == '/diagnostics' else Float64MultiArray
-            probe.create_subscription(message_type, topic, received.append, base.DATA_QOS)
+            probe.create_subscription(message_type, topic, received.append, base.LOOP_QOS)
         harness.parameter_client = probe.create_client(
             SetParameters, f'/{CONTROLLER}/set_parameters')
         harness.start()
         observer, controller = harness.nodes[OBSERVER], harness.nodes[CONTROLLER]
         matched = (  # each input reaches both nodes, each output reaches the probe
-            (harness.publishers[JOINT_STATES], 2), (harness.publishers[PRESSURE_TOPIC], 2),
+            (harness.publishers[MEASUREMENT], 2),
             (harness.publishers[ESTIMATES], 2), (harness.publishers[SLIDING], 2),
             (observer.pub_estimates, 2), (controller.pub_state, 1),
             (controller.pub_sliding, 2),
@@ -219,20 +198,15 @@ def bad_input(ros):
     Also returns, under ``'end'``, how many messages the probe had received per topic once
     both nodes counted every drop: what the nodes published until then answers no sample.
     """
-    joints, pressures = broken_joint_states(), broken_pressures()
+    measurements = broken_measurements()
     estimates, slidings = broken_estimates(), broken_sliding_variables()
-    for topic, group in ((JOINT_STATES, joints), (PRESSURE_TOPIC, pressures),
-                         (ESTIMATES, estimates), (SLIDING, slidings)):
+    for topic, group in ((MEASUREMENT, measurements), (ESTIMATES, estimates),
+                         (SLIDING, slidings)):
         for message, _ in group:
             publish(ros, topic, message)
-    # Valid halves whose other half was broken: kept waiting, never a sample.
-    publish(ros, JOINT_STATES, joint_state(2))
-    publish(ros, PRESSURE_TOPIC, stamped(msg_adapters.CHAMBER_PRESSURES, 1, PRESSURES))
     expected = {
-        OBSERVER: expected_drops(('joint_states', joints), ('chamber_pressures', pressures),
-                                 ('sliding_variable', slidings)),
-        CONTROLLER: expected_drops(('joint_states', joints), ('chamber_pressures', pressures),
-                                   ('estimates', estimates)),
+        OBSERVER: expected_drops(('measurement', measurements), ('sliding_variable', slidings)),
+        CONTROLLER: expected_drops(('measurement', measurements), ('estimates', estimates)),
     }
     for role, counts in expected.items():
         wait_for(lambda: ros.nodes[role].dropped == counts)
@@ -245,9 +219,7 @@ def valid_sample(ros, bad_input):
     """Raise state_timeout, publish a valid sample; return the received counts."""
     set_state_timeout(ros, 10.0)
     start = {topic: len(received) for topic, received in ros.received.items()}
-    publish(ros, JOINT_STATES, joint_state(VALID_SAMPLE))
-    publish(ros, PRESSURE_TOPIC,
-            stamped(msg_adapters.CHAMBER_PRESSURES, VALID_SAMPLE, PRESSURES))
+    publish(ros, MEASUREMENT, measurement(VALID_SAMPLE))
     assert wait_for(lambda: VALID_SAMPLE in command_samples(ros, start[COMMANDS]))
     return start
 
@@ -279,8 +251,8 @@ def timed_out(ros, valid_sample):
 def test_each_broken_message_is_dropped_and_counted(ros, bad_input):
     for role, counts in bad_input['expected'].items():
         assert ros.nodes[role].dropped == counts
-    assert ros.nodes[OBSERVER].dropped['joint_states: wrong_length'] == 2
-    assert ros.nodes[CONTROLLER].dropped['chamber_pressures: bad_stamp'] == 3
+    assert ros.nodes[OBSERVER].dropped['measurement: wrong_layout'] == 3
+    assert ros.nodes[CONTROLLER].dropped['measurement: bad_stamp'] == 3
     assert ros.nodes[CONTROLLER].dropped['estimates: non_finite'] == 1
     assert ros.nodes[OBSERVER].dropped['sliding_variable: wrong_layout'] == 2
 

@@ -3,7 +3,8 @@ Multi-process lockstep runs: the ROS nodes as separate processes against the off
 
 Each run starts bag_recorder, edob_observer (cascade controllers), the controller and
 plant_sim as separate processes with the installed params file (edob-run does that, plus a
-per-run overlay file), records a bag and stops. The bag is then read with the offline
+per-run overlay file), or all of them in one process (edob_container), records a bag and
+stops. The bag is then read with the offline
 evaluation (rosbags) and compared sample by sample with ``edob-sim``'s core run of the same
 scenario: the data flow of one sample is the same in both, so the numbers must be too.
 """
@@ -29,13 +30,15 @@ def _domain(offset):
     return DOMAIN_BASE + (os.getpid() + offset) % 10
 
 
-def run_nodes(tmp_path, controller, duration, offset):
+def run_nodes(tmp_path, controller, duration, offset, composed=False):
     """Run ``controller`` through the nodes with edob-run; return the decoded bag."""
     out = tmp_path / controller
     environment = dict(os.environ, ROS_DOMAIN_ID=str(_domain(offset)),
                        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     command = [os.path.join(os.path.dirname(sys.executable), 'edob-run'), '--controller',
                controller, '--duration', str(duration), '--out', str(out), '--no-evaluate']
+    if composed:
+        command.append('--composed')
     finished = subprocess.run(command, env=environment, capture_output=True, text=True,
                               timeout=RUN_TIMEOUT)
     assert finished.returncode == 0, finished.stderr
@@ -96,3 +99,15 @@ def test_other_controllers_equal_the_offline_simulator(tmp_path, controller, off
     assert report['missing_samples'] == 0
     assert aligned['sample'].size == reference.error.size
     assert np.max(np.abs(aligned['tracking_error'] - reference.error)) <= EQUIVALENCE_TOLERANCE
+
+
+@pytest.mark.parametrize('controller, offset', [('edobnc', 5), ('arc', 6)])
+def test_composed_nodes_equal_the_offline_simulator(tmp_path, controller, offset):
+    """The same nodes in one process (edob_container) give the core's numbers too."""
+    _, aligned, report = run_nodes(tmp_path, controller, 3.0, offset, composed=True)
+    reference = offline(controller, 3.0)
+    assert report['missing_samples'] == 0
+    assert aligned['sample'].size == reference.error.size
+    assert np.max(np.abs(aligned['tracking_error'] - reference.error)) <= EQUIVALENCE_TOLERANCE
+    np.testing.assert_allclose(aligned['valve_command'], reference['valve_command'], rtol=0.0,
+                               atol=1e-9)

@@ -281,7 +281,7 @@ def test_invalid_value_is_refused_with_its_reason(ros, name, kind, value, reason
 @pytest.mark.parametrize('role, name, value', [
     (CONTROLLER, 'sample_time', 0.002),
     (CONTROLLER, 'cylinder.mass', 100.0),
-    (CONTROLLER, 'topics.joint_states', '/elsewhere'),
+    (CONTROLLER, 'topics.measurement', '/elsewhere'),
     (OBSERVER, 'sample_time', 0.002),
     (OBSERVER, 'observer.initial_b1', 1.0e6),
 ])

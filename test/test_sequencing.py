@@ -138,7 +138,8 @@ def test_controller_pairs_measurement_and_estimates_in_either_order(estimates_fi
         assert sequence.next_ready() is None   # lockstep waits for the observer
         assert sequence.waiting_for_estimates
         sequence.on_estimates(0, stamp(0), estimates)
-    sample, stamp_ns, taken, paired = sequence.next_ready()
+    sample, stamp_ns, taken, paired, age = sequence.next_ready()
+    assert age == 0
     assert (sample, stamp_ns) == (0, stamp(0))
     np.testing.assert_array_equal(taken, measurement(0))
     np.testing.assert_array_equal(paired, estimates)
@@ -176,6 +177,32 @@ def test_realtime_controller_skips_a_sample_whose_estimates_never_came():
     sequence.on_estimates(2, stamp(2), np.zeros(5))
     assert sequence.next_ready()[0] == 2
     assert sequence.counts[controller_sequencing.SKIPPED_NO_ESTIMATES] == 1
+
+
+def test_realtime_controller_computes_with_the_newest_young_estimates():
+    """The command of k goes out with the estimates of k - 1 when k's are not in yet."""
+    sequence = ControllerSequencer(REALTIME, needs_estimates=True, estimate_age=3)
+    measured(sequence, 1)
+    sequence.on_estimates(1, stamp(1), np.full(5, 1.0))
+    assert sequence.next_ready()[3][0] == 1.0
+    measured(sequence, 2)
+    sample, _, _, estimates, age = sequence.next_ready()
+    assert (sample, age, estimates[0]) == (2, 1, 1.0)
+    assert sequence.on_estimates(2, stamp(2), np.full(5, 2.0))   # late, still of use
+    measured(sequence, 3)
+    assert sequence.next_ready()[4] == 1                           # the estimates of 2
+    measured(sequence, 9)   # nothing young enough for 9: it waits
+    assert sequence.next_ready() is None
+    assert sequence.counts[controller_sequencing.ESTIMATES_OLDER] == 2
+
+
+def test_lockstep_ignores_the_estimate_age():
+    sequence = ControllerSequencer(LOCKSTEP, needs_estimates=True, estimate_age=3)
+    measured(sequence, 1)
+    sequence.on_estimates(1, stamp(1), np.zeros(5))
+    sequence.next_ready()
+    measured(sequence, 2)
+    assert sequence.next_ready() is None                          # waits for its own
 
 
 def test_lockstep_controller_never_skips():

@@ -4,11 +4,13 @@ Benchmark of the offline bag evaluation: messages per second on a 10-minute 1 kH
 Usage::
 
     .venv/bin/python tools/benchmark_evaluate.py [--minutes 10] [--storage mcap|sqlite3]
+                                                 [--older]
 
 Simulates EDOBNC on the paper's scenario (``simulation.simulate``) and writes the run as a
-contract bag with the package's writer (joint states, chamber pressures, reference, valve
-command, estimates, controller state, sliding variable, true load force, 1 kHz;
-/diagnostics at 1 Hz; /clock, which the evaluation ignores) into a temporary directory,
+contract bag with the package's writer (measurement, joint states, reference, valve command,
+estimates, controller state, sliding variable, true load force, 1 kHz; /diagnostics at
+1 Hz; /clock, which the evaluation ignores) into a temporary directory; ``--older`` writes
+the contract of version 0.1 instead (chamber pressures in place of the measurement). It
 then times, over the same bag in the same run:
 
 1. rosbags' reader alone (iterating the raw messages: the floor of any rosbags tool);
@@ -35,8 +37,8 @@ CONTROLLER = 'edobnc'
 REPORT_PERIOD_SAMPLES = 1000
 
 
-def write_benchmark_bag(path, minutes, storage):
-    """Write the benchmark bag; return the simulated run."""
+def write_benchmark_bag(path, minutes, storage, older=False):
+    """Write the benchmark bag (``older``: the contract of version 0.1); return the run."""
     run = simulation.simulate(config.load_parameters(), CONTROLLER,
                               minutes * SECONDS_PER_MINUTE)
     stamps = run['stamp'][::REPORT_PERIOD_SAMPLES]
@@ -45,7 +47,8 @@ def write_benchmark_bag(path, minutes, storage):
     last_topic = contract.default_contract().topics['load_force']
 
     def messages():
-        for message in writer.run_messages(run, fast=True, diagnostics=diagnostics):
+        for message in writer.run_messages(run, fast=True, diagnostics=diagnostics,
+                                           older=older):
             yield message
             if message[0] == last_topic:
                 yield '/clock', writer.CLOCK, message[2], writer.clock_message(message[2])
@@ -97,17 +100,21 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--minutes', type=float, default=10.0, help='bag length [min]')
     parser.add_argument('--storage', choices=sorted(writer.STORAGES), default='mcap')
+    parser.add_argument('--older', action='store_true',
+                        help='write the contract of version 0.1 (joint states and chamber '
+                        'pressures, no measurement topic)')
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix='edob-benchmark-') as directory:
         path = os.path.join(directory, 'bag')
         start = time.perf_counter()
-        run = write_benchmark_bag(path, args.minutes, args.storage)
+        run = write_benchmark_bag(path, args.minutes, args.storage, args.older)
         written = time.perf_counter() - start
         samples = len(run.time)
         size = sum(entry.stat().st_size for entry in os.scandir(path))
+        form = 'older contract (0.1)' if args.older else 'measurement topic'
         print(f'bag: {args.minutes:g} min at {1.0 / run.info.sample_time:g} Hz, {samples} '
-              f'samples of {run.info.label}, {args.storage}, {size / 1e6:.0f} MB, simulated '
-              f'and written in {written:.1f} s')
+              f'samples of {run.info.label}, {form}, {args.storage}, {size / 1e6:.0f} MB, '
+              f'simulated and written in {written:.1f} s')
         count, raw = time_raw_read(path)
         print(f'messages of the evaluated topics: {count} (plus {samples} /clock, not read)')
         print(f'rosbags reader alone (no decoding):  {count / raw:12,.0f} msg/s  '

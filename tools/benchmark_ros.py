@@ -1,34 +1,55 @@
 """
-Benchmark of the ROS nodes as separate processes (a benchmark: it prints, asserts nothing).
+Benchmark of the 1 kHz loop through ROS (a benchmark: it prints figures, asserts nothing).
 
-Usage: ``.venv/bin/python tools/benchmark_ros.py [--realtime-duration S] [--lockstep-duration S]``
+Usage::
 
-1. realtime mode, 1 kHz, EDOBNC (plant_sim, edob_observer, cascade_controller, and the
-   recorder, each its own process): p50 / p99 / max state-to-command latency and the
-   deadline-miss percentage from plant_sim's summary, the sample rate the plant achieved,
-   and the CPU each node used (from /proc, over the run);
-2. lockstep throughput in samples per second of wall time (plant_sim's own figure).
+    .venv/bin/python tools/benchmark_ros.py [--lockstep-duration S] [--realtime-duration S]
+        [--old-rev REV] [--only NAME ...]
+
+Runs EDOBNC (slow trajectory, solenoid on) with edob-run and the recorder, in each
+configuration below, one after the other in one run, and prints per configuration:
+lockstep throughput (plant_sim's samples per second of wall time), or in realtime the
+deadline misses, the state-to-command latency p50 / p99 / max, the timer overruns and the
+sample rate the plant achieved (its realtime summary), and the CPU each process used
+(/proc, over its life). Ratios are against the old path.
+
+- ``old``: the code at ``--old-rev`` (default: the commit before the runtime work), checked
+  out into a temporary git worktree: SingleThreadedExecutor, the measurement in two
+  messages, message objects, every node on /clock;
+- ``separate-single``: today's topics and bytes, SingleThreadedExecutor, separate processes;
+- ``separate``: the same with the EventsExecutor (the default);
+- ``composed``: plant, observer, controller and recorder in one process (edob_container),
+  EventsExecutor;
+- ``separate-fifo``, ``composed-fifo``: the same with ``realtime_priority=20`` (SCHED_FIFO for
+  the plant and the controller; needs root or CAP_SYS_NICE).
+
+Check ``uptime`` first: on a busy machine the figures mean little.
 """
 
 import argparse
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BIN = os.path.dirname(sys.executable)
 CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
-NODES = ('plant_sim', 'edob_observer', 'cascade_controller', 'bag_recorder')
-POLL = 0.2  # [s] between CPU samples
-
-
-def _children(pid):
-    try:
-        with open(f'/proc/{pid}/task/{pid}/children', encoding='ascii') as stream:
-            return [int(child) for child in stream.read().split()]
-    except OSError:
-        return []
+OLD_REV = 'c27ab4b'   # issue 8's structure, before the runtime work of issue 9
+POLL = 0.2            # [s] between CPU samples
+CONFIGURATIONS = {
+    'old': {'old': True},
+    'separate-single': {'set': ['executor=single_threaded']},
+    'separate': {},
+    'separate-fifo': {'set': ['realtime_priority=20']},
+    'composed': {'composed': True},
+    'composed-fifo': {'composed': True, 'set': ['realtime_priority=20']},
+}
+REALTIME_KEYS = ('samples', 'achieved_sample_rate_hz', 'sample_overruns', 'deadline_misses',
+                 'deadline_miss_percent', 'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms')
 
 
 def _cpu_seconds(pid):
@@ -40,78 +61,137 @@ def _cpu_seconds(pid):
         return None
 
 
-def _node_of(pid):
+def _children(pid):
+    try:
+        with open(f'/proc/{pid}/task/{pid}/children', encoding='ascii') as stream:
+            return [int(child) for child in stream.read().split()]
+    except OSError:
+        return []
+
+
+def _name(pid):
     try:
         with open(f'/proc/{pid}/cmdline', 'rb') as stream:
-            command = stream.read().replace(b'\0', b' ').decode(errors='replace')
+            words = stream.read().split(b'\0')
     except OSError:
         return None
-    for node in NODES:
-        if f'/{node} ' in command:
-            return node
+    for word in words[:3]:
+        base = os.path.basename(word.decode(errors='replace'))
+        if base and not base.startswith('python'):
+            return base
     return None
 
 
-def run(mode, duration, out, domain):
-    """Run edob-run; return (plant_sim log text, {node: (cpu seconds, wall seconds)})."""
-    command = [os.path.join(os.path.dirname(sys.executable), 'edob-run'), '--clock-mode', mode,
-               '--duration', str(duration), '--out', out, '--no-evaluate']
-    environment = dict(os.environ, ROS_DOMAIN_ID=str(domain),
-                       ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    launcher = subprocess.Popen(command, env=environment, stdout=subprocess.DEVNULL)
-    cpu, first_seen = {}, {}
+def run(name, configuration, mode, duration, scratch, domain, worktree, attempts=2):
+    """Run edob-run (again, once, if it fails); return (plant log, {process: (cpu, wall)})."""
+    for attempt in range(attempts):
+        try:
+            return _run(name, configuration, mode, duration, scratch, domain, worktree)
+        except RuntimeError as error:
+            print(f'  ({error}{"; once more" if attempt + 1 < attempts else ""})', flush=True)
+    raise SystemExit(f'{name} {mode}: edob-run failed {attempts} times')
+
+
+def _run(name, configuration, mode, duration, scratch, domain, worktree):
+    out = tempfile.mkdtemp(prefix=f'{name}-{mode}-', dir=scratch)
+    os.rmdir(out)   # edob-run makes it
+    command = [os.path.join(BIN, 'edob-run'), '--clock-mode', mode, '--duration',
+               str(duration), '--out', out, '--no-evaluate']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    if configuration.get('old'):
+        command = [sys.executable, '-m', 'edob_hydraulics.cli.run'] + command[1:]
+        env.update(PYTHONPATH=worktree,
+                   EDOB_HYDRAULICS_PARAMS_DIR=os.path.join(worktree, 'params'))
+    if configuration.get('composed'):
+        command.append('--composed')
+    for assignment in configuration.get('set', ()):
+        command += ['--set', assignment]
+    # The old code's directory as the working one: ``python -m`` looks there first.
+    launcher = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True,
+                                cwd=worktree if configuration.get('old') else scratch)
+    cpu, first = {}, {}
     while launcher.poll() is None:
         for child in _children(launcher.pid):
-            node = _node_of(child)
+            process = _name(child)
             seconds = _cpu_seconds(child)
-            if node and seconds is not None:
-                first_seen.setdefault(node, time.monotonic())
-                cpu[node] = (seconds, time.monotonic() - first_seen[node])
+            if process and seconds is not None:
+                first.setdefault(process, time.monotonic())
+                cpu[process] = (seconds, time.monotonic() - first[process])
         time.sleep(POLL)
     if launcher.returncode != 0:
-        raise SystemExit(f'edob-run failed in {mode} mode (exit {launcher.returncode})')
-    with open(os.path.join(out, 'edobnc', 'logs', 'plant_sim.log'), encoding='utf-8') as log:
-        return log.read(), cpu
+        raise RuntimeError(f'{name} {mode}: edob-run failed: {launcher.stderr.read().strip()}')
+    logs = os.path.join(out, 'edobnc', 'logs')
+    text = ''
+    for log in sorted(os.listdir(logs)):
+        if log.startswith(('plant_sim', 'edob_container')):
+            with open(os.path.join(logs, log), encoding='utf-8') as stream:
+                text += stream.read()
+    return text, cpu
 
 
-def _summary(log):
-    line = [text for text in log.splitlines() if 'realtime summary' in text][-1]
-    return dict(re.findall(r'(\w+)=([^,\s]+)', line.split('realtime summary:')[1]))
+def throughput(log):
+    """Return plant_sim's samples per second of wall time, or None."""
+    found = re.findall(r'([0-9.]+) samples/s of wall time', log)
+    return float(found[-1]) if found else None
 
 
-def _print_cpu(cpu):
-    for node in NODES:
-        if node in cpu:
-            seconds, wall = cpu[node]
-            print(f'  CPU {node:20s} {100.0 * seconds / max(wall, 1e-9):6.1f} % of one core '
-                  f'({seconds:.1f} s in {wall:.1f} s)')
+def realtime_figures(log):
+    """Return plant_sim's realtime summary as a dict."""
+    lines = [text for text in log.splitlines() if 'realtime summary' in text]
+    return dict(re.findall(r'(\w+)=([^,\s]+)', lines[-1].split('realtime summary:')[1])) \
+        if lines else {}
+
+
+def _cpu_text(cpu):
+    return ', '.join(f'{process} {100.0 * seconds / max(wall, 1e-9):.0f} %'
+                     for process, (seconds, wall) in sorted(cpu.items()))
 
 
 def main():
-    """Run both benchmarks and print their figures."""
+    """Run the configurations and print their figures."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--realtime-duration', type=float, default=60.0)
     parser.add_argument('--lockstep-duration', type=float, default=10.0)
+    parser.add_argument('--realtime-duration', type=float, default=20.0)
+    parser.add_argument('--old-rev', default=OLD_REV)
+    parser.add_argument('--only', nargs='+', choices=sorted(CONFIGURATIONS))
     parser.add_argument('--domain-id', type=int, default=200 + os.getpid() % 30)
     arguments = parser.parse_args()
-    with tempfile.TemporaryDirectory() as scratch:
-        log, cpu = run('realtime', arguments.realtime_duration, os.path.join(scratch, 'rt'),
-                       arguments.domain_id)
-        figures = _summary(log)
-        print(f'realtime, {arguments.realtime_duration:g} s at 1 kHz, EDOBNC, 4 processes '
-              f'on {os.cpu_count()} cores:')
-        for key in ('samples', 'achieved_sample_rate_hz', 'sample_overruns', 'deadline_misses',
-                    'deadline_miss_percent', 'commands_answering_a_sample', 'latency_p50_ms',
-                    'latency_p99_ms', 'latency_max_ms'):
-            print(f'  {key:28s} {figures.get(key, "n/a")}')
-        _print_cpu(cpu)
-        log, cpu = run('lockstep', arguments.lockstep_duration, os.path.join(scratch, 'ls'),
-                       arguments.domain_id)
-        rate = re.findall(r'([0-9.]+) samples/s of wall time', log)
-        print(f'lockstep, {arguments.lockstep_duration:g} s simulated, EDOBNC with recorder:')
-        print(f'  throughput                   {rate[-1] if rate else "n/a"} samples/s '
-              f'(real time: 1000 samples/s)')
-        _print_cpu(cpu)
+    names = arguments.only or list(CONFIGURATIONS)
+    with open('/proc/loadavg', encoding='ascii') as stream:
+        print(f'load average at the start: {stream.read().split()[0]}, {os.cpu_count()} cores')
+    scratch = tempfile.mkdtemp(prefix='benchmark-ros-')
+    worktree = os.path.join(scratch, 'old')
+    try:
+        if 'old' in names:
+            subprocess.run(['git', '-C', ROOT, 'worktree', 'add', '--detach', worktree,
+                            arguments.old_rev], check=True, capture_output=True)
+        lockstep, realtime = {}, {}
+        for name in names:
+            configuration = CONFIGURATIONS[name]
+            run(name, configuration, 'lockstep', 1.0, scratch, arguments.domain_id,
+                worktree)   # warm-up: the numba cache of this code
+            log, cpu = run(name, configuration, 'lockstep', arguments.lockstep_duration,
+                           scratch, arguments.domain_id, worktree)
+            lockstep[name] = throughput(log)
+            print(f'lockstep {name:16s} {lockstep[name] or 0.0:8.1f} samples/s   CPU: '
+                  f'{_cpu_text(cpu)}', flush=True)
+        for name in names:
+            log, cpu = run(name, CONFIGURATIONS[name], 'realtime', arguments.realtime_duration,
+                           scratch, arguments.domain_id, worktree)
+            realtime[name] = realtime_figures(log)
+            figures = '  '.join(f'{key} {realtime[name].get(key, "n/a")}'
+                                for key in REALTIME_KEYS)
+            print(f'realtime {name:16s} {figures}   CPU: {_cpu_text(cpu)}', flush=True)
+        if 'old' in names and lockstep.get('old'):
+            for name in names:
+                if name != 'old' and lockstep.get(name):
+                    print(f'lockstep {name} / old: {lockstep[name] / lockstep["old"]:.2f}')
+    finally:
+        if os.path.isdir(worktree):
+            subprocess.run(['git', '-C', ROOT, 'worktree', 'remove', '--force', worktree],
+                           capture_output=True)
+        shutil.rmtree(scratch, ignore_errors=True)
 
 
 if __name__ == '__main__':

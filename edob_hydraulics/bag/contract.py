@@ -4,6 +4,15 @@ The topic contract as a bag holds it: which topics, of which type, carrying whic
 The README's "Topic contract" says what each topic carries; this module says how a bag's
 topics map to the signals of a RunData (``core.rundata``), for the reader and the writer
 alike, so both use one name per signal.
+
+A sample's measurement comes in one of two forms (MEASUREMENT_FORMS):
+
+- the measurement topic (``topics.measurement``): x1, x2, P1, P2 and Ps in one stamped
+  message, what the loop reads. The rod's JointState is recorded beside it for the standard
+  tools; its effort is the driving force where the bag has it;
+- in bags recorded before that topic (package version 0.1) the rod's JointState (x1, x2 and
+  the driving force) and the chamber pressures (P1, P2) on a topic of their own; such a bag
+  has no supply pressure.
 """
 
 import dataclasses
@@ -20,14 +29,20 @@ REALTIME_KEYS = ('samples', 'deadline_misses', 'deadline_miss_percent', 'latency
                  'latency_p99_ms', 'latency_max_ms')
 
 # Topic keys are the ``topics.*`` parameter names.
-TOPIC_KEYS = ('joint_states', 'chamber_pressures', 'valve_command', 'reference', 'estimates',
-              'controller_state', 'sliding_variable', 'load_force')
-REQUIRED_KEYS = ('joint_states', 'chamber_pressures', 'reference')
+TOPIC_KEYS = ('measurement', 'joint_states', 'chamber_pressures', 'valve_command',
+              'reference', 'estimates', 'controller_state', 'sliding_variable', 'load_force')
+MEASUREMENT_KEY = 'measurement'
+JOINT_STATES_KEY = 'joint_states'
+OLDER_MEASUREMENT_KEYS = ('joint_states', 'chamber_pressures')   # version 0.1 bags
+# The topics one form of the measurement needs, the current form first.
+MEASUREMENT_FORMS = ((MEASUREMENT_KEY,), OLDER_MEASUREMENT_KEYS)
+REQUIRED_KEYS = ('reference',)     # besides a measurement form and a valve command
 VALVE_KEYS = ('valve_command', 'controller_state')   # one of the two must give the command
 OPTIONAL_KEYS = ('estimates', 'sliding_variable', 'load_force')
-MSGTYPES = {key: JOINT_STATE if key == 'joint_states' else FLOAT64_MULTI_ARRAY
+MSGTYPES = {key: JOINT_STATE if key == JOINT_STATES_KEY else FLOAT64_MULTI_ARRAY
             for key in TOPIC_KEYS}
 STAMPED_LAYOUTS = {
+    'measurement': msg_adapters.MEASUREMENT,
     'chamber_pressures': msg_adapters.CHAMBER_PRESSURES,
     'reference': msg_adapters.REFERENCE,
     'estimates': msg_adapters.ESTIMATES,
@@ -37,6 +52,8 @@ STAMPED_LAYOUTS = {
 
 # The RunData signals of the JointState's position, velocity and effort of the rod.
 JOINT_SIGNALS = ('rod_position', 'rod_velocity', 'driving_force')
+DRIVING_FORCE = 'driving_force'
+SUPPLY_PRESSURE = 'supply_pressure'   # on the measurement topic only
 REFERENCE_PREFIX = 'reference_'
 VALVE_SIGNAL = 'valve_command'
 # Controller-state fields that do not join as signals: the valve command comes from its own
@@ -57,12 +74,34 @@ def topic_signals(key, fields=None):
         The decoded fields; the layout's by default.
 
     """
-    if key == 'joint_states':
+    if key == JOINT_STATES_KEY:
         return JOINT_SIGNALS
     fields = STAMPED_LAYOUTS[key].fields if fields is None else fields
     if key == 'reference':
         return tuple(REFERENCE_PREFIX + field for field in fields)
     return tuple(fields)
+
+
+def measurement_form(keys):
+    """
+    Return the measurement form (a tuple of MEASUREMENT_FORMS) that ``keys`` hold, or None.
+
+    The measurement topic wins where a bag has both forms.
+    """
+    for form in MEASUREMENT_FORMS:
+        if all(key in keys for key in form):
+            return form
+    return None
+
+
+def measurement_requirement(name):
+    """
+    Return how an error names the measurement a bag lacks, in both forms.
+
+    ``name(key)`` gives the text of one topic (its name, and why it is not usable).
+    """
+    older = ' and '.join(name(key) for key in OLDER_MEASUREMENT_KEYS)
+    return f'{name(MEASUREMENT_KEY)} (or the older {older})'
 
 
 @dataclasses.dataclass(frozen=True)

@@ -322,7 +322,7 @@ def _select(path, connections, contract, typestore, fast):
 
 
 def _decoder(key, contract, typestore, fast):
-    if key == 'joint_states':
+    if key == topic_contract.JOINT_STATES_KEY:
         return TopicDecoder('joint_state', typestore, joint_name=contract.joint_name, fast=fast)
     if key == 'valve_command':
         return TopicDecoder('valve_command', typestore, valve_names=contract.valve_names,
@@ -423,8 +423,10 @@ def _require(path, contract, topics, empty=None):
     """
     Raise BagError naming every required topic without a usable sample.
 
-    ``topics`` holds the keys present (before reading) or decoded (after); ``empty`` maps the
-    keys of topics recorded without a valid sample to the reasons.
+    Required are a measurement in one of its forms (the measurement topic, or the older
+    joint states and chamber pressures; the error names both), the reference and a valve
+    command. ``topics`` holds the keys present (before reading) or decoded (after);
+    ``empty`` maps the keys of topics recorded without a valid sample to the reasons.
     """
     empty = empty or {}
 
@@ -432,7 +434,10 @@ def _require(path, contract, topics, empty=None):
         found = contract.topics[key]
         return f'{found} (no valid sample: {empty[key]})' if key in empty else found
 
-    missing = [name(key) for key in topic_contract.REQUIRED_KEYS if key not in topics]
+    missing = []
+    if topic_contract.measurement_form(topics) is None:
+        missing.append(topic_contract.measurement_requirement(name))
+    missing += [name(key) for key in topic_contract.REQUIRED_KEYS if key not in topics]
     state = topics.get('controller_state')
     has_valve = 'valve_command' in topics or (
         state is not None and (not isinstance(state, Topic)

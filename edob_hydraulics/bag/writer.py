@@ -4,9 +4,13 @@ Writing contract bags with rosbags: a RunData as the topics of the topic contrac
 The bags are what ``ros2 bag record`` writes (metadata version 9, mcap or sqlite3), so a
 simulated run (``simulation.simulate``) or a synthetic one with known figures can be
 evaluated exactly as a recording is. Each topic of the contract is written when the run has
-every signal it carries (the names of :mod:`edob_hydraulics.bag.contract`): the controller
-state in the layout of the law of ``run.info.controller``, the sliding variable for a
-controller that runs the observer. The custom_data is that of
+every signal it carries (the names of :mod:`edob_hydraulics.bag.contract`): the measurement
+topic (x1, x2, P1, P2, Ps; the supply pressure is the run's ``supply_pressure`` signal, or
+the Ps of its RunInfo's pressure limits, constant, for a run without one) and the rod's
+JointState beside it, the controller state in the layout of the law of
+``run.info.controller``, the sliding variable for a controller that runs the observer. With
+``older`` the measurement is written as bags of version 0.1 hold it: the JointState and the
+chamber pressures, no measurement topic. The custom_data is that of
 :func:`edob_hydraulics.bag.run_info.to_custom_data`.
 
 Messages are the typestore's own classes serialised by ``typestore.serialize_cdr``; for big
@@ -193,7 +197,21 @@ def state_layout(run):
     return msg_adapters.controller_state_layout(msg_adapters.law_name(entry.law))
 
 
-def _streams(run):
+def supply_pressure(run):
+    """
+    Return the supply pressure Ps [Pa] of each sample of ``run``, for the measurement topic.
+
+    The run's ``supply_pressure`` signal (a simulation has it), else the Ps of
+    ``run.info.pressure_limits`` at every sample; None when the run knows neither.
+    """
+    if topic_contract.SUPPLY_PRESSURE in run:
+        return np.asarray(run[topic_contract.SUPPLY_PRESSURE], dtype=np.float64)
+    if run.info.pressure_limits is not None:
+        return np.full(len(run.time), float(run.info.pressure_limits[1]))
+    return None
+
+
+def _streams(run, older=False):
     """Return ``[(key, msgtype, kind, labels, values (n, m))]`` of the topics ``run`` has."""
     entry = laws.CONTROLLERS.get(run.info.controller)
     state = state_layout(run)
@@ -204,28 +222,45 @@ def _streams(run):
         ('controller_state', ARRAY, 'stamped', state.labels if state else None,
          state.fields if state else None),
     ]
+    # The measurement in one message, or (older) the pressures beside the JointState.
+    unwritten = topic_contract.MEASUREMENT_KEY if older else 'chamber_pressures'
     for key, layout in topic_contract.STAMPED_LAYOUTS.items():
+        if key == unwritten:
+            continue
         if key == 'sliding_variable' and (entry is None or entry.observer is None):
             continue  # only a controller that runs the observer publishes it
         wanted.append((key, ARRAY, 'stamped', layout.labels, topic_contract.topic_signals(key)))
+    columns = {}   # signals the run may lack, from its info
+    if not older:
+        supply = supply_pressure(run)
+        if supply is not None:
+            columns[topic_contract.SUPPLY_PRESSURE] = supply
+        elif all(name in run for name in topic_contract.topic_signals(
+                topic_contract.MEASUREMENT_KEY) if name != topic_contract.SUPPLY_PRESSURE):
+            raise ValueError('the run has no supply_pressure signal and its info no '
+                             'pressure_limits, so the measurement topic cannot be written '
+                             '(older=True writes the joint states and chamber pressures)')
     streams = []
     for key, msgtype, kind, labels, signals in wanted:
-        if signals and all(name in run for name in signals):
-            values = np.column_stack([np.asarray(run[name], dtype=np.float64)
+        if signals and all(name in run or name in columns for name in signals):
+            values = np.column_stack([np.asarray(columns[name] if name in columns
+                                                 else run[name], dtype=np.float64)
                                       for name in signals])
             streams.append((key, msgtype, kind, labels, values))
     order = {key: index for index, key in enumerate(topic_contract.TOPIC_KEYS)}
     return sorted(streams, key=lambda stream: order[stream[0]])
 
 
-def run_messages(run, contract=None, only=None, fast=False, drop=None, diagnostics=()):
+def run_messages(run, contract=None, only=None, fast=False, drop=None, diagnostics=(),
+                 older=False):
     """
     Yield ``(topic, msgtype, stamp_ns, raw)`` of every sample of ``run``, sample-interleaved.
 
     Parameters
     ----------
     run : RunData
-        A run with ``sample`` and ``stamp`` signals (a simulation has them).
+        A run with ``sample`` and ``stamp`` signals (a simulation has them). The measurement
+        topic's supply pressure is :func:`supply_pressure`'s.
     contract : Contract, optional
         Topic, joint and valve names (one valve); the package's params file by default.
     only : collection of str, optional
@@ -236,6 +271,15 @@ def run_messages(run, contract=None, only=None, fast=False, drop=None, diagnosti
         ``{topic key: sample indices}`` left out of that topic.
     diagnostics : sequence, optional
         ``[(stamp_ns, {key: value})]`` realtime statuses on /diagnostics, after the samples.
+    older : bool
+        Write the contract of bags recorded before the measurement topic (package version
+        0.1): the joint states and the chamber pressures, no measurement topic.
+
+    Raises
+    ------
+    ValueError
+        More than one valve, no sample or stamp signals, or (not ``older``) no supply
+        pressure for the measurement topic.
 
     """
     contract = contract or topic_contract.default_contract()
@@ -245,7 +289,7 @@ def run_messages(run, contract=None, only=None, fast=False, drop=None, diagnosti
     if 'sample' not in run or 'stamp' not in run:
         raise ValueError('the run has no sample and stamp signals')
     drop = {key: set(np.atleast_1d(indices).tolist()) for key, indices in (drop or {}).items()}
-    streams = [stream for stream in _streams(run) if only is None or stream[0] in only]
+    streams = [stream for stream in _streams(run, older) if only is None or stream[0] in only]
     samples = np.asarray(run['sample'], dtype=np.int64).tolist()
     stamps = np.asarray(run['stamp'], dtype=np.int64).tolist()
     rows = [values.tolist() for _, _, _, _, values in streams]
@@ -319,17 +363,18 @@ def write_bag(path, messages, storage='mcap', custom_data=None, extra=(), compre
 
 
 def write_run(path, run, storage='mcap', contract=None, custom_data=True, fast=True,
-              compression=None, diagnostics=()):
+              compression=None, diagnostics=(), older=False):
     """
     Write ``run`` (a RunData) as a contract bag, as the package's recorder would record it.
 
     ``custom_data`` True records ``run.info`` (:func:`run_info.to_custom_data`); a dict is
-    written as given, None writes none (as ``ros2 bag record`` does). Returns ``path``.
+    written as given, None writes none (as ``ros2 bag record`` does). ``older`` writes the
+    contract of version 0.1 (:func:`run_messages`). Returns ``path``.
     """
     if custom_data is True:
         custom_data = run_info.to_custom_data(run.info)
     return write_bag(path, run_messages(run, contract=contract, fast=fast,
-                                        diagnostics=diagnostics),
+                                        diagnostics=diagnostics, older=older),
                      storage=storage, custom_data=custom_data, compression=compression)
 
 

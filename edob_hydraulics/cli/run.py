@@ -36,6 +36,8 @@ def _parser():
     parser.add_argument('--params', help='extra params file (ROS format) for every node')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                         help='override a parameter (repeatable)')
+    parser.add_argument('--composed', action='store_true',
+                        help='the nodes in one process and one executor (edob_container)')
     parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID for the nodes')
     parser.add_argument('--no-evaluate', action='store_true', help='record only')
     return parser
@@ -85,10 +87,12 @@ def main(argv=None):
         bags = []
         for controller in controllers:
             print(f'{PROG}: {controller}: {arguments.duration:g} s of {arguments.trajectory}, '
-                  f'solenoid {arguments.solenoid}, {arguments.clock_mode}', flush=True)
+                  f'solenoid {arguments.solenoid}, {arguments.clock_mode}'
+                  + (', composed' if arguments.composed else ''), flush=True)
             bags.append(node_runs.run_controller(
                 values, controller, arguments.duration, arguments.clock_mode, arguments.storage,
-                os.path.join(arguments.out, controller), env, arguments.params))
+                os.path.join(arguments.out, controller), env, arguments.params,
+                arguments.composed))
     except (node_runs.RunError, ParameterError, TrajectoryError) as error:
         print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
         return 2

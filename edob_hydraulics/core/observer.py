@@ -89,6 +89,22 @@ def output(state, measurement, p, out):
 
 
 @jit
+def reevaluate(estimates, measurement, out):
+    """
+    Write the estimates of an earlier sample, with F_l^ at this sample's velocity, into ``out``.
+
+    What a realtime controller uses when the observer's estimates of this very sample are
+    not in yet: b1^, b2^ and d^ as the observer last gave them, and eq. 12's load estimate
+    evaluated with the measured velocity of this sample.
+    """
+    for i in range(ESTIMATE_SIZE):
+        out[i] = estimates[i]
+    out[LOAD_FORCE_ESTIMATE] = load.quadratic_damping(
+        measurement[1], estimates[DAMPING_EXTEND_ESTIMATE], estimates[DAMPING_RETRACT_ESTIMATE]
+    ) + estimates[DISTURBANCE_ESTIMATE]
+
+
+@jit
 def update(state, measurement, sliding_variable, p):
     """Integrate the observer from this sample to the next (eqs. 12, 14, 15, 26)."""
     velocity = measurement[1]

@@ -13,8 +13,8 @@ pressures within [Pt, Ps] (every square-root argument is clamped at 0 as well), 
 its end stops (an inelastic stop), the spool within the valve's saturation.
 
 The measurement (``measure``) gives what the rig's transducers give: position, velocity,
-P1, P2, optionally quantised (16-bit A/D), noisy, and with the velocity from the backward
-difference of the position (Section 5).
+P1, P2 and the supply pressure Ps, optionally quantised (16-bit A/D), noisy, and with the
+velocity from the backward difference of the position (Section 5).
 """
 
 from typing import NamedTuple
@@ -32,9 +32,11 @@ SPOOL = 5
 SPOOL_RATE = 6
 STATE_SIZE = 7
 
-# Measurement vector: what the plant publishes and the controllers read.
-MEASUREMENT_FIELDS = ('rod_position', 'rod_velocity', 'piston_pressure', 'rod_pressure')
-MEASUREMENT_SIZE = 4
+# Measurement vector: what the plant publishes and the controllers read (the rig's
+# transducers: position, P1, P2 and Ps; the velocity by backward difference or ideal).
+MEASUREMENT_FIELDS = ('rod_position', 'rod_velocity', 'piston_pressure', 'rod_pressure',
+                      'supply_pressure')
+MEASUREMENT_SIZE = 5
 # Sensor memory: previous measured position, for the backward-difference velocity.
 SENSOR_STATE_SIZE = 2
 
@@ -242,3 +244,4 @@ def measure(state, sensor_state, p, out):
     out[1] = velocity
     out[2] = piston_pressure
     out[3] = rod_pressure
+    out[4] = p.supply_pressure

@@ -23,6 +23,7 @@ SIGNAL_UNITS = {
     'rod_velocity': 'm/s',
     'piston_pressure': 'Pa',
     'rod_pressure': 'Pa',
+    'supply_pressure': 'Pa',
     'driving_force': 'N',
     'true_position': 'm',
     'true_velocity': 'm/s',

@@ -28,7 +28,8 @@ MEASURED = plant.MEASUREMENT_FIELDS
 TRUE = ('true_position', 'true_velocity', 'true_piston_pressure', 'true_rod_pressure',
         'true_load_force')
 REFERENCE = tuple('reference_' + name for name in trajectory.REFERENCE_FIELDS)
-_FIRST_ESTIMATE = len(MEASURED) + len(TRUE)
+_MEASURED_SIZE = len(MEASURED)
+_FIRST_ESTIMATE = _MEASURED_SIZE + len(TRUE)
 
 # The estimates of the observer checked by the metrics: (metric name, signal).
 OBSERVER_ESTIMATES = (('b1', 'damping_extend_estimate'), ('b2', 'damping_retract_estimate'),
@@ -50,9 +51,9 @@ def configure(values, controller):
 
 @jit
 def _record(row, measurement, plant_state, plant_p, law_out, reference, law_column):
-    row[0:4] = measurement
-    row[4:8] = plant_state[0:4]
-    row[8] = plant.true_load_force(plant_state, plant_p)
+    row[0:_MEASURED_SIZE] = measurement
+    row[_MEASURED_SIZE:_MEASURED_SIZE + 4] = plant_state[0:4]
+    row[_MEASURED_SIZE + 4] = plant.true_load_force(plant_state, plant_p)
     row[law_column:law_column + law_out.size] = law_out
     row[law_column + law_out.size:] = reference
 

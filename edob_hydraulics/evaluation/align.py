@@ -1,18 +1,24 @@
 """
 Alignment of a recording by sample stamp: a RunData with the simulation's signal names.
 
-A sample is aligned when its stamp is on every required topic (joint states, chamber
-pressures, reference, and the valve command or the controller state that carries it).
-Messages are paired by the sample stamp they carry, never by the time the bag received
-them. The optional topics (estimates, sliding variable, true load force) and the controller
-state's own fields join where they have the stamp and are NaN where they do not; a topic the
-bag does not have gives no signal. The sample report counts everything else: stamps present
-on some topics only, gaps in the sample counter, duplicates and rejected messages.
+A sample is aligned when its stamp is on every required topic: the measurement (the
+measurement topic; in bags of version 0.1 the joint states and the chamber pressures), the
+reference, and the valve command or the controller state that carries it. Messages are
+paired by the sample stamp they carry, never by the time the bag received them. The
+optional topics (estimates, sliding variable, true load force) and the controller state's
+own fields join where they have the stamp and are NaN where they do not; a topic the bag
+does not have gives no signal. Beside the measurement topic the rod's JointState is
+optional too: its effort is the driving force where the bag has it (NaN at a sample it
+lacks), else the driving force is computed from the pressures (settings ``driving_force``).
+The sample report counts everything else: stamps present on some topics only, gaps in the
+sample counter, duplicates and rejected messages.
 """
+
+import collections
 
 from edob_hydraulics.bag import contract as topic_contract
 from edob_hydraulics.bag.errors import BagError
-from edob_hydraulics.core import observer
+from edob_hydraulics.core import actuator, observer
 from edob_hydraulics.core.rundata import RunData, SIGNAL_UNITS, units_of
 from edob_hydraulics.evaluation import settings as run_settings
 import msg_adapters
@@ -22,7 +28,10 @@ NS_PER_S = float(msg_adapters.NANOSECONDS)
 UNKNOWN_UNIT = 'unknown'
 # The signal order of a simulation (a recording has no true_* but the load force).
 MEASURED = ('sample', 'stamp', 'rod_position', 'rod_velocity', 'piston_pressure',
-            'rod_pressure', 'true_load_force')
+            'rod_pressure', 'supply_pressure', 'true_load_force')
+JOINT = topic_contract.JOINT_STATES_KEY
+# What actuator.force needs of the parameters: the two areas [m^2].
+Areas = collections.namedtuple('Areas', ('piston_area', 'annulus_area'))
 LAW_FIRST = topic_contract.DERIVED_STATE_FIELDS
 LAST = ('sliding_variable',) + topic_contract.topic_signals('reference') + ('driving_force',)
 
@@ -60,19 +69,25 @@ def _gap_figures(samples):
     return int(steps[steps > 0].sum()), int(max(steps.max(), 0))
 
 
+def measurement_topics(recording):
+    """Return the Topics the measurement of a recording is taken from (its form's)."""
+    form = topic_contract.measurement_form(recording.topics)
+    return [recording.topics[key] for key in form]
+
+
 def _sample_report(recording, required, common, sample_time):
     """Return the sample report of the aligned stamps ``common`` (see the module docstring)."""
     topics = recording.topics
-    joint = topics['joint_states']
-    pressures = topics['chamber_pressures']
+    joint = topics.get(JOINT)
     stamped = [topic for topic in required if topic is not joint]
+    counter = stamped[0]   # the measurement topic, or the older chamber pressures
     union = _sorted_unique(np.concatenate([topic.stamp_ns for topic in required]))
-    rows, _ = _at(pressures, common)
-    sample = pressures.sample[rows]
+    rows, _ = _at(counter, common)
+    sample = counter.sample[rows]
     inconsistent = 0
     for topic in stamped[1:]:
-        rows, present = _at(pressures, topic.stamp_ns)
-        inconsistent += int(np.count_nonzero(present & (pressures.sample[rows] != topic.sample)))
+        rows, present = _at(counter, topic.stamp_ns)
+        inconsistent += int(np.count_nonzero(present & (counter.sample[rows] != topic.sample)))
     counters = np.concatenate([topic.sample for topic in stamped])
     first, last = int(counters.min()), int(counters.max())
     padded = np.concatenate([[first - 1], np.sort(sample), [last + 1]])
@@ -112,6 +127,44 @@ def _joined(topic, common):
             for field in topic.fields}
 
 
+def _join_joint_states(recording, common, found, settings):
+    """
+    Add the driving force to ``found`` beside the measurement topic; return the notes.
+
+    The JointState's effort where the bag has the joint states (NaN at a sample they lack),
+    else ``actuator.force`` of the measured pressures and the ``cylinder_areas`` setting.
+    The JointState's position and velocity are the measurement topic's; a difference is
+    noted.
+    """
+    topics = recording.topics
+    notes = []
+    unused = [topics[key].name for key in topic_contract.OLDER_MEASUREMENT_KEYS
+              if key in topics and key != JOINT]
+    if unused:
+        notes.append(f'{", ".join(unused)}: not used, '
+                     f'{topics[topic_contract.MEASUREMENT_KEY].name} carries the pressures')
+    if JOINT not in topics:
+        areas = Areas(*(float(area) for area in settings['cylinder_areas']['value']))
+        found[topic_contract.DRIVING_FORCE] = actuator.force(
+            found['piston_pressure'], found['rod_pressure'], areas)
+        return notes
+    joint = topics[JOINT]
+    values = _joined(joint, common)
+    position, velocity, effort = (values[field] for field in joint.fields)
+    found[topic_contract.DRIVING_FORCE] = effort
+    lacking = int(np.count_nonzero(np.isnan(effort)))
+    if lacking:
+        notes.append(f'{joint.name}: {lacking} aligned samples without a JointState, their '
+                     'driving_force is NaN')
+    differ = [name for name, value in (('rod_position', position), ('rod_velocity', velocity))
+              if not np.array_equal(np.where(np.isnan(value), found[name], value),
+                                    found[name])]
+    if differ:
+        notes.append(f'{joint.name}: {", ".join(differ)} differ from '
+                     f'{topics[topic_contract.MEASUREMENT_KEY].name}, whose values are used')
+    return notes
+
+
 def align(recording, options=None, settings=None):
     """
     Return the RunData of a recording and its sample report.
@@ -132,7 +185,8 @@ def align(recording, options=None, settings=None):
         simulation's (``sample`` and ``stamp`` included) and whose info comes from the bag,
         the flags and the params file; ``run.info.source`` is the bag. ``report`` is the
         sample report; its ``notes`` say what the alignment noticed (a controller-state field
-        that differs from its own topic's, fields of unknown unit).
+        or a JointState value that differs from its own topic's, samples without a
+        JointState, a topic of the older measurement form not used, fields of unknown unit).
 
     Raises
     ------
@@ -149,7 +203,8 @@ def align(recording, options=None, settings=None):
     info = run_settings.run_info(recording, settings)
     topics = recording.topics
     valve, valve_field = valve_topic(recording)
-    required = [topics[key] for key in topic_contract.REQUIRED_KEYS] + [valve]
+    form = topic_contract.measurement_form(topics)
+    required = [topics[key] for key in form + topic_contract.REQUIRED_KEYS] + [valve]
     common = required[0].stamp_ns
     for topic in required[1:]:
         common = np.intersect1d(common, topic.stamp_ns, assume_unique=True)
@@ -158,15 +213,13 @@ def align(recording, options=None, settings=None):
                        f'({", ".join(topic.name for topic in required)})')
     report, sample = _sample_report(recording, required, common, info.sample_time)
     found = {'sample': sample, 'stamp': common}
-    joint = topics['joint_states']
-    rows, _ = _at(joint, common)
-    for field, name in zip(joint.fields, topic_contract.topic_signals('joint_states')):
-        found[name] = joint.column(field)[rows]
-    for key in ('chamber_pressures', 'reference'):
+    for key in form + topic_contract.REQUIRED_KEYS:
         topic = topics[key]
         rows, _ = _at(topic, common)
         for field, name in zip(topic.fields, topic_contract.topic_signals(key, topic.fields)):
             found[name] = topic.column(field)[rows]
+    if JOINT not in form:
+        notes += _join_joint_states(recording, common, found, settings)
     rows, _ = _at(valve, common)
     found['valve_command'] = valve.column(valve_field)[rows]
     found['tracking_error'] = found['rod_position'] - found['reference_position']

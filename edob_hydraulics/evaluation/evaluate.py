@@ -3,8 +3,10 @@ The figures of merit of a recording, and the comparison of several.
 
 The metrics are those of :func:`edob_hydraulics.core.metrics.summary` on the aligned RunData,
 the same as the offline simulator's, computed the same way; a recording adds what only it
-has: the bag's metadata, the settings and where each came from, the sample report (missing
-samples, rejected messages), the real-time deadline misses and the notes.
+has: the bag's metadata, the topics its measurement came from (the measurement topic, or
+the older joint states and chamber pressures), the settings and where each came from (the
+driving force's too), the sample report (missing samples, rejected messages), the real-time
+deadline misses and the notes.
 """
 
 import dataclasses
@@ -13,13 +15,15 @@ from edob_hydraulics.bag import contract as topic_contract
 from edob_hydraulics.bag.reader import read_bag
 from edob_hydraulics.core import metrics
 from edob_hydraulics.evaluation import settings as run_settings
-from edob_hydraulics.evaluation.align import align, valve_topic
+from edob_hydraulics.evaluation.align import align, measurement_topics, valve_topic
 import numpy as np
 
 COMPARISON_KEYS = ('samples', 'duration_s', 'max_abs_error_m', 'rms_error_m',
                    'last_cycle_max_abs_error_m', 'last_cycle_rms_error_m',
                    'valve_saturated_fraction', 'min_pressure_pa', 'max_pressure_pa')
 ESTIMATE_KEYS = ('final_estimates', 'estimate_ranges', 'estimates_bounded')
+# The pressure signals whose ranges metrics.json gives (Ps only where the bag measures it).
+PRESSURES = ('piston_pressure', 'rod_pressure', 'supply_pressure')
 
 
 @dataclasses.dataclass
@@ -77,6 +81,7 @@ def evaluate(recording, options=None):
         'scenario': info.scenario,
         'controller_law': recording.law,
         'settings': settings,
+        'measurement_topics': [topic.name for topic in measurement_topics(recording)],
         'valve_command_topic': valve_topic(recording)[0].name,
         'start_stamp_ns': int(run['stamp'][0]),
     }
@@ -84,7 +89,7 @@ def evaluate(recording, options=None):
     result['steady_state'] = 'last complete cycle' if result['per_cycle'] else \
         'whole run (no period, or no complete cycle)'
     result['pressure_ranges_pa'] = {name: [float(np.min(run[name])), float(np.max(run[name]))]
-                                    for name in ('piston_pressure', 'rod_pressure')}
+                                    for name in PRESSURES if name in run}
     skipped = {}
     if not info.estimates:
         skipped['estimates'] = settings['estimates']['source']

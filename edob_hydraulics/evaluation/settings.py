@@ -10,13 +10,18 @@ The estimates a run is judged on: the observer's (b1^, b2^, d^ within the projec
 of eq. 15) when the bag has the observer's estimates topic; else the law's own, by
 ``law.estimates`` of the params file, when the controller state has the layout of a law of
 the controller table (ARC adapts b1^, b2^, ...; OBCC estimates a lumped disturbance).
+
+The driving force A1 P1 - A2 P2: the rod's JointState effort where the bag has the joint
+states (paired by sample stamp), else computed from the measured pressures with the
+cylinder's areas of the params file (``actuator.force``); the ``driving_force`` setting
+says which.
 """
 
 import dataclasses
 import os
 
 from edob_hydraulics.bag import run_info as custom_keys
-from edob_hydraulics.bag.contract import Contract, TOPIC_KEYS
+from edob_hydraulics.bag.contract import Contract, JOINT_STATES_KEY, MEASUREMENT_KEY, TOPIC_KEYS
 from edob_hydraulics.bag.errors import CustomDataError
 from edob_hydraulics.core import config, laws, simulation, trajectory
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
@@ -24,6 +29,9 @@ from edob_hydraulics.core.rundata import RunInfo
 import msg_adapters
 
 NOT_RECORDED = 'not recorded in the bag'
+# The driving_force setting's values: where the driving force of a recording comes from.
+EFFORT = 'JointState effort'
+COMPUTED_FORCE = 'A1 P1 - A2 P2'
 # RunInfo.observer of a recording with the observer's estimates but no controller named:
 # the observer ran, in a configuration (edob, dob, none) the bag does not say.
 UNKNOWN_OBSERVER = 'unknown'
@@ -51,7 +59,7 @@ class Options:
         estimates).
     defaults : dict
         ``{setting: (value, source)}`` of the params file: sample_time, max_command,
-        period, disturbance_bounds, pressure_limits.
+        period, disturbance_bounds, pressure_limits, cylinder_areas.
     max_command, period : float, optional
         Command-line overrides [V], [s]; ``period`` 0 means not periodic.
     label : str, optional
@@ -111,6 +119,8 @@ def options_from_parameters(values, params_source='params', max_command=None, pe
         'pressure_limits': ((values['hydraulics.tank_pressure'],
                              values['hydraulics.supply_pressure']),
                             f'{params_source} hydraulics.tank_pressure/supply_pressure'),
+        'cylinder_areas': ((values['cylinder.piston_area'], values['cylinder.annulus_area']),
+                           f'{params_source} cylinder.piston_area/annulus_area'),
     }
     contract = Contract.from_parameters(values)
     return Options(topics={key: contract.topics[key] for key in TOPIC_KEYS},
@@ -196,14 +206,25 @@ def _estimates(recording, options, bounds):
                    'bounds of the params file')
 
 
+def _driving_force(recording, options):
+    """Return ``(driving_force setting, source)``: see the module docstring."""
+    joint = options.topics[JOINT_STATES_KEY]
+    if JOINT_STATES_KEY in recording.topics:
+        return EFFORT, f'{joint} effort, paired by sample stamp'
+    return COMPUTED_FORCE, (f'computed from the pressures of '
+                            f'{options.topics[MEASUREMENT_KEY]} with the '
+                            f'cylinder_areas setting (the bag has no {joint} sample)')
+
+
 def resolve_settings(recording, options):
     """
     Return ``{name: {'value': ..., 'source': ...}}``: the settings of a recording.
 
     The settings are ``label``, ``controller``, ``observer``, ``trajectory``, ``solenoid_on``,
     ``sample_time``, ``max_command``, ``period`` (None: not periodic, no per-cycle figures),
-    ``disturbance_bounds``, ``pressure_limits`` and ``estimates``. Flags win, then the bag's
-    custom_data, then the params file.
+    ``disturbance_bounds``, ``pressure_limits``, ``cylinder_areas`` ((A1, A2) [m^2]),
+    ``driving_force`` (EFFORT or COMPUTED_FORCE) and ``estimates``. Flags win, then the
+    bag's custom_data, then the params file.
 
     Raises
     ------
@@ -239,6 +260,8 @@ def resolve_settings(recording, options):
     else:
         settings['disturbance_bounds'] = options.defaults['disturbance_bounds']
     settings['pressure_limits'] = options.defaults['pressure_limits']
+    settings['cylinder_areas'] = options.defaults['cylinder_areas']
+    settings['driving_force'] = _driving_force(recording, options)
     settings['estimates'] = _estimates(recording, options, settings['disturbance_bounds'][0])
     return {name: {'value': value, 'source': source}
             for name, (value, source) in settings.items()}

@@ -6,15 +6,23 @@ delivered, exactly as ``ros2 bag record`` stores them, with the same topic names
 type hashes and metadata (version 9); mcap by default, sqlite3 on request. The bag's
 custom_data says which run it is (``bag.custom_data``, ``key=value`` entries) so the offline
 evaluation can label it.
+
+The recorder is no part of the loop and must not slow it. Its subscriptions belong to a
+reader node that no executor spins, so a message wakes nobody; every ``bag.drain_period``
+a timer takes what has come, topic by topic, and writes it with the time the middleware
+received it. (One callback per message would cost the machine about 0.1 ms each, on every
+message of the loop.) The subscriptions ask for what was published before they matched
+(transient local), so a topic matched late is still recorded from its first sample.
 """
 
 import datetime
 import os
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.nodes import base, runner
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import StoragePlugin
@@ -26,8 +34,7 @@ from std_msgs.msg import Float64MultiArray
 BAG_VERSION = 9  # the metadata version Jazzy's rosbag2 writes
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 TOPIC_TYPES = {
-    'topics.joint_states': JointState,
-    'topics.chamber_pressures': Float64MultiArray,
+    'topics.measurement': Float64MultiArray,
     'topics.valve_command': Float64MultiArray,
     'topics.reference': Float64MultiArray,
     'topics.estimates': Float64MultiArray,
@@ -66,13 +73,22 @@ class BagRecorder(base.EdobNode):
         self.writer.open()
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.counts = {}
+        self.readers = []        # (subscription, connection, topic)
+        # No parameter or type-description services on it: nobody would answer them.
+        self.reader = Node(f'{NODE_NAME}_reader', context=self.context,
+                           use_global_arguments=False, start_parameter_services=False,
+                           enable_rosout=False, parameter_overrides=[
+                               Parameter('start_type_description_service', value=False)])
         topics = [(self.value(name), message_class)
                   for name, message_class in TOPIC_TYPES.items()]
         topics.append(('/diagnostics', DiagnosticArray))
+        if self.value('bag.record_joint_states'):
+            topics.append((self.value('topics.joint_states'), JointState))
         if self.value('bag.record_clock'):
             topics.append(('/clock', Clock))
         for topic, message_class in topics:
             self.subscribe(topic, message_class)
+        self.create_timer(self.value('bag.drain_period'), self.drain, clock=self.wall_clock)
         self.get_logger().info(f'recording {len(topics)} topics to {output} '
                                f'({self.value("bag.storage")})')
 
@@ -82,27 +98,38 @@ class BagRecorder(base.EdobNode):
 
     def subscribe(self, topic, message_class):
         """Record ``topic`` raw into its own connection."""
-        qos = base.DATA_QOS if topic != '/diagnostics' else QoSProfile(depth=100)
+        qos = base.RECORD_QOS if topic not in ('/diagnostics', '/clock') else QoSProfile(depth=100)
         connection = self.writer.add_connection(
             topic, ros_type_name(message_class), typestore=self.typestore,
             offered_qos_profiles=())
         self.counts[topic] = 0
+        subscription = self.reader.create_subscription(
+            message_class, topic, lambda _: None, qos, raw=True,
+            event_callbacks=base.SubscriptionEventCallbacks(use_default_callbacks=False))
+        self.readers.append((subscription, connection, topic))
 
-        def record(data, connection=connection, topic=topic):
-            self.writer.write(connection, time.time_ns(), data)
-            self.counts[topic] += 1
-
-        self.data_subscription(message_class, topic, record, qos=qos, raw=True)
+    def drain(self):
+        """Write every message that has come since the last drain, topic by topic."""
+        for subscription, connection, topic in self.readers:
+            with subscription.handle:
+                while True:
+                    taken = subscription.handle.take_message(subscription.msg_type, True)
+                    if taken is None:
+                        break
+                    data, info = taken
+                    self.writer.write(connection, info['received_timestamp'], data)
+                    self.counts[topic] += 1
 
     def diagnostic_values(self):
         """Report the messages recorded per topic."""
         return {f'recorded {topic}': count for topic, count in self.counts.items()}
 
-    def on_shutdown(self):
-        """Close the bag: rosbag2 metadata.yaml is written here."""
+    def last_words(self):
+        """Write what is left, close the bag (rosbag2's metadata.yaml is written here)."""
+        self.drain()
         self.writer.close()
-        self.get_logger().info(f'bag closed: {self.output} '
-                               f'({sum(self.counts.values())} messages)')
+        self.reader.destroy_node()
+        return [f'bag closed: {self.output} ({sum(self.counts.values())} messages)']
 
 
 def main(args=None):

@@ -19,20 +19,30 @@ from msg_adapters import MessageError
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-# Every package topic: reliable (lockstep must not lose a sample), volatile, a deep queue so
-# a slow subscriber (the recorder) can fall behind briefly without losing messages.
+# Every package topic is published reliable (lockstep must not lose a sample) with the last
+# 1000 samples kept: a reliable writer keeps them for resending anyway, and transient-local
+# durability hands them to a subscriber that asks for them when it matches late.
 DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The loop's subscribers want the present only (volatile), with a deep queue in lockstep...
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
-# Realtime: a subscriber keeps only the newest messages, so a late node catches up on the
-# present instead of working through a backlog (a late sample is a missed deadline anyway).
+# ... and in realtime only the newest messages, so a late node catches up on the present
+# instead of working through a backlog (a late sample is a missed deadline anyway).
 REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
+# The recorder asks for what it missed: a topic whose publisher it matched late (discovery
+# takes a while on a loaded machine) is still recorded from its first sample.
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_PERIOD = 1.0   # s of wall time between /diagnostics reports
 DROP_LOG_PERIOD = 5.0      # s between log lines about dropped messages
 LOCKSTEP = 'lockstep'
@@ -60,6 +70,8 @@ class EdobNode(Node):
     of the core). Values valid alone but not together raise ParameterError or
     TrajectoryError there and are refused.
     """
+
+    SCHEDULING_ROLE = 'background'   # scheduling.CRITICAL for the nodes on the command's path
 
     def __init__(self, node_name, **kwargs):
         super().__init__(node_name, **kwargs)
@@ -118,10 +130,6 @@ class EdobNode(Node):
     def on_parameters_applied(self, changes):
         """React to applied parameter changes beyond the snapshot (subclasses)."""
 
-    def use_sim_time(self):
-        """Run this node on the plant's /clock (its timers and stamps then follow it)."""
-        self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-
     # -- topics -------------------------------------------------------------------------------
 
     def data_publisher(self, message_type, topic):
@@ -136,12 +144,25 @@ class EdobNode(Node):
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
     def data_subscription(self, message_type, topic, callback, qos=None, raw=False):
-        """Return a subscription to a package topic (see data_publisher and REALTIME_QOS)."""
+        """Return a subscription to a package topic (LOOP_QOS, or REALTIME_QOS in realtime)."""
         if qos is None:
-            qos = DATA_QOS if self.lockstep else REALTIME_QOS
+            qos = LOOP_QOS if self.lockstep else REALTIME_QOS
         return self.create_subscription(
             message_type, topic, callback, qos, raw=raw,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+
+    def send(self, publisher, message):
+        """
+        Publish ``message``; a publish the shutdown has overtaken is let go quietly.
+
+        After Ctrl-C the executor may still run a callback whose context is already shut
+        down; its publish then fails, and there is nothing left to tell.
+        """
+        try:
+            publisher.publish(message)
+        except rclpy_implementation.RCLError:
+            if self.context.ok():
+                raise
 
     # -- what went wrong ------------------------------------------------------------------------
 
@@ -208,7 +229,13 @@ class EdobNode(Node):
         """Publish this node's status (and its extra statuses) on /diagnostics."""
         array = DiagnosticArray(status=[self.status()] + list(self.extra_statuses()))
         array.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics.publish(array)
+        self.send(self._diagnostics, array)
 
-    def on_shutdown(self):
-        """Last words before the node is destroyed (subclasses extend)."""
+    def last_words(self):
+        """
+        Close what the node holds and return its last lines, for stderr (subclasses extend).
+
+        Called once the executor has stopped: by then the context may be shut down and the
+        rosout logger gone, so the runner prints the lines itself.
+        """
+        return []

@@ -23,6 +23,7 @@ from edob_hydraulics.core import laws, observer, trajectory
 from edob_hydraulics.nodes import base, measuring, runner
 from edob_hydraulics.sequencing import ControllerSequencer, gate
 import msg_adapters
+from msg_adapters import wire
 import numpy as np
 from std_msgs.msg import Float64MultiArray
 
@@ -39,13 +40,22 @@ class ControllerSnapshot:
 class ControllerNode(measuring.MeasuringNode):
     """The law of a controller node of the table behind ROS topics."""
 
+    SCHEDULING_ROLE = 'critical'
+
     def __init__(self, node_name, **kwargs):
         self.entry = laws.node_entry(node_name)
         self.law = laws.law_module(self.entry)
         self.needs_estimates = self.entry.observer is not None
-        self.layout = msg_adapters.controller_state_layout(msg_adapters.law_name(self.entry.law))
+        self.state_wire = wire.StampedWire(
+            msg_adapters.controller_state_layout(msg_adapters.law_name(self.entry.law)))
+        self.reference_wire = wire.StampedWire(msg_adapters.REFERENCE)
+        self.sliding_wire = wire.StampedWire(msg_adapters.SLIDING_VARIABLE)
+        self.estimates_wire = wire.StampedWire(msg_adapters.ESTIMATES)
         super().__init__(node_name, **kwargs)
-        self.sequence = ControllerSequencer(self.gate_settings(), self.needs_estimates)
+        self.sequence = ControllerSequencer(
+            self.gate_settings(), self.needs_estimates,
+            self.value('estimate_age') if self.needs_estimates else 0)
+        self.fresh_estimates = np.empty(observer.ESTIMATE_SIZE)
         self.law_state = self.initial_law_state()
         self.internals = np.empty(len(self.law.FIELDS))
         self.last_messages = ()
@@ -54,6 +64,7 @@ class ControllerNode(measuring.MeasuringNode):
         self.commands_sent = 0
         self.zero_commands_sent = 0
         self.valve_names = self.value('valve_names')
+        self.command_wire = wire.ValveCommandWire(self.valve_names)
         self.pub_command = self.data_publisher(
             Float64MultiArray, self.value('topics.valve_command'))
         self.pub_reference = self.data_publisher(Float64MultiArray, self.value('topics.reference'))
@@ -64,9 +75,10 @@ class ControllerNode(measuring.MeasuringNode):
             self.pub_sliding = self.data_publisher(
                 Float64MultiArray, self.value('topics.sliding_variable'))
         self.subscribe_measurement()
+        self.warm_up()
         if self.needs_estimates:
             self.data_subscription(
-                Float64MultiArray, self.value('topics.estimates'), self.on_estimates)
+                Float64MultiArray, self.value('topics.estimates'), self.on_estimates, raw=True)
         self.watchdog_timer = self.create_timer(self.value('state_timeout') / 2.0,
                                                 self.watchdog, clock=self.wall_clock)
 
@@ -79,10 +91,26 @@ class ControllerNode(measuring.MeasuringNode):
         """Return the law's initial state (at rest)."""
         return self.law.initial_state(self.parameters.values, 0.0)
 
-    def on_estimates(self, message):
+    def warm_up(self):
+        """Load the compiled law now, with the argument types of a sample."""
+        raw = self.measurement_wire.encode(0, 0, np.zeros(len(msg_adapters.MEASUREMENT.fields)))
+        _, _, measurement = self.measurement_wire.decode(raw)
+        estimates = _NO_ESTIMATES
+        if self.needs_estimates:
+            _, _, estimates = self.estimates_wire.decode(self.estimates_wire.encode(
+                0, 0, np.zeros(len(msg_adapters.ESTIMATES.fields))))
+        snapshot = self.snapshot
+        self.law.control(measurement, estimates, snapshot.trajectory.reference(0.0)[0],
+                         self.law_state.copy(), snapshot.params, self.internals.copy())
+        if self.needs_estimates and not self.lockstep:
+            observer.reevaluate(estimates, measurement, self.fresh_estimates)
+            self.law.control(measurement, self.fresh_estimates,
+                             snapshot.trajectory.reference(0.0)[0], self.law_state.copy(),
+                             snapshot.params, self.internals.copy())
+
+    def on_estimates(self, raw):
         """Take the observer's estimates of a sample."""
-        decoded = self.decode('estimates', msg_adapters.decode_stamped, message,
-                              msg_adapters.ESTIMATES)
+        decoded = self.decode('estimates', self.estimates_wire.decode, raw)
         if decoded is not None and self.sequence.on_estimates(*decoded):
             self.process()
 
@@ -91,7 +119,7 @@ class ControllerNode(measuring.MeasuringNode):
         verdict = self.sequence.on_measurement(sample, stamp_ns, measurement, self.now_ns())
         if verdict == gate.REPEAT:
             for publisher, message in self.last_messages:
-                publisher.publish(message)
+                self.send(publisher, message)
             return
         if verdict in (gate.RESTART, gate.RESYNC):
             self.law_state = self.initial_law_state()
@@ -109,33 +137,33 @@ class ControllerNode(measuring.MeasuringNode):
             self.compute(*ready)
             ready = self.sequence.next_ready()
 
-    def compute(self, sample, stamp_ns, measurement, estimates):
+    def compute(self, sample, stamp_ns, measurement, estimates, age=0):
         """Run the law for one sample and publish its messages."""
         snapshot = self.snapshot   # this sample's parameters, every change at once
+        if age:   # realtime: an earlier sample's estimates, the load force at this velocity
+            observer.reevaluate(estimates, measurement, self.fresh_estimates)
+            estimates = self.fresh_estimates
         reference = snapshot.trajectory.reference(sample * snapshot.sample_time)[0]
         command = self.law.control(measurement, estimates if estimates is not None else
                                    _NO_ESTIMATES, reference, self.law_state, snapshot.params,
                                    self.internals)
         try:
-            messages = [
-                (self.pub_reference, msg_adapters.encode_stamped(
-                    msg_adapters.REFERENCE, sample, stamp_ns, reference)),
-                (self.pub_state, msg_adapters.encode_stamped(
-                    self.layout, sample, stamp_ns, self.internals)),
-            ]
+            messages = [(self.pub_command, self.command_wire.encode([command], sample,
+                                                                    stamp_ns))]
             if self.pub_sliding is not None:
-                messages.append((self.pub_sliding, msg_adapters.encode_stamped(
-                    msg_adapters.SLIDING_VARIABLE, sample, stamp_ns,
-                    [self.internals[self.law.SLIDING_VARIABLE]])))
-            messages.append((self.pub_command, msg_adapters.encode_valve_command(
-                self.valve_names, [command], sample, stamp_ns)))
+                messages.append((self.pub_sliding, self.sliding_wire.encode(
+                    sample, stamp_ns, [self.internals[self.law.SLIDING_VARIABLE]])))
+            messages += [
+                (self.pub_reference, self.reference_wire.encode(sample, stamp_ns, reference)),
+                (self.pub_state, self.state_wire.encode(sample, stamp_ns, self.internals))]
         except msg_adapters.MessageError as error:
             self.condition('non_finite', DiagnosticStatus.ERROR,
                            f'sample {sample}: non-finite output, nothing published ({error})')
             return
-        # The command last: in lockstep it releases the plant's next sample.
+        # The loop's messages first: the command releases the plant's next sample, s_k the
+        # observer's; the reference and the controller state are for logging.
         for publisher, message in messages:
-            publisher.publish(message)
+            self.send(publisher, message)
         self.last_messages = messages
         self.commands_sent += 1
         self.last_command_wall = base.wall_time()
@@ -157,9 +185,9 @@ class ControllerNode(measuring.MeasuringNode):
             self.get_logger().warning(reason)
         self.stale = True
         self.condition('stale', DiagnosticStatus.WARN, reason)
-        zero = msg_adapters.encode_valve_command(self.valve_names, [0.0] * len(self.valve_names),
-                                                 msg_adapters.STALE_SAMPLE, 0)
-        self.pub_command.publish(zero)
+        zero = self.command_wire.encode([0.0] * len(self.valve_names),
+                                        msg_adapters.STALE_SAMPLE, 0)
+        self.send(self.pub_command, zero)
         self.zero_commands_sent += 1
 
     def diagnostic_values(self):

@@ -13,6 +13,7 @@ from edob_hydraulics.core import observer
 from edob_hydraulics.nodes import measuring, runner
 from edob_hydraulics.sequencing import gate, ObserverSequencer
 import msg_adapters
+from msg_adapters import wire
 import numpy as np
 from std_msgs.msg import Float64MultiArray
 
@@ -29,19 +30,29 @@ class EdobObserver(measuring.MeasuringNode):
         self.estimates = np.empty(observer.ESTIMATE_SIZE)
         self.current_params = None     # the snapshot of the current sample's output
         self.last_message = None
+        self.estimates_wire = wire.StampedWire(msg_adapters.ESTIMATES)
+        self.sliding_wire = wire.StampedWire(msg_adapters.SLIDING_VARIABLE)
         self.pub_estimates = self.data_publisher(Float64MultiArray, self.value('topics.estimates'))
         self.subscribe_measurement()
+        self.warm_up()
         self.data_subscription(Float64MultiArray, self.value('topics.sliding_variable'),
-                               self.on_sliding_variable)
+                               self.on_sliding_variable, raw=True)
 
     def build_snapshot(self, values):
         """Return the ObserverParams of the core."""
         return observer.observer_params(values)
 
-    def on_sliding_variable(self, message):
+    def warm_up(self):
+        """Load the compiled observer now, with the argument types of a sample."""
+        raw = self.measurement_wire.encode(0, 0, np.zeros(len(msg_adapters.MEASUREMENT.fields)))
+        _, _, measurement = self.measurement_wire.decode(raw)
+        state = self.state.copy()
+        observer.output(state, measurement, self.snapshot, self.estimates)
+        observer.update(state, measurement, 0.0, self.snapshot)
+
+    def on_sliding_variable(self, raw):
         """Take s_k from the controller."""
-        decoded = self.decode('sliding_variable', msg_adapters.decode_stamped, message,
-                              msg_adapters.SLIDING_VARIABLE)
+        decoded = self.decode('sliding_variable', self.sliding_wire.decode, raw)
         if decoded is not None:
             self.sequence.on_sliding_variable(decoded[0], float(decoded[2][0]))
         self.process()
@@ -51,7 +62,7 @@ class EdobObserver(measuring.MeasuringNode):
         verdict = self.sequence.on_measurement(sample, stamp_ns, measurement, self.now_ns())
         if verdict == gate.REPEAT:
             if self.last_message is not None:
-                self.pub_estimates.publish(self.last_message)
+                self.send(self.pub_estimates, self.last_message)
             return
         if verdict in (gate.RESTART, gate.RESYNC):
             self.restart(verdict, sample)
@@ -83,8 +94,7 @@ class EdobObserver(measuring.MeasuringNode):
         params = self.snapshot   # this sample's parameters, for its output and its update
         observer.output(self.state, measurement, params, self.estimates)
         try:
-            message = msg_adapters.encode_stamped(msg_adapters.ESTIMATES, sample, stamp_ns,
-                                                  self.estimates)
+            message = self.estimates_wire.encode(sample, stamp_ns, self.estimates)
         except msg_adapters.MessageError as error:
             self.condition('non_finite', DiagnosticStatus.ERROR,
                            f'estimates of sample {sample} not finite: not published, observer '
@@ -93,7 +103,7 @@ class EdobObserver(measuring.MeasuringNode):
             self.sequence.forget_current()
             return
         self.current_params = params
-        self.pub_estimates.publish(message)
+        self.send(self.pub_estimates, message)
         self.last_message = message
 
     def diagnostic_values(self):

@@ -1,11 +1,12 @@
 """
 plant_sim: the simulated cylinder and load, with the topics a hardware bridge offers.
 
-Publishes per sample k: the rod's JointState, the chamber pressures and (simulation only)
-the true load force; subscribes to the valve command. The sequencing is that of
-``sequencing.plant``: in lockstep (the default) it publishes /clock and computes sample k+1
-only once the command of sample k has come; in realtime it samples on the wall clock, holds
-the newest command and sends the valve to 0 V when no fresh command came for
+Publishes per sample k the measurement (x1, x2, P1, P2, Ps in one message: what the loop
+reads), then, off the loop's path, /clock (lockstep), the rod's JointState for the standard
+tools and the true load force (simulation only); subscribes to the valve command. The
+sequencing is that of ``sequencing.plant``: in lockstep (the default) it computes sample
+k+1 only once the command of sample k has come; in realtime it samples on the wall clock,
+holds the newest command and sends the valve to 0 V when no fresh command came for
 ``command_timeout``.
 """
 
@@ -15,6 +16,7 @@ from edob_hydraulics.core import actuator, plant
 from edob_hydraulics.nodes import base, runner
 from edob_hydraulics.sequencing import plant as sequencing
 import msg_adapters
+from msg_adapters import wire
 import numpy as np
 import rclpy
 from rosgraph_msgs.msg import Clock
@@ -27,38 +29,45 @@ NODE_NAME = 'plant_sim'
 class PlantSim(base.EdobNode):
     """The simulated plant of the core (plant.step, plant.measure) behind ROS topics."""
 
+    SCHEDULING_ROLE = 'critical'
+
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         params = self.snapshot
         self.state = plant.initial_state(params, self.value('initial_position'))
         self.sensor_state = plant.initial_sensor_state(self.state)
-        plant.seed_noise(self.value('sensors.noise_seed'))
         self.measurement = np.empty(plant.MEASUREMENT_SIZE)
+        self.warm_up()
+        plant.seed_noise(self.value('sensors.noise_seed'))   # after the warm-up's draws
         self.last_sent = None
         self.valve_names = self.value('valve_names')
+        self.command_wire = wire.ValveCommandWire(self.valve_names)
         self.joint_name = self.value('joint_name')
+        self.pub_measurement = self.data_publisher(Float64MultiArray,
+                                                   self.value('topics.measurement'))
         self.pub_joint = self.data_publisher(JointState, self.value('topics.joint_states'))
-        self.pub_pressures = self.data_publisher(
-            Float64MultiArray, self.value('topics.chamber_pressures'))
         self.pub_load = self.data_publisher(Float64MultiArray, self.value('topics.load_force'))
+        self.measurement_wire = wire.StampedWire(msg_adapters.MEASUREMENT)
+        self.load_wire = wire.StampedWire(msg_adapters.LOAD_FORCE)
         self.data_subscription(
-            Float64MultiArray, self.value('topics.valve_command'), self.on_command)
+            Float64MultiArray, self.value('topics.valve_command'), self.on_command, raw=True)
         max_samples = int(round(self.value('run_duration') / self.value('sample_time')))
         if self.lockstep:
             self.sequence = sequencing.LockstepPlant(sequencing.LockstepSettings(
-                self.value('lockstep_min_subscribers'), self.value('lockstep_start_delay'),
+                self.value('start_subscribers'), self.value('start_delay'),
                 self.value('lockstep_resend_period'), self.value('lockstep_resend_period'),
                 max_samples))
             self.pub_clock = self.create_publisher(Clock, '/clock', 10)
-            self.use_sim_time()
             self.create_timer(self.value('lockstep_resend_period') / 4.0, self.lockstep_watch,
                               clock=self.wall_clock)
             self.get_logger().info('lockstep: waiting for '
-                                   f'{self.value("lockstep_min_subscribers")} subscriber(s)')
+                                   f'{self.value("start_subscribers")} subscriber(s)')
         else:
             self.sequence = sequencing.RealtimePlant(sequencing.RealtimeSettings(
                 self.value('sample_time'), self.value('command_timeout'),
-                max_samples=max_samples))
+                max_samples=max_samples,
+                min_subscribers=self.value('start_subscribers'),
+                start_delay=self.value('start_delay')))
             self.create_timer(self.value('sample_time'), self.realtime_tick,
                               clock=self.wall_clock)
             self.get_logger().info('realtime: sampling every '
@@ -69,42 +78,51 @@ class PlantSim(base.EdobNode):
         """Return the PlantParams of the core."""
         return plant.plant_params(values)
 
+    def warm_up(self):
+        """Load the compiled step and measurement now, not at the first sample."""
+        plant.step(self.state.copy(), 0.0, self.snapshot)
+        plant.measure(self.state.copy(), self.sensor_state.copy(), self.snapshot,
+                      self.measurement)
+
     # -- one sample -----------------------------------------------------------------------
 
     def publish_state(self, sample):
-        """Measure the state of sample k and publish it (lockstep: with /clock first)."""
+        """Measure the state of sample k and publish it: the loop's message first."""
         params = self.snapshot
         plant.measure(self.state, self.sensor_state, params, self.measurement)
-        position, velocity, piston_pressure, rod_pressure = self.measurement
         if self.lockstep:
             stamp_ns = msg_adapters.sample_stamp_ns(sample, params.sample_time)
-            sec, nanosec = msg_adapters.split_ns(stamp_ns)
-            self.pub_clock.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
         else:
             stamp_ns = self.get_clock().now().nanoseconds
-        joint = msg_adapters.encode_joint_state(
-            self.joint_name, stamp_ns, position, velocity,
-            actuator.force(piston_pressure, rod_pressure, params))
-        pressures = msg_adapters.encode_stamped(msg_adapters.CHAMBER_PRESSURES, sample,
-                                                stamp_ns, self.measurement[2:])
-        load = msg_adapters.encode_stamped(msg_adapters.LOAD_FORCE, sample, stamp_ns,
-                                           [plant.true_load_force(self.state, params)])
-        self.last_sent = (joint, pressures, load)
-        self.send_last()
+        measurement = self.measurement_wire.encode(sample, stamp_ns, self.measurement)
+        self.send(self.pub_measurement, measurement)
+        logging = [(self.pub_load, self.load_wire.encode(
+            sample, stamp_ns, [plant.true_load_force(self.state, params)]))]
+        # For the standard tools only, so only when someone listens (a message object
+        # costs about 20 us to build and send).
+        if self.pub_joint.get_subscription_count():
+            position, velocity, piston_pressure, rod_pressure, _ = self.measurement
+            logging.append((self.pub_joint, msg_adapters.encode_joint_state(
+                self.joint_name, stamp_ns, position, velocity,
+                actuator.force(piston_pressure, rod_pressure, params))))
+        if self.lockstep and self.pub_clock.get_subscription_count():
+            sec, nanosec = msg_adapters.split_ns(stamp_ns)
+            logging.append((self.pub_clock, Clock(clock=Time(sec=sec, nanosec=nanosec))))
+        for publisher, message in logging:
+            self.send(publisher, message)
+        self.last_sent = [(self.pub_measurement, measurement)] + logging
 
     def send_last(self):
-        """Publish the current sample's messages (again, when resending)."""
-        joint, pressures, load = self.last_sent
-        self.pub_joint.publish(joint)
-        self.pub_pressures.publish(pressures)
-        self.pub_load.publish(load)
+        """Publish the current sample's messages again (a resend in lockstep)."""
+        for publisher, message in self.last_sent:
+            self.send(publisher, message)
 
     # -- lockstep -------------------------------------------------------------------------
 
     def lockstep_watch(self):
         """Start once subscribed; resend a state nobody answered; report a stall."""
         now = base.wall_time()
-        action = self.sequence.poll(now, self.pub_joint.get_subscription_count())
+        action = self.sequence.poll(now, self.pub_measurement.get_subscription_count())
         if action == sequencing.START:
             self.started_wall = now
             self.publish_state(self.sequence.sample)
@@ -120,8 +138,7 @@ class PlantSim(base.EdobNode):
 
     def on_command(self, message):
         """Take the valve command; in lockstep, advance when it answers the current sample."""
-        decoded = self.decode('valve_command', msg_adapters.decode_valve_command, message,
-                              self.valve_names)
+        decoded = self.decode('valve_command', self.command_wire.decode, message)
         if decoded is None:
             return
         sample, _, commands = decoded
@@ -154,7 +171,10 @@ class PlantSim(base.EdobNode):
         if self.sequence.finished:
             return
         now = base.wall_time()
-        advance, command = self.sequence.tick(now)
+        tick = self.sequence.tick(now, self.pub_measurement.get_subscription_count())
+        if tick is None:
+            return   # the loop is not connected yet
+        advance, command = tick
         if advance:
             plant.step(self.state, command, self.snapshot)
             if self.sequence.finished:
@@ -185,12 +205,13 @@ class PlantSim(base.EdobNode):
                                  hardware_id='edob_hydraulics',
                                  values=base.key_values(figures))]
 
-    def on_shutdown(self):
-        """Log the realtime summary when the node stops."""
-        if not self.lockstep:
-            self.get_logger().info('realtime summary: ' + ', '.join(
-                f'{key}={value:.4g}' if isinstance(value, float) else f'{key}={value}'
-                for key, value in self.sequence.figures().items()))
+    def last_words(self):
+        """Return the realtime summary."""
+        if self.lockstep:
+            return []
+        return ['realtime summary: ' + ', '.join(
+            f'{key}={value:.4g}' if isinstance(value, float) else f'{key}={value}'
+            for key, value in self.sequence.figures().items())]
 
 
 def main(args=None):

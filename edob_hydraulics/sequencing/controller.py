@@ -11,9 +11,13 @@ order. ControllerSequencer pairs them:
 - estimates are kept by sample until their measurement is there, and paired with it only
   when the stamps agree; estimates of a sample already computed, or older than the oldest
   waiting measurement, are stale and counted;
-- lockstep waits for the estimates of the oldest waiting sample. Realtime does not: once
-  estimates of a newer sample are in, an older sample whose estimates never came is skipped
-  (``skipped_no_estimates``), since its deadline has passed anyway.
+- lockstep waits for the estimates of the oldest waiting sample, so the run is the offline
+  simulation's. Realtime does not wait: the command of sample k must go out within the
+  sample, and the observer is one more hop away than the plant. So k is computed as soon as
+  its measurement is in, with the newest estimates at most ``estimate_age`` samples older
+  (the estimates of k itself when they are in already; ``estimates_older`` counts the
+  others). A sample with no estimates that young waits; once estimates of a newer sample
+  are in, it is skipped (``skipped_no_estimates``): its deadline has passed anyway.
 
 No rclpy: the node feeds it messages and publishes what ``next_ready`` returns.
 """
@@ -21,6 +25,7 @@ No rclpy: the node feeds it messages and publishes what ``next_ready`` returns.
 from edob_hydraulics.sequencing import gate
 
 SKIPPED_NO_ESTIMATES = 'skipped_no_estimates'
+ESTIMATES_OLDER = 'estimates_older'
 STALE_ESTIMATES = 'stale_estimates'
 ESTIMATE_STAMP_MISMATCH = 'estimate_stamp_mismatch'
 # Estimates of samples far ahead of every measurement are forgotten beyond this many.
@@ -37,6 +42,9 @@ class ControllerSequencer(gate.GatedSequence):
         How incoming samples are judged.
     needs_estimates : bool
         The law runs with the observer.
+    estimate_age : int
+        Realtime: how many samples older than the measurement the estimates may be (0: the
+        sample's own only).
 
     Attributes
     ----------
@@ -45,9 +53,10 @@ class ControllerSequencer(gate.GatedSequence):
 
     """
 
-    def __init__(self, settings, needs_estimates):
+    def __init__(self, settings, needs_estimates, estimate_age=0):
         super().__init__(settings)
         self.needs_estimates = needs_estimates
+        self.estimate_age = 0 if settings.lockstep else estimate_age
         self.last_computed = None
         self._estimates = {}                           # sample -> (stamp_ns, estimates)
 
@@ -60,8 +69,9 @@ class ControllerSequencer(gate.GatedSequence):
     def on_estimates(self, sample, stamp_ns, estimates):
         """Take the observer's estimates of a sample; return False when they are stale."""
         oldest = next(iter(self._pending), None)
-        if (self.last_computed is not None and sample <= self.last_computed) or (
-                oldest is not None and sample < oldest):
+        if (self.last_computed is not None and sample <= self.last_computed
+                and self.estimate_age == 0) or (
+                oldest is not None and sample < oldest - self.estimate_age):
             self.counts[STALE_ESTIMATES] += 1
             return False
         self._estimates[sample] = (stamp_ns, estimates)
@@ -71,34 +81,50 @@ class ControllerSequencer(gate.GatedSequence):
 
     def next_ready(self):
         """
-        Return the next sample to compute, ``(sample, stamp_ns, measurement, estimates)``.
+        Return the next sample to compute: ``(sample, stamp_ns, measurement, estimates, age)``.
 
         None while its inputs are incomplete. ``estimates`` is None for a law without the
-        observer. The sample counts as computed once returned.
+        observer; ``age`` is how many samples older than the measurement they are (0 in
+        lockstep). The sample counts as computed once returned.
         """
         while self._pending:
             sample = next(iter(self._pending))
-            estimates = None
+            estimates, age = None, 0
             if self.needs_estimates:
-                stamp_ns, _ = self._pending[sample]
-                paired = self._estimates.get(sample)
-                if paired is not None and paired[0] != stamp_ns:
-                    del self._estimates[sample]   # same counter, another stamp: not this one's
-                    self.counts[ESTIMATE_STAMP_MISMATCH] += 1
-                    paired = None
-                if paired is None:
+                found = self._usable_estimates(sample)
+                if found is None:
                     if self.lockstep or not any(key > sample for key in self._estimates):
                         return None   # wait for the observer
                     del self._pending[sample]
                     self.counts[SKIPPED_NO_ESTIMATES] += 1
                     continue
-                estimates = paired[1]
+                estimates, age = found
+                if age:
+                    self.counts[ESTIMATES_OLDER] += 1
             stamp_ns, measurement = self._pending.pop(sample)
-            for key in [key for key in self._estimates if key <= sample]:
+            # Keep what the next samples may still use: their own, or young enough.
+            for key in [key for key in self._estimates if key < sample - self.estimate_age
+                        or (key <= sample and age == 0 and self.estimate_age == 0)]:
                 del self._estimates[key]
             self.last_computed = sample
-            return sample, stamp_ns, measurement, estimates
+            return sample, stamp_ns, measurement, estimates, age
         return None
+
+    def _usable_estimates(self, sample):
+        """Return ``(estimates, age)`` for ``sample``, or None while there are none."""
+        stamp_ns, _ = self._pending[sample]
+        paired = self._estimates.get(sample)
+        if paired is not None and paired[0] != stamp_ns:
+            del self._estimates[sample]   # same counter, another stamp: not this one's
+            self.counts[ESTIMATE_STAMP_MISMATCH] += 1
+            paired = None
+        if paired is not None:
+            return paired[1], 0
+        older = [key for key in self._estimates if sample - self.estimate_age <= key < sample]
+        if not older:
+            return None
+        newest = max(older)
+        return self._estimates[newest][1], sample - newest
 
     @property
     def waiting_for_estimates(self):

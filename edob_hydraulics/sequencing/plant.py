@@ -31,6 +31,29 @@ NOT_THIS_SAMPLE = 'not_this_sample'
 WATCHDOG_COMMAND = 'watchdog_command'
 
 
+class StartGate:
+    """
+    When the plant may send its first sample: enough subscribers, then a delay.
+
+    The plant sees only its own matches; the delay lets the others (controller to recorder,
+    observer to controller) complete too. Subscribers going away restart the delay.
+    """
+
+    def __init__(self, min_subscribers, start_delay):
+        self.min_subscribers = min_subscribers
+        self.start_delay = start_delay
+        self._since = None
+
+    def ready(self, now, subscribers):
+        """Return whether the first sample may go out now."""
+        if subscribers < self.min_subscribers:
+            self._since = None
+            return False
+        if self._since is None:
+            self._since = now
+        return now - self._since >= self.start_delay
+
+
 @dataclasses.dataclass(frozen=True)
 class LockstepSettings:
     """
@@ -67,7 +90,7 @@ class LockstepPlant:
         self.started = False
         self.finished = False
         self.resends = 0
-        self._subscribed_since = None
+        self._start = StartGate(settings.min_subscribers, settings.start_delay)
         self._sent_at = None
         self._waiting_since = None
 
@@ -76,12 +99,7 @@ class LockstepPlant:
         if self.finished:
             return None
         if not self.started:
-            if subscribers < self.settings.min_subscribers:
-                self._subscribed_since = None
-                return None
-            if self._subscribed_since is None:
-                self._subscribed_since = now
-            if now - self._subscribed_since < self.settings.start_delay:
+            if not self._start.ready(now, subscribers):
                 return None
             self.started = True
             self._sent_at = self._waiting_since = now
@@ -142,6 +160,11 @@ class RealtimeSettings:
         The newest latencies kept for the percentiles (bounded memory in a long run).
     max_samples : int
         Samples to run (0: until stopped).
+    min_subscribers : int
+        Subscribers to the measurement before the clock starts (a rig starts its loop once
+        it is connected; the misses count from there).
+    start_delay : float
+        [s] after that.
 
     """
 
@@ -152,6 +175,8 @@ class RealtimeSettings:
     latency_horizon: int = 1000
     latency_window: int = 100_000
     max_samples: int = 0
+    min_subscribers: int = 0
+    start_delay: float = 0.0
 
 
 class RealtimePlant:
@@ -160,7 +185,9 @@ class RealtimePlant:
     def __init__(self, settings):
         self.settings = settings
         self.sample = 0
+        self.started = False
         self.finished = False
+        self._start = StartGate(settings.min_subscribers, settings.start_delay)
         self.started_at = None
         self.last_tick = None
         self.deadline_misses = 0
@@ -176,14 +203,17 @@ class RealtimePlant:
         self._answered = True
         self._sent = collections.OrderedDict()   # sample -> time its measurement went out
 
-    def tick(self, now):
+    def tick(self, now, subscribers=0):
         """
-        Return ``(advance, command)`` for a tick of the sample timer.
+        Return ``(advance, command)`` for a tick of the sample timer, None before the start.
 
         ``advance``: step the plant from the current sample under ``command`` before sending
         the next measurement (False on the first tick: sample 0 is sent as it is).
         """
-        if self.started_at is None:
+        if not self.started:
+            if not self._start.ready(now, subscribers):
+                return None
+            self.started = True
             self.started_at = self.last_tick = now
             return False, self.settings.safe_command
         if now - self.last_tick > self.settings.overrun_factor * self.settings.sample_time:

@@ -1,0 +1,87 @@
+"""
+edob_container: the loop's nodes in one process and one executor (manual composition).
+
+ROS 2's manual composition, as in rclpy: plant_sim, edob_observer (for a controller that
+needs it, in its gain configuration) and the controller's node are the same separate nodes
+as ever, with their own names, parameters and topics, but they share one process and one
+executor, so a sample's messages never leave the process. Usage (one command line)::
+
+    ros2 run edob_hydraulics edob_container --controller edobnc [--recorder]
+        --ros-args --params-file <params>
+
+``--recorder`` adds bag_recorder to the process. It costs the loop little there: its
+subscriptions are drained by a timer, not called per message, and a publish that only
+reaches its own process is cheaper than one that reaches another. Parameters reach each
+node by its name as usual (``--params-file`` sections, ``-p``); the executor is the plant's
+``executor`` parameter.
+"""
+
+import argparse
+import functools
+import sys
+
+from edob_hydraulics.core import laws, observer
+from edob_hydraulics.nodes import runner
+from edob_hydraulics.nodes.bag_recorder import BagRecorder
+from edob_hydraulics.nodes.controller import ControllerNode
+from edob_hydraulics.nodes.edob_observer import EdobObserver
+from edob_hydraulics.nodes.plant_sim import PlantSim
+from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
+
+NAME = 'edob_container'
+EXIT_USAGE = 2
+
+
+class _UsageError(Exception):
+    """A bad command-line argument; the message is the one line printed."""
+
+
+class _Parser(argparse.ArgumentParser):
+
+    def error(self, message):
+        raise _UsageError(message)
+
+
+def _parser():
+    parser = _Parser(prog=NAME, description=__doc__.split('\n\n')[0])
+    parser.add_argument('--controller', default='edobnc', choices=laws.names(),
+                        help='controller of the table (default %(default)s)')
+    parser.add_argument('--recorder', action='store_true',
+                        help='also run bag_recorder in this process')
+    parser.add_argument('--bag', help="the recorder's bag.output (it wins over params files)")
+    parser.add_argument('--storage', choices=('mcap', 'sqlite3'),
+                        help="the recorder's bag.storage")
+    return parser
+
+
+def factories(controller, recorder=False, bag=None, storage=None):
+    """Return the node factories of the composed loop of ``controller``."""
+    entry = laws.controller(controller)
+    made = [PlantSim]
+    if entry.observer is not None:
+        gains = [Parameter(name, value=0.0)
+                 for name in observer.VARIANT_ZEROED_GAINS[entry.observer]]
+        made.append(functools.partial(EdobObserver, parameter_overrides=gains))
+    made.append(functools.partial(ControllerNode, entry.node))
+    if recorder:
+        given = {'bag.output': bag, 'bag.storage': storage}
+        made.append(functools.partial(BagRecorder, parameter_overrides=[
+            Parameter(name, value=value) for name, value in given.items() if value]))
+    return made
+
+
+def main(args=None):
+    """Run the composed loop; return the exit code (2 on a bad argument, one line)."""
+    argv = list(sys.argv if args is None else args)
+    try:
+        own = _parser().parse_args(remove_ros_args(argv)[1:])
+    except _UsageError as error:
+        print(f'{NAME}: error: {error}', file=sys.stderr)
+        return EXIT_USAGE
+    return runner.main_for(NAME, factories(own.controller, own.recorder, own.bag, own.storage),
+                           argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

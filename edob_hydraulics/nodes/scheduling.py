@@ -1,0 +1,56 @@
+"""
+Realtime priority of the loop's processes (Linux), set by ``realtime_priority``.
+
+On a shared machine a 1 ms loop across processes misses deadlines whenever a node on its
+path waits for a core. With ``realtime_priority`` above 0, the processes on the command's
+path (the plant or bridge, the controller; a composed process holds them all) run every
+thread, the middleware's included, with SCHED_FIFO at that priority; the others (observer,
+recorder) stay at normal priority, at a lower niceness. That needs root or CAP_SYS_NICE; a
+process that may not gets a warning and runs on unchanged. 0 (the default) leaves all
+scheduling alone.
+"""
+
+import os
+
+CRITICAL = 'critical'       # on the command's path: the plant (or bridge), the controller
+BACKGROUND = 'background'   # the observer (realtime uses its newest estimates), the recorder
+BACKGROUND_NICENESS = 10
+
+
+def _threads():
+    try:
+        return [int(tid) for tid in os.listdir('/proc/self/task')]
+    except OSError:
+        return [0]
+
+
+def apply(priority, roles):
+    """
+    Set this process's scheduling for ``priority`` and the roles of its nodes.
+
+    Parameters
+    ----------
+    priority : int
+        SCHED_FIFO priority (1-99) for a process with a CRITICAL node; 0: change nothing.
+    roles : iterable of str
+        The roles of the nodes in this process.
+
+    Returns
+    -------
+    str or None
+        What was done, or why it could not be (for the log); None when nothing was asked.
+
+    """
+    if priority <= 0:
+        return None
+    try:
+        if CRITICAL in set(roles):
+            parameters = os.sched_param(priority)
+            for tid in _threads():
+                os.sched_setscheduler(tid, os.SCHED_FIFO, parameters)
+            return f'SCHED_FIFO priority {priority} on every thread'
+        for tid in _threads():
+            os.setpriority(os.PRIO_PROCESS, tid, BACKGROUND_NICENESS)
+        return f'niceness {BACKGROUND_NICENESS} on every thread'
+    except (OSError, AttributeError) as error:   # no permission, or not Linux
+        return f'could not change the scheduling ({error.strerror or error}); runs unchanged'

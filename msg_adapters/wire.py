@@ -1,0 +1,301 @@
+"""
+The contract's Float64MultiArray messages as CDR bytes, without message objects.
+
+Every sample crosses the loop as a few Float64MultiArrays. Converting a Python message
+object to the middleware's C message and back costs about 10 us a message each way here,
+more than the rest of a node's work: so the nodes publish bytes (rclpy's Publisher.publish
+takes them) and subscribe raw. The bytes are exactly what rclpy would serialise
+(test_wire checks them against ``rclpy.serialization``), so any other ROS 2 node, ``ros2
+topic echo`` or rosbag2 sees ordinary messages.
+
+- Encoding: a stamped layout's bytes are a fixed prefix (the layout: labels, sizes, the
+  data length) and the doubles; the valve command's layout carries the sample, so it is
+  written field by field.
+- Decoding: a message whose length and prefix are those of its layout (what every package
+  node sends) is sliced straight into its doubles; anything else is read field by field
+  (either byte order) into a light message and decoded by msg_adapters.codec, so the
+  reasons a message is dropped are the same either way. Bytes that are no Float64MultiArray
+  at all are dropped as ``undecodable``.
+
+XCDR1 (plain CDR, what Fast DDS and Cyclone write for these types): a 4-byte encapsulation
+header, then fields aligned to their size counted from the end of the header.
+"""
+
+import dataclasses
+import math
+import re
+import struct
+
+from msg_adapters import codec
+from msg_adapters.errors import MessageError
+from msg_adapters.layouts import NANOSECONDS, split_ns
+import numpy as np
+
+HEADER_SIZE = 4
+LITTLE_ENDIAN_HEADER = b'\x00\x01\x00\x00'
+UNDECODABLE = 'undecodable'
+TOO_LARGE = 'too_large'
+# The largest valve command read: a few valves' names and a sample label fit many times.
+VALVE_COMMAND_LIMIT = 4096
+
+
+class _Writer:
+    """Little-endian CDR of the fields of a Float64MultiArray."""
+
+    def __init__(self):
+        self.buffer = bytearray(LITTLE_ENDIAN_HEADER)
+
+    def _align(self, size):
+        self.buffer += bytes((-(len(self.buffer) - HEADER_SIZE)) % size)
+
+    def uint32(self, value):
+        self._align(4)
+        self.buffer += struct.pack('<I', value)
+
+    def string(self, text):
+        encoded = text.encode('utf-8') + b'\x00'
+        self.uint32(len(encoded))
+        self.buffer += encoded
+
+    def float64_sequence(self, values):
+        values = np.ascontiguousarray(values, dtype='<f8')
+        self.uint32(values.size)
+        if values.size:
+            self._align(8)
+            self.buffer += values.tobytes()
+
+
+def array_bytes(dims, data):
+    """
+    Return the CDR bytes of a Float64MultiArray.
+
+    Parameters
+    ----------
+    dims : sequence of (str, int, int)
+        ``(label, size, stride)`` of each MultiArrayDimension.
+    data : array_like
+        The doubles.
+
+    """
+    writer = _Writer()
+    writer.uint32(len(dims))
+    for label, size, stride in dims:
+        writer.string(label)
+        writer.uint32(size)
+        writer.uint32(stride)
+    writer.uint32(0)   # data_offset
+    writer.float64_sequence(data)
+    return bytes(writer.buffer)
+
+
+@dataclasses.dataclass
+class Dimension:
+    """A MultiArrayDimension as read from bytes."""
+
+    label: str
+    size: int
+    stride: int
+
+
+@dataclasses.dataclass
+class Layout:
+    """A MultiArrayLayout as read from bytes."""
+
+    dim: list
+    data_offset: int
+
+
+@dataclasses.dataclass
+class ArrayMessage:
+    """A Float64MultiArray as read from bytes: what msg_adapters.codec decodes."""
+
+    layout: Layout
+    data: np.ndarray
+
+
+def parse_array(raw, limit):
+    """
+    Return the ArrayMessage of the CDR bytes of a Float64MultiArray, in either byte order.
+
+    Raises
+    ------
+    MessageError
+        ``too_large``: longer than ``limit`` bytes, refused before any of it is read (a
+        message of millions of labels would hold a node for seconds); ``undecodable``: the
+        bytes are no Float64MultiArray (too short, a length beyond the end, a label that is
+        not UTF-8 or lacks its terminating NUL).
+
+    """
+    if len(raw) > limit:
+        raise MessageError(TOO_LARGE, f'{len(raw)} bytes, at most {limit} expected')
+    raw = bytes(raw)
+    if len(raw) < HEADER_SIZE + 12:
+        raise MessageError(UNDECODABLE, 'shorter than any Float64MultiArray')
+    order = '<' if raw[1] & 1 else '>'
+    position = HEADER_SIZE
+
+    def uint32():
+        nonlocal position
+        position += (-(position - HEADER_SIZE)) % 4
+        if position + 4 > len(raw):
+            raise MessageError(UNDECODABLE, 'ends inside a field')
+        (value,) = struct.unpack_from(order + 'I', raw, position)
+        position += 4
+        return value
+
+    dims = []
+    for _ in range(uint32()):
+        length = uint32()
+        end = position + length
+        if length == 0 or end > len(raw) or raw[end - 1] != 0:
+            raise MessageError(UNDECODABLE, 'a label runs beyond the message')
+        try:
+            label = raw[position:end - 1].decode('utf-8')
+        except UnicodeDecodeError:
+            raise MessageError(UNDECODABLE, 'a label is not UTF-8') from None
+        position = end
+        dims.append(Dimension(label, uint32(), uint32()))
+    data_offset = uint32()
+    count = uint32()
+    if count:
+        position += (-(position - HEADER_SIZE)) % 8
+    if position + 8 * count > len(raw):
+        raise MessageError(UNDECODABLE, 'the data run beyond the message')
+    data = np.frombuffer(raw, dtype=order + 'f8', count=count, offset=position)
+    return ArrayMessage(Layout(dims, data_offset), data)
+
+
+class StampedWire:
+    """
+    Bytes of one stamped layout (msg_adapters.layouts.StampedLayout), both ways.
+
+    ``encode`` and ``decode`` mean what codec.encode_stamped and codec.decode_stamped mean,
+    for bytes.
+    """
+
+    def __init__(self, layout):
+        self.layout = layout
+        dims = [(label, 1, 1) for label in layout.labels]
+        template = array_bytes(dims, np.zeros(layout.size))
+        self.prefix = template[:len(template) - 8 * layout.size]
+        self.size = len(template)
+        self.limit = 4 * self.size + 1024   # other labels, other byte order: still small
+        self._doubles = struct.Struct(f'<{layout.size}d')
+
+    def encode(self, sample, stamp_ns, values):
+        """
+        Return the bytes of one sample of the layout.
+
+        Raises
+        ------
+        MessageError
+            ``values`` has the wrong length or a non-finite entry (never published).
+
+        """
+        values = np.asarray(values, dtype=float)
+        if values.size != len(self.layout.fields):
+            raise MessageError('wrong_length',
+                               f'{self.layout.name} needs {len(self.layout.fields)} values')
+        if not np.all(np.isfinite(values)):
+            raise MessageError('non_finite', f'{self.layout.name} holds a non-finite value')
+        sec, nanosec = split_ns(stamp_ns)
+        return self.prefix + self._doubles.pack(sample, sec, nanosec, *values.tolist())
+
+    def decode(self, raw):
+        """Return ``(sample, stamp_ns, values)`` of a message's bytes, or raise MessageError."""
+        if len(raw) == self.size and raw.startswith(self.prefix):
+            data = self._doubles.unpack_from(raw, len(self.prefix))
+            taken = _valid_stamped(data)
+            if taken is not None:
+                return taken
+            # Something is wrong with it: codec says what, as for a message object.
+            return codec.check_stamped_data(np.asarray(data), self.layout)
+        return codec.decode_stamped(parse_array(raw, self.limit), self.layout)
+
+
+def _valid_stamped(data):
+    """Return ``(sample, stamp_ns, values)`` of checked-good data, else None (a few us)."""
+    if not all(map(math.isfinite, data)):
+        return None
+    sample, sec, nanosec = data[0], data[1], data[2]
+    if not (sample >= 0.0 and sec >= 0.0 and 0.0 <= nanosec < NANOSECONDS
+            and sample.is_integer() and sec.is_integer() and nanosec.is_integer()):
+        return None
+    return int(sample), int(sec) * NANOSECONDS + int(nanosec), np.array(data[3:])
+
+
+class ValveCommandWire:
+    """
+    Bytes of the valve command, both ways (codec.encode/decode_valve_command's meaning).
+
+    The layout is fixed but for the sample label's digits: the bytes before that label are
+    a fixed prefix, those after it depend only on its length. A command in this form (every
+    package node's) is read by slicing; anything else field by field.
+    """
+
+    _LABEL = re.compile(rb'sample=(-?\d+);stamp=(\d+)\.(\d{9})')
+
+    def __init__(self, valve_names):
+        self.valve_names = tuple(valve_names)
+        count = len(self.valve_names)
+        self.limit = VALVE_COMMAND_LIMIT + 8 * count
+        writer = _Writer()
+        writer.uint32(2)
+        writer.string(','.join(self.valve_names))
+        writer.uint32(count)
+        writer.uint32(count)
+        self.prefix = bytes(writer.buffer)   # aligned to 4: the label's length follows
+        self._doubles = struct.Struct(f'<{count}d')
+        self._suffixes = {}
+
+    def _suffix(self, label_size):
+        """Return the bytes between the label and the doubles, for a label of that size."""
+        if label_size not in self._suffixes:
+            self._suffixes[label_size] = self._make_suffix(label_size)
+        return self._suffixes[label_size]
+
+    def _make_suffix(self, label_size):
+        writer = _Writer()
+        writer.buffer += bytes(len(self.prefix) + 4 + label_size - len(writer.buffer))
+        writer.uint32(1)
+        writer.uint32(1)
+        writer.uint32(0)                   # data_offset
+        writer.uint32(len(self.valve_names))
+        if self.valve_names:
+            writer._align(8)
+        return bytes(writer.buffer[len(self.prefix) + 4 + label_size:])
+
+    def encode(self, commands, sample, stamp_ns):
+        """Return the bytes of a valve command (codec.checked_commands' checks)."""
+        commands = codec.checked_commands(self.valve_names, commands)
+        sec, nanosec = split_ns(stamp_ns)
+        label = f'sample={int(sample)};stamp={sec}.{nanosec:09d}'.encode() + b'\x00'
+        return (self.prefix + struct.pack('<I', len(label)) + label + self._suffix(len(label))
+                + self._doubles.pack(*commands))
+
+    def decode(self, raw):
+        """Return ``(sample, stamp_ns, commands)`` of a valve command's bytes."""
+        start = len(self.prefix) + 4
+        if len(raw) > start and raw.startswith(self.prefix):
+            (size,) = struct.unpack_from('<I', raw, len(self.prefix))
+            suffix = self._suffix(size) if 0 < size <= 64 else None
+            end = start + size
+            if suffix is not None and len(raw) == end + len(suffix) + self._doubles.size \
+                    and raw[end - 1] == 0 and raw.startswith(suffix, end):
+                match = self._LABEL.fullmatch(raw, start, end - 1)
+                commands = self._doubles.unpack_from(raw, end + len(suffix))
+                if match is not None and all(map(math.isfinite, commands)):
+                    return (int(match.group(1)),
+                            int(match.group(2)) * NANOSECONDS + int(match.group(3)),
+                            np.array(commands))
+        return codec.decode_valve_command(parse_array(raw, self.limit), self.valve_names)
+
+
+def encode_valve_command(valve_names, commands, sample, stamp_ns):
+    """Return the bytes of codec.encode_valve_command's message (same checks)."""
+    return ValveCommandWire(valve_names).encode(commands, sample, stamp_ns)
+
+
+def decode_valve_command(raw, valve_names):
+    """Return ``(sample, stamp_ns, commands)`` of a valve command's bytes (codec's rules)."""
+    return ValveCommandWire(valve_names).decode(raw)

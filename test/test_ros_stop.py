@@ -1,0 +1,84 @@
+"""
+Clean start and stop: every executable ends with exit code 0 and no traceback on a signal.
+
+Each node runs from the session's colcon install space as a user runs it: directly, and
+through ``ros2 run`` where the command line is installed, each in a session of its own.
+Once it says it is ready, it gets SIGINT (to its process group, as a terminal's Ctrl-C
+does, or to the node alone), SIGTERM, or two SIGINTs in a row. It must end by itself with
+exit code 0 and print no traceback. plant_sim is stopped while it waits for subscribers
+(it never gets any here). How long each took is printed (tools/benchmark_ros.py reports
+it); no assertion depends on it. The nodes are ended as a group afterwards whatever
+happened.
+"""
+
+import os
+import signal
+import time
+
+import pytest
+from ros_install import Process, ros2, traces
+
+pytestmark = pytest.mark.ros
+
+DOMAIN_BASE = 20       # this module's ROS_DOMAIN_IDs: 20-29
+READY = ': ready ('     # what the runner logs once the nodes spin
+EXECUTABLES = ['plant_sim', 'edob_observer', 'cascade_controller', 'pi_controller',
+               'bag_recorder', 'edob_container']
+SIGNALS = {'sigint_group': (signal.SIGINT, True), 'sigint': (signal.SIGINT, False),
+           'sigterm': (signal.SIGTERM, False), 'double_sigint': (signal.SIGINT, True)}
+
+
+def _domain(offset):
+    return DOMAIN_BASE + (os.getpid() + offset) % 10
+
+
+def start(installed, tmp_path, executable, through_ros2, offset):
+    """Start ``executable`` from the install space; return the Process once it is ready."""
+    arguments = []
+    if executable == 'bag_recorder':
+        arguments = ['--ros-args', '-p', f'bag.output:={tmp_path / "bag"}']
+    command = [installed.executable(executable)] + arguments
+    if through_ros2:
+        command = [ros2(), 'run', 'edob_hydraulics', executable] + arguments
+    process = Process(command, installed.env(_domain(offset)), tmp_path / 'output.log',
+                      cwd=tmp_path)
+    assert process.wait_for_output(READY, timeout=120), process.output()
+    return process
+
+
+@pytest.mark.parametrize('how', sorted(SIGNALS))
+@pytest.mark.parametrize('executable', EXECUTABLES)
+def test_a_node_ends_cleanly_on_a_signal(installed, tmp_path, executable, how):
+    process = start(installed, tmp_path, executable, False, EXECUTABLES.index(executable))
+    try:
+        number, group = SIGNALS[how]
+        process.signal(number, group)
+        if how == 'double_sigint':
+            time.sleep(0.05)   # the second Ctrl-C arrives during the teardown
+            process.signal(number, group)
+        code, took = process.wait()
+        output = process.output()
+        print(f'{executable} {how}: exit {code} after {took:.2f} s')
+        assert code == 0, output
+        assert not traces(output), output
+    finally:
+        process.kill()
+    if executable == 'bag_recorder':
+        assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
+
+
+@pytest.mark.skipif(ros2() is None, reason='the ros2 command line is not installed '
+                    '(a Jazzy install has it)')
+@pytest.mark.parametrize('executable', ['plant_sim', 'cascade_controller', 'edob_container'])
+def test_ros2_run_ends_cleanly_on_ctrl_c(installed, tmp_path, executable):
+    """``ros2 run`` passes no signal on: a terminal's Ctrl-C reaches the node as a group."""
+    process = start(installed, tmp_path, executable, True, 5)
+    try:
+        process.signal(signal.SIGINT, group=True)
+        code, took = process.wait()
+        output = process.output()
+        print(f'ros2 run {executable}: exit {code} after {took:.2f} s')
+        assert code == 0, output
+        assert not traces(output), output
+    finally:
+        process.kill()
