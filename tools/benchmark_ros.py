@@ -83,7 +83,7 @@ def _name(pid):
 
 
 def run(name, configuration, mode, duration, scratch, domain, worktree, attempts=2):
-    """Run edob-run (again, once, if it fails); return (plant log, {process: (cpu, wall)})."""
+    """Run a configuration with edob-run, once more if it fails; return its log and CPU use."""
     for attempt in range(attempts):
         try:
             return _run(name, configuration, mode, duration, scratch, domain, worktree)
