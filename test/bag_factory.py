@@ -3,15 +3,17 @@ Synthetic runs whose figures of merit are known exactly, and damaged bags, for t
 
 The bags themselves are written by the package's writer (``edob_hydraulics.bag.writer``),
 as ``ros2 bag record`` writes them; this module only makes the RunData they are written
-from, the recorder's custom_data (``bag.run_info.to_custom_data``), and finds the genuine
+from, the recorder's custom_data (``bag.run_info.to_custom_data``), bags as a killed
+recorder leaves them (:func:`recoverable_bag`, :func:`unclosed`), and finds the genuine
 rosbag2 bags of ``../shared/fixtures`` beside the repository, where there are any.
 """
 
 import os
 import pathlib
+import signal
 
-from edob_hydraulics.bag import run_info
-from edob_hydraulics.core import laws, observer, simulation
+from edob_hydraulics.bag import recording, run_info, writer
+from edob_hydraulics.core import config, laws, observer, simulation
 from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
 import msg_adapters
 import numpy as np
@@ -97,6 +99,80 @@ def sinusoid_run(cycles, samples_per_cycle, sample_time, amplitudes, offset=0.2,
 def exact_error(run):
     """Return the tracking error of ``run`` as the evaluation computes it: x1 - xd."""
     return run['rod_position'] - run['reference_position']
+
+
+def recoverable_bag(path, run, storage='mcap', flush_period=None,
+                    custom_data=True, kill_at=None):
+    """
+    Write ``run`` as the package's recorder writes it and leave it as a killed recorder does.
+
+    The bag is written with ``recording.RecoverableWriter`` on a clock of the sample stamps
+    (a flush every ``flush_period`` of sample time), then rosbags' own writer is closed, so
+    the storage file and metadata.yaml are complete and the sidecar stays: remove
+    metadata.yaml and cut the storage file to have what a SIGKILL leaves. Returns ``path``.
+    With ``kill_at`` the process SIGKILLs itself instead, before it writes that sample (call
+    it in a child process).
+    """
+    if custom_data is True:
+        custom_data = run_info.to_custom_data(run.info)
+    if flush_period is None:
+        flush_period = config.load_parameters()['bag.flush_period']   # the params file's
+    now = [0.0]
+    bag = recording.RecoverableWriter(os.fspath(path), storage, custom_data,
+                                      flush_period=flush_period, clock=lambda: now[0])
+    connections = {}
+    messages = list(writer.run_messages(run, fast=True))
+    for topic, msgtype, _, _ in messages:
+        if topic not in connections:
+            connections[topic] = bag.add_connection(topic, msgtype, typestore=writer.TYPESTORE)
+    bag.start()
+    for topic, _, stamp_ns, raw in messages:
+        if kill_at is not None and stamp_ns >= msg_adapters.sample_stamp_ns(
+                kill_at, run.info.sample_time):
+            os.kill(os.getpid(), signal.SIGKILL)
+        now[0] = stamp_ns / msg_adapters.NANOSECONDS
+        bag.write(connections[topic], stamp_ns, raw)
+        bag.tick()
+    bag.writer.close()   # rosbags' writer alone: the sidecar stays, as after a SIGKILL
+    return path
+
+
+def storage_file(path):
+    """Return the .mcap or .db3 file of the bag directory ``path``."""
+    return next(item for item in pathlib.Path(path).iterdir()
+                if item.suffix in ('.mcap', '.db3'))
+
+
+def chunk_ends(path):
+    """Return ``[(end offset, messages)]`` of each mcap chunk record, from rosbags' index."""
+    with Reader(os.fspath(storage_file(path))) as opened:
+        return sorted((chunk.chunk_start_offset + chunk.chunk_length,
+                       sum(chunk.channel_count.values())) for chunk in opened.storage.chunks)
+
+
+def chunk_starts(path):
+    """Return the offset of each mcap chunk record, from rosbags' index."""
+    with Reader(os.fspath(storage_file(path))) as opened:
+        return sorted(chunk.chunk_start_offset for chunk in opened.storage.chunks)
+
+
+def unclosed(source, target, cut=None):
+    """
+    Copy the bag ``source`` to ``target`` as a recorder killed mid-write leaves it.
+
+    metadata.yaml is left out and the storage file is cut to its first ``cut`` bytes (None
+    keeps it whole). Returns ``target``.
+    """
+    source, target = pathlib.Path(source), pathlib.Path(target)
+    target.mkdir(parents=True)
+    for item in source.iterdir():
+        if item.name == 'metadata.yaml':
+            continue
+        data = item.read_bytes()
+        if item == storage_file(source) and cut is not None:
+            data = data[:cut]
+        (target / item.name).write_bytes(data)
+    return target
 
 
 def corrupt_sqlite_pages(path, step=997):

@@ -199,13 +199,16 @@ def _truncate(directory, pattern):
     storage.write_bytes(storage.read_bytes()[:storage.stat().st_size * 2 // 3])
 
 
-@pytest.mark.parametrize('damage', ['truncated mcap', 'truncated sqlite3', 'no metadata',
-                                    'corrupt metadata', 'corrupt sqlite3'])
+@pytest.mark.parametrize('damage', ['truncated mcap', 'truncated sqlite3',
+                                    'no metadata, no complete chunk', 'corrupt metadata',
+                                    'corrupt sqlite3'])
 def test_truncated_or_corrupt_bag(tmp_path, capsys, damage):
     bag = tmp_path / 'bag'
     write_run(bag, (0.01,), storage='sqlite3' if 'sqlite3' in damage else 'mcap')
-    if damage == 'no metadata':
+    if damage.startswith('no metadata'):   # a recorder killed before its first chunk
         (bag / 'metadata.yaml').unlink()
+        storage = next(bag.glob('*.mcap'))
+        storage.write_bytes(storage.read_bytes()[:bf.chunk_starts(bag)[0] + 100])
     elif damage == 'corrupt metadata':
         (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {secret: [1,\n')
     elif damage == 'corrupt sqlite3':
@@ -214,10 +217,65 @@ def test_truncated_or_corrupt_bag(tmp_path, capsys, damage):
         _truncate(bag, '*.db3' if 'sqlite3' in damage else '*.mcap')
     out = tmp_path / 'out'
     line = refused(capsys, [bag, '--out', out])
-    expected = {'no metadata': 'incomplete bag', 'corrupt metadata': 'corrupt bag: metadata'}
+    expected = {'no metadata, no complete chunk': 'incomplete bag: bag.mcap has no complete chunk',
+                'corrupt metadata': 'corrupt bag: metadata'}
     assert expected.get(damage, 'truncated or corrupt') in line
     assert 'secret' not in line
     assert_nothing_written(tmp_path, out)
+
+
+def _killed(path, amplitudes, storage='mcap'):
+    """Write a bag as a recorder killed mid-run leaves it: no metadata.yaml, cut short."""
+    run = bf.sinusoid_run(len(amplitudes), 1000, SAMPLE_TIME, amplitudes)
+    closed = bf.recoverable_bag(path.parent / f'{path.name}_closed', run, storage=storage)
+    cut = (bf.chunk_starts(closed)[-1] + bf.chunk_ends(closed)[-1][0]) // 2   # in the last
+    return run, bf.unclosed(closed, path, cut=cut)
+
+
+def test_a_bag_its_recorder_never_closed_is_recovered_and_says_so(tmp_path, capsys):
+    run, killed = _killed(tmp_path / 'killed', (0.01, 0.004, 0.002, 0.001))
+    out = tmp_path / 'out'
+    assert evaluate_cli.main([str(killed), '--out', str(out)]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    assert line.startswith('EDOBNC: ') and '; RECOVERED, never closed: ' in line
+    assert set(os.listdir(out)) == BAG_FIGURES | {'metrics.json'}
+    metrics = json.loads((out / 'metrics.json').read_text())
+    recovered = metrics['recovered']
+    assert recovered['storage'] == 'mcap' and recovered['sidecar'] and recovered['chunks'] > 0
+    assert recovered['dropped_bytes'] > 0 and recovered['dropped_messages'] > 0
+    assert metrics['notes'][0].startswith('recovered: the recorder did not close this bag')
+    assert f'{recovered["dropped_bytes"]} bytes, dropped' in metrics['notes'][0]
+    assert 0 < metrics['samples'] < len(run['sample'])
+
+
+def test_a_recovered_bag_among_several_is_named_in_the_report(tmp_path, capsys):
+    write_run(tmp_path / 'closed', (0.01, 0.001))
+    _killed(tmp_path / 'killed', (0.01, 0.004, 0.002, 0.001))
+    out = tmp_path / 'out'
+    argv = [str(tmp_path / name) for name in ('closed', 'killed')] + ['--out', str(out)]
+    assert evaluate_cli.main(argv) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert 'RECOVERED' not in lines[0] and 'RECOVERED' in lines[1]
+    compared = json.loads((out / 'comparison.json').read_text())
+    assert compared['bags'][0]['recovered'] is None
+    assert compared['bags'][1]['recovered']['chunks'] > 0
+    report = (out / 'REPORT.md').read_text()
+    assert '## Recovered recordings' in report
+    section = report.split('## Recovered recordings')[1]
+    assert '- EDOBNC (killed): ' in section and 'messages over' in section
+    assert '(closed)' not in section
+
+
+def test_a_killed_sqlite3_recording_is_recovered(tmp_path, capsys):
+    run = bf.sinusoid_run(3, 1000, SAMPLE_TIME, (0.01, 0.004, 0.002))
+    closed = bf.recoverable_bag(tmp_path / 'closed', run, storage='sqlite3')
+    killed = bf.unclosed(closed, tmp_path / 'killed')
+    out = tmp_path / 'out'
+    assert evaluate_cli.main([str(killed), '--out', str(out)]) == 0
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['recovered']['storage'] == 'sqlite3' and metrics['label'] == 'EDOBNC'
+    assert metrics['samples'] == len(run['sample'])
+    assert 'RECOVERED' in capsys.readouterr().out
 
 
 def test_wrong_message_type_or_layout(tmp_path, capsys):

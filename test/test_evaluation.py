@@ -12,7 +12,7 @@ import types
 
 import bag_factory as bf
 from edob_hydraulics import bag, evaluation
-from edob_hydraulics.bag import decode, mcap_chunks, reader, run_info, writer
+from edob_hydraulics.bag import decode, mcap_chunks, reader, recording, recovery, run_info, writer
 from edob_hydraulics.core import config, metrics, simulation
 from edob_hydraulics.core.rundata import RunData, RunInfo
 import msg_adapters
@@ -791,9 +791,11 @@ def test_truncated_and_incomplete_bags_are_refused(tmp_path, run):
     storage.write_bytes(storage.read_bytes()[:storage.stat().st_size // 2])
     with pytest.raises(bag.BagError, match='truncated or corrupt'):
         bag.read_bag(sqlite)
-    killed = recorder_bag(tmp_path / 'killed', run)
-    (tmp_path / 'killed' / 'metadata.yaml').unlink()
-    with pytest.raises(bag.BagError, match='incomplete bag'):
+    # A recorder killed before it wrote one complete chunk: nothing to recover.
+    closed = recorder_bag(tmp_path / 'closed', run)
+    first_end = bf.chunk_ends(closed)[0][0]
+    killed = bf.unclosed(closed, tmp_path / 'killed', cut=first_end - 1)
+    with pytest.raises(bag.BagError, match='incomplete bag: closed.mcap has no complete chunk'):
         bag.read_bag(killed)
 
 
@@ -845,3 +847,205 @@ def test_valve_commands_without_sample_stamp_cannot_be_paired(tmp_path, run):
     with pytest.raises(bag.BagError, match='without a valid sample: '
                        r'/valve_controller/commands \(no valid sample: 601 no_stamp\)'):
         bag.read_bag(path)
+
+
+# Recovery of a bag its recorder never closed (killed): read as far as it is whole.
+
+def _long_run():
+    """Eight cycles of 1000 samples: several mcap chunks, flushed or of rosbags' 1 MiB."""
+    return bf.sinusoid_run(8, 1000, SAMPLE_TIME, [0.01] * 8)
+
+
+def _cuts(ends, size):
+    """Offsets to cut an mcap at: each chunk's end, just after, midway to the next, near EOF."""
+    cuts = {8, 30, ends[0][0] - 1, size - 1}
+    for (end, _), following in zip(ends, [end for end, _ in ends[1:]] + [size]):
+        cuts.update({end, end + 1, end + 9, (end + following) // 2})
+    return sorted(cut for cut in cuts if 0 < cut < size)
+
+
+@pytest.mark.parametrize('compression', [None, CompressionMode.STORAGE],
+                         ids=['plain chunks', 'zstd chunks'])
+def test_an_unclosed_mcap_is_recovered_up_to_its_last_complete_chunk(tmp_path, compression):
+    run = _long_run()
+    if compression is None:   # as the recorder writes it: flushed every second, sidecar
+        closed = bf.recoverable_bag(tmp_path / 'closed', run)
+    else:
+        closed = writer.write_run(str(tmp_path / 'closed'), run, compression=compression)
+    ends = bf.chunk_ends(closed)
+    size = bf.storage_file(closed).stat().st_size
+    assert len(ends) >= 4
+    previous = 0
+    for index, cut in enumerate(_cuts(ends, size)):
+        complete = [messages for end, messages in ends if end <= cut]
+        killed = bf.unclosed(closed, tmp_path / f'cut{index}', cut=cut)
+        if not complete:
+            with pytest.raises(bag.BagError, match='incomplete bag') as caught:
+                evaluate(killed)
+            assert '\n' not in str(caught.value)
+            continue
+        result = evaluate(killed)
+        found = result.metrics['recovered']
+        assert found['chunks'] == len(complete) and found['messages'] == sum(complete)
+        if found['complete']:   # cut in the summary after the data-end record
+            assert found['chunks'] == len(ends) and found['dropped_bytes'] == 0
+        else:
+            last_end = max(end for end, _ in ends if end <= cut)
+            assert 0 <= found['dropped_bytes'] <= cut - last_end
+        assert result.metrics['notes'][0].startswith(
+            'recovered: closed.mcap holds all its data' if found['complete']
+            else 'recovered: the recorder did not close this bag')
+        if compression is None:
+            assert found['sidecar'] and result.metrics['label'] == 'EDOBNC'
+            cut_chunk = next((messages for end, messages in ends if end > cut), 0)
+            assert 0 <= found['dropped_messages'] <= cut_chunk
+        else:
+            assert not found['sidecar'] and result.metrics['label'] == 'cascade'
+        samples = result.metrics['samples']
+        assert samples >= previous
+        previous = samples
+        np.testing.assert_array_equal(result.run['sample'], np.arange(samples))
+        np.testing.assert_allclose(result.run.error, bf.exact_error(run)[:samples], rtol=0.0,
+                                   atol=TOLERANCE)
+    assert previous > 0.75 * len(run['sample'])
+
+
+def test_what_the_tail_held_is_counted_where_the_file_shows_it(tmp_path):
+    run = _long_run()
+    closed = bf.recoverable_bag(tmp_path / 'closed', run)
+    ends = bf.chunk_ends(closed)
+    middle = (ends[1][0] + ends[2][0]) // 2        # halfway through the third chunk's bytes
+    found = evaluate(bf.unclosed(closed, tmp_path / 'cut', cut=middle)).metrics['recovered']
+    assert found['chunks'] == 2 and found['dropped_bytes'] > 0
+    assert 0 < found['dropped_messages'] < ends[2][1] and 0 < found['dropped_seconds'] < 1.0
+    text = evaluation.report.recovery_text(found)
+    assert f'{found["dropped_messages"]} messages' in text and 'as far as the file shows' in text
+
+
+def test_a_complete_mcap_without_metadata_is_read_whole(tmp_path, run):
+    closed = recorder_bag(tmp_path / 'closed', run)
+    whole = evaluate(bf.unclosed(closed, tmp_path / 'killed'), period=PERIOD).metrics
+    expected = evaluate(closed).metrics
+    assert whole['recovered']['complete'] and whole['recovered']['dropped_bytes'] == 0
+    assert whole['notes'][0].startswith('recovered: closed.mcap holds all its data but the bag')
+    assert f'no {recording.SIDECAR}, so no custom_data' in whole['notes'][0]
+    for key in ('samples', 'max_abs_error_m', 'rms_error_m', 'per_cycle', 'sample_report'):
+        assert whole[key] == expected[key], key
+
+
+def test_a_bare_unclosed_mcap_file_is_recovered(tmp_path):
+    run = _long_run()
+    closed = bf.recoverable_bag(tmp_path / 'closed', run)
+    end = bf.chunk_ends(closed)[2][0]
+    killed = bf.unclosed(closed, tmp_path / 'killed', cut=end + 5)
+    bare = bf.storage_file(killed)
+    assert recovery.unclosed(bare) and not recovery.unclosed(bf.storage_file(closed))
+    result = evaluate(bare)
+    assert result.metrics['recovered']['chunks'] == 3
+    assert result.metrics['label'] == 'EDOBNC', 'the sidecar beside it'
+    assert result.metrics['samples'] == evaluate(killed).metrics['samples']
+
+
+@pytest.mark.parametrize('damage, match', [
+    ('record length', 'damaged before its end .records overrun their chunk'),
+    ('message channel', 'damaged before its end .a message of channel 999'),
+    ('chunk length', 'damaged before its end .a chunk holds more than its record'),
+])
+def test_a_complete_but_damaged_chunk_is_refused_not_recovered(tmp_path, run, damage, match):
+    closed = recorder_bag(tmp_path / 'closed', run)
+    data = bytearray(bf.storage_file(closed).read_bytes())
+    start = bf.chunk_starts(closed)[0]
+    assert data[start] == recovery.OP_CHUNK
+    records = start + recovery.RECORD_HEAD.size + recovery.CHUNK_HEAD.size + 4 + 8
+    if damage == 'record length':       # the chunk's first record claims 2^40 bytes
+        data[records + 1:records + 9] = (1 << 40).to_bytes(8, 'little')
+    elif damage == 'message channel':   # its first record a message of no channel
+        data[records] = recovery.OP_MESSAGE
+        data[records + 9:records + 11] = (999).to_bytes(2, 'little')
+    else:                               # the records claim more than the chunk record holds
+        data[records - 8:records] = (1 << 40).to_bytes(8, 'little')
+    killed = tmp_path / 'killed'
+    killed.mkdir()
+    (killed / 'killed.mcap').write_bytes(bytes(data))
+    with pytest.raises(bag.BagError, match='truncated or corrupt bag: killed.mcap is ' + match):
+        bag.read_bag(killed)
+
+
+def test_a_zstd_chunk_that_does_not_decompress_is_refused(tmp_path, run):
+    closed = writer.write_run(str(tmp_path / 'closed'), run, compression=CompressionMode.STORAGE)
+    end = bf.chunk_ends(closed)[0][0]
+    data = bytearray(bf.storage_file(closed).read_bytes())
+    data[end - 20:end - 10] = bytes(10)    # inside the compressed records
+    killed = tmp_path / 'killed'
+    killed.mkdir()
+    (killed / 'killed.mcap').write_bytes(bytes(data))
+    with pytest.raises(bag.BagError, match='truncated or corrupt bag') as caught:
+        bag.read_bag(killed)
+    assert '\n' not in str(caught.value)
+
+
+@pytest.mark.parametrize('content, match', [
+    (b'', 'killed.mcap is empty'),
+    (recovery.MAGIC[:5], 'killed.mcap is cut off in its magic'),
+    (recovery.MAGIC + b'\x01\x10', 'killed.mcap is cut off before its first record'),
+    (b'secret, not an mcap', 'killed.mcap is not an mcap file'),
+    (recovery.MAGIC + b'\x05' + bytes(8), 'killed.mcap is not an mcap file of rosbag2'),
+])
+def test_hopeless_unclosed_bags_are_refused_in_one_line(tmp_path, content, match):
+    killed = tmp_path / 'killed'
+    killed.mkdir()
+    (killed / 'killed.mcap').write_bytes(content)
+    with pytest.raises(bag.BagError, match='incomplete bag: ' + match) as caught:
+        bag.read_bag(killed)
+    assert 'secret' not in str(caught.value) and '\n' not in str(caught.value)
+
+
+def test_several_storage_files_without_metadata_are_refused(tmp_path, run):
+    closed = recorder_bag(tmp_path / 'closed', run)
+    killed = bf.unclosed(closed, tmp_path / 'killed')
+    (killed / 'other.mcap').write_bytes(bf.storage_file(closed).read_bytes())
+    with pytest.raises(bag.BagError, match='no metadata.yaml and 2 storage files'):
+        bag.read_bag(killed)
+
+
+@pytest.mark.parametrize('content, match', [
+    ('edob_hydraulics_recording: {format: 1, secret: [1,', 'is not valid YAML'),
+    ('- secret\n', 'has no edob_hydraulics_recording mapping'),
+    ('edob_hydraulics_recording: {format: 7}', 'is not of format 1'),
+    ('edob_hydraulics_recording: {format: 1, storage_identifier: secret}',
+     'names no known storage'),
+])
+def test_a_corrupt_sidecar_is_refused_without_quoting_it(tmp_path, content, match):
+    closed = bf.recoverable_bag(tmp_path / 'closed', _long_run())
+    killed = bf.unclosed(closed, tmp_path / 'killed', cut=bf.chunk_ends(closed)[1][0])
+    (killed / recording.SIDECAR).write_text(content)
+    with pytest.raises(bag.BagError, match=f'corrupt bag: {recording.SIDECAR} {match}') \
+            as caught:
+        bag.read_bag(killed)
+    assert 'secret' not in str(caught.value)
+
+
+def test_a_bad_custom_data_value_in_the_sidecar_is_refused_naming_the_key(tmp_path):
+    run = _long_run()
+    custom = run_info.to_custom_data(run.info)
+    custom['edob_hydraulics.max_command'] = 'ten volts'
+    closed = bf.recoverable_bag(tmp_path / 'closed', run, custom_data=custom)
+    killed = bf.unclosed(closed, tmp_path / 'killed', cut=bf.chunk_ends(closed)[1][0])
+    with pytest.raises(bag.CustomDataError, match='max_command is not a number') as caught:
+        evaluate(killed)
+    assert 'ten volts' not in str(caught.value)
+
+
+def test_recovery_without_rosbags_decompress_reads_plain_chunks_only(tmp_path, monkeypatch):
+    run = _long_run()
+    plain = bf.recoverable_bag(tmp_path / 'plain', run)
+    cut = bf.chunk_ends(plain)[3][0]
+    expected = evaluate(bf.unclosed(plain, tmp_path / 'plain_cut', cut=cut)).metrics
+    zstd = writer.write_run(str(tmp_path / 'zstd'), run, compression=CompressionMode.STORAGE)
+    monkeypatch.setattr(mcap_chunks, 'storage_mcap', types.SimpleNamespace(
+        **{name: value for name, value in vars(storage_mcap).items() if name != 'decompress'}))
+    found = evaluate(bf.unclosed(plain, tmp_path / 'plain_cut2', cut=cut)).metrics
+    assert found['samples'] == expected['samples']
+    assert found['rms_error_m'] == expected['rms_error_m']
+    with pytest.raises(bag.BagError, match="a zstd chunk, and rosbags' decompress is not"):
+        evaluate(bf.unclosed(zstd, tmp_path / 'zstd_cut', cut=bf.chunk_ends(zstd)[1][0]))

@@ -7,6 +7,9 @@ rosbag2 bags of the topic contract, with rosbags only (no rclpy): read, decode, 
 - ``mcap_chunks``: the mcap chunk scanner, with the fallback to rosbags' public reader;
 - ``run_info``: the one owner of the bag's ``custom_data`` keys ``edob_hydraulics.*``;
 - ``writer``: contract bags written with rosbags, from a RunData;
+- ``recording``: the recorder's writer, whose recording survives a SIGKILL (periodic flush,
+  the sidecar of what metadata.yaml would say);
+- ``recovery``: reading a bag its recorder never closed, as far as it is whole;
 - ``errors``: BagError and CustomDataError, each one line.
 """
 

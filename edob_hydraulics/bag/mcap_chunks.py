@@ -33,6 +33,7 @@ MCAP_MESSAGE_HEAD_SIZE = 22                  # channel, sequence, log time, publ
 MCAP_CHUNK_CRC_OFFSET = 9 + 24               # after opcode, length, start, end, size
 MCAP_CHUNK_DATA_OFFSET = 9 + 40              # + crc, compression length, records length
 UINT32 = struct.Struct('<I')
+LOOSE_BATCH = 1 << 12                        # messages outside chunks yielded at a time
 
 # What the scanner uses of rosbags' internals: module names and their parameters, the
 # attributes of an open McapReader, and the fields of its chunk index entries.
@@ -44,38 +45,47 @@ CHUNK_FIELDS = ('chunk_start_offset', 'compression', 'compressed_size', 'uncompr
 MCAP_STORAGE = 'mcap'
 
 
-class _Mismatch(Exception):
+class Mismatch(Exception):
     """rosbags' internals are not what the scanner reads; the message says which."""
 
 
-def _check_module():
+def check_module():
+    """
+    Return rosbags' McapReader class after checking the module functions the scanner uses.
+
+    Raises
+    ------
+    Mismatch
+        A name is missing, or a function has other parameters than the scanner passes.
+
+    """
     reader_class = getattr(storage_mcap, 'McapReader', None)
     if not isinstance(reader_class, type):
-        raise _Mismatch('no storage_mcap.McapReader')
+        raise Mismatch('no storage_mcap.McapReader')
     for name, parameters in MODULE_FUNCTIONS.items():
         function = getattr(storage_mcap, name, None)
         if not callable(function):
-            raise _Mismatch(f'no storage_mcap.{name}')
+            raise Mismatch(f'no storage_mcap.{name}')
         try:
             found = tuple(inspect.signature(function).parameters)
         except (TypeError, ValueError):
-            raise _Mismatch(f'storage_mcap.{name} has no signature') from None
+            raise Mismatch(f'storage_mcap.{name} has no signature') from None
         if found != parameters:
-            raise _Mismatch(f'storage_mcap.{name}({", ".join(found)}) instead of '
-                            f'({", ".join(parameters)})')
+            raise Mismatch(f'storage_mcap.{name}({", ".join(found)}) instead of '
+                           f'({", ".join(parameters)})')
     return reader_class
 
 
 def _check_storage(storage):
     missing = [name for name in READER_ATTRIBUTES if not hasattr(storage, name)]
     if missing:
-        raise _Mismatch(f'McapReader has no {", ".join(missing)}')
+        raise Mismatch(f'McapReader has no {", ".join(missing)}')
     if not isinstance(storage.chunks, list):
-        raise _Mismatch('McapReader.chunks is not a list')
+        raise Mismatch('McapReader.chunks is not a list')
     for chunk in storage.chunks[:1]:
         missing = [name for name in CHUNK_FIELDS if not hasattr(chunk, name)]
         if missing:
-            raise _Mismatch(f'mcap chunk index entries have no {", ".join(missing)}')
+            raise Mismatch(f'mcap chunk index entries have no {", ".join(missing)}')
 
 
 def _mcap_storages(reader):
@@ -86,11 +96,11 @@ def _mcap_storages(reader):
 
     Raises
     ------
-    _Mismatch
+    Mismatch
         rosbags' internals are not what the scanner reads.
 
     """
-    reader_class = _check_module()
+    reader_class = check_module()
     storage = reader.storage
     if isinstance(storage, reader_class):
         _check_storage(storage)
@@ -99,13 +109,13 @@ def _mcap_storages(reader):
         storages = getattr(storage, 'storages', None)
         metadata = getattr(storage, 'metadata', None)
         if not isinstance(storages, list) or not hasattr(metadata, 'compression_mode'):
-            raise _Mismatch('the bag directory reader has no storages or compression_mode')
+            raise Mismatch('the bag directory reader has no storages or compression_mode')
         if metadata.compression_mode == 'message':
             return None
         pairs = []
         for item in storages:
             if not isinstance(item, reader_class):
-                raise _Mismatch(f'an mcap bag opened with {type(item).__name__}')
+                raise Mismatch(f'an mcap bag opened with {type(item).__name__}')
             _check_storage(item)
             mapping = {}
             for own in item.connections:
@@ -145,7 +155,7 @@ def chunk_reader(reader, connection_ids, storage):
         return None, None
     try:
         pairs = _mcap_storages(reader)
-    except _Mismatch as mismatch:
+    except Mismatch as mismatch:
         try:
             version = importlib.metadata.version('rosbags')
         except importlib.metadata.PackageNotFoundError:
@@ -168,8 +178,6 @@ def _chunk_messages(pairs, wanted):
         A chunk that does not decompress, fails its checksum, or whose records overrun it.
 
     """
-    head = MCAP_RECORD_HEAD.unpack_from
-    start_of_data = MCAP_RECORD_HEAD_SIZE + MCAP_MESSAGE_HEAD_SIZE
     for storage, mapping in pairs:
         channels = {own: mapping[own] for own in mapping if mapping[own] in wanted}
         bio = storage.bio
@@ -182,17 +190,38 @@ def _chunk_messages(pairs, wanted):
             data = storage_mcap.decompress(storage_mcap.read_exact(bio, chunk.compressed_size),
                                            chunk.compression, chunk.uncompressed_size, crc)
             lists = {own: [] for own in channels}
-            appenders = {own: found.append for own, found in lists.items()}
-            position, end = 0, len(data)
-            try:
-                while position < end:
-                    opcode, length, channel = head(data, position)
-                    if opcode == MCAP_MESSAGE_OPCODE and channel in appenders:
-                        appenders[channel](data[position + start_of_data:
-                                                position + MCAP_RECORD_HEAD_SIZE + length])
-                    position += MCAP_RECORD_HEAD_SIZE + length
-            except struct.error:
-                raise ReaderError('a chunk record is cut short') from None
-            if position != end:
-                raise ReaderError('chunk records overrun the chunk')
+            split_chunk(data, {own: found.append for own, found in lists.items()})
             yield {channels[own]: found for own, found in lists.items() if found}
+
+
+def split_chunk(data, appenders):
+    """
+    Pass the data of each message record in a decompressed chunk to its channel's appender.
+
+    Parameters
+    ----------
+    data : bytes
+        The chunk's records.
+    appenders : dict
+        ``{channel id: callable}``; messages of other channels are skipped.
+
+    Raises
+    ------
+    rosbags.rosbag2.ReaderError
+        A record is cut short, or the records overrun the chunk.
+
+    """
+    head = MCAP_RECORD_HEAD.unpack_from
+    start_of_data = MCAP_RECORD_HEAD_SIZE + MCAP_MESSAGE_HEAD_SIZE
+    position, end = 0, len(data)
+    try:
+        while position < end:
+            opcode, length, channel = head(data, position)
+            if opcode == MCAP_MESSAGE_OPCODE and channel in appenders:
+                appenders[channel](data[position + start_of_data:
+                                        position + MCAP_RECORD_HEAD_SIZE + length])
+            position += MCAP_RECORD_HEAD_SIZE + length
+    except struct.error:
+        raise ReaderError('a chunk record is cut short') from None
+    if position != end:
+        raise ReaderError('chunk records overrun the chunk')

@@ -5,7 +5,9 @@ Reads bags as Jazzy's ``ros2 bag record`` writes them (mcap or sqlite3, metadata
 to 9) and the package's own recorder bags, with ``rosbags`` only (no rclpy). Indexed mcap
 bags are read chunk by chunk (:mod:`edob_hydraulics.bag.mcap_chunks`), anything else
 through rosbags' public ``Reader.messages``; messages are decoded by
-:mod:`edob_hydraulics.bag.decode`.
+:mod:`edob_hydraulics.bag.decode`. A bag its recorder never closed (no metadata.yaml: killed)
+is read as far as it is whole by :mod:`edob_hydraulics.bag.recovery`, and says so in its
+notes and ``recovery``.
 
 A bad file is refused with a BagError of one line: the errors rosbags, its sqlite (apsw),
 zstd and lz4 and PyYAML raise for a file they cannot read are caught around the calls that
@@ -21,7 +23,7 @@ import struct
 import sys
 
 from edob_hydraulics.bag import contract as topic_contract
-from edob_hydraulics.bag import mcap_chunks
+from edob_hydraulics.bag import mcap_chunks, recovery as unclosed_bags
 from edob_hydraulics.bag.decode import LAYOUT_REASONS, TopicDecoder
 from edob_hydraulics.bag.errors import BagError
 import msg_adapters
@@ -123,6 +125,9 @@ class Recording:
         ``{key: value}`` of the last realtime status on /diagnostics.
     notes : list
         What the reading noticed, one line each.
+    recovery : dict or None
+        None for a closed bag; for one its recorder never closed, what was recovered and
+        what was dropped (``bag.recovery``'s summary, JSON-ready).
 
     """
 
@@ -136,6 +141,7 @@ class Recording:
     law: object
     diagnostics: object
     notes: list
+    recovery: object = None
 
 
 def _one_line(error):
@@ -153,18 +159,20 @@ def _corrupt(path, error):
 
 
 def _check_path(path):
-    """Raise BagError unless ``path`` looks like a bag rosbags can open."""
+    """
+    Raise BagError unless ``path`` looks like a bag rosbags can open, or one to recover.
+
+    A directory without metadata.yaml but with a storage file is a bag its recorder never
+    closed: :mod:`edob_hydraulics.bag.recovery` reads it (or says why it cannot).
+    """
     if not os.path.exists(path):
         raise BagError(f'{path}: no such file or directory')
     if os.path.isdir(path):
         if not os.path.isfile(os.path.join(path, METADATA_FILE)):
             storage = [name for name in sorted(os.listdir(path))
                        if name.endswith(STORAGE_SUFFIXES)]
-            if storage:
-                raise BagError(
-                    f'{path}: incomplete bag, {storage[0]} but no {METADATA_FILE} (was the '
-                    f'recorder killed mid-write? `ros2 bag reindex` can rebuild it)')
-            raise BagError(f'{path}: not a rosbag2 bag (no {METADATA_FILE})')
+            if not storage:
+                raise BagError(f'{path}: not a rosbag2 bag (no {METADATA_FILE})')
     elif not path.endswith(STORAGE_SUFFIXES):
         raise BagError(f'{path}: not a rosbag2 bag (a bag directory, or a '
                        f'{" or ".join(STORAGE_SUFFIXES)} file)')
@@ -260,15 +268,17 @@ def read_bag(path, contract=None, typestore=None, fast=True):
     _check_path(path)
     contract = contract or topic_contract.default_contract()
     typestore = typestore or get_typestore(Stores.ROS2_JAZZY)
-    version, storage = _bag_metadata(path)
-    with _open_reader(path) as reader:
-        connections = reader.connections
-        custom = {str(key): '' if value is None else str(value)
-                  for key, value in (reader.storage.metadata.custom or {}).items()}
-        ros_distro = reader.ros_distro
-        selected, decoders, notes = _select(path, connections, contract, typestore, fast)
-        diagnostics = _read_messages(path, reader, storage, connections, selected, decoders,
-                                     typestore, fast, notes, contract.topics)
+    if unclosed_bags.unclosed(path):
+        version, storage, ros_distro, custom, found, recovered = _read_unclosed(
+            path, contract, typestore, fast)
+    else:
+        version, storage = _bag_metadata(path)
+        recovered = None
+        with _open_reader(path) as reader:
+            custom = _custom(reader)
+            ros_distro = reader.ros_distro
+            found = _read_storage(path, reader, storage, contract, typestore, fast)
+    decoders, diagnostics, notes = found
     topics, empty = {}, {}
     law = None
     for key, decoder in decoders.items():
@@ -290,7 +300,52 @@ def read_bag(path, contract=None, typestore=None, fast=True):
     _require(path, contract, topics, empty)
     return Recording(path=path, storage=storage, metadata_version=version,
                      ros_distro=ros_distro, custom=custom, topics=topics, contract=contract,
-                     law=law, diagnostics=diagnostics, notes=notes)
+                     law=law, diagnostics=diagnostics, notes=notes, recovery=recovered)
+
+
+def _custom(reader):
+    return {str(key): '' if value is None else str(value)
+            for key, value in (reader.storage.metadata.custom or {}).items()}
+
+
+def _read_storage(path, reader, storage, contract, typestore, fast):
+    """Return ``(decoders, diagnostics, notes)`` of an open rosbags reader."""
+    connections = reader.connections
+    selected, decoders, notes = _select(path, connections, contract, typestore, fast)
+    chunks, note = mcap_chunks.chunk_reader(reader, selected, storage) if fast else (None, None)
+    if note:
+        notes.append(note)
+    if chunks is None:
+        chunks = _message_batches(reader, connections, selected)
+    diagnostics = _read_messages(path, _guarded(path, chunks), selected, decoders, typestore,
+                                 contract.topics)
+    return decoders, diagnostics, notes
+
+
+def _read_unclosed(path, contract, typestore, fast):
+    """
+    Read a bag its recorder never closed, as far as it is whole (``bag.recovery``).
+
+    Returns ``(version, storage, ros_distro, custom, (decoders, diagnostics, notes),
+    recovery summary)``; the recovery's note is the first of the notes.
+    """
+    with contextlib.ExitStack() as stack:
+        try:  # the scan decompresses the complete chunks with rosbags
+            recovered = stack.enter_context(unclosed_bags.open_unclosed(path))
+        except READ_ERRORS as error:
+            raise _corrupt(path, error) from None
+        if recovered.storage == 'sqlite3':
+            reader = stack.enter_context(_open_reader(recovered.database))
+            decoders, diagnostics, notes = _read_storage(path, reader, recovered.storage,
+                                                         contract, typestore, fast)
+        else:
+            selected, decoders, notes = _select(path, recovered.connections, contract,
+                                                typestore, fast)
+            diagnostics = _read_messages(path, _guarded(path, recovered.batches(selected)),
+                                         selected, decoders, typestore, contract.topics)
+    notes.insert(0, recovered.note)
+    return (recovered.version, recovered.storage, recovered.ros_distro, recovered.custom,
+            (decoders, diagnostics, notes), recovered.summary)
 
 
 def _select(path, connections, contract, typestore, fast):
@@ -333,8 +388,21 @@ def _decoder(key, contract, typestore, fast):
                         fast=fast)
 
 
-def _read_messages(path, reader, storage, connections, selected, decoders, typestore, fast,
-                   notes, names):
+def _message_batches(reader, connections, selected):
+    """Yield ``{connection id: [raw, ...]}`` of the selected connections, BATCH at a time."""
+    wanted = [connection for connection in connections if connection.id in selected]
+    batch, count = {}, 0
+    for connection, _, raw in reader.messages(connections=wanted):
+        batch.setdefault(connection.id, []).append(raw)
+        count += 1
+        if count >= BATCH:
+            yield batch
+            batch, count = {}, 0
+    if batch:
+        yield batch
+
+
+def _read_messages(path, batches, selected, decoders, typestore, names):
     """Feed every selected message to its decoder; return the last realtime status."""
     if not selected:
         return None
@@ -342,27 +410,14 @@ def _read_messages(path, reader, storage, connections, selected, decoders, types
     diagnostics = []
     targets = {cid: diagnostics if key == topic_contract.DIAGNOSTICS_TOPIC else buffers[key]
                for cid, key in selected.items()}
-    chunks, note = mcap_chunks.chunk_reader(reader, selected, storage) if fast else (None, None)
-    if note:
-        notes.append(note)
     count = 0
-    if chunks is not None:
-        for found in _guarded(path, chunks):
-            for cid, raws in found.items():
-                targets[cid].extend(raws)
-                count += len(raws)
-            if count >= BATCH:
-                _flush(path, names, buffers, decoders)
-                count = 0
-    else:
-        wanted = [connection for connection in connections if connection.id in selected]
-        appenders = {cid: target.append for cid, target in targets.items()}
-        for connection, _, raw in _guarded(path, reader.messages(connections=wanted)):
-            appenders[connection.id](raw)
-            count += 1
-            if count >= BATCH:
-                _flush(path, names, buffers, decoders)
-                count = 0
+    for found in batches:
+        for cid, raws in found.items():
+            targets[cid].extend(raws)
+            count += len(raws)
+        if count >= BATCH:
+            _flush(path, names, buffers, decoders)
+            count = 0
     _flush(path, names, buffers, decoders)
     return _last_realtime_status(diagnostics, typestore)
 
@@ -405,7 +460,7 @@ def _without_watchdog_commands(decoded):
     """
     Return the decoded valve commands without the controller watchdog's zero commands.
 
-    A controller that has no state (or no estimates) for longer than ``state_timeout``
+    A realtime controller that could send no command for ``state_timeout_samples`` samples
     commands zero with sample ``msg_adapters.STALE_SAMPLE``: a safety action that belongs to
     no sample. In lockstep its stamp 0 is also sample 0's, so it must go before duplicate
     stamps are removed. Returns the filtered samples and how many such commands there were.

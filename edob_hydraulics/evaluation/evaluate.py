@@ -6,7 +6,8 @@ the same as the offline simulator's, computed the same way; a recording adds wha
 has: the bag's metadata, the topics its measurement came from (the measurement topic, or
 the older joint states and chamber pressures), the settings and where each came from (the
 driving force's too), the sample report (missing samples, rejected messages), the real-time
-deadline misses and the notes.
+deadline misses and the notes; for a bag its recorder never closed (killed), what was
+recovered and what is missing at its end (``recovered``; None for a closed bag).
 """
 
 import dataclasses
@@ -84,6 +85,7 @@ def evaluate(recording, options=None):
         'measurement_topics': [topic.name for topic in measurement_topics(recording)],
         'valve_command_topic': valve_topic(recording)[0].name,
         'start_stamp_ns': int(run['stamp'][0]),
+        'recovered': recording.recovery,
     }
     result.update(metrics.summary(run))
     result['steady_state'] = 'last complete cycle' if result['per_cycle'] else \
@@ -145,6 +147,7 @@ def comparison(bag_metrics, names):
         entry['per_cycle_rms_error_m'] = [cycle['rms_error_m'] for cycle in found['per_cycle']]
         entry['missing_samples'] = found['sample_report']['missing_samples']
         entry['deadline_misses'] = found['realtime'].get('deadline_misses')
+        entry['recovered'] = found.get('recovered')
         bags.append(entry)
     best = {}
     for key in ('rms_error_m', 'last_cycle_rms_error_m', 'max_abs_error_m'):

@@ -1,6 +1,9 @@
 """
 The human side of an evaluation: REPORT.md of several runs and the one line per run.
 
+A recording its recorder never closed (``recovered`` in metrics.json) says so in both: its
+line, and a section of REPORT.md after the table.
+
 The table is ``display.run_table``'s, the same writer as ``edob-sim reproduce``'s; values
 are SI in the comparison and converted only here (mm, MPa, percent), labelled in the header.
 """
@@ -37,7 +40,32 @@ def report_markdown(compared):
               'figures are comparison_errors.png and comparison_cycles.png.', '']
     for key, label in compared['lowest'].items():
         lines.append(f'- lowest {key}: {label}')
+    recovered = [entry for entry in compared['bags'] if entry.get('recovered')]
+    if recovered:
+        lines += ['', '## Recovered recordings', '',
+                  'Their recorder never closed them (killed): each was read as far as it is '
+                  'whole, and its end is missing. Details are in its metrics.json '
+                  '(`recovered`, `notes`).', '']
+        lines += [f'- {entry["label"]} ({entry["directory"]}): {recovery_text(entry["recovered"])}'
+                  for entry in recovered]
     return '\n'.join(lines) + '\n'
+
+
+def recovery_text(recovered):
+    """Return what a recovery read and dropped, in a few words (``recovered`` of metrics)."""
+    first, last = recovered.get('first_receive_ns'), recovered.get('last_receive_ns')
+    span = 0.0 if first is None else (last - first) / 1e9
+    text = f'{recovered["messages"]} messages over {span:.3f} s recovered'
+    if recovered.get('complete'):
+        return text + ' (all the data of the storage file; metadata.yaml was missing)'
+    if recovered.get('storage') == 'sqlite3':
+        return text + ' (sqlite3, as last committed)'
+    if recovered['dropped_messages'] is None:
+        return text + (f', an incomplete tail of {recovered["dropped_bytes"]} bytes dropped '
+                       '(its messages cannot be counted)')
+    return text + (f', an incomplete tail of {recovered["dropped_bytes"]} bytes dropped '
+                   f'({recovered["dropped_messages"]} messages, '
+                   f'{recovered["dropped_seconds"]:.3f} s, as far as the file shows)')
 
 
 def _mm(value):
@@ -46,7 +74,10 @@ def _mm(value):
 
 def summary_line(metrics):
     """Return the one line ``edob-evaluate`` prints for a bag."""
-    return (f'{metrics["label"]}: {metrics["samples"]} samples, max |e| '
+    line = (f'{metrics["label"]}: {metrics["samples"]} samples, max |e| '
             f'{_mm(metrics["max_abs_error_m"])}, RMS e {_mm(metrics["rms_error_m"])}, last '
             f'cycle RMS e {_mm(metrics["last_cycle_rms_error_m"])}, missing '
             f'{metrics["sample_report"]["missing_samples"]}')
+    if metrics.get('recovered'):
+        line += f'; RECOVERED, never closed: {recovery_text(metrics["recovered"])}'
+    return line

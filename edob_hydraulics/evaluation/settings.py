@@ -6,8 +6,9 @@ does not say comes from the command-line flags and the params file. Flags win, t
 bag, then the params file, and every setting records its source, so metrics.json says
 where each value came from.
 
-The estimates a run is judged on: the observer's (b1^, b2^, d^ within the projection bounds
-of eq. 15) when the bag has the observer's estimates topic; else the law's own, by
+The estimates a run is judged on: the observer's (d^ within the projection bounds of eq. 15,
+b1^ and b2^ within the params file's damping bounds) when the bag has the observer's
+estimates topic; else the law's own, by
 ``law.estimates`` of the params file, when the controller state has the layout of a law of
 the controller table (ARC adapts b1^, b2^, ...; OBCC estimates a lumped disturbance).
 
@@ -59,7 +60,7 @@ class Options:
         estimates).
     defaults : dict
         ``{setting: (value, source)}`` of the params file: sample_time, max_command,
-        period, disturbance_bounds, pressure_limits, cylinder_areas.
+        period, disturbance_bounds, damping_bounds, pressure_limits, cylinder_areas.
     max_command, period : float, optional
         Command-line overrides [V], [s]; ``period`` 0 means not periodic.
     label : str, optional
@@ -116,6 +117,7 @@ def options_from_parameters(values, params_source='params', max_command=None, pe
         'disturbance_bounds': ((values['observer.disturbance_min'],
                                 values['observer.disturbance_max']),
                                f'{params_source} observer.disturbance_min/max'),
+        'damping_bounds': _damping_default(values, params_source),
         'pressure_limits': ((values['hydraulics.tank_pressure'],
                              values['hydraulics.supply_pressure']),
                             f'{params_source} hydraulics.tank_pressure/supply_pressure'),
@@ -127,6 +129,14 @@ def options_from_parameters(values, params_source='params', max_command=None, pe
                    joint_name=contract.joint_name, valve_names=contract.valve_names,
                    values=dict(values), defaults=defaults, max_command=max_command,
                    period=period, label=label)
+
+
+def _damping_default(values, params_source):
+    """Return the projection bounds of b1^ and b2^ of the params file, if it has them."""
+    names = ('observer.damping_min', 'observer.damping_max')
+    if not all(name in values for name in names):
+        return None, f'no {names[0]}/max in {params_source}'
+    return (values[names[0]], values[names[1]]), f'{params_source} observer.damping_min/max'
 
 
 def default_options(params_file=None, **overrides):
@@ -183,10 +193,10 @@ def _observer(recording, options, controller):
     return None, f'no {options.topics["estimates"]} in the bag'
 
 
-def _estimates(recording, options, bounds):
+def _estimates(recording, options, bounds, damping=None):
     """Return ``(RunInfo.estimates, source)``: see the module docstring."""
     if 'estimates' in recording.topics:
-        limits = {'d': bounds}
+        limits = {'d': bounds, 'b1': damping, 'b2': damping}
         return (tuple((name, signal, limits.get(name))
                       for name, signal in simulation.OBSERVER_ESTIMATES),
                 f'observer estimates {options.topics["estimates"]}')
@@ -222,7 +232,8 @@ def resolve_settings(recording, options):
 
     The settings are ``label``, ``controller``, ``observer``, ``trajectory``, ``solenoid_on``,
     ``sample_time``, ``max_command``, ``period`` (None: not periodic, no per-cycle figures),
-    ``disturbance_bounds``, ``pressure_limits``, ``cylinder_areas`` ((A1, A2) [m^2]),
+    ``disturbance_bounds``, ``damping_bounds`` (of b1^ and b2^, the params file's; None
+    without them), ``pressure_limits``, ``cylinder_areas`` ((A1, A2) [m^2]),
     ``driving_force`` (EFFORT or COMPUTED_FORCE) and ``estimates``. Flags win, then the
     bag's custom_data, then the params file.
 
@@ -262,7 +273,9 @@ def resolve_settings(recording, options):
     settings['pressure_limits'] = options.defaults['pressure_limits']
     settings['cylinder_areas'] = options.defaults['cylinder_areas']
     settings['driving_force'] = _driving_force(recording, options)
-    settings['estimates'] = _estimates(recording, options, settings['disturbance_bounds'][0])
+    settings['damping_bounds'] = options.defaults['damping_bounds']
+    settings['estimates'] = _estimates(recording, options, settings['disturbance_bounds'][0],
+                                       settings['damping_bounds'][0])
     return {name: {'value': value, 'source': source}
             for name, (value, source) in settings.items()}
 

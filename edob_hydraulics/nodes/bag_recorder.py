@@ -13,26 +13,31 @@ a timer takes what has come, topic by topic, and writes it with the time the mid
 received it. (One callback per message would cost the machine about 0.1 ms each, on every
 message of the loop.) The subscriptions ask for what was published before they matched
 (transient local), so a topic matched late is still recorded from its first sample.
+
+A recording survives the recorder being killed (SIGKILL, the OOM killer), losing at most
+about the last ``bag.flush_period``: the bag is written by
+:class:`edob_hydraulics.bag.recording.RecoverableWriter`, which ends what is written at least
+that often (mcap: closes the open chunk and flushes the file; sqlite3: commits) and keeps a
+small sidecar beside the storage file with what metadata.yaml would say (topics, types, the
+custom_data run description). ``edob-evaluate`` recovers such a bag
+(:mod:`edob_hydraulics.bag.recovery`) and says so.
 """
 
 import datetime
 import os
 
 from diagnostic_msgs.msg import DiagnosticArray
+from edob_hydraulics.bag import recording
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.nodes import base, runner
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
-from rosbags.rosbag2 import Writer
-from rosbags.rosbag2.enums import StoragePlugin
 from rosbags.typesys import get_typestore, Stores
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-BAG_VERSION = 9  # the metadata version Jazzy's rosbag2 writes
-STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 TOPIC_TYPES = {
     'topics.measurement': Float64MultiArray,
     'topics.valve_command': Float64MultiArray,
@@ -65,12 +70,15 @@ class BagRecorder(base.EdobNode):
         parent = os.path.dirname(os.path.abspath(output))
         os.makedirs(parent, exist_ok=True)
         self.output = output
-        self.writer = Writer(output, version=BAG_VERSION,
-                             storage_plugin=STORAGES[self.value('bag.storage')])
+        custom = {}
         for entry in self.value('bag.custom_data'):
             key, _, text = entry.partition('=')
-            self.writer.set_custom_data(key.strip(), text.strip())
-        self.writer.open()
+            custom[key.strip()] = text.strip()
+        self.writer = recording.RecoverableWriter(
+            output, self.value('bag.storage'), custom,
+            flush_period=self.value('bag.flush_period'))
+        if self.writer.flush_note:
+            self.get_logger().warning(self.writer.flush_note)
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.counts = {}
         self.readers = []        # (subscription, connection, topic)
@@ -88,9 +96,11 @@ class BagRecorder(base.EdobNode):
             topics.append(('/clock', Clock))
         for topic, message_class in topics:
             self.subscribe(topic, message_class)
+        self.writer.start()   # the sidecar, beside the storage file
         self.create_timer(self.value('bag.drain_period'), self.drain, clock=self.wall_clock)
         self.get_logger().info(f'recording {len(topics)} topics to {output} '
-                               f'({self.value("bag.storage")})')
+                               f'({self.value("bag.storage")}, flushed every '
+                               f'{self.writer.flush_period:g} s)')
 
     def build_snapshot(self, values):
         """Return nothing: the recorder has no sample loop."""
@@ -109,7 +119,7 @@ class BagRecorder(base.EdobNode):
         self.readers.append((subscription, connection, topic))
 
     def drain(self):
-        """Write every message that has come since the last drain, topic by topic."""
+        """Write what has come since the last drain, topic by topic; flush when it is time."""
         for subscription, connection, topic in self.readers:
             with subscription.handle:
                 while True:
@@ -119,13 +129,16 @@ class BagRecorder(base.EdobNode):
                     data, info = taken
                     self.writer.write(connection, info['received_timestamp'], data)
                     self.counts[topic] += 1
+        self.writer.tick()
 
     def diagnostic_values(self):
-        """Report the messages recorded per topic."""
-        return {f'recorded {topic}': count for topic, count in self.counts.items()}
+        """Report the messages recorded per topic and the flushes."""
+        figures = {f'recorded {topic}': count for topic, count in self.counts.items()}
+        figures['flushes'] = self.writer.flushes
+        return figures
 
     def last_words(self):
-        """Write what is left, close the bag (rosbag2's metadata.yaml is written here)."""
+        """Write what is left, close the bag (metadata.yaml is written, the sidecar goes)."""
         self.drain()
         self.writer.close()
         self.reader.destroy_node()
