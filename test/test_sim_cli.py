@@ -7,7 +7,7 @@ import sys
 
 from edob_hydraulics import plotting
 from edob_hydraulics.cli import sim
-from edob_hydraulics.core import laws
+from edob_hydraulics.core import laws, simulation
 from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
 from edob_hydraulics.reproduction import claims, matrix, verdict
 import numpy as np
@@ -244,7 +244,35 @@ BAD_INPUTS = {
                              f'trajectory.csv_file={bad_csv(tmp)}'], 'not a number'),
     'csv_not_given': (lambda tmp: ['--trajectory', 'csv'], 'trajectory.csv_file'),
     'too_short': (lambda tmp: ['--duration', '1e-5'], '--duration'),
+    # Far beyond memory: refused before anything is allocated, naming the bound.
+    'huge_duration': (lambda tmp: ['--duration', '1e12'], 'bound of 2 GiB'),
+    'infinite_duration': (lambda tmp: ['--duration', 'inf'], '--duration'),
+    'nan_duration': (lambda tmp: ['--duration', 'nan'], '--duration'),
+    'negative_duration': (lambda tmp: ['--duration', '-1'], '--duration'),
+    'out_dev_null': (lambda tmp: ['--out', os.devnull], os.devnull),
+    'out_file': (lambda tmp: ['--out', regular_file(tmp)], 'not a directory'),
+    'out_under_a_file': (lambda tmp: ['--out', os.path.join(regular_file(tmp), 'sub')],
+                         'cannot create'),
+    'out_unwritable': (lambda tmp: ['--out', unwritable_directory(tmp)], '--out'),
 }
+
+
+def regular_file(tmp_path):
+    """Write a regular file; return its path."""
+    path = tmp_path / 'a_file'
+    path.write_text('keep me\n', encoding='utf-8')
+    return str(path)
+
+
+def unwritable_directory(tmp_path):
+    """Return a directory nobody can write into (this user, root too, where there is one)."""
+    path = tmp_path / 'read_only'
+    path.mkdir(exist_ok=True)
+    path.chmod(0o500)
+    if os.access(str(path), os.W_OK):   # root: /proc refuses a new file to anyone
+        path.chmod(0o700)
+        return '/proc'
+    return str(path)
 
 
 def bad_csv(tmp_path):
@@ -275,6 +303,115 @@ def test_argparse_errors_exit_2(capsys, arguments):
     status, _, stderr = run_cli(capsys, *arguments)
     assert status == 2
     assert 'edob-sim' in stderr and 'error:' in stderr and 'Traceback' not in stderr
+    assert len(stderr.strip().splitlines()) == 1, stderr
+
+
+@pytest.mark.parametrize('out', [os.devnull, 'file', 'under_file'])
+def test_a_bad_out_is_refused_before_anything_is_simulated(tmp_path, capsys, monkeypatch, out):
+    """``--out /dev/null`` used to simulate the whole run (40 s by default) first."""
+    def simulate(*_):
+        raise AssertionError('simulated although --out cannot be written')
+
+    monkeypatch.setattr(simulation, 'simulate', simulate)
+    path = {'file': lambda: regular_file(tmp_path),
+            'under_file': lambda: os.path.join(regular_file(tmp_path), 'sub')}.get(
+                out, lambda: out)()
+    status, _, stderr = run_cli(capsys, 'run', '--out', path)
+    assert status == 2 and len(stderr.splitlines()) == 1 and path in stderr, stderr
+
+
+def test_a_refused_out_is_left_as_it_was(tmp_path, capsys):
+    path = regular_file(tmp_path)
+    status, _, stderr = run_cli(capsys, 'run', '--out', path, '--duration', '0.1')
+    assert status == 2 and path in stderr
+    assert open(path, encoding='utf-8').read() == 'keep me\n'
+
+
+@pytest.mark.parametrize('arguments, culprit', [
+    (['--out', os.devnull], os.devnull),
+    (['--duration', '1e12'], '--duration 1e+12 s'),
+    (['--duration', 'inf'], '--duration'),
+])
+def test_reproduce_refuses_what_run_refuses(tmp_path, capsys, arguments, culprit):
+    status, stdout, stderr = run_cli(capsys, 'reproduce', '--out', str(tmp_path / 'out'),
+                                     '--duration', '0.1', '--scenario', 'on_slow', *arguments)
+    assert status == 2
+    lines = stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith('edob-sim'), stderr
+    assert culprit in lines[0] and 'Traceback' not in stderr + stdout
+    assert not os.path.exists(str(tmp_path / 'out' / 'summary.json'))
+
+
+def test_the_duration_bound_is_the_memory_of_the_results(capsys, tmp_path):
+    values = sim.config.load_parameters()
+    bound = sim.MAX_RESULT_BYTES
+    per_second = sim.result_bytes(round(1.0 / values['sample_time']), 'edobnc')
+    longest = bound / per_second
+    sim.check_duration(0.9 * longest, values, ['edobnc'])
+    with pytest.raises(sim.UsageError, match='--duration'):
+        sim.check_duration(1.1 * longest, values, ['edobnc'])
+    # The matrix holds a scenario's runs at once: the bound is shared by them.
+    with pytest.raises(sim.UsageError):
+        sim.check_duration(0.9 * longest, values, ['edobnc', 'pi'])
+
+
+def nan_simulation(monkeypatch):
+    """Make every simulation's tracking error NaN from its tenth sample on."""
+    real = simulation.simulate
+
+    def simulate(values, controller, duration):
+        run = real(values, controller, duration)
+        run.signals['tracking_error'][10:] = np.nan
+        return run
+
+    monkeypatch.setattr(simulation, 'simulate', simulate)
+
+
+def test_run_with_metrics_that_are_not_finite_exits_1_and_writes_nothing(
+        tmp_path, capsys, monkeypatch):
+    nan_simulation(monkeypatch)
+    out = tmp_path / 'nan'
+    status, stdout, stderr = run_cli(capsys, 'run', '--duration', '0.2', '--out', str(out))
+    assert status == 1
+    lines = stderr.splitlines()
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith('edob-sim: error: ')
+    assert 'max_abs_error_m is not finite' in lines[0]
+    assert 'Traceback' not in stderr + stdout
+    assert not out.exists()   # created for the run, removed again: nothing was written
+
+
+def test_run_into_an_existing_directory_with_nan_keeps_it(tmp_path, capsys, monkeypatch):
+    nan_simulation(monkeypatch)
+    status, _, _ = run_cli(capsys, 'run', '--duration', '0.2', '--out', str(tmp_path))
+    assert status == 1
+    assert tmp_path.is_dir() and not (tmp_path / 'metrics.json').exists()
+
+
+def test_reproduce_with_metrics_that_are_not_finite_exits_1(tmp_path, capsys, monkeypatch):
+    nan_simulation(monkeypatch)
+    out = tmp_path / 'nan'
+    status, stdout, stderr = run_cli(capsys, 'reproduce', '--duration', '0.2', '--scenario',
+                                     'on_slow', '--figures', 'comparison', '--out', str(out))
+    assert status == 1
+    lines = stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith('edob-sim: error: run on_slow_'), stderr
+    assert 'is not finite' in lines[0] and 'Traceback' not in stderr + stdout
+
+
+@pytest.mark.parametrize('arguments, culprit', [
+    (['--out', os.devnull], os.devnull),
+    (['--duration', 'inf'], '--duration'),
+    (['--duration', '1e12'], 'bound of 2 GiB'),
+])
+def test_edob_run_refuses_a_bad_out_or_duration_before_starting(capsys, arguments, culprit):
+    from edob_hydraulics.cli import run
+    status = run.main(['--no-evaluate', *arguments])
+    stderr = capsys.readouterr().err
+    assert status == 2
+    lines = stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith('edob-run: error: '), stderr
+    assert culprit in lines[0]
 
 
 def test_reproduce_bad_scenario(tmp_path, capsys):

@@ -7,11 +7,12 @@ Exit code 2 with one line on bad input.
 
 import argparse
 import json
+import math
 import os
 import sys
 
 from edob_hydraulics import node_runs
-from edob_hydraulics.cli import evaluate
+from edob_hydraulics.cli import evaluate, sim
 from edob_hydraulics.core import config, laws
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
 from edob_hydraulics.core.trajectory import trajectory_from_parameters
@@ -74,15 +75,19 @@ def main(argv=None):
     arguments = _parser().parse_args(argv)
     try:
         controllers = controllers_of(arguments.controller)
-        if not arguments.duration > 0.0:
-            raise node_runs.RunError('--duration must be positive')
+        if not (math.isfinite(arguments.duration) and arguments.duration > 0.0):
+            raise node_runs.RunError(f'--duration must be a finite, positive number of '
+                                     f'seconds, got {arguments.duration:g}')
         overrides = [f'trajectory.kind={arguments.trajectory}',
                      f'load.solenoid_on={arguments.solenoid == "on"}',
                      f'clock_mode={arguments.clock_mode}'] + arguments.set
         values = config.load_parameters(arguments.params, overrides)
         trajectory_from_parameters(values)
-        if os.path.exists(arguments.out) and os.listdir(arguments.out):
+        # The evaluation holds the bags' samples as a simulation holds its results.
+        sim.check_duration(arguments.duration, values, controllers)
+        if os.path.isdir(arguments.out) and os.listdir(arguments.out):
             raise node_runs.RunError(f'--out {arguments.out} is not empty')
+        sim.check_out_directory(arguments.out)
         env = node_runs.environment(arguments.domain_id)
         bags = []
         for controller in controllers:
@@ -93,7 +98,7 @@ def main(argv=None):
                 values, controller, arguments.duration, arguments.clock_mode, arguments.storage,
                 os.path.join(arguments.out, controller), env, arguments.params,
                 arguments.composed))
-    except (node_runs.RunError, ParameterError, TrajectoryError) as error:
+    except (node_runs.RunError, ParameterError, TrajectoryError, sim.UsageError) as error:
         print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
         return 2
     if arguments.no_evaluate:

@@ -6,27 +6,54 @@ the figures (``reproduction.runs``). ``edob-sim reproduce`` runs the paper's mat
 writes ``summary.json`` and ``REPORT.md`` (``reproduction.matrix``). This module parses the
 arguments, turns them into parameters and dispatches; nothing else.
 
-Invalid input (parameter file, --set, scenario, duration, trajectory CSV) ends with one line
-``edob-sim: error: <reason>`` on stderr and exit status 2. Nothing here imports rclpy.
+Invalid input (parameter file, --set, scenario, duration, trajectory CSV, --out) ends with
+one line ``edob-sim: error: <reason>`` on stderr and exit status 2, before anything is
+simulated:
+
+- ``--duration`` must be finite and positive, at least one sample, and its result arrays
+  (samples x signals x 8 bytes, for the runs held at once) must fit in MAX_RESULT_BYTES;
+- ``--out`` must be a directory that can be created and written into (not ``/dev/null``, not
+  a regular file, not a read-only place).
+
+A run whose metrics (``core.metrics.summary``) are not all finite ends with one line naming
+the first one and exit status 1; ``edob-sim run`` then writes nothing. Nothing here imports
+rclpy.
 """
 
 import argparse
 import math
 import os
 import sys
+import tempfile
 
-from edob_hydraulics import display
-from edob_hydraulics.core import config, laws
+from edob_hydraulics import display, plotting
+from edob_hydraulics.core import config, laws, metrics, observer, simulation
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
 from edob_hydraulics.reproduction import matrix, runs
 
 PROG = 'edob-sim'
 EXIT_USAGE = 2
+EXIT_NOT_FINITE = 1
 DEFAULT_DURATION = 40.0  # [s], four cycles of the slow reference (Fig. 6)
+MAX_RESULT_BYTES = 2 * 1024 ** 3   # [bytes] of result arrays held at once: 2 GiB
+_GIB = 1024 ** 3
 
 
 class UsageError(Exception):
     """Arguments that no parser caught are invalid together; the message names them."""
+
+
+class NotFiniteError(Exception):
+    """A run's metrics are not all finite; the message names the first one."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose error is one line (with where to find the usage)."""
+
+    def error(self, message):
+        """Print ``edob-sim: error: <message>`` and exit with status 2."""
+        self.exit(EXIT_USAGE, f'{PROG}: error: {" ".join(message.split())} '
+                              f'(see {self.prog} --help)\n')
 
 
 def _duration(text):
@@ -35,14 +62,115 @@ def _duration(text):
     except ValueError:
         raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
     if not math.isfinite(value) or value <= 0.0:
-        raise argparse.ArgumentTypeError(f'must be a positive number of seconds, got {text!r}')
+        raise argparse.ArgumentTypeError(f'must be a finite, positive number of seconds, '
+                                         f'got {text!r}')
     return value
 
 
-def _check_duration(duration, values):
-    if duration < values['sample_time']:
+def result_bytes(samples, controller):
+    """
+    Return the bytes of the arrays a simulation of ``samples`` samples of ``controller`` holds.
+
+    The record (measured and true signals, estimates, the law's fields, the reference), the
+    reference table, the time axis, sample counter, stamps and the driving force: 8 bytes
+    each per sample.
+    """
+    entry = laws.controller(controller)
+    columns = (len(simulation.MEASURED) + len(simulation.TRUE) + 2 * len(simulation.REFERENCE)
+               + len(laws.law_module(entry).FIELDS) + 4
+               + (len(observer.ESTIMATE_FIELDS) if entry.observer is not None else 0))
+    return samples * columns * 8
+
+
+def check_duration(duration, values, controllers):
+    """
+    Refuse a duration shorter than a sample, or whose results would not fit in memory.
+
+    ``controllers`` are the runs held in memory at once (a scenario of the matrix).
+    """
+    sample_time = values['sample_time']
+    if duration < sample_time:
         raise UsageError(f'--duration {duration:g} s is shorter than one sample '
-                         f'({values["sample_time"]:g} s)')
+                         f'({sample_time:g} s)')
+    samples = round(duration / sample_time)
+    needed = sum(result_bytes(samples, controller) for controller in controllers)
+    if needed > MAX_RESULT_BYTES:
+        longest = duration * MAX_RESULT_BYTES / needed
+        raise UsageError(f'--duration {duration:g} s is {samples:.3g} samples of {sample_time:g} '
+                         f's: the results would need {needed / _GIB:.3g} GiB of memory, above '
+                         f'the bound of {MAX_RESULT_BYTES / _GIB:g} GiB (--duration at most '
+                         f'{math.floor(longest):g} s here)')
+
+
+def check_out_directory(path):
+    """
+    Make sure ``--out`` is a directory that can be written into: create it if needed.
+
+    Returns
+    -------
+    bool
+        Whether it was created here (so that a failed run can remove it again).
+
+    """
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise UsageError(f'--out {path}: exists and is not a directory')
+    created = not os.path.exists(path)
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as error:
+        raise UsageError(f'--out {path}: cannot create the directory: '
+                         f'{error.strerror}') from None
+    try:
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as error:
+        _remove_if_created(path, created)
+        raise UsageError(f'--out {path}: cannot write into the directory: '
+                         f'{error.strerror}') from None
+    return created
+
+
+def _remove_if_created(path, created):
+    if created:
+        try:
+            os.rmdir(path)
+        except OSError:
+            pass
+
+
+def not_finite(summary, prefix=''):
+    """Return the dotted names of the numbers in ``summary`` that are NaN or infinite."""
+    found = []
+    items = (summary.items() if isinstance(summary, dict)
+             else enumerate(summary) if isinstance(summary, (list, tuple)) else ())
+    for key, value in items:
+        name = f'{prefix}{key}'
+        if isinstance(value, (dict, list, tuple)):
+            found += not_finite(value, name + '.')
+        elif isinstance(value, bool) or value is None or isinstance(value, str):
+            continue
+        elif isinstance(value, (int, float)) or hasattr(value, 'dtype'):
+            if not math.isfinite(float(value)):
+                found.append(name)
+    return found
+
+
+def _check_finite(summary, what):
+    bad = not_finite(summary)
+    if bad:
+        more = f' (and {len(bad) - 1} more)' if len(bad) > 1 else ''
+        value = _value_at(summary, bad[0])
+        raise NotFiniteError(f'{what}: metric {bad[0]} is not finite ({value}){more}')
+    if summary.get('finite') is False:
+        raise NotFiniteError(f'{what}: the tracking error, valve command or pressures are not '
+                             'finite')
+
+
+def _value_at(summary, name):
+    value = summary
+    for part in name.split('.'):
+        value = value[int(part)] if isinstance(value, (list, tuple)) else value[part]
+    return value
 
 
 def _parameters(args, extra=()):
@@ -71,10 +199,19 @@ def _scenario_overrides(args):
 def command_run(args):
     """Run one simulation (``edob-sim run``); return the exit status."""
     values = _parameters(args, _scenario_overrides(args))
-    _check_duration(args.duration, values)
+    check_duration(args.duration, values, [args.controller])
     scenario = matrix.Scenario.of(values).name
-    summary, _ = runs.simulate_and_write(values, args.controller, args.duration, args.out,
-                                         scenario, params_file=args.params)
+    created = check_out_directory(args.out)
+    try:
+        run = simulation.simulate(values, args.controller, args.duration)
+        # Checked before anything is written: a metric that is not finite never reaches a file.
+        _check_finite(metrics.summary(run), f'{scenario} {args.controller}')
+    except BaseException:
+        _remove_if_created(args.out, created)
+        raise
+    summary = runs.run_metrics(run, scenario, config.load_parameters(), args.params)
+    summary['figures'] = plotting.run_figures(run, args.out)
+    runs.write_metrics(summary, args.out)
     print(f'{PROG}: {scenario} {args.controller}: max |e| '
           f'{display.mm(summary["max_abs_error_m"])} mm, RMS {display.mm(summary["rms_error_m"])} '
           f'mm, valve saturated {display.percent(summary["valve_saturated_fraction"])} %; wrote '
@@ -86,9 +223,20 @@ def command_reproduce(args):
     """Run the paper's matrix (``edob-sim reproduce``); return the exit status."""
     chosen = [matrix.Scenario.parse(name) for name in args.scenario] if args.scenario else None
     common = _parameters(args)
-    _check_duration(args.duration, common)
+    names = [scenario.name for scenario in chosen or matrix.scenarios()]
+    largest = max(names, key=lambda name: sum(
+        result_bytes(1, controller) for controller in matrix.scenario_controllers(name)))
+    check_duration(args.duration, common, matrix.scenario_controllers(largest))
+    check_out_directory(args.out)
     summary = matrix.reproduce(common, args.duration, args.out, chosen,
                                params_file=args.params, with_figures=args.figures == 'all')
+    # The metrics files hold null for what is not finite; the status says so.
+    for name, run in summary['runs'].items():
+        core = {key: run.get(key) for key in _CORE_METRICS}
+        missing = [key for key, value in core.items() if value is None]
+        if missing:
+            raise NotFiniteError(f'run {name}: metric {missing[0]} is not finite (null in '
+                                 f'{os.path.join(args.out, name, runs.METRICS_FILE)})')
     held = sum(claim['held'] is True for claim in summary['claims'])
     evaluated = sum(claim['held'] is not None for claim in summary['claims'])
     print(f'{PROG}: {len(summary["runs"])} runs; {held} of {evaluated} evaluated claims held; '
@@ -96,9 +244,15 @@ def command_reproduce(args):
     return 0
 
 
+# The metrics of every run that must be numbers (metrics.summary); null in a file means NaN.
+_CORE_METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
+                 'last_cycle_rms_error_m', 'valve_saturated_fraction', 'max_abs_valve_command_v',
+                 'min_pressure_pa', 'max_pressure_pa')
+
+
 def build_parser():
     """Return the argument parser of edob-sim."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog=PROG, description='Offline simulation of the EDOB cascade controller '
                                '(Guo et al., Mechatronics 27, 2015).')
     commands = parser.add_subparsers(dest='command', required=True)
@@ -146,7 +300,8 @@ def main(argv=None):
     """
     Run edob-sim with ``argv`` (default: the command line); return the exit status.
 
-    Invalid input gives one line ``edob-sim: error: ...`` on stderr and status 2.
+    Invalid input gives one line ``edob-sim: error: ...`` on stderr and status 2; metrics
+    that are not finite give one such line and status 1.
     """
     parser = build_parser()
     try:
@@ -159,6 +314,9 @@ def main(argv=None):
         message = ' '.join(str(error).split())
         print(f'{PROG}: error: {message}', file=sys.stderr)
         return EXIT_USAGE
+    except NotFiniteError as error:
+        print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
+        return EXIT_NOT_FINITE
     except OSError as error:
         print(f'{PROG}: error: {error.filename or ""}: {error.strerror}', file=sys.stderr)
         return EXIT_USAGE

@@ -11,6 +11,14 @@ and say their last words on stderr, are destroyed, the context is shut down, and
 process exits 0, within a second. A bad parameter (file or command line) ends it with one
 line naming the parameter and exit code 2, not a traceback.
 
+Before rclpy.init, ``startup.check`` reads the ROS arguments in plain Python: a params file
+that is missing, unreadable or malformed, or a key in it (or a ``-p``) that the node would
+silently ignore, ends the process the same way, as does ROS 2 security asked for (Enforce)
+without a keystore. What rcl itself refuses in ``rclpy.init`` or when a node is created (a
+bad ``-r`` rule, security the middleware cannot provide) is one line and exit code 2 too:
+what rcl writes to stderr meanwhile is held, and dropped when it fails (it is written out
+when it succeeds). A node never starts without security when Enforce was asked for.
+
 The executor is the ``executor`` parameter (read-only):
 
 - ``events`` (default): rclpy.experimental.EventsExecutor. Measured here it costs about a
@@ -23,23 +31,30 @@ The executor is the ``executor`` parameter (read-only):
 Both run one callback at a time, which the parameter snapshot swap relies on.
 """
 
+import contextlib
+import functools
 import gc
+import os
 import signal
 import sys
+import tempfile
 import threading
 
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
-from edob_hydraulics.nodes import scheduling
+from edob_hydraulics.nodes import scheduling, startup
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 EXIT_BAD_PARAMETER = 2
 BAD_PARAMETER_ERRORS = (ParameterError, TrajectoryError, InvalidParameterValueException,
                         InvalidParameterTypeException, ParameterException)
+STARTUP_ERRORS = (startup.StartupError, ParameterError)
+RCL_ERRORS = (RuntimeError,)   # rclpy's RCLError, UnknownROSArgsError, ... are RuntimeErrors
 EVENTS = 'events'
 SINGLE_THREADED = 'single_threaded'
 EXECUTORS = (EVENTS, SINGLE_THREADED)
@@ -60,16 +75,108 @@ def make_executor(kind, context=None):
 
 
 def spin(executor, stop, context=None):
-    """Spin ``executor`` until ``stop`` (a threading.Event) is set or the context shuts down."""
-    never = Future()
-    while not stop.is_set() and rclpy.ok(context=context):
-        if isinstance(executor, SingleThreadedExecutor):
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
-        else:
-            executor.spin_until_future_complete(never, timeout_sec=SPIN_TIMEOUT)
+    """
+    Spin ``executor`` until ``stop`` (a threading.Event) is set or the context shuts down.
+
+    The EventsExecutor's timeout does not end a spin while callbacks keep coming (a lockstep
+    loop in one process never idles), but a future that completes does: a thread completes
+    one when ``stop`` is set, so a stop request ends even the busiest spin.
+    """
+    stopped = Future()
+
+    def complete_on_stop():
+        stop.wait()
+        stopped.set_result(True)
+    threading.Thread(target=complete_on_stop, name='stop_request', daemon=True).start()
+    try:
+        while not stop.is_set() and rclpy.ok(context=context):
+            if isinstance(executor, SingleThreadedExecutor):
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+            else:
+                executor.spin_until_future_complete(stopped, timeout_sec=SPIN_TIMEOUT)
+    finally:
+        stop.set()   # releases the thread when the context ended the spin
 
 
-def main_for(name, factories, args=None):
+def node_name_of(factory):
+    """
+    Return the name of the node ``factory`` makes, or None when it does not tell.
+
+    The ``NODE_NAME`` of the class (or of its module), else the first positional argument
+    bound by ``functools.partial`` (``partial(ControllerNode, 'cascade_controller')``).
+    """
+    bound = ()
+    while isinstance(factory, functools.partial):
+        bound = factory.args + bound
+        factory = factory.func
+    module = sys.modules.get(getattr(factory, '__module__', None) or '')
+    named = getattr(factory, 'NODE_NAME', None) or getattr(module, 'NODE_NAME', None)
+    if isinstance(named, str):
+        return named
+    if bound and isinstance(bound[0], str):
+        return bound[0]
+    return None
+
+
+@contextlib.contextmanager
+def held_stderr(dropped_on=()):
+    """
+    Hold what the block writes to the stderr file descriptor (rcl's log lines too).
+
+    It is written out when the block ends, unless the block raises one of ``dropped_on``: then
+    the caller reports the failure in one line of its own. Where stderr cannot be duplicated
+    (or no temporary file made), nothing is held.
+    """
+    sys.stderr.flush()
+    try:
+        held = tempfile.TemporaryFile()
+    except OSError:
+        yield
+        return
+    try:
+        saved = os.dup(2)
+    except OSError:
+        held.close()
+        yield
+        return
+    os.dup2(held.fileno(), 2)
+    keep = True
+    try:
+        yield
+    except dropped_on:
+        keep = False
+        raise
+    finally:
+        sys.stderr.flush()
+        os.dup2(saved, 2)
+        os.close(saved)
+        if keep:
+            held.seek(0)
+            _write_all(2, held)
+        held.close()
+
+
+def _write_all(descriptor, stream):
+    try:
+        for chunk in iter(lambda: stream.read(65536), b''):
+            while chunk:
+                chunk = chunk[os.write(descriptor, chunk):]
+    except OSError:
+        pass
+
+
+def start_failure(error, environ=None):
+    """Return the one line of an rcl error in rclpy.init or node creation."""
+    environ = os.environ if environ is None else environ
+    reason = startup.rcl_reason(error) or type(error).__name__
+    if isinstance(error, getattr(rclpy_implementation, 'UnknownROSArgsError', ())):
+        reason = f'unknown ROS arguments: {reason}'
+    if startup.security_requested(environ)[0]:
+        return startup.security_unavailable(environ, reason)
+    return reason
+
+
+def main_for(name, factories, args=None, node_names=None):
     """
     Run the nodes ``factories`` make, in one executor, until Ctrl-C or shutdown.
 
@@ -82,24 +189,48 @@ def main_for(name, factories, args=None):
         chooses the executor.
     args : list of str, optional
         The command line (default: sys.argv).
+    node_names : sequence of str, optional
+        The names of the nodes ``factories`` make, for the start-up checks of params files
+        (default: ``node_name_of`` each factory; ``name`` for a single one that does not tell).
 
     Returns
     -------
     int
-        The exit code: 0, or EXIT_BAD_PARAMETER.
+        The exit code: 0, EXIT_BAD_PARAMETER, or the largest ``exit_code`` of a node that
+        ended the run (plant_sim: 1 on a state that is no longer finite).
 
     """
     factories = [factories] if callable(factories) else list(factories)
+    if node_names is None:
+        node_names = [node_name_of(factory) or (name if len(factories) == 1 else None)
+                      for factory in factories]
+    try:
+        startup.check([node for node in node_names if node],
+                      sys.argv if args is None else list(args))
+    except STARTUP_ERRORS as error:
+        print(f'{name}: error: {one_line(error)}', file=sys.stderr)
+        return EXIT_BAD_PARAMETER
     stop = threading.Event()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    for number in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(number, lambda *_: stop.set())
+    initialized = False
     nodes = []
     executor = None
     code = 0
     try:
-        for factory in factories:
-            nodes.append(factory())
+        try:
+            # rcl logs while it fails (the security directory it found, for one): held, so
+            # that a failure is the one line below.
+            with held_stderr(dropped_on=RCL_ERRORS + BAD_PARAMETER_ERRORS):
+                rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+                initialized = True
+                for number in (signal.SIGINT, signal.SIGTERM):
+                    signal.signal(number, lambda *_: stop.set())
+                for factory in factories:
+                    nodes.append(factory())
+        except BAD_PARAMETER_ERRORS:
+            raise
+        except RCL_ERRORS as error:
+            print(f'{name}: error: {start_failure(error)}', file=sys.stderr)
+            return EXIT_BAD_PARAMETER
         # What start-up made (modules, numba's machine code, rclpy's types) stays: the
         # collector need not walk it again, and a full collection stays short.
         gc.collect()
@@ -115,6 +246,7 @@ def main_for(name, factories, args=None):
             mode = node.parameters.values.get('clock_mode')
             node.get_logger().info(f'ready ({kind} executor' + (f', {mode})' if mode else ')'))
         spin(executor, stop)
+        code = max([code] + [node.exit_code for node in nodes])   # a node that failed
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except BAD_PARAMETER_ERRORS as error:
@@ -129,5 +261,6 @@ def main_for(name, factories, args=None):
             for line in node.last_words():
                 print(f'[{node.get_name()}] {line}', file=sys.stderr)
             node.destroy_node()
-        rclpy.try_shutdown()
+        if initialized:
+            rclpy.try_shutdown()
     return code

@@ -1,0 +1,341 @@
+"""
+Start-up checks of a node's command line and environment, before rclpy.init: no rclpy.
+
+rclpy takes a params file key it has no parameter for without a word, and the node runs
+with the default; a file it cannot read or parse ends in an RCLError traceback. So every
+``main`` (``runner.main_for``) first reads the ROS arguments here, in plain Python, as rcl
+reads them:
+
+- the ``--ros-args`` sections (up to ``--`` or the end; there may be several) with their
+  ``--params-file FILE``, ``-p [node:]name:=value`` and ``-r [node:]from:=to`` rules;
+- each node's fully qualified name after the ``__node`` (``__name``) and ``__ns`` remaps
+  (the first rule that applies wins, as in rcl);
+- each params file, through ``config.read_params_file``: a missing, unreadable or malformed
+  file, or one that is not a mapping of node sections, is refused;
+- the sections that apply to a node, matched as rcl matches them (``/**`` any namespace
+  depth, ``/*`` one name; a name without a leading ``/`` is absolute), and ``-p`` rules:
+  - a section that names the node (its last name is not a wildcard: ``cascade_controller``,
+    ``/**/cascade_controller``) may only hold that node's parameters (``node_parameters``)
+    and those ROS declares itself (``use_sim_time``, ``start_type_description_service``,
+    ``qos_overrides.*``);
+  - a section for every node (``/**``, ``/*``, ``/ns/**``) and a ``-p name:=value`` may
+    only hold parameters of the package (params/schema.yaml: it is shared by all nodes, so
+    a key of another node is fine) or of ROS;
+  - sections of other nodes (other packages' too) are left alone;
+- ROS 2 security: ``ROS_SECURITY_ENABLE=true`` with the Enforce strategy needs a keystore
+  directory. Whether the middleware can provide security shows only when the node is
+  created; ``runner.main_for`` reports that failure with ``security_unavailable``.
+
+Values are not checked here: the node declares its parameters and refuses a bad value
+itself, with one line and exit code 2. Each error here is one line naming the argument, the
+file and the key, never a file's contents.
+"""
+
+import dataclasses
+import os
+import re
+
+from edob_hydraulics.core import config
+from edob_hydraulics.core.errors import ParameterError
+
+ROS_ARGS = '--ros-args'
+END_OF_ROS_ARGS = '--'
+PARAMS_FILE_FLAG = '--params-file'
+PARAM_FLAGS = ('-p', '--param')
+REMAP_FLAGS = ('-r', '--remap')
+ENCLAVE_FLAGS = ('-e', '--enclave')
+LOG_LEVEL_FLAG = '--log-level'
+# The other rcl options that take a value; the rest of rcl's are flags.
+VALUE_FLAGS = ('--log-config-file', '--log-file-name')
+NODE_NAME_REMAPS = ('__node', '__name')
+NAMESPACE_REMAP = '__ns'
+SHARED = config.SHARED_SECTION
+# Parameters rclpy's Node declares itself, and the QoS overrides a publisher may declare.
+ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+ROS_PARAMETER_PREFIXES = ('qos_overrides.',)
+# rcl's security variables, read as rcl reads them (exact words).
+SECURITY_ENABLE = 'ROS_SECURITY_ENABLE'
+SECURITY_STRATEGY = 'ROS_SECURITY_STRATEGY'
+SECURITY_KEYSTORE = 'ROS_SECURITY_KEYSTORE'
+SECURITY_ENABLED = 'true'
+ENFORCE = 'Enforce'
+
+
+class StartupError(ValueError):
+    """The command line or the environment cannot start a node; the message is one line."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Rule:
+    """One ``-p`` or ``-r`` rule: ``[node:]name:=value``; ``node`` is None without prefix."""
+
+    node: str
+    name: str
+    value: str
+
+
+@dataclasses.dataclass(frozen=True)
+class RosArguments:
+    """The ROS arguments of a command line, in order."""
+
+    params_files: tuple = ()
+    parameters: tuple = ()    # Rule of each -p
+    remaps: tuple = ()        # Rule of each -r
+    enclave: str = None
+    log_levels: tuple = ()
+
+
+_NODE_PREFIX = re.compile(r'([A-Za-z_][A-Za-z0-9_]*):(?!//)(.*)')
+
+
+def _rule(flag, text):
+    name, assign, value = text.partition(':=')
+    if not assign or not name:
+        raise StartupError(f'{ROS_ARGS} {flag} {text!r}: expected [node:]name:=value')
+    prefixed = _NODE_PREFIX.fullmatch(name)
+    if prefixed:
+        return Rule(prefixed.group(1), prefixed.group(2), value)
+    if flag in PARAM_FLAGS and ':' in name:
+        raise StartupError(f'{ROS_ARGS} {flag} {text!r}: expected [node:]name:=value')
+    return Rule(None, name, value)
+
+
+def ros_arguments(argv):
+    """
+    Return the RosArguments of ``argv`` (a whole command line, program name included).
+
+    Raises
+    ------
+    StartupError
+        An option that takes a value has none, or a ``-p``/``-r`` rule has no ``:=``.
+
+    """
+    params_files, parameters, remaps, log_levels = [], [], [], []
+    enclave = None
+    inside = False
+    items = list(argv)[1:]
+    index = 0
+    while index < len(items):
+        item = items[index]
+        index += 1
+        if item == ROS_ARGS:
+            inside = True
+            continue
+        if not inside:
+            continue
+        if item == END_OF_ROS_ARGS:
+            inside = False
+            continue
+        takes_value = (item == PARAMS_FILE_FLAG or item in PARAM_FLAGS or item in REMAP_FLAGS
+                       or item in ENCLAVE_FLAGS or item == LOG_LEVEL_FLAG
+                       or item in VALUE_FLAGS)
+        if not takes_value:
+            continue  # a flag; an unknown one is rcl's to refuse
+        if index >= len(items) or items[index] in (ROS_ARGS, END_OF_ROS_ARGS):
+            raise StartupError(f'{ROS_ARGS} {item}: no value given')
+        value = items[index]
+        index += 1
+        if item == PARAMS_FILE_FLAG:
+            params_files.append(value)
+        elif item in PARAM_FLAGS:
+            parameters.append(_rule(item, value))
+        elif item in REMAP_FLAGS:
+            remaps.append(_rule(item, value))
+        elif item in ENCLAVE_FLAGS:
+            enclave = value
+        elif item == LOG_LEVEL_FLAG:
+            log_levels.append(value)
+    return RosArguments(tuple(params_files), tuple(parameters), tuple(remaps), enclave,
+                        tuple(log_levels))
+
+
+def node_fqn(node_name, arguments, namespace=''):
+    """
+    Return the fully qualified name of the node ``node_name`` after the remaps.
+
+    For each of the node name and the namespace, the first ``-r`` rule that applies wins: one
+    without a node prefix, or one whose prefix is the node's own (not remapped) name.
+    """
+    name, space = node_name, namespace
+    renamed = respaced = False
+    for rule in arguments.remaps:
+        if rule.node is not None and rule.node != node_name:
+            continue
+        if rule.name in NODE_NAME_REMAPS and not renamed:
+            name, renamed = rule.value, True
+        elif rule.name == NAMESPACE_REMAP and not respaced:
+            space, respaced = rule.value, True
+    space = '/' + space.strip('/') if space.strip('/') else ''
+    return f'{space}/{name}'
+
+
+def _absolute(section):
+    return section if section.startswith('/') else '/' + section
+
+
+def _pattern(section):
+    """Return the regular expression of a section name (rcl's wildcards)."""
+    parts = []
+    text = _absolute(section)
+    index = 0
+    while index < len(text):
+        if text.startswith('/**', index):
+            parts.append('(?:/[^/]+)*')
+            index += 3
+        elif text.startswith('/*', index):
+            parts.append('/[^/]+')
+            index += 2
+        else:
+            parts.append(re.escape(text[index]))
+            index += 1
+    return re.compile(''.join(parts))
+
+
+def section_applies(section, fqn):
+    """Return True when the params-file section ``section`` applies to the node ``fqn``."""
+    return _pattern(section).fullmatch(fqn) is not None
+
+
+def for_every_node(section):
+    """Return True for a section whose last name is a wildcard (``/**``, ``/*``, ``/ns/**``)."""
+    return _absolute(section).rsplit('/', 1)[-1] in ('*', '**')
+
+
+def is_ros_parameter(name):
+    """Return True for a parameter ROS declares itself (``use_sim_time``, QoS overrides)."""
+    return name in ROS_PARAMETERS or name.startswith(ROS_PARAMETER_PREFIXES)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Source:
+    """Where a parameter name came from, for the error line."""
+
+    where: str      # the params file, or the -p rule
+    section: str
+
+
+def _sources(arguments):
+    """Yield ``(source, names)`` of every params file section and every ``-p`` rule."""
+    for path in arguments.params_files:
+        for section, parameters in config.read_params_file(path).items():
+            yield _Source(path, section), parameters
+    for rule in arguments.parameters:
+        section = SHARED if rule.node is None else rule.node
+        prefix = f'{rule.node}:' if rule.node else ''
+        yield _Source(f'-p {prefix}{rule.name}:=...', section), (rule.name,)
+
+
+def check_parameters(node_names, arguments, schema=None):
+    """
+    Refuse a params file or ``-p`` rule that a node of ``node_names`` would ignore.
+
+    Parameters
+    ----------
+    node_names : sequence of str
+        The package's nodes this process runs, by their own (not remapped) names.
+    arguments : RosArguments
+        The command line's ROS arguments.
+    schema : dict, optional
+        ``config.load_schema()`` by default.
+
+    Raises
+    ------
+    ParameterError
+        A params file is missing, unreadable or malformed, or a section that applies to one
+        of the nodes (or to every node) holds a name that is not a parameter of it (or of
+        the package); the message names the file or rule, the section and the name.
+
+    """
+    schema = schema or config.load_schema()
+    nodes = {node_fqn(name, arguments): config.node_parameters(schema, name)
+             for name in node_names}
+    for source, names in _sources(arguments):
+        applies = [fqn for fqn in nodes if section_applies(source.section, fqn)]
+        if not applies:
+            continue
+        shared = for_every_node(source.section)
+        for name in names:
+            if is_ros_parameter(name):
+                continue
+            if shared:
+                if name not in schema:
+                    raise ParameterError(
+                        f'{source.where}: unknown parameter {config.shown(name)} in section '
+                        f'{source.section!r}: not a parameter of any {config.PACKAGE_NAME} node'
+                        + config.did_you_mean(name, schema))
+                continue
+            for fqn in applies:
+                if name not in nodes[fqn]:
+                    raise ParameterError(
+                        f'{source.where}: unknown parameter {config.shown(name)} in section '
+                        f'{source.section!r}: node {fqn} has no such parameter'
+                        + config.did_you_mean(name, nodes[fqn]))
+
+
+def security_requested(environ):
+    """Return ``(enabled, enforced)``: ROS_SECURITY_ENABLE and the strategy, as rcl reads them."""
+    enabled = environ.get(SECURITY_ENABLE) == SECURITY_ENABLED
+    return enabled, enabled and environ.get(SECURITY_STRATEGY) == ENFORCE
+
+
+def _security_words(environ):
+    words = [f'{SECURITY_ENABLE}={environ.get(SECURITY_ENABLE)}']
+    if environ.get(SECURITY_STRATEGY):
+        words.append(f'{SECURITY_STRATEGY}={environ[SECURITY_STRATEGY]}')
+    if environ.get(SECURITY_KEYSTORE):
+        words.append(f'{SECURITY_KEYSTORE}={environ[SECURITY_KEYSTORE]}')
+    return ', '.join(words)
+
+
+def security_unavailable(environ, reason):
+    """Return the one line: security was requested (how) and is unavailable (``reason``)."""
+    return (f'ROS 2 security was requested ({_security_words(environ)}) but is unavailable: '
+            f'{reason}; the node does not start without it')
+
+
+def check_security(environ):
+    """
+    Refuse to start when Enforce security is asked for without a keystore directory.
+
+    Raises
+    ------
+    StartupError
+        ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce and ROS_SECURITY_KEYSTORE
+        unset or not a directory.
+
+    """
+    _, enforced = security_requested(environ)
+    if not enforced:
+        return
+    keystore = environ.get(SECURITY_KEYSTORE)
+    if not keystore:
+        raise StartupError(security_unavailable(environ, f'{SECURITY_KEYSTORE} is not set'))
+    if not os.path.isdir(keystore):
+        raise StartupError(security_unavailable(
+            environ, f'{SECURITY_KEYSTORE} {keystore} is not a directory'))
+
+
+def check(node_names, argv, environ=None, schema=None):
+    """
+    Run every start-up check of a process that runs ``node_names``; return its RosArguments.
+
+    Raises
+    ------
+    StartupError, ParameterError
+        The first problem, in one line.
+
+    """
+    environ = os.environ if environ is None else environ
+    arguments = ros_arguments(argv)
+    check_security(environ)
+    check_parameters(node_names, arguments, schema)
+    return arguments
+
+
+_RCL_WHERE = re.compile(r',? at /?[\w./-]+:\d+')
+
+
+def rcl_reason(error):
+    """Return an rcl error message on one line, without its source locations."""
+    text = _RCL_WHERE.sub('', str(error))
+    return ' '.join(text.split())
