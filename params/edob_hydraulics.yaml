@@ -53,7 +53,10 @@
       controller_state: /controller/state
       sliding_variable: /controller/sliding_variable
       load_force: /plant_sim/load_force
-    state_timeout: 0.05               # controllers: no state for this long -> zero valve command
+    input_limits:                     # refused inputs: dropped and counted (out_of_range)
+      max_speed: 2.0                  # |x2| [m/s]; full valve opening gives about 0.6 m/s
+      max_sliding_variable: 1000.0    # |s| [m/s]; k e over the whole stroke is about 220 m/s
+    state_timeout_samples: 50         # controllers, realtime: no command for 50 ms -> zero command
     sample_window: 1000               # a counter jump beyond this (1 s) is dropped unless confirmed
     estimate_age: 3                   # realtime: estimates up to 3 samples old serve a command
     joint_name: rod
@@ -61,7 +64,7 @@
 
 plant_sim:
   ros__parameters:
-    integration_substeps: 10          # RK4 steps per sample: 0.1 ms, below the friction band's time scale
+    integration_step: 1.0e-4          # largest RK4 step: 10 per 1 ms sample, below the friction band's time scale
     initial_position: 0.05            # at rest, docs/MODEL.md pressure balance
     run_duration: 0.0                 # simulated seconds before the plant stops; 0 = run until stopped
     lockstep_resend_period: 0.5       # lockstep: resend the state if no command came for this long
@@ -95,7 +98,7 @@ plant_sim:
       pressure_noise_std: 2.0e4
       velocity_from_difference: false # rig: backward difference of the position (Section 5)
       noise_seed: 1
-    command_timeout: 0.005            # realtime: no fresh command for 5 samples -> valve to 0 V
+    command_timeout_samples: 5        # realtime: no fresh command for 5 samples -> valve to 0 V
 
 bag_recorder:
   ros__parameters:
@@ -106,6 +109,7 @@ bag_recorder:
       record_clock: false             # also record /clock
       record_joint_states: false      # also record the JointState (for the standard tools)
       drain_period: 0.005             # write what has come every 5 ms (no callback per message)
+      flush_period: 1.0               # end what is written every second: a SIGKILL loses at most about that
 
 edob_observer:
   ros__parameters:
@@ -116,6 +120,8 @@ edob_observer:
       k13: 6.0e6                      # Table 2; k11 = k12 = k13 = 0 gives no observer (NC)
       disturbance_min: -2.0e4         # dmin of eq. 15 (docs/MODEL.md section 3)
       disturbance_max: 2.0e4          # dmax of eq. 15
+      damping_min: 0.0                # projection of b1^, b2^: no negative damping
+      damping_max: 1.0e8              # far above any damping of docs/MODEL.md section 2
       initial_b1: 3.54e6              # Table 2
       initial_b2: 2.45e6              # Table 2
       initial_d: 0.0
@@ -209,3 +215,7 @@ obcc_controller:
       filter_bandwidth: 500.0         # wq of the binomial Q-filter of the disturbance observer
       initial_disturbance: 0.0        # D^(0)
       flow_gain_floor: 5.0e3          # guard of u = F_L'd / g near pressure saturation
+
+# hardware_bridge: section owned by the bridge (issue 11)
+
+# bench_emulator: section owned by the emulator, read by the bench_emulator process (issue 11)

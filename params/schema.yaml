@@ -54,7 +54,8 @@ cylinder.leakage_coefficient:
 
 hydraulics.supply_pressure:
   {type: double, unit: Pa, range: [1.0e5, 1.0e8], read_only: true, section: shared,
-   used_by: [plant_sim, model_controllers], description: Supply pressure Ps (Table 1)}
+   used_by: [plant_sim, edob_observer, controllers],
+   description: 'Supply pressure Ps (Table 1); a measured pressure outside [0, 2 Ps] is refused'}
 hydraulics.tank_pressure:
   {type: double, unit: Pa, range: [0.0, 1.0e7], read_only: true, section: shared,
    used_by: [plant_sim, model_controllers], description: Tank pressure Pt (Assumption 1)}
@@ -148,9 +149,9 @@ valve_names:
   {type: string_array, read_only: true, section: shared, used_by: [plant_sim, controllers],
    description: Valve names, one command entry each}
 
-integration_substeps:
-  {type: integer, unit: '1', range: [1, 1000], read_only: true, section: plant_sim,
-   description: Fixed RK4 steps per sample of the plant integrator}
+integration_step:
+  {type: double, unit: s, range: [1.0e-6, 5.0e-4], read_only: true, section: plant_sim,
+   description: 'Largest RK4 step of the plant: a sample is integrated in ceil(sample_time / integration_step) equal steps, so any sample time stays stable'}
 initial_position:
   {type: double, unit: m, range: [0.0, 10.0], read_only: true, section: plant_sim,
    description: Initial rod position, at rest with the zero-load pressure balance}
@@ -233,9 +234,9 @@ sensors.velocity_from_difference:
 sensors.noise_seed:
   {type: integer, unit: '1', range: [0, 2147483647], read_only: true, section: plant_sim,
    description: Seed of the measurement noise generator}
-command_timeout:
-  {type: double, unit: s, range: [1.0e-4, 1.0], read_only: true, section: plant_sim,
-   description: 'Realtime: no fresh valve command for this long sends the valve to 0 V (at least 2 sample times)'}
+command_timeout_samples:
+  {type: integer, unit: samples, range: [2, 1000], read_only: true, section: plant_sim,
+   description: 'Realtime: no fresh valve command for this many sample times sends the valve to 0 V and says so'}
 
 bag.output:
   {type: string, read_only: true, section: bag_recorder,
@@ -251,6 +252,9 @@ bag.record_clock:
 bag.drain_period:
   {type: double, unit: s, range: [0.001, 1.0], read_only: true, section: bag_recorder,
    description: 'How often the recorder takes what its subscriptions received and writes it'}
+bag.flush_period:
+  {type: double, unit: s, range: [0.01, 60.0], read_only: true, section: bag_recorder,
+   description: 'At least this often the recorder ends what it wrote (mcap: closes the chunk and flushes the file; sqlite3: commits): a SIGKILL loses at most about this much'}
 bag.record_joint_states:
   {type: bool, read_only: true, section: bag_recorder,
    description: 'Also record the JointState (the measurement topic holds all it says; the plant builds it only for a subscriber)'}
@@ -273,6 +277,12 @@ observer.disturbance_min:
 observer.disturbance_max:
   {type: double, unit: N, range: [0.0, 1.0e6], read_only: false, section: edob_observer,
    description: dmax of the projection (eq. 15)}
+observer.damping_min:
+  {type: double, unit: N s^2/m^2, range: [0.0, 1.0e12], read_only: false, section: edob_observer,
+   description: 'Lower bound of the projection of b1^ and b2^ (as eq. 15 does for d^): no negative damping'}
+observer.damping_max:
+  {type: double, unit: N s^2/m^2, range: [1.0, 1.0e12], read_only: false, section: edob_observer,
+   description: 'Upper bound of the projection of b1^ and b2^; an estimate that sits at a bound is reported'}
 observer.initial_b1:
   {type: double, unit: N s^2/m^2, range: [0.0, 1.0e9], read_only: true, section: edob_observer,
    description: Initial estimate of b1 (Table 2)}
@@ -315,10 +325,18 @@ sample_window:
   {type: integer, unit: samples, range: [1, 1000000], read_only: true, section: shared,
    used_by: [edob_observer, controllers],
    description: 'Largest forward jump of the sample counter taken without confirmation; a larger one is dropped and counted'}
-state_timeout:
-  {type: double, unit: s, range: [0.002, 10.0], read_only: false, section: shared,
+input_limits.max_speed:
+  {type: double, unit: m/s, range: [1.0e-3, 100.0], read_only: true, section: shared,
+   used_by: [edob_observer, controllers],
+   description: 'A measurement with |x2| above this is refused (dropped and counted as out_of_range)'}
+input_limits.max_sliding_variable:
+  {type: double, unit: m/s, range: [1.0e-3, 1.0e6], read_only: true, section: shared,
+   used_by: [edob_observer],
+   description: 'A sliding variable (eq. 19) with |s| above this is refused (dropped and counted as out_of_range)'}
+state_timeout_samples:
+  {type: integer, unit: samples, range: [2, 100], read_only: false, section: shared,
    used_by: [controllers],
-   description: No new state for this long (wall clock) makes the controller publish a zero valve command}
+   description: 'Realtime: no command for this many sample times (wall clock; no state, or no estimates) makes the controller publish a zero valve command, from a thread of its own'}
 
 pi.kp:
   {type: double, unit: V/m, range: [0.0, 1.0e6], read_only: false, section: pi_controller,
@@ -430,3 +448,7 @@ obcc.initial_disturbance:
 obcc.flow_gain_floor:
   {type: double, unit: N/(s V), range: [1.0, 1.0e12], read_only: false, section: obcc_controller,
    description: Lower bound of the force gain g in u = F_L'd / g, near pressure saturation}
+
+# hardware_bridge: the lifecycle node between the loop and a rig's realtime target (issue 11)
+
+# bench_emulator: the rig's realtime target played by a plain process (no ROS, issue 11)

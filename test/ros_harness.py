@@ -103,7 +103,7 @@ class Harness:
     def _shutdown(self):
         for node in self.all_nodes():
             node.destroy_node()
-        rclpy.shutdown(context=self.context)
+        rclpy.try_shutdown(context=self.context)   # a node under test may have shut it down
         for name, value in self._saved.items():
             if value is None:
                 os.environ.pop(name, None)

@@ -113,3 +113,49 @@ def test_reevaluate_gives_the_load_estimate_at_the_new_velocity():
     observer.reevaluate(earlier, measurement(-0.05), again)
     np.testing.assert_array_equal(again, now)
     assert again[observer.LOAD_FORCE_ESTIMATE] != earlier[observer.LOAD_FORCE_ESTIMATE]
+
+
+@pytest.mark.parametrize('sliding_variable', [-999.0, 999.0])
+def test_projection_keeps_the_damping_estimates_physical(values, sliding_variable):
+    """
+    Inputs at the edge of the input limits, for long: b1^, b2^ stay in their bounds.
+
+    The defect: estimates driven to about 1e301, with negative damping. Each step's flags
+    name the bound the projection holds.
+    """
+    p = observer.observer_params(values)
+    state = observer.initial_state(values)
+    flags = set()
+    for step in range(20000):
+        velocity = 1.9 if step % 2 == 0 else -1.9      # just inside input_limits.max_speed
+        flags.add(observer.update(state, measurement(velocity, 4.9e7, 0.0), sliding_variable, p))
+        assert np.all(np.isfinite(state))
+        for index in (observer.DAMPING_EXTEND_ESTIMATE, observer.DAMPING_RETRACT_ESTIMATE):
+            assert p.damping_min <= state[index] <= p.damping_max
+    b1 = state[observer.DAMPING_EXTEND_ESTIMATE]
+    assert b1 in (p.damping_min, p.damping_max)   # driven onto a bound, and held there
+    flag = observer.B1_AT_MAX if b1 == p.damping_max else observer.B1_AT_MIN
+    assert any(value & flag for value in flags)
+
+
+def test_update_reports_no_bound_inside_the_ranges(values):
+    p = observer.observer_params(values)
+    state = observer.initial_state(values)
+    assert observer.update(state, measurement(0.05), 0.001, p) == 0
+
+
+def test_initial_damping_is_projected(values):
+    tuned = dict(values, **{'observer.initial_b1': 1.0e9, 'observer.damping_max': 1.0e7,
+                            'observer.initial_b2': 0.0, 'observer.damping_min': 1.0e5})
+    state = observer.initial_state(tuned)
+    assert state[observer.DAMPING_EXTEND_ESTIMATE] == 1.0e7
+    assert state[observer.DAMPING_RETRACT_ESTIMATE] == 1.0e5
+
+
+def test_default_damping_bounds_leave_the_paper_scenario_alone(values):
+    """The wide default bounds are never reached by the EDOBNC in the paper's scenario."""
+    run = simulation.simulate(values, 'edobnc', 8.0)
+    for signal in ('damping_extend_estimate', 'damping_retract_estimate'):
+        assert values['observer.damping_min'] < run[signal].min()
+        assert run[signal].max() < values['observer.damping_max']
+    assert summary(run)['estimates_bounded'] == {'b1': True, 'b2': True, 'd': True}

@@ -2,14 +2,16 @@
 Malformed input to edob_observer and cascade_controller: dropped, counted, never passed on.
 
 Both nodes run in-process (own Context, own ROS_DOMAIN_ID in 100-139, localhost discovery,
-no plant). A probe node publishes hand-made broken messages on their input topics (NaN and
-infinite values, wrong lengths, wrong layout labels, no layout, invalid sample stamps), then
-a valid sample, and records every message
-on the nodes' output topics and /diagnostics. It shows that each broken message is dropped
-and counted under its topic and reason, that /diagnostics reports the counts, that a valid
-sample after them still gets a finite command, and that once the state stops arriving for
-longer than ``state_timeout`` the controller sends the zero command (sample -1) and says why.
-No message either node publishes holds a non-finite value.
+no plant, lockstep). A probe node publishes hand-made broken messages on their input topics
+(NaN and infinite values, wrong lengths, wrong layout labels, no layout, invalid sample
+stamps, 200 000 labels, physically impossible values), then a valid sample, then forged
+counters and a restarted counter, and records every message on the nodes' output topics,
+/diagnostics and /rosout. It shows that each broken message is dropped and counted under its
+topic and reason, that /diagnostics reports the counts and the log says so at most once per
+reason and period, that a valid sample after them still gets a finite command, that a forged
+counter cannot freeze the loop and a restarted one starts it over at once, and that in
+lockstep the watchdog reports an idle loop (OK) without zero commands. No message either
+node publishes holds a non-finite value.
 
 The probe publishes on two of the topics it records (the estimates and the sliding
 variable), so it sets aside the messages it sent itself (same layout and the same data bits).
@@ -19,16 +21,16 @@ import functools
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from edob_hydraulics.core import input_limits
 from edob_hydraulics.nodes import base
 from edob_hydraulics.nodes.controller import ControllerNode
 from edob_hydraulics.nodes.edob_observer import EdobObserver
 import msg_adapters
 import numpy as np
 import pytest
-from rcl_interfaces.srv import SetParameters
-from rclpy.parameter import Parameter
+from rcl_interfaces.msg import Log
 from ros_harness import domain_id, Harness, wait_for
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 pytestmark = pytest.mark.ros
 
@@ -79,12 +81,33 @@ def with_data(message, index, value):
     return message
 
 
+def huge(sample):
+    """Return a measurement of ``sample`` whose layout has 200 000 labels (megabytes)."""
+    message = measurement(sample)
+    message.layout.dim = [MultiArrayDimension(label=f'x{index}', size=1, stride=1)
+                          for index in range(200_000)]
+    return message
+
+
+def impossible(index, value, sample=2):
+    """Return a measurement whose value at ``index`` cannot be physical, though finite."""
+    values = list(MEASURED)
+    values[index] = value
+    return msg_adapters.encode_stamped(msg_adapters.MEASUREMENT, sample, stamp(sample), values)
+
+
 def broken_measurements():
     """Return ``[(message, reason)]``: measurements that both nodes must drop."""
     layout = msg_adapters.MEASUREMENT
     swapped = layout.labels[:3] + layout.labels[:2:-1]
     plain = Float64MultiArray(data=[2.0, 0.0, 2.0e6] + list(MEASURED))   # no layout at all
+    out_of_range = input_limits.OUT_OF_RANGE
     return [
+        (huge(2), 'too_large'),
+        (impossible(1, 5.0), out_of_range),                  # |x2| above max_speed
+        (impossible(2, 2.1 * SUPPLY), out_of_range),         # P1 above 2 Ps
+        (impossible(3, -1.0e5), out_of_range),               # P2 below 0
+        (impossible(4, 1.0e301), out_of_range),              # Ps
         (with_data(measurement(2), 3, math.nan), 'non_finite'),
         (with_data(measurement(2), 6, math.inf), 'non_finite'),
         (stamped(layout, 2, MEASURED, data=[2.0, 0.0, 2.0e6] + list(MEASURED[:4])),
@@ -121,6 +144,7 @@ def broken_sliding_variables():
         (stamped(CASCADE_STATE, 4, (0.1, 1.0e-4, 0.03, 0.0, 0.0)), 'wrong_layout'),
         (stamped(layout, 4, (0.03,), data=[4.0, 0.0, 4.0e6]), 'wrong_length'),
         (with_data(stamped(layout, 4, (0.03,)), 0, -4.0), 'bad_stamp'),
+        (stamped(layout, 4, (1.0e301,)), input_limits.OUT_OF_RANGE),
     ]
 
 
@@ -153,12 +177,11 @@ def ros():
                                         (ESTIMATES, Float64MultiArray),
                                         (SLIDING, Float64MultiArray))}
         harness.sent = set()   # content() of the arrays the probe published itself
-        harness.received = {topic: [] for topic in OUTPUTS + ('/diagnostics',)}
+        harness.received = {topic: [] for topic in OUTPUTS + ('/diagnostics', '/rosout')}
+        types = {'/diagnostics': DiagnosticArray, '/rosout': Log}
         for topic, received in harness.received.items():
-            message_type = DiagnosticArray if topic == '/diagnostics' else Float64MultiArray
-            probe.create_subscription(message_type, topic, received.append, base.LOOP_QOS)
-        harness.parameter_client = probe.create_client(
-            SetParameters, f'/{CONTROLLER}/set_parameters')
+            probe.create_subscription(types.get(topic, Float64MultiArray), topic,
+                                      received.append, base.LOOP_QOS)
         harness.start()
         observer, controller = harness.nodes[OBSERVER], harness.nodes[CONTROLLER]
         matched = (  # each input reaches both nodes, each output reaches the probe
@@ -216,21 +239,11 @@ def bad_input(ros):
 
 @pytest.fixture(scope='module')
 def valid_sample(ros, bad_input):
-    """Raise state_timeout, publish a valid sample; return the received counts."""
-    set_state_timeout(ros, 10.0)
+    """Publish a valid sample; return the received counts before it."""
     start = {topic: len(received) for topic, received in ros.received.items()}
     publish(ros, MEASUREMENT, measurement(VALID_SAMPLE))
     assert wait_for(lambda: VALID_SAMPLE in command_samples(ros, start[COMMANDS]))
     return start
-
-
-def set_state_timeout(ros, value):
-    """Set the controller's state_timeout through /cascade_controller/set_parameters."""
-    request = SetParameters.Request(
-        parameters=[Parameter('state_timeout', value=value).to_parameter_msg()])
-    result = ros.call(ros.parameter_client, request).results[0]
-    assert result.successful, result.reason
-    assert ros.nodes[CONTROLLER].value('state_timeout') == value
 
 
 def command_samples(ros, start):
@@ -239,13 +252,41 @@ def command_samples(ros, start):
             for message in ros.received[COMMANDS][start:]]
 
 
+def estimated_samples(ros, start):
+    """Return the samples of the observer's own estimates received from index ``start``."""
+    return [msg_adapters.decode_stamped(message, msg_adapters.ESTIMATES)[0]
+            for message in ros.received[ESTIMATES][start:] if content(message) not in ros.sent]
+
+
+FORGED = 10 ** 15   # a counter 30 000 years ahead
+FORGERIES = {'sample_jump': 1, 'inconsistent_stamp': 1}
+
+
 @pytest.fixture(scope='module')
-def timed_out(ros, valid_sample):
-    """After the valid sample, lower state_timeout and wait for the watchdog's zero command."""
-    after_command = len(ros.received[COMMANDS])
-    set_state_timeout(ros, 0.2)
-    assert wait_for(lambda: msg_adapters.STALE_SAMPLE in command_samples(ros, after_command))
-    return after_command
+def forged(ros, valid_sample):
+    """
+    After the valid sample: forged counters, the next real sample, then a restarted plant.
+
+    A counter far ahead (consistent stamp) and a stamp that is not k T are dropped; the real
+    sample VALID_SAMPLE + 1 must still be computed, and sample 0 after it (a plant that
+    started again) must be computed at once, from the initial state.
+    """
+    before = {role: dict(ros.nodes[role].dropped) for role in (OBSERVER, CONTROLLER)}
+    publish(ros, MEASUREMENT, measurement(FORGED))
+    publish(ros, MEASUREMENT, msg_adapters.encode_stamped(
+        msg_adapters.MEASUREMENT, VALID_SAMPLE + 1, stamp(VALID_SAMPLE + 2), MEASURED))
+    for role in (OBSERVER, CONTROLLER):
+        node = ros.nodes[role]
+        assert wait_for(lambda: all(
+            node.dropped[f'measurement: {reason}'] - before[role].get(
+                f'measurement: {reason}', 0) == count for reason, count in FORGERIES.items()))
+    start = {topic: len(received) for topic, received in ros.received.items()}
+    publish(ros, MEASUREMENT, measurement(VALID_SAMPLE + 1))
+    assert wait_for(lambda: VALID_SAMPLE + 1 in command_samples(ros, start[COMMANDS]))
+    restart = {topic: len(received) for topic, received in ros.received.items()}
+    publish(ros, MEASUREMENT, measurement(0))
+    assert wait_for(lambda: 0 in command_samples(ros, restart[COMMANDS]))
+    return {'before': before, 'start': start, 'restart': restart}
 
 
 def test_each_broken_message_is_dropped_and_counted(ros, bad_input):
@@ -263,8 +304,7 @@ def test_broken_messages_produce_no_output(ros, bad_input):
         own = [message for message in ros.received[topic][:end[topic]]
                if content(message) not in ros.sent]
         assert own == [], topic
-    samples = command_samples(ros, 0)[:end[COMMANDS]]
-    assert set(samples) <= {msg_adapters.STALE_SAMPLE}   # only the watchdog's zero commands
+    assert command_samples(ros, 0)[:end[COMMANDS]] == []   # lockstep: no zero commands
 
 
 @pytest.mark.parametrize('role', [OBSERVER, CONTROLLER])
@@ -280,7 +320,7 @@ def test_diagnostics_report_the_drops(ros, bad_input, role):
     assert wait_for(lambda: reported())
     status = reported()[0]
     assert status.level == DiagnosticStatus.WARN
-    assert f'{total} malformed messages dropped' in status.message
+    assert f'{total} messages dropped' in status.message
     values = {value.key: value.value for value in status.values}
     if values['sample'] == '-1':   # nothing estimated or commanded yet: no figures of it
         assert not [key for key in values if key.endswith('_estimate')]
@@ -311,28 +351,80 @@ def test_valid_sample_still_gets_a_finite_command(ros, valid_sample):
     assert wait_for(lambda: ros.nodes[OBSERVER].sequence.advanced)
 
 
-def test_controller_commands_zero_after_the_state_stops(ros, timed_out):
-    commands = [msg_adapters.decode_valve_command(message, VALVES)
-                for message in ros.received[COMMANDS][timed_out:]]
-    zero = next(command for command in commands if command[0] == msg_adapters.STALE_SAMPLE)
-    assert zero[1] == 0
-    assert list(zero[2]) == [0.0]
-    start = len(ros.received['/diagnostics'])
-
-    def stale_reports():
-        return [status for status in diagnostics_of(ros, CONTROLLER, start)
-                if 'no state' in status.message]
-    assert wait_for(lambda: stale_reports())
-    status = stale_reports()[0]
-    assert status.level == DiagnosticStatus.WARN
-    assert 'state_timeout 0.2 s): zero valve command' in status.message
-    assert 'no observer estimates' not in status.message
-    values = {value.key: value.value for value in status.values}
-    assert values['sample'] == str(VALID_SAMPLE)
-    assert int(values['zero_commands_sent']) >= 1
+def test_forged_counters_are_dropped_and_counted(ros, forged):
+    for role in (OBSERVER, CONTROLLER):
+        dropped = ros.nodes[role].dropped
+        for reason, count in FORGERIES.items():
+            key = f'measurement: {reason}'
+            assert dropped[key] - forged['before'][role].get(key, 0) == count, (role, key)
 
 
-def test_no_node_publishes_a_non_finite_value(ros, timed_out):
+def test_a_forged_counter_does_not_freeze_the_loop(ros, forged):
+    after = command_samples(ros, forged['start'][COMMANDS])
+    assert after[:after.index(0)] == [VALID_SAMPLE + 1]   # one command, then the restart's
+    assert FORGED not in command_samples(ros, 0)
+    assert FORGED not in estimated_samples(ros, 0)
+    assert VALID_SAMPLE + 1 in estimated_samples(ros, forged['start'][ESTIMATES])
+
+
+def test_a_restarted_counter_starts_over_at_once(ros, forged):
+    for role in (OBSERVER, CONTROLLER):
+        assert ros.nodes[role].sequence.counts['restart'] == 1, role
+    estimates = [msg_adapters.decode_stamped(message, msg_adapters.ESTIMATES)
+                 for message in ros.received[ESTIMATES][forged['restart'][ESTIMATES]:]
+                 if content(message) not in ros.sent]
+    assert [sample for sample, _, _ in estimates] == [0]
+    values = ros.nodes[OBSERVER].parameters.values
+    velocity, b1, b2, disturbance, _ = estimates[0][2]
+    # The observer started over from its initial estimates (Table 2), not from sample 11's.
+    assert (velocity, b1, b2, disturbance) == (
+        0.0, values['observer.initial_b1'], values['observer.initial_b2'],
+        values['observer.initial_d'])
+
+
+@pytest.mark.parametrize('role', [OBSERVER, CONTROLLER])
+def test_a_restart_is_logged_and_reported(ros, forged, role):
+    def logged():
+        return [log for log in ros.received['/rosout'][forged['restart']['/rosout']:]
+                if log.name == role and 'plant restart at sample 0' in log.msg]
+    assert wait_for(logged)
+    assert logged()[0].level == Log.WARN
+
+    def reported():
+        return [status for status in diagnostics_of(ros, role, forged['restart']['/diagnostics'])
+                if 'restart at sample 0: started over' in status.message]
+    assert wait_for(reported)
+    values = {value.key: value.value for value in reported()[0].values}
+    assert values['condition restart'] == 'OK'
+
+
+@pytest.mark.parametrize('role', [OBSERVER, CONTROLLER])
+def test_drop_logs_are_short_and_rate_limited(ros, bad_input, role):
+    def drop_logs(key):
+        return [log.msg for log in ros.received['/rosout']
+                if log.name == role and f'dropped a message on {key}' in log.msg]
+    assert wait_for(lambda: drop_logs('measurement: too_large'))
+    for key, count in bad_input['expected'][role].items():
+        lines = drop_logs(key)
+        assert 1 <= len(lines) <= count, key
+        assert all(len(line) < 400 for line in lines), key
+    # Four impossible measurements in a burst: one log line for them, not four.
+    assert len(drop_logs('measurement: out_of_range')) < 4
+
+
+def test_lockstep_watchdog_reports_idle_without_zero_commands(ros, valid_sample):
+    def idle_reports():
+        return [status for status in diagnostics_of(ros, CONTROLLER, valid_sample['/diagnostics'])
+                if 'lockstep: no new sample' in status.message]
+    assert wait_for(idle_reports)
+    values = {value.key: value.value for value in idle_reports()[0].values}
+    assert values['condition idle'] == 'OK'
+    assert values['zero_commands_sent'] == '0'
+    assert 'condition stale' not in values
+    assert msg_adapters.STALE_SAMPLE not in command_samples(ros, 0)
+
+
+def test_no_node_publishes_a_non_finite_value(ros, forged):
     decoders = {
         ESTIMATES: lambda message: msg_adapters.decode_stamped(message, msg_adapters.ESTIMATES),
         STATE: lambda message: msg_adapters.decode_stamped(message, CASCADE_STATE),
@@ -353,6 +445,7 @@ def test_no_node_publishes_a_non_finite_value(ros, timed_out):
     reports = diagnostics_of(ros, OBSERVER) + diagnostics_of(ros, CONTROLLER)
     for status in reports:
         for value in status.values:
-            if value.key not in ('sample', 'commands_sent', 'zero_commands_sent') and \
+            if value.key not in ('sample', 'commands_sent', 'zero_commands_sent',
+                                 'samples_at_bound') and \
                     not value.key.startswith(('dropped ', 'condition ', 'samples ')):
                 assert math.isfinite(float(value.value)), value.key

@@ -10,6 +10,7 @@ scenario: the data flow of one sample is the same in both, so the numbers must b
 """
 
 import os
+import pathlib
 import subprocess
 import sys
 
@@ -17,6 +18,8 @@ from edob_hydraulics import evaluation
 from edob_hydraulics.core import config, simulation
 import numpy as np
 import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
 
 pytestmark = pytest.mark.ros
 
@@ -66,6 +69,33 @@ def test_every_sample_is_recorded(edobnc_run):
     assert report['missing_samples'] == 0
     assert report['stamps_with_another_sample_counter'] == 0
     np.testing.assert_array_equal(aligned['sample'], np.arange(20000))
+
+
+def recorded_statuses(bag):
+    """Return ``[(name, level, message, values)]`` of every status on a bag's /diagnostics."""
+    found = []
+    with AnyReader([pathlib.Path(bag)],
+                   default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        connections = [c for c in reader.connections if c.topic == '/diagnostics']
+        for connection, _, raw in reader.messages(connections=connections):
+            for status in reader.deserialize(raw, connection.msgtype).status:
+                found.append((status.name, status.level, status.message,
+                              {value.key: value.value for value in status.values}))
+    return found
+
+
+def test_a_healthy_run_reports_ok(edobnc_run):
+    """Each node's last status is OK; no zero command, drop or stall was ever reported."""
+    recording, _, _ = edobnc_run
+    statuses = recorded_statuses(recording.path)
+    last = {name: (level, message) for name, level, message, _ in statuses}
+    for node in ('plant_sim', 'edob_observer', 'cascade_controller'):
+        assert last[f'{node}: status'][0] == 0, last[f'{node}: status']
+    for name, level, message, values in statuses:
+        assert 'zero valve command' not in message, name
+        assert 'dropped' not in message, name
+        assert not [key for key in values if key.startswith('dropped ')], name
+        assert values.get('zero_commands_sent', '0') == '0', name
 
 
 def test_tracking_error_from_the_bag(edobnc_run):

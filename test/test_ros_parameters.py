@@ -13,6 +13,7 @@ come back with its reason and leave the snapshot object as it was.
 
 import functools
 import math
+import os
 
 from edob_hydraulics.core import config
 from edob_hydraulics.core.laws import cascade
@@ -47,7 +48,9 @@ SERVICES = {'describe': ('describe_parameters', DescribeParameters),
             'atomic': ('set_parameters_atomically', SetParametersAtomically)}
 RESTORED = ('controller.k', 'controller.c1', 'controller.c2', 'controller.c3',
             'controller.acceleration_source', 'observer.k13', 'observer.disturbance_min',
-            'observer.disturbance_max')
+            'observer.disturbance_max', 'trajectory.kind', 'trajectory.csv_file',
+            'state_timeout_samples')
+SECRET = 'hunter2-secret'
 
 
 @pytest.fixture(scope='module')
@@ -324,3 +327,65 @@ def test_observer_consistency_rule_is_enforced(ros):
     assert response.result.successful, response.result.reason   # -1e3 < 0 together
     assert (observer.snapshot.disturbance_min, observer.snapshot.disturbance_max,
             observer.snapshot.k13) == (-1.0e3, 0.0, 1.0e6)
+
+
+def secret_files(tmp_path):
+    """Return files a trajectory CSV must not be: their contents must never come back."""
+    passwd = tmp_path / 'passwd'
+    passwd.write_text(f'root:x:0:0:{SECRET}:/root:/bin/bash\n')
+    header = tmp_path / 'header.csv'
+    header.write_text(f'time,{SECRET}\n0,1\n1,2\n')
+    return [str(passwd), str(header), '/etc/passwd', '/proc/self/environ', '/dev/zero']
+
+
+def lines_of(path):
+    """Return the lines (or NUL-separated entries) of a readable file, else []."""
+    try:
+        with open(path, 'rb') as stream:
+            if not os.path.isfile(path):
+                return []
+            text = stream.read(1 << 20).decode('utf-8', 'replace')
+    except OSError:
+        return []
+    return [line for line in text.replace('\0', '\n').splitlines() if len(line) > 3]
+
+
+def test_a_trajectory_file_refusal_never_echoes_its_contents(ros, tmp_path):
+    controller = ros.nodes[CONTROLLER]
+    snapshot = controller.snapshot
+    for path in secret_files(tmp_path):
+        if not os.path.exists(path):
+            continue
+        # The service path of `ros2 param set ... csv_file`, then `... kind csv`.
+        assert set_one(ros, CONTROLLER, 'trajectory.csv_file', path).successful
+        result = set_one(ros, CONTROLLER, 'trajectory.kind', 'csv')
+        assert not result.successful, path
+        assert path in result.reason
+        assert SECRET not in result.reason
+        reason = result.reason.replace(path, '')
+        assert [line for line in lines_of(path) if line in reason] == [], path
+        assert controller.snapshot.trajectory == snapshot.trajectory
+        response = atomic(ros, CONTROLLER, [Parameter('trajectory.kind', value='csv'),
+                                            Parameter('trajectory.csv_file', value=path)])
+        assert not response.result.successful
+        assert SECRET not in response.result.reason
+
+
+def test_state_timeout_is_bounded_in_samples(ros):
+    controller = ros.nodes[CONTROLLER]
+    for value in (1000, 1, 0):
+        result = set_one(ros, CONTROLLER, 'state_timeout_samples', value)
+        assert not result.successful
+        assert 'state_timeout_samples out of range' in result.reason
+    result = set_one(ros, CONTROLLER, 'state_timeout_samples', 10.0, Parameter.Type.DOUBLE)
+    assert not result.successful
+    assert controller.value('state_timeout_samples') == 50
+
+
+def test_the_watchdog_period_follows_the_timeout(ros):
+    controller = ros.nodes[CONTROLLER]
+    thread = controller.watchdog_thread
+    sample_time = controller.value('sample_time')
+    assert wait_for(lambda: thread.period == pytest.approx(50 * sample_time / 2.0))
+    assert set_one(ros, CONTROLLER, 'state_timeout_samples', 4).successful
+    assert wait_for(lambda: thread.period == pytest.approx(4 * sample_time / 2.0))

@@ -67,6 +67,34 @@ def test_a_node_ends_cleanly_on_a_signal(installed, tmp_path, executable, how):
         assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
 
 
+@pytest.mark.parametrize('how', ['sigint_group', 'sigterm'])
+def test_a_busy_lockstep_loop_ends_on_a_signal(installed, tmp_path, how):
+    """
+    A composed lockstep loop never idles (the defect: it ignored SIGTERM for minutes).
+
+    edob_container runs pi_controller against plant_sim in lockstep until stopped, so its
+    executor always has a callback to run when the signal comes.
+    """
+    command = [installed.executable('edob_container'), '--controller', 'pi', '--ros-args',
+               '-p', 'run_duration:=0.0', '-p', 'start_subscribers:=1',
+               '-p', 'start_delay:=0.0']
+    process = Process(command, installed.env(_domain(7 + sorted(SIGNALS).index(how))),
+                      tmp_path / 'output.log', cwd=tmp_path)
+    try:
+        assert process.wait_for_output('sample 0 sent, the loop runs', timeout=120), \
+            process.output()
+        time.sleep(0.5)   # well into the loop
+        number, group = SIGNALS[how]
+        process.signal(number, group)
+        code, took = process.wait()
+        output = process.output()
+        print(f'busy edob_container {how}: exit {code} after {took:.2f} s')
+        assert code == 0, output
+        assert not traces(output), output
+    finally:
+        process.kill()
+
+
 @pytest.mark.skipif(ros2() is None, reason='the ros2 command line is not installed '
                     '(a Jazzy install has it)')
 @pytest.mark.parametrize('executable', ['plant_sim', 'cascade_controller', 'edob_container'])

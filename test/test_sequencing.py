@@ -1,10 +1,11 @@
 """
 The protocol logic of the nodes (edob_hydraulics/sequencing), without ROS.
 
-SampleGate, ControllerSequencer, ObserverSequencer, LockstepPlant and RealtimePlant are fed
-sample counters, stamps and times by hand: repeats, skips, gaps, restarts (the counter going
-back), stale data, out-of-order arrival, forged counters, and the plant's resend, stall,
-deadline and command-timeout rules. Each case takes microseconds.
+SampleGate, ControllerSequencer, ObserverSequencer, LockstepPlant, RealtimePlant and the
+controller's CommandWatchdog are fed sample counters, stamps and times by hand: repeats,
+skips, gaps, restarts (the counter going back), stale data, out-of-order arrival, forged
+counters, the plant's resend, stall, deadline and command-timeout rules, and the watchdog's
+conditions. Each case takes microseconds.
 """
 
 from edob_hydraulics.sequencing import controller as controller_sequencing
@@ -13,6 +14,7 @@ from edob_hydraulics.sequencing import (ControllerSequencer, gate, GateSettings,
                                         RealtimeSettings)
 from edob_hydraulics.sequencing import observer as observer_sequencing
 from edob_hydraulics.sequencing import plant as plant_sequencing
+from edob_hydraulics.sequencing import watchdog
 import numpy as np
 import pytest
 
@@ -401,3 +403,77 @@ def test_realtime_plant_counts_its_own_overruns():
     for now in (0.0, 0.001, 0.002, 0.0045, 0.0055):
         plant.tick(now)
     assert plant.figures()['sample_overruns'] == 1
+
+
+def test_realtime_plant_closes_the_valve_on_a_watchdog_command():
+    """A controller's zero command (sample -1) holds the safe value, whatever it carries."""
+    plant = RealtimePlant(RealtimeSettings(sample_time=0.001, command_timeout=0.005))
+    plant.tick(0.0)
+    plant.on_command(0, 2.0, 0.0005)
+    assert plant.tick(0.001)[1] == 2.0
+    assert plant.on_command(-1, 3.0, 0.0012) == plant_sequencing.WATCHDOG_COMMAND
+    assert plant.held == 0.0
+    assert plant.tick(0.002)[1] == 0.0
+    figures = plant.figures()
+    assert (figures['watchdog_commands'], figures['commands_received']) == (1, 1)
+    [plant.tick(0.001 * k) for k in range(3, 8)]   # no fresh command: the timeout runs out
+    assert plant.timed_out
+
+
+# -- CommandWatchdog ------------------------------------------------------------------------
+
+SAMPLE_TIME = 0.001
+
+
+@pytest.mark.parametrize('lockstep', [True, False])
+def test_watchdog_before_the_first_measurement_waits_quietly(lockstep):
+    dog = watchdog.CommandWatchdog(lockstep, SAMPLE_TIME)
+    for now in (0.0, 10.0, 1000.0):
+        verdict = dog.poll(now, 50, False)
+        assert (verdict.condition, verdict.level, verdict.send_zero) == (
+            watchdog.WAITING, watchdog.OK, False)
+    assert dog.zero_commands == 0
+
+
+def test_realtime_watchdog_sends_zero_after_the_timeout_in_samples():
+    dog = watchdog.CommandWatchdog(False, SAMPLE_TIME)
+    dog.measured(0.0)
+    dog.commanded(0.0)
+    assert dog.poll(0.049, 50, False) == watchdog.HEALTHY
+    verdict = dog.poll(0.051, 50, False, dropped=3)
+    assert (verdict.condition, verdict.level, verdict.send_zero) == (
+        watchdog.STALE, watchdog.WARN, True)
+    assert verdict.message.startswith('no measurement for 0.051 s (state_timeout_samples '
+                                      '50 = 0.05 s): zero valve command')
+    assert '3 messages dropped meanwhile' in verdict.message
+    assert 'no observer estimates' in dog.poll(0.06, 50, True).message
+    assert dog.poll(0.0065, 5, False).send_zero      # a shorter timeout applies at once
+    dog.commanded(0.07)
+    assert dog.poll(0.08, 50, False) == watchdog.HEALTHY
+    assert dog.zero_commands == 3
+
+
+def test_realtime_watchdog_counts_silence_from_the_first_measurement():
+    dog = watchdog.CommandWatchdog(False, SAMPLE_TIME)
+    dog.measured(1.0)                                 # a measurement, no command yet
+    assert dog.poll(1.01, 50, True) == watchdog.HEALTHY
+    assert dog.poll(1.06, 50, True).send_zero
+
+
+def test_lockstep_watchdog_never_sends_zero():
+    dog = watchdog.CommandWatchdog(True, SAMPLE_TIME)
+    dog.measured(0.0)
+    dog.commanded(0.0)
+    assert dog.poll(0.5, 2, False) == watchdog.HEALTHY   # lockstep: the timeout is not used
+    idle = dog.poll(watchdog.LOCKSTEP_QUIET + 0.5, 2, False)
+    assert (idle.condition, idle.level, idle.send_zero) == (watchdog.IDLE, watchdog.OK, False)
+    waiting = dog.poll(watchdog.LOCKSTEP_QUIET + 0.5, 2, True)
+    assert (waiting.condition, waiting.level, waiting.send_zero) == (
+        watchdog.WAITING_FOR_ESTIMATES, watchdog.WARN, False)
+    assert dog.zero_commands == 0
+
+
+def test_watchdog_period_is_half_the_timeout():
+    dog = watchdog.CommandWatchdog(False, SAMPLE_TIME)
+    assert dog.period(50) == pytest.approx(0.025)
+    assert dog.period(2) == pytest.approx(0.001)

@@ -1,6 +1,6 @@
 """Closed-loop runs (core/simulation.py): invariants of every run and the paper's claims."""
 
-from edob_hydraulics.core import config, laws, simulation
+from edob_hydraulics.core import config, laws, plant, simulation
 from edob_hydraulics.core.laws import cascade
 from edob_hydraulics.core.metrics import summary
 from invariants import assert_physical
@@ -44,6 +44,24 @@ def test_every_run_stays_physical(controller, scenario):
     figures = summary(result)
     assert figures['finite']
     assert low <= figures['min_pressure_pa'] <= figures['max_pressure_pa'] <= high
+
+
+@pytest.mark.parametrize('sample_time', [0.005, 0.01])
+@pytest.mark.parametrize('controller', ['edobnc', 'pi'])
+def test_long_sample_times_stay_finite_and_physical(sample_time, controller):
+    """
+    The schema's whole sample-time range integrates stably (the defect: NaN at 5-10 ms).
+
+    The plant takes ceil(sample_time / integration_step) RK4 steps per sample, each at most
+    integration_step long; whether the controller tracks well this slowly is not asked.
+    """
+    values = config.load_parameters(overrides=[f'sample_time={sample_time}'])
+    params = plant.plant_params(values)
+    assert params.integration_substeps == round(sample_time / values['integration_step'])
+    assert params.sample_time / params.integration_substeps <= values['integration_step']
+    result = simulation.simulate(values, controller, SHORT)
+    assert_physical(result, also_finite=result.names)
+    assert summary(result)['finite']
 
 
 def test_runs_are_deterministic():

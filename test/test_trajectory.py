@@ -1,5 +1,8 @@
 """Reference trajectories (core/trajectory.py): derivatives, the septic move, CSV tables."""
 
+import os
+import threading
+
 from edob_hydraulics.core import config, trajectory
 import numpy as np
 import pytest
@@ -108,7 +111,7 @@ def test_csv_trajectory_from_parameters(values, tmp_path):
 @pytest.mark.parametrize('text, reason', [
     ('', 'empty'),
     ('# only a comment\n', 'empty'),
-    ('time,position,speed\n0,0,0\n1,1,1\n', "unknown column 'speed'"),
+    ('time,position,speed\n0,0,0\n1,1,1\n', 'column 3 of the header is not one of'),
     ('time,velocity\n0,0\n1,1\n', "no 'position' column"),
     ('position\n0\n1\n', "no 'time' column"),
     ('time,position\n0,0.1\n1,abc\n', 'line 3: not a number'),
@@ -131,8 +134,89 @@ def test_unreadable_csv(tmp_path):
         trajectory.read_csv_table(path)
     binary = tmp_path / 'binary.csv'
     binary.write_bytes(b'\xff\xfe\x00\x81')
-    with pytest.raises(trajectory.TrajectoryError, match='cannot read'):
+    with pytest.raises(trajectory.TrajectoryError, match='not UTF-8 text'):
         trajectory.read_csv_table(str(binary))
+
+
+SECRET = 'hunter2-secret'
+
+
+@pytest.mark.parametrize('text', [
+    f'root:x:0:0:{SECRET}:/root:/bin/bash\ndaemon:x:1:1::/:/sbin/nologin\n',   # /etc/passwd
+    f'HOME=/root\0TOKEN={SECRET}\0PATH=/usr/bin\0',                          # an environ
+    f'time,position,{SECRET}\n0,0,0\n1,1,1\n',                               # a header
+    f'{SECRET}\n0\n1\n',
+    f'time,position\n0,0.1\n1,{SECRET}\n',                                   # a value
+    f'time,position\n0,0.1\n1,0.2,{SECRET}\n',
+])
+def test_a_refusal_never_quotes_the_file(tmp_path, text):
+    path = write(tmp_path, text)
+    with pytest.raises(trajectory.TrajectoryError) as error:
+        trajectory.read_csv_table(path)
+    assert SECRET not in str(error.value)
+    assert 'root' not in str(error.value).replace(str(tmp_path), '')
+
+
+def test_proc_environ_is_refused_without_its_contents():
+    path = '/proc/self/environ'
+    if not os.path.exists(path):
+        pytest.skip('no /proc/self/environ on this system')
+    with open(path, 'rb') as stream:
+        entries = [entry.decode('utf-8', 'replace') for entry in stream.read().split(b'\0')]
+    with pytest.raises(trajectory.TrajectoryError) as error:
+        trajectory.read_csv_table(path)
+    message = str(error.value).replace(path, '')
+    leaked = [entry for entry in entries if len(entry) > 3 and entry in message]
+    assert leaked == []
+
+
+def read_in_thread(path):
+    """Return the error of read_csv_table(path), read in a thread that must not hang."""
+    outcome = {}
+
+    def read():
+        try:
+            trajectory.read_csv_table(path)
+        except trajectory.TrajectoryError as error:
+            outcome['error'] = str(error)
+    thread = threading.Thread(target=read, daemon=True)
+    thread.start()
+    thread.join(30.0)   # a guard against hanging for ever, not a time limit
+    assert not thread.is_alive(), f'reading {path} did not return'
+    return outcome.get('error')
+
+
+def test_a_device_is_refused_at_once():
+    assert 'not a regular file' in read_in_thread('/dev/zero')
+
+
+def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path):
+    path = str(tmp_path / 'pipe.csv')
+    os.mkfifo(path)
+    assert 'not a regular file' in read_in_thread(path)
+
+
+def test_a_directory_is_refused(tmp_path):
+    assert read_in_thread(str(tmp_path)) is not None
+
+
+def test_a_field_beyond_the_csv_limit_is_refused(tmp_path):
+    path = write(tmp_path, 'time,position\n0,' + '1' * 200_000 + '\n')
+    with pytest.raises(trajectory.TrajectoryError, match='line 2: not a CSV row'):
+        trajectory.read_csv_table(path)
+
+
+def test_the_size_limit(tmp_path):
+    rows = 'time,position\n0,0.1\n1,0.2\n'
+    size = trajectory.CSV_LIMIT - len(rows)
+    padding = ('#' * 99 + '\n') * (size // 100) + '#' * (size % 100 - 1) + '\n'
+    at_limit = write(tmp_path, padding + rows)
+    assert os.path.getsize(at_limit) == trajectory.CSV_LIMIT
+    assert trajectory.read_csv_table(at_limit).shape == (2, 5)
+    beyond = tmp_path / 'beyond.csv'
+    beyond.write_text('#' + padding + rows)
+    with pytest.raises(trajectory.TrajectoryError, match='larger than'):
+        trajectory.read_csv_table(str(beyond))
 
 
 def test_csv_kind_needs_a_file(values):

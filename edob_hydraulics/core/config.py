@@ -11,9 +11,11 @@ Parameter names are the dotted ROS names (``cylinder.mass``). A parameter lives 
 """
 
 import dataclasses
+import difflib
 import math
 import os
 import re
+import stat
 import sys
 
 from edob_hydraulics.core.errors import ParameterError
@@ -100,12 +102,31 @@ def default_params_file():
     return os.path.join(params_dir(), PARAMS_FILE_NAME)
 
 
+MAX_PARAMS_FILE_SIZE = 16 * 1024 * 1024   # [bytes] a parameter file larger than this is refused
+
+
 def _read_yaml(path):
+    """
+    Return the content of the YAML file ``path``; raise ParameterError naming it otherwise.
+
+    Only a regular file of at most MAX_PARAMS_FILE_SIZE bytes is read (``/dev/zero`` or a
+    FIFO would never end). A message names the file and what is wrong, never its contents.
+    """
     try:
+        status = os.stat(path)
+        if stat.S_ISDIR(status.st_mode):
+            raise ParameterError(f'cannot read {path}: it is a directory')
+        if not stat.S_ISREG(status.st_mode):
+            raise ParameterError(f'cannot read {path}: not a regular file')
+        if status.st_size > MAX_PARAMS_FILE_SIZE:
+            raise ParameterError(f'cannot read {path}: larger than '
+                                 f'{MAX_PARAMS_FILE_SIZE // (1024 * 1024)} MiB')
         with open(path, encoding='utf-8') as stream:
             return yaml.load(stream, Loader=_Yaml12Loader)  # noqa: S506 - SafeLoader subclass
     except OSError as error:
         raise ParameterError(f'cannot read {path}: {error.strerror}') from None
+    except UnicodeDecodeError:
+        raise ParameterError(f'{path}: not valid YAML (not UTF-8 text)') from None
     except yaml.YAMLError as error:
         mark = getattr(error, 'problem_mark', None)
         where = f' line {mark.line + 1}' if mark is not None else ''
@@ -223,30 +244,96 @@ def _unit(spec):
     return f' {spec.unit}' if spec.unit and spec.unit != '1' else ''
 
 
+ROS_PARAMETERS = 'ros__parameters'
+_SHOWN_NAME = 80   # [characters] of a name from a file shown in a message
+
+
+def shown(name):
+    """Return ``name`` quoted for a message, cut to _SHOWN_NAME characters."""
+    name = str(name)
+    return repr(name if len(name) <= _SHOWN_NAME else name[:_SHOWN_NAME] + '...')
+
+
+def did_you_mean(name, known):
+    """Return `` (did you mean 'x'?)`` for the closest of ``known`` to ``name``, or ''."""
+    close = difflib.get_close_matches(str(name), sorted(known), n=1, cutoff=0.75)
+    return f' (did you mean {close[0]!r}?)' if close else ''
+
+
+def read_params_file(path):
+    """
+    Return the node sections of a ROS params file: ``{section: {name: value}}``.
+
+    A section is named as rcl reads it: nested namespace keys joined with ``/``
+    (``ns: {node: {ros__parameters: ...}}`` is ``ns/node``), as written otherwise (``/**``,
+    ``plant_sim``). Parameter names are dotted (``cylinder.mass``). Values are not checked.
+
+    Raises
+    ------
+    ParameterError
+        The file is missing, unreadable, not a regular file, not YAML, not a mapping of node
+        sections, or a section holds anything beside ``ros__parameters`` (as rcl refuses it).
+        The message names the file and the section, never the file's contents.
+
+    """
+    raw = _read_yaml(path)
+    if raw is None:  # empty, or comments only: rcl reads it as no parameters
+        return {}
+    if not isinstance(raw, dict):
+        raise ParameterError(f'{path}: expected node sections with {ROS_PARAMETERS}, '
+                             f'not a {_yaml_kind(raw)}')
+    sections = {}
+    _collect_sections(path, raw, '', sections)
+    return sections
+
+
+def _yaml_kind(value):
+    return 'list' if isinstance(value, list) else 'single value'
+
+
+def _collect_sections(path, tree, prefix, sections):
+    if prefix and not all(isinstance(body, dict) and body for body in tree.values()):
+        # A namespace holds node sections only: name it, not the value found in it.
+        raise ParameterError(f'{path}: section {shown(prefix)} must hold {ROS_PARAMETERS}')
+    for key, body in tree.items():
+        section = f'{prefix}/{key}' if prefix else str(key)
+        if not isinstance(body, dict) or not body:
+            raise ParameterError(f'{path}: section {shown(section)} must hold '
+                                 f'{ROS_PARAMETERS}')
+        if ROS_PARAMETERS not in body:
+            _collect_sections(path, body, section, sections)  # a namespace of nodes
+            continue
+        if set(body) != {ROS_PARAMETERS}:
+            raise ParameterError(f'{path}: section {shown(section)} must hold only '
+                                 f'{ROS_PARAMETERS}')
+        parameters = body[ROS_PARAMETERS]
+        if parameters is not None and not isinstance(parameters, dict):
+            raise ParameterError(f'{path}: {ROS_PARAMETERS} of section {shown(section)} must '
+                                 f'be a mapping of parameter names')
+        sections.setdefault(section, {}).update(_flatten(parameters or {}))
+
+
 def parse_params_file(path, schema=None):
     """
     Return the flat ``{name: value}`` of a ROS params file, each value validated.
 
     Unknown sections, unknown names, names in the wrong section, wrong types and values out
-    of range raise ParameterError naming the file and the parameter.
+    of range raise ParameterError naming the file and the parameter (with the closest known
+    name for a misspelt one), as do the file errors of ``read_params_file``.
     """
     schema = schema or load_schema()
-    raw = _read_yaml(path)
-    if not isinstance(raw, dict):
-        raise ParameterError(f'{path}: expected node sections with ros__parameters')
     sections = {SHARED_SECTION} | {spec.section for spec in schema.values()}
     values = {}
-    for section, body in raw.items():
+    for section, parameters in read_params_file(path).items():
         if section not in sections:
-            raise ParameterError(f'{path}: unknown node section {section!r} '
+            raise ParameterError(f'{path}: unknown node section {shown(section)} '
                                  f'(known: {", ".join(sorted(sections))})')
-        if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
-            raise ParameterError(f'{path}: section {section!r} must hold only ros__parameters')
         expected = 'shared' if section == SHARED_SECTION else section
-        for name, value in _flatten(body['ros__parameters'] or {}).items():
+        for name, value in parameters.items():
             spec = schema.get(name)
             if spec is None:
-                raise ParameterError(f'{path}: unknown parameter {name!r} in {section!r}')
+                raise ParameterError(f'{path}: unknown parameter {shown(name)} in '
+                                     f'{section!r}' + did_you_mean(name, schema))
             if spec.section != expected:
                 where = SHARED_SECTION if spec.section == 'shared' else spec.section
                 raise ParameterError(f'{path}: {name} belongs in section {where!r}, '
@@ -341,10 +428,10 @@ _CONSISTENCY_RULES = (
                     f'cylinder.piston_area ({a1:g} m^2)'),
     (('initial_position', 'cylinder.stroke'), lambda x0, stroke: 0.0 <= x0 <= stroke,
      lambda x0, stroke: f'initial_position ({x0:g} m) must lie within [0, {stroke:g}] m'),
-    (('command_timeout', 'sample_time'), lambda timeout, period: timeout >= 2.0 * period,
-     lambda timeout, period: f'command_timeout ({timeout:g} s) must be at least two sample '
-                             f'times ({2.0 * period:g} s)'),
     (('observer.disturbance_min', 'observer.disturbance_max'), lambda low, high: low < high,
      lambda low, high: f'observer.disturbance_min ({low:g} N) must be below '
                        f'observer.disturbance_max ({high:g} N)'),
+    (('observer.damping_min', 'observer.damping_max'), lambda low, high: low < high,
+     lambda low, high: f'observer.damping_min ({low:g} N s^2/m^2) must be below '
+                       f'observer.damping_max ({high:g} N s^2/m^2)'),
 )

@@ -52,6 +52,8 @@ class ObserverParams(NamedTuple):
     k2: float
     disturbance_min: float
     disturbance_max: float
+    damping_min: float
+    damping_max: float
 
 
 def observer_params(values):
@@ -63,8 +65,10 @@ def initial_state(values, initial_velocity=0.0):
     """Return the observer state from the initial estimates (Table 2)."""
     state = np.zeros(STATE_SIZE)
     state[VELOCITY_ESTIMATE] = initial_velocity
-    state[DAMPING_EXTEND_ESTIMATE] = values['observer.initial_b1']
-    state[DAMPING_RETRACT_ESTIMATE] = values['observer.initial_b2']
+    for index, name in ((DAMPING_EXTEND_ESTIMATE, 'observer.initial_b1'),
+                        (DAMPING_RETRACT_ESTIMATE, 'observer.initial_b2')):
+        state[index] = min(max(values[name], values['observer.damping_min']),
+                           values['observer.damping_max'])
     state[DISTURBANCE_ESTIMATE] = min(max(values['observer.initial_d'],
                                           values['observer.disturbance_min']),
                                       values['observer.disturbance_max'])
@@ -104,9 +108,33 @@ def reevaluate(estimates, measurement, out):
     ) + estimates[DISTURBANCE_ESTIMATE]
 
 
+# update()'s return value: which estimates its projection holds at a bound.
+B1_AT_MIN, B1_AT_MAX, B2_AT_MIN, B2_AT_MAX, D_AT_MIN, D_AT_MAX = 1, 2, 4, 8, 16, 32
+AT_BOUND = (('b1^', 'damping_min', B1_AT_MIN), ('b1^', 'damping_max', B1_AT_MAX),
+            ('b2^', 'damping_min', B2_AT_MIN), ('b2^', 'damping_max', B2_AT_MAX),
+            ('d^', 'disturbance_min', D_AT_MIN), ('d^', 'disturbance_max', D_AT_MAX))
+
+
+@jit
+def _project(value, low, high, low_flag, high_flag):
+    """Return ``value`` within [low, high] and the flag of the bound it was held at (or 0)."""
+    if value <= low:
+        return low, low_flag
+    if value >= high:
+        return high, high_flag
+    return value, 0
+
+
 @jit
 def update(state, measurement, sliding_variable, p):
-    """Integrate the observer from this sample to the next (eqs. 12, 14, 15, 26)."""
+    """
+    Integrate the observer from this sample to the next (eqs. 12, 14, 15, 26).
+
+    Returns the AT_BOUND flags (an int): which estimates the projection holds at a bound.
+    d^ in [dmin, dmax] is eq. 15's; b1^, b2^ in [damping_min, damping_max] applies the same
+    projection to the damping estimates, so that no input can drive them to negative or
+    absurd values.
+    """
     velocity = measurement[1]
     driving_force = actuator.force(measurement[2], measurement[3], p)      # A1 x3b
     velocity_error = velocity - state[VELOCITY_ESTIMATE]                     # x2~
@@ -125,8 +153,11 @@ def update(state, measurement, sliding_variable, p):
     d_rate = -p.k13 * inv_mass * velocity_error
     t = p.sample_time
     state[VELOCITY_ESTIMATE] += t * velocity_rate
-    state[DAMPING_EXTEND_ESTIMATE] = b1 + t * b1_rate
-    state[DAMPING_RETRACT_ESTIMATE] = b2 + t * b2_rate
-    # Projection of eq. 15 in discrete time: d^ stops at the bound it reaches.
-    state[DISTURBANCE_ESTIMATE] = min(max(d + t * d_rate, p.disturbance_min),
-                                      p.disturbance_max)
+    # Projection of eq. 15 in discrete time: an estimate stops at the bound it reaches.
+    state[DAMPING_EXTEND_ESTIMATE], b1_flag = _project(
+        b1 + t * b1_rate, p.damping_min, p.damping_max, B1_AT_MIN, B1_AT_MAX)
+    state[DAMPING_RETRACT_ESTIMATE], b2_flag = _project(
+        b2 + t * b2_rate, p.damping_min, p.damping_max, B2_AT_MIN, B2_AT_MAX)
+    state[DISTURBANCE_ESTIMATE], d_flag = _project(
+        d + t * d_rate, p.disturbance_min, p.disturbance_max, D_AT_MIN, D_AT_MAX)
+    return b1_flag | b2_flag | d_flag

@@ -8,7 +8,9 @@ State vector (``STATE_SIZE`` floats, SI units)::
     SPOOL (effective valve input [V]) and SPOOL_RATE [V/s] of the optional 2nd-order valve.
 
 The valve command is held over a sample (zero-order hold) and integrated with fixed-step RK4
-(``integration_substeps`` steps per sample). After each step the physical limits are applied:
+in ``ceil(sample_time / integration_step)`` equal steps per sample, so that the step stays
+below the friction band's and the valve's time scales whatever the sample time (a 1 ms RK4
+step diverges). After each step the physical limits are applied:
 pressures within [Pt, Ps] (every square-root argument is clamped at 0 as well), the rod within
 its end stops (an inelastic stop), the spool within the valve's saturation.
 
@@ -17,6 +19,7 @@ P1, P2 and the supply pressure Ps, optionally quantised (16-bit A/D), noisy, and
 velocity from the backward difference of the position (Section 5).
 """
 
+import math
 from typing import NamedTuple
 
 from edob_hydraulics.core import actuator, load, model
@@ -88,7 +91,13 @@ def plant_params(values):
         'sensors.'), given={
             'hysteresis_model': load.HYSTERESIS_MODELS[values['load.hysteresis_model']],
             'valve_dynamics': values['valve_dynamics.enabled'],
-            'adc_levels': float(2 ** values['sensors.adc_bits'] - 1)})
+            'adc_levels': float(2 ** values['sensors.adc_bits'] - 1),
+            'integration_substeps': substeps(values['sample_time'], values['integration_step'])})
+
+
+def substeps(sample_time, largest_step):
+    """Return the RK4 steps of one sample: the fewest that keep each at most ``largest_step``."""
+    return max(1, math.ceil(sample_time / largest_step - 1e-9))
 
 
 def rest_pressures(params):

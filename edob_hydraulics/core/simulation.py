@@ -119,7 +119,9 @@ def run_info(values, controller, law=None, source='simulation'):
     reference = trajectory.trajectory_from_parameters(values)
     estimates = [(name, field, bounds) for name, (field, bounds) in law.estimates(values).items()]
     if entry.observer is not None:
-        bounds = {'d': (values['observer.disturbance_min'], values['observer.disturbance_max'])}
+        damping = (values['observer.damping_min'], values['observer.damping_max'])
+        bounds = {'d': (values['observer.disturbance_min'], values['observer.disturbance_max']),
+                  'b1': damping, 'b2': damping}
         estimates = [(name, signal, bounds.get(name)) for name, signal in OBSERVER_ESTIMATES]
     return RunInfo(controller=controller, observer=entry.observer, label=entry.label,
                    trajectory=values['trajectory.kind'],

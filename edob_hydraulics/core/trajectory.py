@@ -15,7 +15,10 @@ the jerk in a3', eq. 29):
 
 import csv
 import dataclasses
+import io
 import math
+import os
+import stat
 
 from edob_hydraulics.core.errors import TrajectoryError
 import numpy as np
@@ -23,6 +26,7 @@ import numpy as np
 REFERENCE_FIELDS = ('position', 'velocity', 'acceleration', 'jerk')
 REFERENCE_SIZE = 4
 CSV_COLUMNS = ('time',) + REFERENCE_FIELDS
+CSV_LIMIT = 4 * 1024 * 1024   # [bytes] about 100 000 rows: far more than any reference needs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,31 +102,55 @@ def _interpolate_table(times, table):
     return out
 
 
+def _csv_text(path):
+    """Return the text of a trajectory CSV: a regular file of at most CSV_LIMIT bytes."""
+    try:
+        # Non-blocking open: a FIFO would block the open itself until a writer comes.
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        with open(descriptor, 'rb') as stream:
+            if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+                raise TrajectoryError(f'trajectory CSV {path}: not a regular file')
+            raw = stream.read(CSV_LIMIT + 1)   # /proc files say they are empty: read a bound
+    except OSError as error:
+        raise TrajectoryError(f'trajectory CSV {path}: cannot read '
+                              f'({error.strerror or "error"})') from None
+    if len(raw) > CSV_LIMIT:
+        raise TrajectoryError(f'trajectory CSV {path}: larger than {CSV_LIMIT} bytes')
+    try:
+        return raw.decode('utf-8')
+    except UnicodeDecodeError:
+        raise TrajectoryError(f'trajectory CSV {path}: not UTF-8 text') from None
+
+
 def read_csv_table(path):
     """
     Read a trajectory CSV into an (n, 5) array ``[t, x, x', x'', x''']``.
 
+    No error message quotes the file: a refusal may travel back through ``ros2 param set``
+    to whoever named the file (a path to /etc/passwd must not return its first line).
+
     Raises
     ------
     TrajectoryError
-        Unreadable file, missing ``time``/``position`` columns, unknown columns, non-numeric
-        or non-finite values, fewer than two rows, or times not strictly increasing.
+        Not a regular file, larger than CSV_LIMIT, unreadable or not UTF-8, missing
+        ``time``/``position`` columns, unknown columns, non-numeric or non-finite values,
+        fewer than two rows, or times not strictly increasing.
 
     """
+    reader = csv.reader(io.StringIO(_csv_text(path), newline=''))
     try:
-        with open(path, newline='', encoding='utf-8') as stream:
-            rows = list(csv.reader(stream))
-    except (OSError, UnicodeDecodeError) as error:
-        raise TrajectoryError(f'trajectory CSV {path}: cannot read '
-                              f'({getattr(error, "strerror", None) or error})') from None
+        rows = list(reader)
+    except csv.Error:   # a field beyond csv's limit, a NUL byte: no message of its quotes it
+        raise TrajectoryError(f'trajectory CSV {path} line {reader.line_num}: not a CSV '
+                              'row') from None
     rows = [row for row in rows if row and not row[0].lstrip().startswith('#')]
     if not rows:
         raise TrajectoryError(f'trajectory CSV {path}: empty')
     header = [name.strip() for name in rows[0]]
-    unknown = [name for name in header if name not in CSV_COLUMNS]
+    unknown = [index for index, name in enumerate(header, start=1) if name not in CSV_COLUMNS]
     if unknown:
-        raise TrajectoryError(f'trajectory CSV {path}: unknown column {unknown[0]!r} '
-                              f'(expected {", ".join(CSV_COLUMNS)})')
+        raise TrajectoryError(f'trajectory CSV {path}: column {unknown[0]} of the header is '
+                              f'not one of {", ".join(CSV_COLUMNS)}')
     for required in ('time', 'position'):
         if required not in header:
             raise TrajectoryError(f'trajectory CSV {path}: no {required!r} column')

@@ -10,6 +10,7 @@ and publishes.
 """
 
 import collections
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -72,6 +73,7 @@ class EdobNode(Node):
     """
 
     SCHEDULING_ROLE = 'background'   # scheduling.CRITICAL for the nodes on the command's path
+    exit_code = 0                    # what the process exits with once the node stopped it
 
     def __init__(self, node_name, **kwargs):
         super().__init__(node_name, **kwargs)
@@ -89,6 +91,7 @@ class EdobNode(Node):
         self.wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self.dropped = collections.Counter()      # 'topic: reason' -> count
         self._conditions = {}                     # key -> (level, message)
+        self._conditions_lock = threading.Lock()  # a watchdog thread sets conditions too
         self._last_drop_log = {}
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics,
@@ -188,14 +191,20 @@ class EdobNode(Node):
 
     def condition(self, key, level, message=''):
         """Set a named condition reported on /diagnostics; level None clears it."""
-        if level is None:
-            self._conditions.pop(key, None)
-        else:
-            self._conditions[key] = (level, message)
+        with self._conditions_lock:
+            if level is None:
+                self._conditions.pop(key, None)
+            else:
+                self._conditions[key] = (level, message)
 
     def has_condition(self, key):
         """Return whether condition ``key`` is set."""
         return key in self._conditions
+
+    def conditions(self):
+        """Return ``{key: (level, message)}`` of the conditions set now."""
+        with self._conditions_lock:
+            return dict(self._conditions)
 
     # -- diagnostics ----------------------------------------------------------------------------
 
@@ -207,15 +216,18 @@ class EdobNode(Node):
         """Return this node's DiagnosticStatus: the worst condition decides the level."""
         level = DiagnosticStatus.OK
         messages = []
-        for key, (condition_level, message) in sorted(self._conditions.items()):
+        conditions = sorted(self.conditions().items())
+        for key, (condition_level, message) in conditions:
             level = max(level, condition_level)
             messages.append(message or key)
-        if self.dropped:
+        dropped = dict(self.dropped)
+        if dropped:
             level = max(level, DiagnosticStatus.WARN)
-            messages.append(f'{sum(self.dropped.values())} malformed messages dropped')
-        values = {f'dropped {key}': count for key, count in sorted(self.dropped.items())}
+            messages.append(f'{sum(dropped.values())} messages dropped (malformed, impossible '
+                            'or out of sequence)')
+        values = {f'dropped {key}': count for key, count in sorted(dropped.items())}
         values.update({f'condition {key}': LEVEL_NAMES[condition_level]
-                       for key, (condition_level, _) in sorted(self._conditions.items())})
+                       for key, (condition_level, _) in conditions})
         values.update(self.diagnostic_values())
         return DiagnosticStatus(level=level, name=f'{self.get_name()}: status',
                                 message='; '.join(messages) or 'ok',

@@ -10,18 +10,20 @@ them), and publishes the command, the reference, the controller state and, for a
 sliding variable, s_k for the observer (eq. 26).
 
 Safety: a non-finite command is never published (the core returns 0 for it and the encoder
-refuses NaN). If no command could be sent for longer than ``state_timeout`` (no state, or
-no estimates), a zero command goes out and /diagnostics says why; it carries sample -1, so
-a lockstep plant never takes it for an answer.
+refuses NaN). The watchdog (sequencing/watchdog.py) runs in a thread of its own, so that a
+slow callback cannot starve it: in realtime, no command for ``state_timeout_samples`` sample
+times (no measurement, or no estimates) sends the zero command, with sample -1, and
+/diagnostics says why; in lockstep it only reports, since the plant's time stands still.
 """
 
 import dataclasses
 import functools
+import threading
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from edob_hydraulics.core import laws, observer, trajectory
 from edob_hydraulics.nodes import base, measuring, runner
-from edob_hydraulics.sequencing import ControllerSequencer, gate
+from edob_hydraulics.sequencing import ControllerSequencer, gate, watchdog
 import msg_adapters
 from msg_adapters import wire
 import numpy as np
@@ -59,10 +61,10 @@ class ControllerNode(measuring.MeasuringNode):
         self.law_state = self.initial_law_state()
         self.internals = np.empty(len(self.law.FIELDS))
         self.last_messages = ()
-        self.last_command_wall = base.wall_time()
-        self.stale = False
+        self.watchdog = watchdog.CommandWatchdog(self.lockstep, self.value('sample_time'))
+        self.watchdog_condition = None
+        self.drops_at_command = 0
         self.commands_sent = 0
-        self.zero_commands_sent = 0
         self.valve_names = self.value('valve_names')
         self.command_wire = wire.ValveCommandWire(self.valve_names)
         self.pub_command = self.data_publisher(
@@ -79,8 +81,8 @@ class ControllerNode(measuring.MeasuringNode):
         if self.needs_estimates:
             self.data_subscription(
                 Float64MultiArray, self.value('topics.estimates'), self.on_estimates, raw=True)
-        self.watchdog_timer = self.create_timer(self.value('state_timeout') / 2.0,
-                                                self.watchdog, clock=self.wall_clock)
+        self.watchdog_thread = WatchdogThread(self)
+        self.watchdog_thread.start()
 
     def build_snapshot(self, values):
         """Return the law's parameters and the trajectory of a sample."""
@@ -117,11 +119,15 @@ class ControllerNode(measuring.MeasuringNode):
     def take(self, sample, stamp_ns, measurement):
         """Judge a complete measurement; answer a repeat with the same messages."""
         verdict = self.sequence.on_measurement(sample, stamp_ns, measurement, self.now_ns())
+        if verdict in gate.DROPPED:
+            self.gate_drop(verdict, sample, stamp_ns)
+            return
+        self.watchdog.measured(base.wall_time())
         if verdict == gate.REPEAT:
             for publisher, message in self.last_messages:
                 self.send(publisher, message)
             return
-        if verdict in (gate.RESTART, gate.RESYNC):
+        if verdict in gate.STARTS_OVER:
             self.law_state = self.initial_law_state()
             self.last_messages = ()
             self.get_logger().warning(f'plant {verdict} at sample {sample}: the law starts '
@@ -166,37 +172,97 @@ class ControllerNode(measuring.MeasuringNode):
             self.send(publisher, message)
         self.last_messages = messages
         self.commands_sent += 1
-        self.last_command_wall = base.wall_time()
-        if self.stale:
-            self.stale = False
-            self.condition('stale', None)
-            self.get_logger().info(f'commands resumed at sample {sample}')
+        self.watchdog.commanded(base.wall_time())
+        self.drops_at_command = sum(self.dropped.values())
+        if self.watchdog_condition is not None:
+            warned = self.watchdog_condition in (watchdog.STALE, watchdog.WAITING_FOR_ESTIMATES)
+            self.report_watchdog(watchdog.HEALTHY)
+            if warned:
+                self.get_logger().info(f'commands resumed at sample {sample}')
 
-    def watchdog(self):
-        """No command for longer than state_timeout: command zero and say why."""
-        silence = base.wall_time() - self.last_command_wall
-        timeout = self.value('state_timeout')
-        if silence <= timeout:
+    def poll_watchdog(self):
+        """Poll the watchdog (from its thread): report, and send the zero command if due."""
+        verdict = self.watchdog.poll(
+            base.wall_time(), self.value('state_timeout_samples'),
+            self.sequence.waiting_for_estimates,
+            sum(self.dropped.values()) - self.drops_at_command)
+        if verdict.send_zero:
+            self.send(self.pub_command, self.zero_command)
+        self.report_watchdog(verdict)
+
+    def report_watchdog(self, verdict):
+        """Set the watchdog's condition; log when it changes to a warning."""
+        previous, self.watchdog_condition = self.watchdog_condition, verdict.condition
+        for name in watchdog.CONDITIONS:
+            if name != verdict.condition:
+                self.condition(name, None)
+        if verdict.condition is None:
             return
-        reason = ('no observer estimates' if self.sequence.waiting_for_estimates
-                  else 'no state') + (f' for {silence:.3f} s (state_timeout {timeout:g} s): '
-                                      'zero valve command')
-        if not self.stale:
-            self.get_logger().warning(reason)
-        self.stale = True
-        self.condition('stale', DiagnosticStatus.WARN, reason)
-        zero = self.command_wire.encode([0.0] * len(self.valve_names),
+        self.condition(verdict.condition, _LEVELS[verdict.level], verdict.message)
+        if verdict.condition != previous and verdict.level == watchdog.WARN:
+            self.get_logger().warning(verdict.message)
+
+    @functools.cached_property
+    def zero_command(self):
+        """Return the watchdog's zero valve command: sample -1, answering no sample."""
+        return self.command_wire.encode([0.0] * len(self.valve_names),
                                         msg_adapters.STALE_SAMPLE, 0)
-        self.send(self.pub_command, zero)
-        self.zero_commands_sent += 1
 
     def diagnostic_values(self):
         """Report the last sample, commands sent, zero commands and the sequencer's counts."""
         last = self.sequence.last_computed
         values = {'sample': -1 if last is None else last, 'commands_sent': self.commands_sent,
-                  'zero_commands_sent': self.zero_commands_sent}
-        values.update({f'samples {key}': count for key, count in self.sequence.counts.items()})
+                  'zero_commands_sent': self.watchdog.zero_commands}
+        values.update({f'samples {key}': count for key, count in self.sequence.counts.items()
+                       if key not in gate.DROPPED})   # those are in the drop counts
         return values
+
+    def destroy_node(self):
+        """Stop the watchdog thread, then destroy the node."""
+        self.watchdog_thread.stop()
+        super().destroy_node()
+
+
+class WatchdogThread(threading.Thread):
+    """
+    Polls a controller's watchdog, on a thread of its own.
+
+    The executor runs one callback at a time; a slow one (a huge message, a stalled law)
+    must not keep the zero command from going out. The period follows a change of
+    ``state_timeout_samples`` at the next poll.
+    """
+
+    def __init__(self, node):
+        super().__init__(name=f'{node.get_name()}_watchdog', daemon=True)
+        self.node = node
+        self.stopped = threading.Event()
+        self.period = None   # [s] the wait before the next poll
+
+    def run(self):
+        """Poll until stopped or the context is shut down."""
+        node = self.node
+        while True:
+            self.period = node.watchdog.period(node.value('state_timeout_samples'))
+            if self.stopped.wait(self.period):
+                return
+            if not node.context.ok():
+                return
+            try:
+                node.poll_watchdog()
+            except Exception as error:   # never let the watchdog die quietly
+                if not node.context.ok():
+                    return
+                node.get_logger().error(f'watchdog poll failed: {error}',
+                                        throttle_duration_sec=5.0)
+
+    def stop(self):
+        """Stop polling and wait for the thread."""
+        self.stopped.set()
+        if self.is_alive() and threading.current_thread() is not self:
+            self.join(timeout=2.0)
+
+
+_LEVELS = {watchdog.OK: DiagnosticStatus.OK, watchdog.WARN: DiagnosticStatus.WARN}
 
 
 # What a law without the observer gets for estimates (it reads none).

@@ -6,10 +6,15 @@ its gain configurations. Per sample k it publishes the estimates of k (observer.
 soon as the measurement of k is in, and advances its state to k+1 (observer.update) with
 the controller's sliding variable s_k from the sliding-variable topic, which eq. 26 needs.
 The order of these steps is ObserverSequencer's (sequencing/observer.py).
+
+Inputs outside physical ranges (core/input_limits.py: pressures outside [0, 2 Ps], |x2|,
+|s| beyond ``input_limits``) are dropped and counted, and the projection keeps b1^, b2^ and
+d^ within their bounds; /diagnostics reports an estimate the projection holds at a bound
+(b1^ or b2^: WARN, the adaptation is driven somewhere unphysical; d^: OK, eq. 15 at work).
 """
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from edob_hydraulics.core import observer
+from edob_hydraulics.core import input_limits, observer
 from edob_hydraulics.nodes import measuring, runner
 from edob_hydraulics.sequencing import gate, ObserverSequencer
 import msg_adapters
@@ -30,6 +35,8 @@ class EdobObserver(measuring.MeasuringNode):
         self.estimates = np.empty(observer.ESTIMATE_SIZE)
         self.current_params = None     # the snapshot of the current sample's output
         self.last_message = None
+        self.at_bound = 0                 # observer.AT_BOUND flags of the last update
+        self.samples_at_bound = 0
         self.estimates_wire = wire.StampedWire(msg_adapters.ESTIMATES)
         self.sliding_wire = wire.StampedWire(msg_adapters.SLIDING_VARIABLE)
         self.pub_estimates = self.data_publisher(Float64MultiArray, self.value('topics.estimates'))
@@ -54,12 +61,21 @@ class EdobObserver(measuring.MeasuringNode):
         """Take s_k from the controller."""
         decoded = self.decode('sliding_variable', self.sliding_wire.decode, raw)
         if decoded is not None:
-            self.sequence.on_sliding_variable(decoded[0], float(decoded[2][0]))
+            value = float(decoded[2][0])
+            fault = input_limits.sliding_variable_fault(value, self.input_limits)
+            if fault is None:
+                self.sequence.on_sliding_variable(decoded[0], value)
+            else:
+                self.drop('sliding_variable', msg_adapters.MessageError(
+                    input_limits.OUT_OF_RANGE, f'sample {decoded[0]}: {fault}'))
         self.process()
 
     def take(self, sample, stamp_ns, measurement):
         """Judge a complete measurement; answer a repeat with the same estimates."""
         verdict = self.sequence.on_measurement(sample, stamp_ns, measurement, self.now_ns())
+        if verdict in gate.DROPPED:
+            self.gate_drop(verdict, sample, stamp_ns)
+            return
         if verdict == gate.REPEAT:
             if self.last_message is not None:
                 self.send(self.pub_estimates, self.last_message)
@@ -72,6 +88,8 @@ class EdobObserver(measuring.MeasuringNode):
         """Start over from the initial estimates: the plant restarted (or ran ahead)."""
         self.state = observer.initial_state(self.parameters.values)
         self.last_message = None
+        if self.at_bound:
+            self.report_bounds(0)
         self.get_logger().warning(f'plant {verdict} at sample {sample}: observer starts over '
                                   'from its initial estimates')
         self.condition('restart', DiagnosticStatus.OK,
@@ -83,11 +101,29 @@ class EdobObserver(measuring.MeasuringNode):
         while step is not None:
             if step[0] == 'update':
                 _, _, measurement, value = step
-                observer.update(self.state, measurement, value, self.current_params)
+                at_bound = observer.update(self.state, measurement, value, self.current_params)
+                if at_bound != self.at_bound:
+                    self.report_bounds(at_bound)
+                if at_bound:
+                    self.samples_at_bound += 1
             else:
                 _, sample, stamp_ns, measurement = step
                 self.output(sample, stamp_ns, measurement)
             step = self.sequence.next_step()
+
+    def report_bounds(self, at_bound):
+        """Report which estimates the projection holds at a bound (conditions)."""
+        self.at_bound = at_bound
+        params = self.snapshot
+        held = {name: [] for name in ('b1^', 'b2^', 'd^')}
+        for name, bound, flag in observer.AT_BOUND:
+            if at_bound & flag:
+                held[name].append(f'{name} at observer.{bound} ({getattr(params, bound):g})')
+        damping = held['b1^'] + held['b2^']
+        self.condition('damping_at_bound', DiagnosticStatus.WARN if damping else None,
+                       '; '.join(damping) + ': the damping adaptation is held by its projection')
+        self.condition('disturbance_at_bound', DiagnosticStatus.OK if held['d^'] else None,
+                       '; '.join(held['d^']) + ' (eq. 15 projection)')
 
     def output(self, sample, stamp_ns, measurement):
         """Publish the estimates of one sample (observer.output)."""
@@ -109,8 +145,10 @@ class EdobObserver(measuring.MeasuringNode):
     def diagnostic_values(self):
         """Report the last estimated sample, its estimates and the sequencer's counts."""
         current = self.sequence.current
-        values = {'sample': current[0] if current else -1}
-        values.update({f'samples {key}': count for key, count in self.sequence.counts.items()})
+        values = {'sample': current[0] if current else -1,
+                  'samples_at_bound': self.samples_at_bound}
+        values.update({f'samples {key}': count for key, count in self.sequence.counts.items()
+                       if key not in gate.DROPPED})   # those are in the drop counts
         if current is not None:
             values.update(zip(observer.ESTIMATE_FIELDS, self.estimates.tolist()))
         return values

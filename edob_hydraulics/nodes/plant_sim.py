@@ -7,7 +7,10 @@ tools and the true load force (simulation only); subscribes to the valve command
 sequencing is that of ``sequencing.plant``: in lockstep (the default) it computes sample
 k+1 only once the command of sample k has come; in realtime it samples on the wall clock,
 holds the newest command and sends the valve to 0 V when no fresh command came for
-``command_timeout``.
+``command_timeout_samples`` sample times, or at once on a controller's watchdog command.
+
+A state that is no longer finite (the integration failed) stops the plant: it says so in one
+line on the log and /diagnostics and exits with code 1; nothing non-finite is published.
 """
 
 from builtin_interfaces.msg import Time
@@ -64,7 +67,8 @@ class PlantSim(base.EdobNode):
                                    f'{self.value("start_subscribers")} subscriber(s)')
         else:
             self.sequence = sequencing.RealtimePlant(sequencing.RealtimeSettings(
-                self.value('sample_time'), self.value('command_timeout'),
+                self.value('sample_time'),
+                self.value('command_timeout_samples') * self.value('sample_time'),
                 max_samples=max_samples,
                 min_subscribers=self.value('start_subscribers'),
                 start_delay=self.value('start_delay')))
@@ -125,6 +129,7 @@ class PlantSim(base.EdobNode):
         action = self.sequence.poll(now, self.pub_measurement.get_subscription_count())
         if action == sequencing.START:
             self.started_wall = now
+            self.get_logger().info('lockstep: sample 0 sent, the loop runs')
             self.publish_state(self.sequence.sample)
         elif action == sequencing.RESEND:
             self.send_last()
@@ -148,11 +153,41 @@ class PlantSim(base.EdobNode):
             return
         if self.sequence.on_command(sample, now) != sequencing.ADVANCE:
             return
-        plant.step(self.state, float(commands[0]), self.snapshot)
+        if not self.advance(float(commands[0])):
+            return
         if self.sequence.finished:
             self.finish()
             return
         self.publish_state(self.sequence.sample)
+
+    def advance(self, command):
+        """Step the plant under ``command``; on a non-finite state, stop (False)."""
+        plant.step(self.state, command, self.snapshot)
+        if np.all(np.isfinite(self.state)):
+            return True
+        message = (f'plant state not finite after sample {self.sequence.sample - 1} '
+                   f'(command {command:g} V): the simulation stops')
+        self.condition('non_finite_state', DiagnosticStatus.ERROR, message)
+        self.get_logger().error(message)
+        self.publish_diagnostics()
+        self.exit_code = 1
+        self.sequence.finished = True
+        rclpy.try_shutdown(context=self.context)
+        return False
+
+    def report_timeout(self):
+        """Report the realtime command timeout once when it starts and while it lasts."""
+        timed_out = self.sequence.timed_out
+        if timed_out == self.has_condition('command_timeout'):
+            return
+        if timed_out:
+            message = (f'no valve command for {self.value("command_timeout_samples")} sample '
+                       f'times: valve at its safe value 0 V from sample {self.sequence.sample}')
+            self.condition('command_timeout', DiagnosticStatus.ERROR, message)
+            self.get_logger().warning(message)
+        else:
+            self.condition('command_timeout', None)
+            self.get_logger().info(f'valve commands resumed at sample {self.sequence.sample}')
 
     def finish(self):
         """Stop at run_duration: report and shut down so the process exits."""
@@ -175,23 +210,24 @@ class PlantSim(base.EdobNode):
         if tick is None:
             return   # the loop is not connected yet
         advance, command = tick
+        if not advance:
+            self.get_logger().info('realtime: sample 0 sent, the loop runs')
         if advance:
-            plant.step(self.state, command, self.snapshot)
+            if not self.advance(command):
+                return
             if self.sequence.finished:
                 self.finish()
                 return
-        if self.sequence.timed_out:
-            self.condition('command_timeout', DiagnosticStatus.ERROR,
-                           f'no valve command for {self.value("command_timeout"):g} s: valve '
-                           'held at 0 V')
-        else:
-            self.condition('command_timeout', None)
+        self.report_timeout()
         self.publish_state(self.sequence.sample)
         self.sequence.sent(self.sequence.sample, base.wall_time())
 
     def diagnostic_values(self):
-        """Report the sample counter and the clock mode."""
-        return {'sample': self.sequence.sample, 'clock_mode': self.value('clock_mode')}
+        """Report the sample counter, the clock mode and the watchdog commands taken."""
+        values = {'sample': self.sequence.sample, 'clock_mode': self.value('clock_mode')}
+        if not self.lockstep:
+            values['watchdog_commands'] = self.sequence.watchdog_commands
+        return values
 
     def extra_statuses(self):
         """In realtime, a 'plant_sim: realtime' status with misses and latencies."""

@@ -195,6 +195,7 @@ class RealtimePlant:
         self.commands = 0
         self.timed_out = False
         self.timeouts = 0
+        self.watchdog_commands = 0
         self.latencies = collections.deque(maxlen=settings.latency_window)
         self.latency_max = 0.0
         self.answered = 0
@@ -234,8 +235,15 @@ class RealtimePlant:
             self._sent.popitem(last=False)
 
     def on_command(self, sample, value, now):
-        """Take a valve command (``sample`` None: one without a sample, held as well)."""
+        """
+        Take a valve command (``sample`` None: one without a sample, held as well).
+
+        A controller's watchdog command (sample < 0) sends the valve to its safe value at
+        once, whatever value it carries, but is no fresh command: the timeout runs on.
+        """
         if sample is not None and sample < 0:
+            self._command = self.settings.safe_command
+            self.watchdog_commands += 1
             return WATCHDOG_COMMAND
         self.commands += 1
         self._command = value
@@ -251,6 +259,11 @@ class RealtimePlant:
         if sample == self.sample:
             self._answered = True
         return ADVANCE
+
+    @property
+    def held(self):
+        """Return the command held before any timeout: the newest, or the safe value."""
+        return self._command
 
     def command(self, now):
         """Return the command to hold now: the newest, or the safe value after the timeout."""
@@ -274,7 +287,8 @@ class RealtimePlant:
                    'deadline_miss_percent': 100.0 * self.deadline_misses / samples,
                    'commands_received': self.commands,
                    'commands_answering_a_sample': self.answered,
-                   'sample_overruns': self.overruns, 'command_timeouts': self.timeouts}
+                   'sample_overruns': self.overruns, 'command_timeouts': self.timeouts,
+                   'watchdog_commands': self.watchdog_commands}
         if self.started_at is not None and self.last_tick > self.started_at:
             figures['achieved_sample_rate_hz'] = self.sample / (self.last_tick - self.started_at)
         if self.latencies:
