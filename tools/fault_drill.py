@@ -1,0 +1,64 @@
+"""
+Fault drill of the realtime loop (prints a table, asserts nothing).
+
+Usage::
+
+    .venv/bin/python tools/fault_drill.py [--controller NAME] [--only FAULT ...] [--out DIR]
+
+For each fault of ``edob_hydraulics.fault_drill.FAULTS`` (kill, freeze or restart each node;
+kill the recorder) it starts a fresh realtime loop of separate processes, lets it run, injects
+the fault, and prints how long until the line that ends it: the plant closing the valve
+(``valve at its safe value 0 V``), the controller commanding zero, or the loop picking a
+restarted node up; then, for a freeze or a restart, how long until the valve is driven
+again. Times are wall-clock stamps of the nodes' own log lines, from one run. Check
+``uptime`` first: on a busy machine the figures mean little.
+"""
+
+import argparse
+import os
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from edob_hydraulics import fault_drill, node_runs  # noqa: E402
+
+
+def _milliseconds(seconds):
+    return '-' if seconds is None else f'{seconds * 1e3:.0f} ms'
+
+
+def main(argv=None):
+    """Run the drills and print the table; return the exit code."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    names = [fault.name for fault in fault_drill.FAULTS]
+    parser.add_argument('--controller', default='edobnc')
+    parser.add_argument('--only', nargs='+', choices=names, metavar='FAULT',
+                        help='faults to run (default: all): ' + ', '.join(names))
+    parser.add_argument('--out', help='keep the logs here (default: a temporary directory)')
+    parser.add_argument('--domain-id', type=int, default=210 + os.getpid() % 20)
+    arguments = parser.parse_args(argv)
+    with open('/proc/loadavg', encoding='ascii') as stream:
+        print(f'load average: {stream.read().split()[0]}')
+    env = node_runs.environment(arguments.domain_id)
+    with tempfile.TemporaryDirectory(prefix='fault_drill_') as scratch:
+        out = arguments.out or scratch
+        print(f'{"fault":22} {"ended by":30} {"after":>9} {"driving again":>14}  note')
+        for fault in fault_drill.FAULTS:
+            if arguments.only and fault.name not in arguments.only:
+                continue
+            directory = os.path.join(out, fault.name.replace(' ', '_'))
+            try:
+                outcome = fault_drill.drill(fault, directory, env, arguments.controller)
+            except node_runs.RunError as error:
+                print(f'{fault.name:22} error: {error}')
+                continue
+            ended = f'{fault.watch}: {fault.line}'[:30]
+            print(f'{fault.name:22} {ended:30} {_milliseconds(outcome.seconds):>9} '
+                  f'{_milliseconds(outcome.resumed_seconds):>14}  {outcome.note}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
