@@ -10,10 +10,11 @@ A recording survives its recorder being killed with SIGKILL, losing at most abou
   overlay params file as ``node_runs.overlay`` writes it), on a ROS_DOMAIN_ID of its own in
   50-59 with localhost discovery. A probe node in the test process watches the measurement;
   when the plant is past a given sample the recorder is killed, the run goes on to its end,
-  and ``edob-evaluate`` recovers the bag. What was lost is measured against the plant's
-  samples as the probe saw them when the recorder was killed: the recording must hold every
-  sample up to those of the last ``bag.flush_period`` (plus scheduling slack). No assertion
-  depends on how fast the machine runs the loop.
+  and ``edob-evaluate`` recovers the bag: a gap-free run from sample 0 that equals
+  edob-sim. The bound on what is lost is the writer's, tested above with a clock that is the
+  sample stamps; here the loss is measured against the probe's view at the kill and
+  printed, not asserted (it is a wall-clock figure: the probe itself lags the plant, so it
+  can even come out negative).
 
 Every process started here is in its own process group and is ended as a group
 (SIGKILL) whatever happens.
@@ -44,10 +45,6 @@ FLUSH_SAMPLES = int(round(FLUSH_PERIOD / SAMPLE_TIME))
 DOMAIN_BASE = 50                    # this module's ROS_DOMAIN_IDs: 50-59
 RUN_DURATION = 12.0                 # [s] of simulated time
 KILL_AFTER_SAMPLE = 5000            # the recorder is killed once the plant is past this
-# What "about the last second" allows beyond the flush period: the drain period (5 ms), the
-# time a message takes to reach the recorder and the probe, and the scheduling of five
-# processes on two cores.
-SLACK = 0.5                         # [s]
 EQUIVALENCE_TOLERANCE = 1e-9        # [m] a lockstep run equals edob-sim
 WAIT = 300.0                        # [s] a generous deadline for each event
 BIN = os.path.dirname(sys.executable)
@@ -190,7 +187,7 @@ def _wait(condition, what, processes, logs):
 
 @pytest.mark.ros
 @pytest.mark.parametrize('storage, offset', [('mcap', 0), ('sqlite3', 1)])
-def test_sigkill_of_the_recorder_mid_run_loses_at_most_about_the_last_second(
+def test_sigkill_of_the_recorder_mid_run_leaves_a_recoverable_bag_of_the_run(
         tmp_path, storage, offset):
     domain = DOMAIN_BASE + (os.getpid() + offset) % 10
     values = simulation.configure(config.load_parameters(), 'edobnc')
@@ -246,12 +243,13 @@ def test_sigkill_of_the_recorder_mid_run_loses_at_most_about_the_last_second(
 
     samples = metrics['samples']
     lost = at_kill + 1 - samples
-    lost_seconds = killed_at - probe.first_seen(samples)
+    lost_seconds = killed_at - probe.first_seen(min(samples, probe.last_sample()))
     print(f'{storage}: recorder killed at plant sample {at_kill}; {samples} samples '
           f'recovered; lost {lost} samples, {lost_seconds:.3f} s of the run before the kill; '
           f'recovery: {metrics["recovered"]}')
-    assert 0 < samples <= at_kill + 1
-    assert lost_seconds <= FLUSH_PERIOD + SLACK, (lost, lost_seconds)
+    # Recorded before the kill, so fewer than the whole run (the probe's view lags the
+    # plant, so at_kill is no upper bound).
+    assert 0 < samples < total
     # What was recovered is the run itself: the lockstep numbers of edob-sim, gap-free.
     recovered = evaluation.read_bag(str(bag))
     aligned, _ = evaluation.align(recovered)
