@@ -19,6 +19,7 @@ from edob_hydraulics.nodes.parameters import descriptor, SnapshotSwap
 from msg_adapters import MessageError
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
@@ -41,10 +42,15 @@ REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2,
                           durability=DurabilityPolicy.VOLATILE)
 # The recorder asks for what it missed: a topic whose publisher it matched late (discovery
 # takes a while on a loaded machine) is still recorded from its first sample.
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+# Its depth (10 s at 1 kHz) lets a starved recorder (it drains every bag.drain_period)
+# catch up without losing a message.
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_PERIOD = 1.0   # s of wall time between /diagnostics reports
+# [s] a node that ends waits this long at most for its reliable subscribers (the recorder)
+# to acknowledge what it published last: its writer's end would otherwise lose it.
+ACK_TIMEOUT = 1.0
 DROP_LOG_PERIOD = 5.0      # s between log lines about dropped messages
 LOCKSTEP = 'lockstep'
 LEVEL_NAMES = {DiagnosticStatus.OK: 'OK', DiagnosticStatus.WARN: 'WARN',
@@ -145,6 +151,23 @@ class EdobNode(Node):
         return self.create_publisher(
             message_type, topic, DATA_QOS,
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+    def wait_for_acks(self, timeout=ACK_TIMEOUT):
+        """
+        Wait until the reliable subscribers have every message published; return True if so.
+
+        Called as the node ends (runner, and before a plant shuts the context down at
+        ``run_duration``): the last samples reach the recorder even as the process exits.
+        """
+        deadline = time.monotonic() + timeout
+        acked = True
+        for publisher in list(self.publishers):
+            left = max(deadline - time.monotonic(), 0.0)
+            try:
+                acked = publisher.wait_for_all_acked(Duration(seconds=left)) and acked
+            except Exception:  # noqa: B902 - a publisher already gone has nothing to send
+                continue
+        return acked
 
     def data_subscription(self, message_type, topic, callback, qos=None, raw=False):
         """Return a subscription to a package topic (LOOP_QOS, or REALTIME_QOS in realtime)."""

@@ -197,6 +197,7 @@ class PlantSim(base.EdobNode):
         self.get_logger().info(f'run_duration reached after {samples} samples in '
                                f'{elapsed:.3f} s{rate}')
         self.publish_diagnostics()
+        self.wait_for_acks()   # the last samples reach the recorder before the context ends
         rclpy.try_shutdown(context=self.context)
 
     # -- realtime -------------------------------------------------------------------------

@@ -258,6 +258,8 @@ def main_for(name, factories, args=None, node_names=None):
         if executor is not None:
             executor.shutdown()
         for node in nodes:
+            node.wait_for_acks()
+        for node in nodes:
             for line in node.last_words():
                 print(f'[{node.get_name()}] {line}', file=sys.stderr)
             node.destroy_node()
