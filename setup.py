@@ -16,6 +16,7 @@ NODES = {
     'edob_observer': 'edob_hydraulics.nodes.edob_observer:main',
     'bag_recorder': 'edob_hydraulics.nodes.bag_recorder:main',
     'edob_container': 'edob_hydraulics.nodes.container:main',
+    'hardware_bridge': 'edob_hydraulics.nodes.hardware_bridge:main',
 }
 NODES.update({node: f'edob_hydraulics.nodes.controller:main_{node}'
               for node in TABLE['nodes']()})
@@ -23,6 +24,7 @@ TOOLS = {
     'edob-sim': 'edob_hydraulics.cli.sim:main',
     'edob-evaluate': 'edob_hydraulics.cli.evaluate:main',
     'edob-run': 'edob_hydraulics.cli.run:main',
+    'bench_emulator': 'edob_hydraulics.cli.bench_emulator:main',
 }
 
 setup(

@@ -9,14 +9,19 @@ params file plus a per-run overlay params file (a later ``--params-file`` wins; 
 node-specific section of the first file would beat ``-p``): bag_recorder, edob_observer
 (controllers that run with it), the controller node, and plant_sim last. Composed, they
 run in one process instead (edob_container).
-plant_sim stops by itself after the duration; the others are then stopped with SIGINT to
-their process group (SIGKILL to the group if one does not end in time: ``ros2 run`` and
-wrappers do not pass signals on), so no node outlives a run.
+On the bench (``plant='bench'``) the plant is hardware_bridge, against a bench_emulator
+process started first (a plain process playing the rig's target over UDP on free local
+ports): the bridge configures and activates by itself once the loop subscribes
+(``bridge.autostart``), the run starts at its sample 0, and it ends after the duration.
+plant_sim (or the bridge) stops by itself after the duration; the others (the emulator last)
+are then stopped with SIGINT to their process group (SIGKILL to the group if one does not
+end in time: ``ros2 run`` and wrappers do not pass signals on), so no node outlives a run.
 """
 
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -29,6 +34,10 @@ STOP_GRACE = 10.0             # [s] wall time a node gets to exit after SIGINT
 LOCKSTEP_WALL_PER_SIM = 30.0  # plant_sim wall-time budget per simulated second (lockstep)
 START_BUDGET = 60.0           # [s] plus this for start-up and discovery
 POLL_PERIOD = 0.2             # [s]
+PLANTS = {'sim': 'plant_sim', 'bench': 'hardware_bridge'}
+EMULATOR = 'bench_emulator'
+EMULATOR_READY = 'bench_emulator: listening on'
+LOCALHOST = '127.0.0.1'
 
 
 class RunError(Exception):
@@ -44,32 +53,52 @@ def executable(name):
     return found
 
 
-def node_names(controller):
-    """Return the nodes a run of ``controller`` has, plant_sim last."""
+def node_names(controller, plant='sim'):
+    """Return the nodes a run of ``controller`` has, the plant's (PLANTS) last."""
     entry = laws.controller(controller)
     names = ['bag_recorder'] + (['edob_observer'] if entry.observer is not None else [])
-    return names + [entry.node, 'plant_sim']
+    return names + [entry.node, PLANTS[plant]]
 
 
-def processes(controller, composed=False):
+def processes(controller, composed=False, plant='sim'):
     """Return ``[(executable, arguments)]`` to start for a run, the plant's process last."""
     if composed:   # the recorder too: drained by a timer, it adds no callback per message
-        return [('edob_container', ['--controller', controller, '--recorder'])]
-    return [(name, []) for name in node_names(controller)]
+        return [('edob_container', ['--controller', controller, '--recorder',
+                                    '--plant', plant])]
+    return [(name, []) for name in node_names(controller, plant)]
 
 
-def overlay(values, controller, duration, bag, storage):
+def free_udp_ports(count):
+    """Return ``count`` UDP ports of localhost free just now (the bench's, for one run)."""
+    sockets = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(count)]
+    try:
+        for each in sockets:
+            each.bind((LOCALHOST, 0))
+        return [each.getsockname()[1] for each in sockets]
+    finally:
+        for each in sockets:
+            each.close()
+
+
+def overlay(values, controller, duration, bag, storage, plant='sim', ports=None):
     """
     Return the per-run params file content: every value that differs from the defaults.
 
     Each parameter goes into the section the schema gives it (``/**`` or its node's); the
-    recorder's bag gets the run's description (bag.run_info) as its custom_data.
+    recorder's bag gets the run's description (bag.run_info) as its custom_data. On the
+    bench, ``ports`` are the target's and the bridge's UDP ports.
     """
     schema = config.load_schema()
     defaults = config.load_parameters()
     changed = {name: value for name, value in values.items() if value != defaults[name]}
-    changed['run_duration'] = float(duration)
-    changed['start_subscribers'] = len(node_names(controller)) - 1
+    subscribers = len(node_names(controller, plant)) - 1
+    if plant == 'bench':
+        changed.update({'bridge.run_duration': float(duration), 'bridge.autostart': True,
+                        'bridge.start_subscribers': subscribers,
+                        'bridge.target_port': ports[0], 'bridge.local_port': ports[1]})
+    else:
+        changed['run_duration'] = float(duration)
+        changed['start_subscribers'] = subscribers
     sections = {}
     for name, value in sorted(changed.items()):
         section = schema[name].section
@@ -93,12 +122,14 @@ def environment(domain_id=None):
 
 
 class NodeProcess:
-    """One node in its own process group, logging to a file."""
+    """One node (or, with ``ros=False``, a plain process) in its own process group."""
 
-    def __init__(self, name, params_files, logs, env, arguments=()):
-        command = [executable(name), *arguments, '--ros-args']
-        for path in params_files:
-            command += ['--params-file', path]
+    def __init__(self, name, params_files, logs, env, arguments=(), ros=True):
+        command = [executable(name), *arguments]
+        if ros:
+            command.append('--ros-args')
+            for path in params_files:
+                command += ['--params-file', path]
         self.name = name
         self.log_path = os.path.join(logs, f'{name}.log')
         self.log = open(self.log_path, 'w', encoding='utf-8')
@@ -108,6 +139,18 @@ class NodeProcess:
     def poll(self):
         """Return the exit code, None while running."""
         return self.process.poll()
+
+    def wait_for_line(self, text, timeout):
+        """Wait until the log has a line starting with ``text``; raise RunError otherwise."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with open(self.log_path, encoding='utf-8', errors='replace') as stream:
+                if any(line.startswith(text) for line in stream):
+                    return
+            if self.poll() is not None:
+                raise RunError(f'{self.name} exited (code {self.poll()}); see {self.log_path}')
+            time.sleep(POLL_PERIOD / 4)
+        raise RunError(f'{self.name} not ready within {timeout:g} s; see {self.log_path}')
 
     def stop(self, grace=STOP_GRACE):
         """End the process group: SIGINT, then SIGKILL after ``grace``; return the code."""
@@ -133,10 +176,31 @@ def _signal_group(pgid, number):
         pass
 
 
+def emulator_arguments(values, ports):
+    """Return bench_emulator's arguments: the run's changed parameters, the two ports."""
+    defaults = config.load_parameters()
+    settings = [f'{name}={_set_text(value)}' for name, value in sorted(values.items())
+                if value != defaults[name]]
+    arguments = ['--listen', f'{LOCALHOST}:{ports[0]}', '--bridge', f'{LOCALHOST}:{ports[1]}']
+    for setting in settings:
+        arguments += ['--set', setting]
+    return arguments
+
+
+def _set_text(value):
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(str(item) for item in value) + ']'
+    return str(value)
+
+
 def run_controller(values, controller, duration, clock_mode, storage, directory, env,
-                   params=None, composed=False):
+                   params=None, composed=False, plant='sim'):
     """
     Run one controller through the nodes; return the bag path.
+
+    ``plant``: 'sim' (plant_sim) or 'bench' (hardware_bridge against a bench_emulator).
 
     Raises
     ------
@@ -150,13 +214,19 @@ def run_controller(values, controller, duration, clock_mode, storage, directory,
     os.makedirs(logs, exist_ok=True)
     bag = os.path.join(directory, f'{controller}_bag')  # its name names its evaluation
     run_params = os.path.join(directory, 'run_params.yaml')
+    ports = free_udp_ports(2) if plant == 'bench' else None
     with open(run_params, 'w', encoding='utf-8') as stream:
-        yaml.safe_dump(overlay(values, controller, duration, bag, storage), stream,
+        yaml.safe_dump(overlay(values, controller, duration, bag, storage, plant, ports), stream,
                        sort_keys=True)
     params_files = [config.default_params_file()] + ([params] if params else []) + [run_params]
-    *others, (last, arguments) = processes(controller, composed)
+    *others, (last, arguments) = processes(controller, composed, plant)
     started = []
     try:
+        if plant == 'bench':
+            emulator = NodeProcess(EMULATOR, [], logs, env, emulator_arguments(values, ports),
+                                   ros=False)
+            started.append(emulator)
+            emulator.wait_for_line(EMULATOR_READY, START_BUDGET)
         for name, extra in others:
             started.append(NodeProcess(name, params_files, logs, env, extra))
         plant = NodeProcess(last, params_files, logs, env, arguments)

@@ -7,6 +7,7 @@ Usage (after ``colcon build`` and ``source install/setup.bash``)::
     ros2 launch edob_hydraulics edob_sim.launch.py controller:=pi
     ros2 launch edob_hydraulics edob_sim.launch.py record:=true bag:=bags/run1 storage:=mcap
     ros2 launch edob_hydraulics edob_sim.launch.py params_file:=my_gains.yaml
+    ros2 launch edob_hydraulics edob_sim.launch.py plant:=bench emulator:=true autostart:=true
 
 Launch arguments:
 
@@ -20,6 +21,11 @@ Launch arguments:
   wall clock).
 - ``record``: true starts bag_recorder; ``bag`` is its bag.output ('' = bags/edob_<date>),
   ``storage`` its bag.storage (mcap or sqlite3).
+- ``plant``: sim (plant_sim, the default) or bench: hardware_bridge in its place, every node
+  in realtime (a rig runs on the wall clock). ``emulator``: true also starts bench_emulator
+  (the rig's target, played on this machine); ``autostart``: true lets the bridge
+  configure and activate by itself (else ``ros2 lifecycle set /hardware_bridge configure``,
+  then ``activate``: on a rig a person does it).
 - ``composed``: true runs the nodes (the recorder too) in one process and one executor,
   edob_container (manual composition: the same nodes, names, parameters and topics).
 
@@ -31,17 +37,18 @@ own name rather than ``/**``: a node-specific section of the defaults (e.g. bag_
 
 from edob_hydraulics.core import laws, observer
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
-from launch_ros.substitutions import FindPackageShare
+from launch_ros.substitutions import FindPackagePrefix, FindPackageShare
 
 PACKAGE = 'edob_hydraulics'
 PARAMS_FILE = 'edob_hydraulics.yaml'
 DEFAULT_CONTROLLER = 'edobnc'
 CLOCK_MODES = ('lockstep', 'realtime')
 STORAGES = ('mcap', 'sqlite3')
+PLANTS = {'sim': 'plant_sim', 'bench': 'hardware_bridge'}
 
 
 def text(name):
@@ -64,17 +71,32 @@ def node(executable, overrides, **kwargs):
 def loop_nodes(context):
     """Return the plant, the controller's node, the observer where it needs it, the recorder."""
     entry = laws.controller(LaunchConfiguration('controller').perform(context))
-    clock_mode = {'clock_mode': text('clock_mode')}
+    plant = LaunchConfiguration('plant').perform(context)
+    bench = plant == 'bench'
+    clock_mode = {'clock_mode': 'realtime' if bench else text('clock_mode')}
+    plant_parameters = dict(clock_mode)
+    if bench:
+        plant_parameters['bridge.autostart'] = (
+            LaunchConfiguration('autostart').perform(context).lower() == 'true')
     record = LaunchConfiguration('record').perform(context).lower() == 'true'
+    actions = []
+    if bench and LaunchConfiguration('emulator').perform(context).lower() == 'true':
+        actions.append(ExecuteProcess(
+            cmd=[PathJoinSubstitution([FindPackagePrefix(PACKAGE), 'lib', PACKAGE,
+                                       'bench_emulator']),
+                 '--params', PathJoinSubstitution([FindPackageShare(PACKAGE), 'params',
+                                                   PARAMS_FILE])],
+            name='bench_emulator', output='screen'))
     if LaunchConfiguration('composed').perform(context).lower() == 'true':
-        arguments = ['--controller', entry.name]
+        arguments = ['--controller', entry.name, '--plant', plant]
         if record:
             arguments += ['--recorder', '--bag', LaunchConfiguration('bag'), '--storage',
                           LaunchConfiguration('storage')]
         # No name: it would rename every node of the process.
-        return [Node(package=PACKAGE, executable='edob_container', output='screen',
-                     emulate_tty=True, arguments=arguments, parameters=parameters(clock_mode))]
-    actions = [node('plant_sim', clock_mode), node(entry.node, clock_mode)]
+        return actions + [Node(package=PACKAGE, executable='edob_container', output='screen',
+                               emulate_tty=True, arguments=arguments,
+                               parameters=parameters(plant_parameters))]
+    actions += [node(PLANTS[plant], plant_parameters), node(entry.node, clock_mode)]
     if entry.observer is not None:
         gains = dict.fromkeys(observer.VARIANT_ZEROED_GAINS[entry.observer], 0.0)
         actions.append(node('edob_observer', {**clock_mode, **gains}))
@@ -109,5 +131,14 @@ def generate_launch_description():
         DeclareLaunchArgument(
             'composed', default_value='false', choices=['true', 'false'],
             description='true: every node in one process and executor (edob_container)'),
+        DeclareLaunchArgument(
+            'plant', default_value='sim', choices=list(PLANTS),
+            description='sim: plant_sim; bench: hardware_bridge (realtime) in its place'),
+        DeclareLaunchArgument(
+            'emulator', default_value='false', choices=['true', 'false'],
+            description='plant:=bench: also start bench_emulator, the rig played here'),
+        DeclareLaunchArgument(
+            'autostart', default_value='false', choices=['true', 'false'],
+            description='plant:=bench: the bridge configures and activates by itself'),
         OpaqueFunction(function=loop_nodes),
     ])

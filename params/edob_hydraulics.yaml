@@ -53,6 +53,7 @@
       controller_state: /controller/state
       sliding_variable: /controller/sliding_variable
       load_force: /plant_sim/load_force
+      bridge_safety: /hardware_bridge/safety   # hardware_bridge: per-sample trips and applied command
     input_limits:                     # refused inputs: dropped and counted (out_of_range)
       max_speed: 2.0                  # |x2| [m/s]; full valve opening gives about 0.6 m/s
       max_sliding_variable: 1000.0    # |s| [m/s]; k e over the whole stroke is about 220 m/s
@@ -217,5 +218,68 @@ obcc_controller:
       flow_gain_floor: 5.0e3          # guard of u = F_L'd / g near pressure saturation
 
 # hardware_bridge: section owned by the bridge (issue 11)
+hardware_bridge:
+  ros__parameters:
+    bridge:
+      transport: udp                  # UDP datagrams, bench protocol v1 (docs/BENCH_PROTOCOL.md)
+      target_address: 127.0.0.1       # the rig's target (here: bench_emulator on this machine)
+      target_port: 47210              # the target listens for command packets here
+      local_address: 127.0.0.1        # a rig on a LAN: 0.0.0.0 or this host's address there
+      local_port: 47211               # the target sends its measurement packets here
+      configure_timeout: 1.0          # configure fails without a valid v1 measurement within 1 s
+      device_timeout: 0.1             # 100 samples without a packet: target reported silent
+      autostart: false                # on a rig a person configures and activates
+      start_subscribers: 1            # autostart: once this many nodes subscribe to the measurement
+      start_delay: 1.0                # then wait this long for the rest of discovery
+      run_duration: 0.0               # [s] of the run (from activate) before going safe and exiting; 0 = until stopped
+      restart_confirm: 3              # 3 packets continuing behind the newest: a target restart
+      velocity_time_constant: 0.0     # plain backward difference of the position (Section 5)
+    scales:                           # SI = offset + range * (counts - lowest) / (2^bits - 1)
+      adc_bits: 16                    # 16-bit A/D (Section 5)
+      adc_signed: false               # unipolar counts 0 .. 65535
+      position:
+        offset: 0.0                   # the transducer spans the 0.7 m stroke: 10.7 um per count
+        range: 0.7
+      piston_pressure:
+        offset: 0.0                   # 350 bar transducers: 534 Pa per count
+        range: 3.5e7
+      rod_pressure:
+        offset: 0.0
+        range: 3.5e7
+      supply_pressure:
+        offset: 0.0
+        range: 3.5e7
+    # The supervisor's defaults do not bind in the paper's scenarios (edob-sim, 40 s each: rod
+    # in 0.050-0.501 m, pressures below 24.9 MPa, |du/dt| at most 3.3 V/s slow, 1.1e3 V/s fast,
+    # 2.7e3 V/s point-to-point), so a bench run behaves as a plant_sim run; each acts before
+    # the target's own limit (bench_emulator: 10 mm, 280 bar, 10 ms watchdog).
+    supervisor:
+      stroke_margin: 0.015            # soft limits 15 mm inside the end stops (target: 10 mm)
+      approach_margin: 0.02           # no command outwards within 15-35 mm of an end (start: 50 mm)
+      pressure_max: 2.7e7             # 270 bar: above Ps (250 bar) and its noise, below the target's 280
+      slew_rate: 1.0e4                # V/s: 10 V per 1 ms sample, only a full reversal is ramped
+      command_timeout_samples: 5      # as plant_sim: 5 ms without a command -> 0 V (target: 10 ms)
 
 # bench_emulator: section owned by the emulator, read by the bench_emulator process (issue 11)
+# Not a ROS node: the bench_emulator process (edob_hydraulics/bench/emulator.py) reads it; the
+# physics comes from plant_sim's section above, so the bench plays the same plant.
+bench_emulator:
+  ros__parameters:
+    emulator:
+      watchdog_time: 0.01             # 10 samples: rides out a non-realtime host's jitter; the rod
+                                      # moves at most ~6 mm at full opening (~0.6 m/s) meanwhile
+      stroke_margin_low: 0.01         # stroke limits 10 mm inside the end stops: more than the
+      stroke_margin_high: 0.01        # watchdog's worst-case travel
+      pressure_max: 2.8e7             # 280 bar: above Ps (250 bar) and its noise, below full scale
+      valve_dynamics: true            # rig-like 2nd-order valve (100 Hz, zeta 0.7 of plant_sim)
+      adc_bits: 16                    # 16-bit A/D of position and pressures (Section 5)
+      dac_bits: 16                    # 16-bit D/A of the valve voltage, +-10 V (Section 5)
+      position_min: 0.0               # position A/D spans the stroke: 10.7 um per count
+      position_max: 0.7
+      pressure_full_scale: 3.5e7      # 350 bar transducers: 534 Pa per count
+      noise_seed: 1
+      noise_std:
+        position: 5.0e-6              # half a count of the position A/D
+        piston_pressure: 2.0e4        # 0.2 bar
+        rod_pressure: 2.0e4
+        supply_pressure: 2.0e4

@@ -14,19 +14,19 @@
 
 sample_time:
   {type: double, unit: s, range: [1.0e-4, 1.0e-2], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, controllers],
+   used_by: [plant_sim, edob_observer, controllers, hardware_bridge],
    description: Sampling period of measurement, observer and control (ZOH on the valve command)}
 executor:
   {type: string, choices: [events, single_threaded], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, controllers, bag_recorder],
+   used_by: [plant_sim, edob_observer, controllers, bag_recorder, hardware_bridge],
    description: 'events: rclpy.experimental.EventsExecutor, spun with a timeout (cheapest here); single_threaded: SingleThreadedExecutor'}
 realtime_priority:
   {type: integer, unit: '1', range: [0, 99], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, controllers, bag_recorder],
+   used_by: [plant_sim, edob_observer, controllers, bag_recorder, hardware_bridge],
    description: 'Above 0: SCHED_FIFO at this priority for the plant and the controller (every thread), niceness 10 for the others; needs root or CAP_SYS_NICE. 0 leaves scheduling alone'}
 clock_mode:
   {type: string, choices: [lockstep, realtime], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, controllers],
+   used_by: [plant_sim, edob_observer, controllers, hardware_bridge],
    description: 'lockstep: plant waits for each command and publishes /clock; realtime: 1 kHz wall clock'}
 
 cylinder.mass:
@@ -34,13 +34,13 @@ cylinder.mass:
    used_by: [plant_sim, edob_observer, model_controllers], description: Moving mass m (Table 1)}
 cylinder.piston_area:
   {type: double, unit: m^2, range: [1.0e-5, 1.0], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, model_controllers], description: Piston-side area A1 (Table 1)}
+   used_by: [plant_sim, edob_observer, model_controllers, hardware_bridge], description: Piston-side area A1 (Table 1)}
 cylinder.annulus_area:
   {type: double, unit: m^2, range: [1.0e-5, 1.0], read_only: true, section: shared,
-   used_by: [plant_sim, edob_observer, model_controllers], description: Rod-side annulus area A2 (Table 1)}
+   used_by: [plant_sim, edob_observer, model_controllers, hardware_bridge], description: Rod-side annulus area A2 (Table 1)}
 cylinder.stroke:
   {type: double, unit: m, range: [0.01, 10.0], read_only: true, section: shared,
-   used_by: [plant_sim, model_controllers], description: Stroke; end stops at 0 and stroke}
+   used_by: [plant_sim, model_controllers, hardware_bridge], description: Stroke; end stops at 0 and stroke}
 cylinder.dead_volume_piston:
   {type: double, unit: m^3, range: [1.0e-7, 1.0], read_only: true, section: shared,
    used_by: [plant_sim, model_controllers], description: Piston-side volume V01 at x = 0 (eq. 2)}
@@ -71,7 +71,7 @@ valve.flow_gain_rod:
    section: shared, used_by: [plant_sim, model_controllers], description: kq2 kx of eq. 6}
 valve.max_command:
   {type: double, unit: V, range: [0.1, 100.0], read_only: true, section: shared,
-   used_by: [plant_sim, controllers],
+   used_by: [plant_sim, controllers, hardware_bridge],
    description: Valve input saturation |u| <= max_command}
 
 lyapunov.k2:
@@ -116,16 +116,16 @@ trajectory.csv_file:
    description: 'CSV with header time,position[,velocity,acceleration,jerk] (SI units)'}
 
 topics.measurement:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, controllers, bag_recorder],
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, edob_observer, controllers, bag_recorder, hardware_bridge],
    description: 'Float64MultiArray of one whole measurement sample: x1, x2, P1, P2, Ps (the loop reads this topic)'}
 topics.joint_states:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, bag_recorder],
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, bag_recorder, hardware_bridge],
    description: 'sensor_msgs/JointState of the rod (position, velocity, driving force), for the standard tools'}
 topics.chamber_pressures:
   {type: string, read_only: true, section: shared, used_by: [],
    description: 'Float64MultiArray of P1, P2 in bags recorded before the one-message measurement (offline tools)'}
 topics.valve_command:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim, controllers, bag_recorder],
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, controllers, bag_recorder, hardware_bridge],
    description: Float64MultiArray valve command, one entry per valve (forward_command_controller)}
 topics.reference:
   {type: string, read_only: true, section: shared, used_by: [controllers, bag_recorder],
@@ -143,10 +143,10 @@ topics.load_force:
   {type: string, read_only: true, section: shared, used_by: [plant_sim, bag_recorder],
    description: Float64MultiArray simulated true load force (simulation only, ground truth)}
 joint_name:
-  {type: string, read_only: true, section: shared, used_by: [plant_sim],
+  {type: string, read_only: true, section: shared, used_by: [plant_sim, hardware_bridge],
    description: Joint name of the rod in JointState}
 valve_names:
-  {type: string_array, read_only: true, section: shared, used_by: [plant_sim, controllers],
+  {type: string_array, read_only: true, section: shared, used_by: [plant_sim, controllers, hardware_bridge],
    description: Valve names, one command entry each}
 
 integration_step:
@@ -450,5 +450,141 @@ obcc.flow_gain_floor:
    description: Lower bound of the force gain g in u = F_L'd / g, near pressure saturation}
 
 # hardware_bridge: the lifecycle node between the loop and a rig's realtime target (issue 11)
+bridge.transport:
+  {type: string, choices: [udp], read_only: true, section: hardware_bridge,
+   description: 'How packets reach the rig''s realtime target (bench protocol v1, docs/BENCH_PROTOCOL.md); udp: one datagram per packet. A CAN or EtherCAT transport would be another choice'}
+bridge.target_address:
+  {type: string, read_only: true, section: hardware_bridge,
+   description: 'Host of the target: command packets go there, and only datagrams from this host are taken (others are counted as foreign)'}
+bridge.target_port:
+  {type: integer, unit: '1', range: [1, 65535], read_only: true, section: hardware_bridge,
+   description: UDP port of the target the command packets go to}
+bridge.local_address:
+  {type: string, read_only: true, section: hardware_bridge,
+   description: 'Address the bridge binds to receive the measurement packets (0.0.0.0: every interface)'}
+bridge.local_port:
+  {type: integer, unit: '1', range: [0, 65535], read_only: true, section: hardware_bridge,
+   description: 'UDP port the bridge receives the measurement packets on (0: one the system chooses, for tests)'}
+bridge.configure_timeout:
+  {type: double, unit: s, range: [0.01, 60.0], read_only: true, section: hardware_bridge,
+   description: 'configure fails unless a valid measurement packet of protocol version 1 comes within this long'}
+bridge.device_timeout:
+  {type: double, unit: s, range: [0.002, 60.0], read_only: true, section: hardware_bridge,
+   description: 'No measurement packet for this long is reported as a silent target (WARN); no commands go out meanwhile, the target''s own watchdog holds the valve'}
+bridge.autostart:
+  {type: bool, read_only: true, section: hardware_bridge,
+   description: 'Configure and activate at start (edob-run with the bench emulator); false: a person does it with ros2 lifecycle set'}
+bridge.start_subscribers:
+  {type: integer, unit: '1', range: [0, 100], read_only: true, section: hardware_bridge,
+   description: 'bridge.autostart: configure and activate once this many nodes subscribe to the measurement'}
+bridge.start_delay:
+  {type: double, unit: s, range: [0.0, 60.0], read_only: true, section: hardware_bridge,
+   description: 'bridge.autostart: then wait this long for the rest of discovery'}
+bridge.run_duration:
+  {type: double, unit: s, range: [0.0, 1.0e6], read_only: true, section: hardware_bridge,
+   description: 'Time of the run from activate after which the bridge sends the safe value and exits 0 (edob-run); 0 runs until stopped'}
+bridge.restart_confirm:
+  {type: integer, unit: packets, range: [2, 1000], read_only: true, section: hardware_bridge,
+   description: 'Consecutive packets behind the newest sequence that make a target restart (re-sync); fewer are replays, dropped and counted'}
+bridge.velocity_time_constant:
+  {type: double, unit: s, range: [0.0, 1.0], read_only: true, section: hardware_bridge,
+   description: 'First-order low-pass on the backward-difference velocity; 0: the plain backward difference (Section 5)'}
+scales.adc_bits:
+  {type: integer, unit: bit, range: [8, 31], read_only: true, section: hardware_bridge,
+   description: 'Resolution of the target''s A/D channels (position, P1, P2, Ps)'}
+scales.adc_signed:
+  {type: bool, read_only: true, section: hardware_bridge,
+   description: 'Counts are two''s complement (-2^(bits-1) .. 2^(bits-1) - 1); false: unipolar 0 .. 2^bits - 1'}
+scales.position.offset:
+  {type: double, unit: m, range: [-10.0, 10.0], read_only: true, section: hardware_bridge,
+   description: Rod position at the lowest count of the position channel}
+scales.position.range:
+  {type: double, unit: m, range: [1.0e-3, 20.0], read_only: true, section: hardware_bridge,
+   description: Rod travel over the whole count range of the position channel}
+scales.piston_pressure.offset:
+  {type: double, unit: Pa, range: [-1.0e8, 1.0e8], read_only: true, section: hardware_bridge,
+   description: P1 at the lowest count of its channel}
+scales.piston_pressure.range:
+  {type: double, unit: Pa, range: [1.0e5, 1.0e9], read_only: true, section: hardware_bridge,
+   description: P1 over the whole count range of its channel}
+scales.rod_pressure.offset:
+  {type: double, unit: Pa, range: [-1.0e8, 1.0e8], read_only: true, section: hardware_bridge,
+   description: P2 at the lowest count of its channel}
+scales.rod_pressure.range:
+  {type: double, unit: Pa, range: [1.0e5, 1.0e9], read_only: true, section: hardware_bridge,
+   description: P2 over the whole count range of its channel}
+scales.supply_pressure.offset:
+  {type: double, unit: Pa, range: [-1.0e8, 1.0e8], read_only: true, section: hardware_bridge,
+   description: Ps at the lowest count of its channel}
+scales.supply_pressure.range:
+  {type: double, unit: Pa, range: [1.0e5, 1.0e9], read_only: true, section: hardware_bridge,
+   description: Ps over the whole count range of its channel (published as measured)}
+supervisor.stroke_margin:
+  {type: double, unit: m, range: [0.0, 1.0], read_only: true, section: hardware_bridge,
+   description: 'Soft stroke limits this far inside each end stop (0 and cylinder.stroke): beyond one the valve is held at 0 V (stroke_limit, ERROR)'}
+supervisor.approach_margin:
+  {type: double, unit: m, range: [0.0, 1.0], read_only: true, section: hardware_bridge,
+   description: 'Within this distance inside a soft limit a command driving further out is refused (0 V; stroke_approach, WARN); one driving back passes'}
+supervisor.pressure_max:
+  {type: double, unit: Pa, range: [1.0e5, 1.0e9], read_only: true, section: hardware_bridge,
+   description: 'P1, P2 or Ps above this holds the valve at 0 V (pressure_limit, ERROR)'}
+supervisor.slew_rate:
+  {type: double, unit: V/s, range: [1.0, 1.0e9], read_only: true, section: hardware_bridge,
+   description: 'Fastest change of the valve command; faster ones are ramped (slew_limit, WARN). Going to 0 V is never ramped'}
+supervisor.command_timeout_samples:
+  {type: integer, unit: samples, range: [2, 1000], read_only: true, section: hardware_bridge,
+   description: 'Active: no fresh valve command for this many of the target''s samples holds the valve at 0 V (command_timeout, WARN)'}
+topics.bridge_safety:
+  {type: string, read_only: true, section: shared, used_by: [hardware_bridge, bag_recorder],
+   description: 'Float64MultiArray per sample of the hardware bridge: applied and requested command, enable, trip mask, target status, packets lost (for the recording)'}
 
 # bench_emulator: the rig's realtime target played by a plain process (no ROS, issue 11)
+# Not a ROS node: read by the bench_emulator process through core.config. The physics is that
+# of plant_sim's section (cylinder, load, valve_dynamics.natural_frequency and damping_ratio,
+# integration_step, initial_position); these are the target's own converters, transducer
+# noise and safety controller. docs/BENCH_PROTOCOL.md.
+emulator.watchdog_time:
+  {type: double, unit: s, range: [0.002, 1.0], read_only: true, section: bench_emulator,
+   description: 'No valid command packet for this long sends the valve to 0 V and latches watchdog_tripped until the bridge re-arms (enable 0, then 1)'}
+emulator.stroke_margin_low:
+  {type: double, unit: m, range: [0.0, 1.0], read_only: true, section: bench_emulator,
+   description: 'Stroke limit at this distance from the retracted end stop (x = 0): below it only a voltage that extends (>= 0 V) reaches the valve'}
+emulator.stroke_margin_high:
+  {type: double, unit: m, range: [0.0, 1.0], read_only: true, section: bench_emulator,
+   description: 'Stroke limit at this distance from the extended end stop (x = stroke): beyond it only a voltage that retracts (<= 0 V) reaches the valve'}
+emulator.pressure_max:
+  {type: double, unit: Pa, range: [1.0e5, 1.0e9], read_only: true, section: bench_emulator,
+   description: 'A measured P1, P2 or Ps above this sends the valve to 0 V and latches pressure_limit until the bridge re-arms'}
+emulator.valve_dynamics:
+  {type: bool, read_only: true, section: bench_emulator,
+   description: 'Second-order servo valve of valve_dynamics.natural_frequency and damping_ratio (plant_sim section), whatever valve_dynamics.enabled says'}
+emulator.adc_bits:
+  {type: integer, unit: bit, range: [8, 24], read_only: true, section: bench_emulator,
+   description: 'Resolution of the unipolar A/D of position and pressures (counts 0 .. 2^bits - 1)'}
+emulator.dac_bits:
+  {type: integer, unit: bit, range: [8, 24], read_only: true, section: bench_emulator,
+   description: 'Resolution of the bipolar valve D/A over +-10 V (two''s complement, 0 counts = 0 V)'}
+emulator.position_min:
+  {type: double, unit: m, range: [-10.0, 10.0], read_only: true, section: bench_emulator,
+   description: Rod position at 0 counts of the position A/D}
+emulator.position_max:
+  {type: double, unit: m, range: [-10.0, 10.0], read_only: true, section: bench_emulator,
+   description: Rod position at full scale (2^adc_bits - 1 counts) of the position A/D}
+emulator.pressure_full_scale:
+  {type: double, unit: Pa, range: [1.0e5, 1.0e9], read_only: true, section: bench_emulator,
+   description: 'Pressure at full scale of the P1, P2 and Ps A/D channels (0 Pa at 0 counts)'}
+emulator.noise_std.position:
+  {type: double, unit: m, range: [0.0, 1.0e-2], read_only: true, section: bench_emulator,
+   description: Gaussian noise standard deviation of the position transducer (0 none)}
+emulator.noise_std.piston_pressure:
+  {type: double, unit: Pa, range: [0.0, 1.0e7], read_only: true, section: bench_emulator,
+   description: Gaussian noise standard deviation of the P1 transducer (0 none)}
+emulator.noise_std.rod_pressure:
+  {type: double, unit: Pa, range: [0.0, 1.0e7], read_only: true, section: bench_emulator,
+   description: Gaussian noise standard deviation of the P2 transducer (0 none)}
+emulator.noise_std.supply_pressure:
+  {type: double, unit: Pa, range: [0.0, 1.0e7], read_only: true, section: bench_emulator,
+   description: Gaussian noise standard deviation of the Ps transducer (0 none)}
+emulator.noise_seed:
+  {type: integer, unit: '1', range: [0, 2147483647], read_only: true, section: bench_emulator,
+   description: Seed of the emulator's transducer noise}

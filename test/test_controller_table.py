@@ -26,7 +26,9 @@ import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LAUNCH_FILE = os.path.join(ROOT, 'launch', 'edob_sim.launch.py')
-OTHER_NODES = ('plant_sim', 'edob_observer', 'bag_recorder')
+OTHER_NODES = ('plant_sim', 'edob_observer', 'bag_recorder', 'hardware_bridge')
+# Schema sections read by a plain process, not a node (no console script check here).
+PROCESS_SECTIONS = ('bench_emulator',)
 
 
 def console_scripts():
@@ -77,7 +79,7 @@ def test_launch_file_offers_every_controller_of_the_table():
 def test_schema_sections_are_the_table_nodes_and_the_others():
     schema = config.load_schema()
     sections = {spec.section for spec in schema.values()} - {'shared'}
-    assert sections <= set(laws.nodes()) | set(OTHER_NODES)
+    assert sections <= set(laws.nodes()) | set(OTHER_NODES) | set(PROCESS_SECTIONS)
     for node in laws.nodes():
         own = [name for name, spec in schema.items() if spec.section == node]
         assert own, f'no parameters of {node} in the schema'

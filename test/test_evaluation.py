@@ -1049,3 +1049,23 @@ def test_recovery_without_rosbags_decompress_reads_plain_chunks_only(tmp_path, m
     assert found['rms_error_m'] == expected['rms_error_m']
     with pytest.raises(bag.BagError, match="a zstd chunk, and rosbags' decompress is not"):
         evaluate(bf.unclosed(zstd, tmp_path / 'zstd_cut', cut=bf.chunk_ends(zstd)[1][0]))
+
+
+def test_a_counter_that_starts_over_evaluates_the_last_run_and_says_so(tmp_path, run):
+    # A bridge that published while inactive, then was activated: the run starts at sample 0
+    # again, later in time. Far off the reference before, so including it would show.
+    before = 50
+    step = int(round(SAMPLE_TIME * 1e9))
+    signals = {}
+    for name, values in run.signals.items():
+        signals[name] = np.concatenate([values[:before], values])
+    signals['stamp'] = np.concatenate([run['stamp'][:before], run['stamp'] + before * step])
+    signals['rod_position'][:before] += 1.0
+    restarted = dataclasses.replace(run, time=np.arange(signals['sample'].size) * SAMPLE_TIME,
+                                    signals=signals)
+    plain = evaluate(recorder_bag(tmp_path / 'plain', run))
+    result = evaluate(recorder_bag(tmp_path / 'restarted', restarted))
+    for key in ('samples', 'max_abs_error_m', 'rms_error_m', 'per_cycle'):
+        assert result.metrics[key] == plain.metrics[key]
+    assert any('starts over 1 time(s)' in note and f'{before} aligned samples' in note
+               for note in result.metrics['notes'])

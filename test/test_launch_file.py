@@ -15,6 +15,7 @@ import os
 
 from edob_hydraulics.core import laws, observer
 import pytest
+import yaml
 
 launch = pytest.importorskip('launch', reason='launch not installed (a Jazzy install has it)')
 utilities = pytest.importorskip('launch.utilities')
@@ -126,3 +127,54 @@ def test_composed_runs_one_container(module, arguments, record):
         for argument in actions[0]._Node__arguments]   # launch_ros keeps them as given
     assert words[:2] == ['--controller', 'dobnc']
     assert ('--recorder' in words) == (record == 'true')
+
+
+def _parameter_overrides(context, action):
+    overrides = {}
+    for item in action._Node__parameters:   # launch_ros's normalised parameter list
+        if isinstance(item, dict):
+            for key, value in item.items():
+                if isinstance(value, (list, tuple)):   # substitutions, normalised
+                    value = yaml.safe_load(utilities.perform_substitutions(context, list(value)))
+                overrides[utilities.perform_substitutions(context, list(key))] = value
+    return overrides
+
+
+@pytest.mark.parametrize('autostart', ['false', 'true'])
+def test_the_bench_puts_the_bridge_in_realtime_in_the_plants_place(
+        module, arguments, autostart):
+    actions, context = nodes_for(module, arguments, 'edobnc', plant='bench',
+                                 autostart=autostart)
+    executables = [executable(context, action) for action in actions]
+    assert sorted(executables) == sorted({'hardware_bridge', 'cascade_controller',
+                                          'edob_observer'})
+    assert set(executables) <= installed_executables()
+    for action in actions:
+        overrides = _parameter_overrides(context, action)
+        assert overrides['clock_mode'] == 'realtime'
+        if executable(context, action) == 'hardware_bridge':
+            assert overrides['bridge.autostart'] is (autostart == 'true')
+
+
+def test_the_bench_emulator_starts_only_when_asked(module, arguments):
+    context = launch.LaunchContext()
+    for name, argument in arguments.items():
+        if default(argument) is not None:
+            context.launch_configurations[name] = default(argument)
+    context.launch_configurations.update(plant='bench', emulator='true')
+    started = [action for action in module.loop_nodes(context)
+               if isinstance(action, launch.actions.ExecuteProcess)
+               and not isinstance(action, actions.Node)]
+    assert len(started) == 1
+    assert utilities.perform_substitutions(context, started[0].name) == 'bench_emulator'
+    _, context = nodes_for(module, arguments, 'edobnc', plant='sim', emulator='true')
+    assert not [action for action in module.loop_nodes(context)
+                if not isinstance(action, actions.Node)]
+
+
+def test_composed_bench_runs_the_bridge_in_the_container(module, arguments):
+    actions_, context = nodes_for(module, arguments, 'edobnc', composed='true', plant='bench')
+    words = [utilities.perform_substitutions(
+        context, utilities.normalize_to_list_of_substitutions(argument))
+        for argument in actions_[0]._Node__arguments]
+    assert words[:4] == ['--controller', 'edobnc', '--plant', 'bench']

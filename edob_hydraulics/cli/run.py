@@ -2,6 +2,8 @@
 edob-run: run scenarios through the ROS nodes as separate processes, record, evaluate.
 
 One bag per controller (edob_hydraulics.node_runs), then edob-evaluate over all of them.
+``--plant bench`` runs hardware_bridge against a bench_emulator instead of plant_sim
+(realtime only).
 Exit code 2 with one line on bad input.
 """
 
@@ -31,7 +33,10 @@ def _parser():
     parser.add_argument('--solenoid', default='on', choices=('on', 'off'))
     parser.add_argument('--duration', type=float, default=DEFAULT_DURATION,
                         help='simulated time [s] (default %(default)s)')
-    parser.add_argument('--clock-mode', default='lockstep', choices=('lockstep', 'realtime'))
+    parser.add_argument('--clock-mode', choices=('lockstep', 'realtime'),
+                        help='default: lockstep with --plant sim, realtime with bench')
+    parser.add_argument('--plant', default='sim', choices=tuple(node_runs.PLANTS),
+                        help='sim: plant_sim; bench: hardware_bridge against bench_emulator')
     parser.add_argument('--storage', default='mcap', choices=('mcap', 'sqlite3'))
     parser.add_argument('--out', default='out/ros_run', help='output directory')
     parser.add_argument('--params', help='extra params file (ROS format) for every node')
@@ -75,6 +80,11 @@ def main(argv=None):
     arguments = _parser().parse_args(argv)
     try:
         controllers = controllers_of(arguments.controller)
+        bench = arguments.plant == 'bench'
+        if bench and arguments.clock_mode == 'lockstep':
+            raise node_runs.RunError('--plant bench runs on the wall clock: --clock-mode '
+                                     'lockstep is not possible (a rig cannot wait)')
+        arguments.clock_mode = arguments.clock_mode or ('realtime' if bench else 'lockstep')
         if not (math.isfinite(arguments.duration) and arguments.duration > 0.0):
             raise node_runs.RunError(f'--duration must be a finite, positive number of '
                                      f'seconds, got {arguments.duration:g}')
@@ -93,11 +103,12 @@ def main(argv=None):
         for controller in controllers:
             print(f'{PROG}: {controller}: {arguments.duration:g} s of {arguments.trajectory}, '
                   f'solenoid {arguments.solenoid}, {arguments.clock_mode}'
-                  + (', composed' if arguments.composed else ''), flush=True)
+                  + (', composed' if arguments.composed else '')
+                  + (', bench (hardware_bridge, bench_emulator)' if bench else ''), flush=True)
             bags.append(node_runs.run_controller(
                 values, controller, arguments.duration, arguments.clock_mode, arguments.storage,
                 os.path.join(arguments.out, controller), env, arguments.params,
-                arguments.composed))
+                arguments.composed, arguments.plant))
     except (node_runs.RunError, ParameterError, TrajectoryError, sim.UsageError) as error:
         print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
         return 2

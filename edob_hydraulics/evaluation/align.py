@@ -165,6 +165,28 @@ def _join_joint_states(recording, common, found, settings):
     return notes
 
 
+def _from_last_restart(measurement, common):
+    """
+    Return the stamps of ``common`` from the last restart of the sample counter on, and a note.
+
+    The counter goes back where a run started over in the recording: a plant restarted, or
+    a hardware bridge activated after it had published while inactive. The run evaluated is
+    the last one; the note (None where the counter never went back) says how much went
+    before it.
+    """
+    counter = measurement.sample
+    back = np.flatnonzero(counter[1:] < counter[:-1])
+    if back.size == 0:
+        return common, None
+    start = measurement.stamp_ns[back[-1] + 1]
+    kept = common[common >= start]
+    if kept.size == 0:
+        return common, None
+    return kept, (f'{measurement.name}: the sample counter starts over {back.size} time(s); '
+                  f'the last run is evaluated, {common.size - kept.size} aligned samples '
+                  'before it are left out')
+
+
 def align(recording, options=None, settings=None):
     """
     Return the RunData of a recording and its sample report.
@@ -211,6 +233,9 @@ def align(recording, options=None, settings=None):
     if common.size == 0:
         raise BagError(f'{recording.path}: no sample stamp is common to the required topics '
                        f'({", ".join(topic.name for topic in required)})')
+    common, restart_note = _from_last_restart(required[0], common)
+    if restart_note:
+        notes.append(restart_note)
     report, sample = _sample_report(recording, required, common, info.sample_time)
     found = {'sample': sample, 'stamp': common}
     for key in form + topic_contract.REQUIRED_KEYS:

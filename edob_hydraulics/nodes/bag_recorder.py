@@ -46,6 +46,7 @@ TOPIC_TYPES = {
     'topics.controller_state': Float64MultiArray,
     'topics.sliding_variable': Float64MultiArray,
     'topics.load_force': Float64MultiArray,
+    'topics.bridge_safety': Float64MultiArray,   # on the bench: what reached the valve, trips
 }
 
 

@@ -7,7 +7,10 @@ as ever, with their own names, parameters and topics, but they share one process
 executor, so a sample's messages never leave the process. Usage (one command line)::
 
     ros2 run edob_hydraulics edob_container --controller edobnc [--recorder]
-        --ros-args --params-file <params>
+        [--plant sim|bench] --ros-args --params-file <params>
+
+``--plant bench`` puts hardware_bridge in plant_sim's place (realtime, a rig's target or
+bench_emulator on the other end of the UDP link).
 
 ``--recorder`` adds bag_recorder to the process. It costs the loop little there: its
 subscriptions are drained by a timer, not called per message, and a publish that only
@@ -25,11 +28,13 @@ from edob_hydraulics.nodes import runner
 from edob_hydraulics.nodes.bag_recorder import BagRecorder
 from edob_hydraulics.nodes.controller import ControllerNode
 from edob_hydraulics.nodes.edob_observer import EdobObserver
+from edob_hydraulics.nodes.hardware_bridge import HardwareBridge
 from edob_hydraulics.nodes.plant_sim import PlantSim
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 NAME = 'edob_container'
+PLANTS = {'sim': PlantSim, 'bench': HardwareBridge}
 EXIT_USAGE = 2
 
 
@@ -52,13 +57,15 @@ def _parser():
     parser.add_argument('--bag', help="the recorder's bag.output (it wins over params files)")
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'),
                         help="the recorder's bag.storage")
+    parser.add_argument('--plant', default='sim', choices=tuple(PLANTS),
+                        help='sim: plant_sim (default); bench: hardware_bridge')
     return parser
 
 
-def factories(controller, recorder=False, bag=None, storage=None):
+def factories(controller, recorder=False, bag=None, storage=None, plant='sim'):
     """Return the node factories of the composed loop of ``controller``."""
     entry = laws.controller(controller)
-    made = [PlantSim]
+    made = [PLANTS[plant]]
     if entry.observer is not None:
         gains = [Parameter(name, value=0.0)
                  for name in observer.VARIANT_ZEROED_GAINS[entry.observer]]
@@ -79,8 +86,8 @@ def main(args=None):
     except _UsageError as error:
         print(f'{NAME}: error: {error}', file=sys.stderr)
         return EXIT_USAGE
-    return runner.main_for(NAME, factories(own.controller, own.recorder, own.bag, own.storage),
-                           argv)
+    return runner.main_for(NAME, factories(own.controller, own.recorder, own.bag, own.storage,
+                                           own.plant), argv)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,285 @@
+"""
+The hardware bridge's protocol logic, no rclpy: packets in, the loop's samples out.
+
+BridgeCore turns each measurement datagram of the rig's target (bench protocol v1,
+protocol.py) into the sample plant_sim publishes, and each valve command into a command
+packet:
+
+- the sample counter k follows the target's sequence: k = sequence - first sequence (serial
+  arithmetic, so it runs on through the 2^32 wrap), so a gap of lost packets leaves k, and
+  the stamp (``anchor + k * sample_time``), where the rig's time is. The loss is counted
+  (SequenceTracker: gaps and packets lost).
+- a sequence behind the newest one is a replay (or a reordered packet): dropped and counted
+  as ``replayed``. When ``restart_confirm`` consecutive packets continue from such a
+  sequence, the target restarted: the bridge re-syncs to the new sequence, k runs on from
+  where it was (the loop sees no restart, its time goes on) and ``restarts`` says so; the
+  packets that confirmed it are no longer counted as replayed.
+- the counts become SI values by each channel's ChannelScale (range and offset from the
+  params); a count outside its converter's range is no reading: ``counts_out_of_range``.
+- the velocity is the backward difference of the position over the rig's sample spacing
+  (Guo et al. 2015, Section 5: position, P1, P2, Ps through 16-bit A/D, velocity by
+  backward difference at 1 ms), ``(x_k - x_j) / ((k - j) * sample_time)`` for the previous
+  sample j taken, optionally through a first-order low-pass (``velocity_time_constant``; 0,
+  the default, is the plain difference). The first sample (and the first after a restart)
+  has velocity 0.
+- every datagram that is not a valid measurement is dropped and counted by its
+  ProtocolError reason (``drops``), never raised.
+
+Command packets echo the sequence of the newest measurement taken, count their own
+sequence, and carry the enable flag (False: the target holds the valve at 0 V).
+"""
+
+import collections
+import dataclasses
+
+from edob_hydraulics.bench import protocol
+import numpy as np
+
+COUNTS_OUT_OF_RANGE = 'counts_out_of_range'
+RESTART = 'restart'
+# The fields of the bridge's safety record per sample (after sample, stamp_sec,
+# stamp_nanosec): what the recording needs to see every trip and what reached the valve.
+SAFETY_FIELDS = ('applied_command', 'requested_command', 'enabled', 'trip_mask',
+                 'device_status', 'packets_lost')
+SAFETY_UNITS = {'applied_command': 'V', 'requested_command': 'V', 'enabled': '1',
+                'trip_mask': '1', 'device_status': '1', 'packets_lost': '1'}
+
+
+@dataclasses.dataclass(frozen=True)
+class BridgeSettings:
+    """
+    How BridgeCore reads the target's packets.
+
+    Attributes
+    ----------
+    sample_time : float
+        [s] the target's sample time (its sequence counts samples).
+    scales : tuple of protocol.ChannelScale
+        One per channel of protocol.CHANNELS: position [m], P1, P2, Ps [Pa].
+    velocity_time_constant : float
+        [s] of the first-order low-pass on the backward difference; 0: none.
+    restart_confirm : int
+        Consecutive packets behind the newest one that make a target restart.
+
+    """
+
+    sample_time: float
+    scales: tuple
+    velocity_time_constant: float = 0.0
+    restart_confirm: int = 3
+
+
+@dataclasses.dataclass(frozen=True)
+class Sample:
+    """
+    One measurement sample, as the loop gets it.
+
+    Attributes
+    ----------
+    sample : int
+        The counter k.
+    stamp_ns : int
+        ``anchor + k * sample_time`` [ns].
+    measurement : numpy.ndarray
+        x1 [m], x2 [m/s], P1, P2, Ps [Pa] (core.plant.MEASUREMENT_FIELDS).
+    sequence : int
+        The target's sequence of the packet.
+    status : int
+        The target's status flags (protocol.STATUS_*).
+    command_echo : int
+        The sequence of the last command packet the target applied.
+    lost : int
+        Packets lost just before this one.
+    restarted : bool
+        The target restarted; this is the first sample after the re-sync.
+
+    """
+
+    sample: int
+    stamp_ns: int
+    measurement: np.ndarray
+    sequence: int
+    status: int
+    command_echo: int
+    lost: int = 0
+    restarted: bool = False
+
+
+def scale_of(offset, span, bits=16, signed=False):
+    """Return the ChannelScale of a converter: ``offset`` at its lowest count, ``span`` all."""
+    return protocol.full_scale(offset, offset + span, bits, signed)
+
+
+class BridgeCore:
+    """The bridge's side of the protocol (module docstring) with BridgeSettings."""
+
+    def __init__(self, settings):
+        if len(settings.scales) != protocol.CHANNEL_COUNT:
+            raise ValueError(f'{protocol.CHANNEL_COUNT} channel scales expected')
+        self.settings = settings
+        self.sample_ns = int(round(settings.sample_time * 1e9))
+        self.drops = collections.Counter()
+        self.restarts = 0
+        self.samples = 0
+        self.command_sequence = 0
+        self.last_error = None    # the ProtocolError of the datagram last dropped
+        self.tracker = protocol.SequenceTracker()
+        self.reset()
+
+    def reset(self):
+        """Forget the stream (a new session after configure): k starts at 0 again."""
+        self.tracker = protocol.SequenceTracker()
+        self.sample = None        # k of the newest sample taken
+        self.anchor_ns = None     # stamp of k = 0
+        self.last = None          # newest Sample taken
+        self._previous = None     # (k, position) for the backward difference
+        self._velocity = 0.0
+        self._candidate = None    # (next sequence expected, run length) of a restart
+        self._run_from = None     # start_run: the k the old count had reached
+
+    def start_run(self):
+        """
+        Start the run (activate): the next sample taken is k = 0, stamped when it comes.
+
+        The reference of a controller starts at k = 0 and the observer and the controllers
+        start over from their initial state when the counter goes back, as for a restarted
+        plant. The stream itself goes on: the sequence tracking and the backward difference
+        keep their memory (the previous position becomes that of k = -1 or earlier).
+        """
+        self._run_from = self.sample   # k of the old count, to shift the difference's memory
+        self.sample = None
+        self.anchor_ns = None
+
+    # -- measurements ---------------------------------------------------------------------
+
+    @property
+    def lost(self):
+        """Return how many packets the sequence gaps of this session skipped."""
+        return self.tracker.lost
+
+    @property
+    def gaps(self):
+        """Return how often the sequence jumped in this session."""
+        return self.tracker.gaps
+
+    def decode(self, datagram):
+        """
+        Return the decoded measurement packet of ``datagram``, its counts in range.
+
+        Raises
+        ------
+        protocol.ProtocolError
+            Not a valid measurement (its reason), or ``counts_out_of_range``.
+
+        """
+        packet = protocol.decode_measurement(datagram)
+        for name, scale, counts in zip(protocol.CHANNELS, self.settings.scales, packet.counts):
+            if not scale.in_range(counts):
+                raise protocol.ProtocolError(COUNTS_OUT_OF_RANGE,
+                                             f'{name} {counts} outside [{scale.low}, '
+                                             f'{scale.high}]')
+        return packet
+
+    def take(self, datagram, now_ns):
+        """
+        Return the Sample of a datagram, or None once it is dropped and counted.
+
+        ``now_ns`` is the receiver's clock [ns]: the first sample anchors the stamps there.
+        """
+        self.last_error = None
+        try:
+            packet = self.decode(datagram)
+        except protocol.ProtocolError as error:
+            self.drops[error.reason] += 1
+            self.last_error = error
+            return None
+        restarted = False
+        try:
+            lost = self.tracker.take(packet.sequence)
+        except protocol.ProtocolError as error:
+            if not self._restart_confirmed(packet.sequence):
+                self.drops[error.reason] += 1
+                self.last_error = error
+                return None
+            restarted = True
+            lost = 0
+        else:
+            self._candidate = None
+        return self._sample(packet, lost, restarted, now_ns)
+
+    def _restart_confirmed(self, sequence):
+        """Return whether ``sequence`` (behind the newest) confirms a target restart."""
+        candidate = self._candidate
+        if candidate is not None and sequence == candidate[0]:
+            candidate = ((sequence + 1) % protocol.SEQUENCE_MODULUS, candidate[1] + 1)
+        else:
+            candidate = ((sequence + 1) % protocol.SEQUENCE_MODULUS, 1)
+        if candidate[1] < self.settings.restart_confirm:
+            self._candidate = candidate
+            return False
+        # The run's earlier packets were counted as replays: they were the restart.
+        remaining = self.drops[protocol.REPLAYED] - (candidate[1] - 1)
+        if remaining > 0:
+            self.drops[protocol.REPLAYED] = remaining
+        else:
+            self.drops.pop(protocol.REPLAYED, None)
+        self._candidate = None
+        self.restarts += 1
+        self.tracker.reset()
+        self.tracker.take(sequence)
+        self._previous = None
+        self._velocity = 0.0
+        return True
+
+    def _sample(self, packet, lost, restarted, now_ns):
+        if self.sample is None:
+            k = 0
+            self.anchor_ns = int(now_ns)
+            if self._previous is not None and self._run_from is not None:
+                # This sample is k_old = run_from + lost + 1 of the old count.
+                shift = self._run_from + lost + 1
+                self._previous = (self._previous[0] - shift, self._previous[1])
+            self._run_from = None
+        else:
+            k = self.sample + lost + 1
+        if restarted:
+            # The target was away: move the anchor up to the present, never back.
+            self.anchor_ns = max(self.anchor_ns, int(now_ns) - k * self.sample_ns)
+        scales = self.settings.scales
+        values = [scale.to_si(counts) for scale, counts in zip(scales, packet.counts)]
+        position = values[0]
+        velocity = 0.0
+        if self._previous is not None:
+            raw = (position - self._previous[1]) / ((k - self._previous[0])
+                                                    * self.settings.sample_time)
+            tau = self.settings.velocity_time_constant
+            if tau > 0.0:
+                elapsed = (k - self._previous[0]) * self.settings.sample_time
+                raw = self._velocity + elapsed / (tau + elapsed) * (raw - self._velocity)
+            velocity = raw
+        self._velocity = velocity
+        self._previous = (k, position)
+        self.sample = k
+        self.samples += 1
+        measurement = np.array([position, velocity, values[1], values[2], values[3]])
+        self.last = Sample(k, self.anchor_ns + k * self.sample_ns, measurement,
+                           packet.sequence, packet.status, packet.command_echo, lost, restarted)
+        return self.last
+
+    # -- commands -------------------------------------------------------------------------
+
+    def command_packet(self, voltage, enable, answers=None):
+        """
+        Return the bytes of the next command packet: ``voltage`` [V], ``enable``.
+
+        It answers the Sample ``answers``, by default the newest taken (sequence 0 before
+        any). A voltage beyond the packet's +-10 V, or not finite, is sent as 0 V with
+        enable off.
+        """
+        self.command_sequence = (self.command_sequence + 1) % protocol.SEQUENCE_MODULUS
+        answers = self.last if answers is None else answers
+        echo = answers.sequence if answers is not None else 0
+        try:
+            return protocol.encode_command(self.command_sequence, echo, voltage, enable)
+        except protocol.ProtocolError:
+            return protocol.encode_command(self.command_sequence, echo, 0.0, False)

@@ -1,0 +1,428 @@
+"""
+The rig's realtime target, emulated: the core plant behind the bench protocol, no ROS.
+
+RigEmulator is pure numerics and bookkeeping: bytes in (``on_command``), bytes out
+(``sample``), times passed in by the caller; the wall-clock loop and the sockets are
+``bench.target``'s. It plays what the test bench of Guo et al. (Section 5) has between the
+cylinder and the network:
+
+- the plant of the core (``core.plant.step``) with the parameters of plant_sim's section,
+  so the bench plays the same cylinder and load as plant_sim, with the 2nd-order servo
+  valve on by default (``emulator.valve_dynamics``);
+- a bipolar D/A of ``emulator.dac_bits`` over +-10 V for the valve voltage (two's
+  complement: 0 counts is exactly 0 V);
+- transducers with Gaussian noise into a unipolar A/D of ``emulator.adc_bits`` per channel
+  (position over [position_min, position_max], pressures over [0, pressure_full_scale]);
+- its own safety controller (docs/BENCH_PROTOCOL.md, "Safety controller"):
+
+  * the valve follows the commands only once armed: a valid command with enable 0, then
+    one with enable 1. Enable 0 holds the valve at 0 V and disarms;
+  * watchdog: no valid command for ``emulator.watchdog_time`` (counted in measurements
+    sent: the target's sample clock) disarms, sends the valve to
+    0 V and latches STATUS_WATCHDOG_TRIPPED; a valid enable-0 command acknowledges it (the
+    flag clears) and the following enable 1 arms again. A stream that resumes with enable
+    1 does not drive the valve: the bridge must have seen the trip. A trip ends the command
+    session: the next one starts at any sequence (a restarted bridge), with a command that
+    answers a recent measurement (an old packet replayed does not);
+  * pressure limit: a measured P1, P2 or Ps above ``emulator.pressure_max`` does the same
+    with STATUS_PRESSURE_LIMIT (acknowledged only once every pressure is below again);
+  * stroke limits: while the measured position lies outside [stroke_margin_low, stroke -
+    stroke_margin_high], STATUS_STROKE_LIMIT is set and only a voltage that drives the rod
+    back inward reaches the valve (>= 0 V extends, at the retracted end; <= 0 V at the
+    extended end); an outward one is replaced by 0 V. Not latched: driving out of a limit
+    needs no re-arm, and driving further in is impossible;
+  * STATUS_SENSOR_FAULT while a channel reads at the end of its converter's range.
+
+Sample k (``sample(now_ns)``): the voltage of the newest command, through the safety
+controller and the D/A, is held over the interval ending now (the zero-order hold of the
+paper's loop, as plant_sim's realtime mode holds it), the plant advances by one sample,
+the transducers are read and the packet of sample k goes out. Sample 0 is the initial state.
+"""
+
+import dataclasses
+
+from edob_hydraulics.bench import protocol
+from edob_hydraulics.core import plant
+from edob_hydraulics.core.errors import ParameterError
+import numpy as np
+
+SECTION = 'bench_emulator'
+# The A/D channels in packet order, with the noise parameter of each.
+NOISE_KEYS = tuple(f'emulator.noise_std.{channel}' for channel in protocol.CHANNELS)
+DROP_REASONS = (protocol.WRONG_SIZE, protocol.WRONG_MAGIC, protocol.WRONG_VERSION,
+                protocol.BAD_CRC, protocol.BAD_VOLTAGE, protocol.REPLAYED, 'foreign')
+_NS = 1_000_000_000
+ROUND_TRIP_LIMIT = 3_600_000   # round trips kept: an hour at 1 kHz
+
+
+class EmulatorError(RuntimeError):
+    """The emulated plant cannot go on (its state is no longer finite); one line."""
+
+
+def dac_scale(bits):
+    """Return the ChannelScale of a bipolar two's-complement D/A over +-MAX_VOLTAGE."""
+    half = 1 << (bits - 1)
+    return protocol.ChannelScale(scale=protocol.MAX_VOLTAGE / half, offset=0.0,
+                                 low=-half, high=half - 1)
+
+
+def channel_scales(values):
+    """
+    Return the ChannelScale of each A/D channel (protocol.CHANNELS order) of ``values``.
+
+    The bridge needs the same scales to turn the counts back into SI units.
+    """
+    bits = values['emulator.adc_bits']
+    pressure = protocol.full_scale(0.0, values['emulator.pressure_full_scale'], bits)
+    position = protocol.full_scale(values['emulator.position_min'],
+                                   values['emulator.position_max'], bits)
+    return (position, pressure, pressure, pressure)
+
+
+@dataclasses.dataclass(frozen=True)
+class EmulatorSettings:
+    """
+    The target's converters, transducer noise and safety controller.
+
+    Attributes
+    ----------
+    sample_time : float
+        [s] of the target's loop.
+    watchdog_time : float
+        [s] without a valid command before the watchdog trips.
+    stroke_low, stroke_high : float
+        [m] the stroke limits (the safe range of the measured position).
+    pressure_max : float
+        [Pa] limit of every measured pressure.
+    channel_scales : tuple of ChannelScale
+        The A/D of each channel, protocol.CHANNELS order.
+    dac : ChannelScale
+        The valve D/A.
+    noise_std : tuple of float
+        Transducer noise standard deviation per channel, SI units.
+    noise_seed : int
+        Seed of the noise generator.
+    initial_position : float
+        [m] the rod at rest at sample 0.
+
+    """
+
+    sample_time: float
+    watchdog_time: float
+    stroke_low: float
+    stroke_high: float
+    pressure_max: float
+    channel_scales: tuple
+    dac: protocol.ChannelScale
+    noise_std: tuple
+    noise_seed: int
+    initial_position: float
+
+
+def emulator_settings(values):
+    """
+    Return the EmulatorSettings of validated flat parameters (config.load_parameters).
+
+    Raises
+    ------
+    ParameterError
+        Parameters valid alone but not together (stroke limits that leave no stroke, an
+        empty position range, a watchdog shorter than two samples).
+
+    """
+    stroke = values['cylinder.stroke']
+    low = values['emulator.stroke_margin_low']
+    high = stroke - values['emulator.stroke_margin_high']
+    if not low < high:
+        raise ParameterError(f'emulator.stroke_margin_low + emulator.stroke_margin_high '
+                             f'({low + values["emulator.stroke_margin_high"]:g} m) must be '
+                             f'below cylinder.stroke ({stroke:g} m)')
+    if not values['emulator.position_min'] < values['emulator.position_max']:
+        raise ParameterError('emulator.position_min must be below emulator.position_max')
+    if values['emulator.watchdog_time'] < 2.0 * values['sample_time']:
+        raise ParameterError(f'emulator.watchdog_time ({values["emulator.watchdog_time"]:g} s) '
+                             f'must be at least two samples ({2.0 * values["sample_time"]:g} s)')
+    return EmulatorSettings(
+        sample_time=values['sample_time'], watchdog_time=values['emulator.watchdog_time'],
+        stroke_low=low, stroke_high=high, pressure_max=values['emulator.pressure_max'],
+        channel_scales=channel_scales(values), dac=dac_scale(values['emulator.dac_bits']),
+        noise_std=tuple(values[key] for key in NOISE_KEYS),
+        noise_seed=values['emulator.noise_seed'],
+        initial_position=values['initial_position'])
+
+
+def rig_plant_params(values):
+    """
+    Return the core's PlantParams for the bench: plant_sim's physics, the bench's valve.
+
+    The core's own sensor models are off: the emulator reads the true state through its
+    own transducers and A/D (counts, not SI values).
+    """
+    return plant.plant_params(values)._replace(
+        valve_dynamics=values['emulator.valve_dynamics'], quantisation=False, noise=False,
+        velocity_from_difference=False)
+
+
+class RigEmulator:
+    """
+    The rig's realtime target (module docstring): commands in, measurement packets out.
+
+    Parameters
+    ----------
+    plant_params : core.plant.PlantParams
+        The plant (``rig_plant_params``).
+    settings : EmulatorSettings
+        Converters, noise and safety controller (``emulator_settings``).
+
+    Attributes
+    ----------
+    state : numpy.ndarray
+        The true plant state (core.plant layout).
+    applied_voltage : float
+        [V] the D/A output held over the last sample.
+    status : int
+        The status flags of the last measurement packet.
+    sequence : int
+        The sequence of the last measurement packet (before any: -1).
+    counters : dict
+        ``samples``, ``commands_ok``, ``dropped`` ({reason: count}, every reason of
+        DROP_REASONS), ``lost_commands`` and ``command_gaps`` (sequence gaps of the command
+        stream), ``watchdog_trips``, ``pressure_trips``, ``skipped_samples``, and while
+        armed ``answered`` and ``deadline_misses`` (the previous measurement answered, or
+        not, before the next sample).
+    round_trips_ns : list of int
+        [ns] while armed, each measurement's time to its first answer (the whole loop:
+        bridge, ROS, controller and back).
+
+    """
+
+    def __init__(self, plant_params, settings):
+        self.params = plant_params
+        self.settings = settings
+        self.state = plant.initial_state(plant_params, settings.initial_position)
+        self.applied_voltage = 0.0
+        self.status = 0
+        self.sequence = -1
+        self.counters = {'samples': 0, 'commands_ok': 0,
+                         'dropped': dict.fromkeys(DROP_REASONS, 0),
+                         'lost_commands': 0, 'command_gaps': 0, 'watchdog_trips': 0,
+                         'pressure_trips': 0, 'skipped_samples': 0,
+                         'answered': 0, 'deadline_misses': 0}
+        # [ns] measurement sent to its answer taken, while armed: the loop's round trip.
+        self.round_trips_ns = []
+        self._sent_ns = None          # when the last measurement was made
+        self._answered = -1           # the newest measurement sequence a command answered
+        self._rng = np.random.default_rng(settings.noise_seed)
+        self._commands = protocol.SequenceTracker()
+        self._command = None          # the newest valid Command
+        self._command_ns = None       # when it came
+        self._started_ns = None       # sample 0: the watchdog counts from here before any
+        self._sent_since_command = 0  # measurements sent since the last valid command
+        self._watchdog_samples = max(1, int(round(settings.watchdog_time / settings.sample_time)))
+        self._armable = False         # a valid enable 0 came since the last fault
+        self._enabled = False
+        self._latched = 0             # STATUS_WATCHDOG_TRIPPED | STATUS_PRESSURE_LIMIT
+        self._estop = False
+        self._over_pressure = False
+        self._stroke = 0              # -1 below the low limit, +1 beyond the high one
+        plant.step(self.state.copy(), 0.0, plant_params)   # compile now, not at sample 1
+
+    @classmethod
+    def from_values(cls, values):
+        """Return the emulator of validated flat parameters (config.load_parameters)."""
+        return cls(rig_plant_params(values), emulator_settings(values))
+
+    # -- commands -------------------------------------------------------------------------
+
+    def on_command(self, data, now_ns):
+        """
+        Take a command datagram that came at ``now_ns``; return its Command, or None.
+
+        A datagram that is not a valid command, or whose sequence is not newer than the
+        last one taken, is dropped and counted by reason (``counters['dropped']``). The
+        first command of a session (at power-up, after a watchdog trip) must answer one of
+        the measurements of the last watchdog time; an older one counts as replayed.
+        """
+        try:
+            command = protocol.decode_command(data)
+            if self._commands.last is None and not self._recent(command.measurement_echo):
+                # A session starts only with an answer to a recent measurement: an old
+                # packet replayed after a trip (which ends the session) cannot start one.
+                raise protocol.ProtocolError(protocol.REPLAYED, 'answers no recent sample')
+            self._commands.take(command.sequence)
+        except protocol.ProtocolError as error:
+            self.counters['dropped'][error.reason] += 1
+            return None
+        self.counters['commands_ok'] += 1
+        self.counters['lost_commands'] = self._commands.lost
+        self.counters['command_gaps'] = self._commands.gaps
+        self._command = command
+        self._command_ns = now_ns
+        self._sent_since_command = 0
+        if (command.measurement_echo == self.sequence and self._answered != self.sequence
+                and self._enabled and len(self.round_trips_ns) < ROUND_TRIP_LIMIT):
+            self.round_trips_ns.append(now_ns - self._sent_ns)
+        if command.measurement_echo == self.sequence:
+            self._answered = self.sequence
+        if not command.enable:
+            self._enabled = False
+            if not self._over_pressure:
+                self._latched &= ~protocol.STATUS_PRESSURE_LIMIT
+            self._latched &= ~protocol.STATUS_WATCHDOG_TRIPPED   # the bridge saw it
+            self._armable = not self._latched and not self._estop
+        elif self._armable:
+            self._enabled = True
+        return command
+
+    def _recent(self, measurement_echo):
+        """Return whether ``measurement_echo`` names a measurement of the watchdog time."""
+        if self.sequence < 0:
+            return False
+        age = protocol.sequence_ahead(self.sequence, measurement_echo)
+        return 0 <= age <= self.settings.watchdog_time / self.settings.sample_time
+
+    def count_foreign(self, count=1):
+        """Count datagrams from a sender other than the bridge (the transport drops them)."""
+        self.counters['dropped']['foreign'] += count
+
+    def press_estop(self):
+        """Press the emergency stop: valve at 0 V, disarmed, STATUS_ESTOP until released."""
+        self._estop = True
+        self._disarm()
+
+    def release_estop(self):
+        """Release the emergency stop; the bridge re-arms (enable 0, then 1)."""
+        self._estop = False
+
+    def _disarm(self):
+        self._enabled = False
+        self._armable = False
+
+    def _trip(self, flag):
+        if not self._latched & flag:
+            key = 'watchdog_trips' if flag == protocol.STATUS_WATCHDOG_TRIPPED else \
+                'pressure_trips'
+            self.counters[key] += 1
+        self._latched |= flag
+        self._disarm()
+
+    # -- one sample -----------------------------------------------------------------------
+
+    def sample(self, now_ns, skipped=0):
+        """
+        Advance the plant to ``now_ns`` and return the measurement packet of this sample.
+
+        ``skipped``: whole samples the caller's loop missed since the last (an overrun);
+        the plant advances through them under the held voltage and the sequence skips
+        them, so the bridge sees the gap. The first call returns sample 0 (the initial
+        state) and steps nothing.
+        """
+        if self._started_ns is None:
+            self._started_ns = now_ns
+            steps = 0
+        else:
+            steps = 1 + skipped
+            self.counters['skipped_samples'] += skipped
+        self._check_watchdog(now_ns)
+        if steps and self._enabled:
+            # Armed, the previous measurement had to be answered before this sample.
+            key = 'answered' if self._answered == self.sequence else 'deadline_misses'
+            self.counters[key] += 1
+        self.applied_voltage = self._valve_voltage()
+        for _ in range(steps):
+            plant.step(self.state, self.applied_voltage, self.params)
+        if not np.all(np.isfinite(self.state)):
+            raise EmulatorError(f'the plant state is no longer finite at sample '
+                                f'{self.sequence + steps}')
+        self.sequence += max(steps, 1)
+        self.counters['samples'] += 1
+        counts = self._read_transducers()
+        self.status = self._status(counts)
+        echo = self._command.sequence if self._command is not None else 0
+        self._sent_ns = now_ns
+        self._sent_since_command += 1
+        return protocol.encode_measurement(self.sequence, now_ns, self.status, echo, counts)
+
+    def _check_watchdog(self, now_ns):
+        # Counted in measurements sent, the target's sample clock: a bridge can answer only
+        # what it was sent, so an emulator that a busy host delays (a real target is not)
+        # does not take its own lateness for a silent bridge.
+        if self._sent_since_command >= self._watchdog_samples:
+            if not self._latched & protocol.STATUS_WATCHDOG_TRIPPED:
+                self._commands.reset()   # the session is over: a new one may start anew
+            self._trip(protocol.STATUS_WATCHDOG_TRIPPED)
+
+    def _valve_voltage(self):
+        """Return the D/A output: the command through the safety controller."""
+        if not self._enabled or self._command is None:
+            return 0.0
+        voltage = self._command.voltage
+        if self._stroke * voltage > 0.0:   # outward beyond a stroke limit
+            voltage = 0.0
+        dac = self.settings.dac
+        return dac.to_si(dac.to_counts(voltage))
+
+    def _read_transducers(self):
+        """Return the A/D counts of the state (noise, then the converter)."""
+        values = (self.state[plant.ROD_POSITION], self.state[plant.PISTON_PRESSURE],
+                  self.state[plant.ROD_PRESSURE], self.params.supply_pressure)
+        counts = []
+        for value, scale, std in zip(values, self.settings.channel_scales,
+                                     self.settings.noise_std):
+            if std > 0.0:
+                value += std * self._rng.standard_normal()
+            counts.append(scale.to_counts(value))
+        return counts
+
+    def _status(self, counts):
+        """Return the status flags of the counts just read; trip on a pressure limit."""
+        scales = self.settings.channel_scales
+        position = scales[0].to_si(counts[0])
+        self._stroke = (-1 if position < self.settings.stroke_low
+                        else 1 if position > self.settings.stroke_high else 0)
+        self._over_pressure = any(scale.to_si(count) > self.settings.pressure_max
+                                  for scale, count in zip(scales[1:], counts[1:]))
+        if self._over_pressure:
+            self._trip(protocol.STATUS_PRESSURE_LIMIT)
+        status = self._latched
+        if self._enabled:
+            status |= protocol.STATUS_VALVE_ENABLED
+        if self._stroke:
+            status |= protocol.STATUS_STROKE_LIMIT
+        if self._estop:
+            status |= protocol.STATUS_ESTOP
+        if any(count in (scale.low, scale.high) for scale, count in zip(scales, counts)):
+            status |= protocol.STATUS_SENSOR_FAULT
+        return status
+
+    # -- reporting ------------------------------------------------------------------------
+
+    @property
+    def enabled(self):
+        """Return whether the valve follows the commands (armed, no fault)."""
+        return self._enabled
+
+    def summary(self):
+        """Return the counters in one line."""
+        counters = self.counters
+        dropped = ', '.join(f'{reason} {count}' for reason, count in counters['dropped'].items())
+        return (f'{counters["samples"]} samples, {counters["commands_ok"]} commands ok, '
+                f'dropped: {dropped}, lost commands {counters["lost_commands"]}, '
+                f'watchdog trips {counters["watchdog_trips"]}, pressure trips '
+                f'{counters["pressure_trips"]}, skipped samples {counters["skipped_samples"]}, '
+                f'deadline misses {counters["deadline_misses"]} of '
+                f'{counters["answered"] + counters["deadline_misses"]} armed samples'
+                f'{self._round_trip_text()}, at the end: valve '
+                f'{"armed" if self._enabled else "disarmed"} at {self.applied_voltage:g} V, '
+                f'flags {", ".join(protocol.status_names(self.status)) or "none"}')
+
+    def _round_trip_text(self):
+        if not self.round_trips_ns:
+            return ''
+        p50, p99 = np.percentile(np.asarray(self.round_trips_ns) / 1e6, [50, 99])
+        return f', round trip p50 {p50:.3f} ms, p99 {p99:.3f} ms'
+
+
+def sample_period_ns(settings):
+    """Return the target's sample period [ns]."""
+    return int(round(settings.sample_time * _NS))

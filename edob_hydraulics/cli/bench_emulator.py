@@ -1,0 +1,169 @@
+"""
+bench_emulator: the rig's realtime target, emulated, behind the UDP bench protocol (no ROS).
+
+Plays the plant of plant_sim's section (``bench.emulator``) at the sample time's wall clock
+(``bench.target``): it listens for command packets on ``--listen`` and sends a measurement
+packet each sample to ``--bridge``, taking commands from that address only (others are
+counted as foreign and dropped). docs/BENCH_PROTOCOL.md describes the packets and the
+emulated safety controller. This module parses the arguments and dispatches, nothing else.
+
+Once it listens it prints ``bench_emulator: listening on HOST:PORT`` (the bound port, also
+for ``--listen HOST:0``) and, with ``--ready-file``, writes ``HOST:PORT`` into that file.
+SIGINT or SIGTERM (or the end of ``--duration``) ends it with status 0 and one summary
+line. Invalid arguments or parameters, or a --listen address that cannot be bound: one
+line ``bench_emulator: error: <reason>`` on stderr and status 2. A plant that fails
+(no longer finite) or a transport that fails mid-run: one such line and status 1.
+"""
+
+import argparse
+import math
+import os
+import signal
+import socket
+import sys
+
+from edob_hydraulics.bench import emulator as rig
+from edob_hydraulics.bench import target, transport
+from edob_hydraulics.core import config
+from edob_hydraulics.core.errors import ParameterError
+
+PROG = 'bench_emulator'
+EXIT_USAGE = 2
+EXIT_FAILED = 1
+DEFAULT_LISTEN = '127.0.0.1:47210'
+DEFAULT_BRIDGE = '127.0.0.1:47211'
+
+
+class UsageError(Exception):
+    """Arguments that are invalid; the message names them."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose error is one line."""
+
+    def error(self, message):
+        """Print ``bench_emulator: error: <message>`` and exit with status 2."""
+        self.exit(EXIT_USAGE, f'{PROG}: error: {" ".join(message.split())} '
+                              f'(see {self.prog} --help)\n')
+
+
+def address(text):
+    """Return ``(host, port)`` of ``HOST:PORT``."""
+    host, separator, port = text.rpartition(':')
+    if not separator or not host or not port.isdigit() or int(port) > 65535:
+        raise argparse.ArgumentTypeError(f'expected HOST:PORT with a port 0..65535, '
+                                         f'got {text!r}')
+    return host, int(port)
+
+
+def _duration(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
+    if not math.isfinite(value) or value < 0.0:
+        raise argparse.ArgumentTypeError(f'must be a finite number of seconds >= 0, '
+                                         f'got {text!r}')
+    return value
+
+
+def build_parser():
+    """Return the argument parser of bench_emulator."""
+    parser = _Parser(prog=PROG, description="Emulate the test rig's realtime target: the "
+                     'plant of the parameters behind the UDP bench protocol '
+                     '(docs/BENCH_PROTOCOL.md).')
+    parser.add_argument('--params', metavar='FILE',
+                        help='ROS params file whose values replace the defaults (the plant: '
+                             'plant_sim section; the target: bench_emulator section)')
+    parser.add_argument('--set', action='append', metavar='NAME=VALUE',
+                        help='override one parameter (repeatable), e.g. '
+                             '--set emulator.watchdog_time=0.02')
+    parser.add_argument('--listen', type=address, default=DEFAULT_LISTEN, metavar='HOST:PORT',
+                        help=f'where commands come in (default {DEFAULT_LISTEN}; port 0: any '
+                             'free port, printed)')
+    parser.add_argument('--bridge', type=address, default=DEFAULT_BRIDGE, metavar='HOST:PORT',
+                        help='where measurements go, and the only sender taken '
+                             f'(default {DEFAULT_BRIDGE})')
+    parser.add_argument('--duration', type=_duration, default=0.0, metavar='S',
+                        help='wall-clock seconds to run (default 0: until SIGINT or SIGTERM)')
+    parser.add_argument('--ready-file', metavar='PATH',
+                        help='once listening, write HOST:PORT of the bound address here')
+    return parser
+
+
+def _bridge_sender(bridge):
+    """Return the bridge's address as its datagrams carry it (the host resolved)."""
+    try:
+        return socket.gethostbyname(bridge[0]), bridge[1]
+    except OSError:
+        raise UsageError(f'--bridge {bridge[0]}:{bridge[1]}: cannot resolve '
+                         f'{bridge[0]!r}') from None
+
+
+def _write_ready_file(path, text):
+    """Write ``text`` into ``path`` at once (a reader never sees half of it)."""
+    partial = f'{path}.partial'
+    try:
+        with open(partial, 'w', encoding='utf-8') as stream:
+            stream.write(text + '\n')
+        os.replace(partial, path)
+    except OSError as error:
+        raise UsageError(f'--ready-file {path}: {error.strerror}') from None
+
+
+def run(args):
+    """Run the emulator as ``args`` say; return the exit status."""
+    stopping = []
+
+    def stop(*_):
+        stopping.append(True)
+        if loop is not None:
+            loop.stop()
+
+    loop = None
+    for number in (signal.SIGINT, signal.SIGTERM):   # before the plant compiles
+        signal.signal(number, stop)
+    values = config.load_parameters(args.params, args.set or ())
+    emulator = rig.RigEmulator.from_values(values)
+    link = transport.UdpTransport(args.listen, args.bridge,
+                                  accept_from=_bridge_sender(args.bridge))
+    try:
+        link.open()
+    except transport.TransportError as error:
+        raise UsageError(f'--listen: {error}') from None
+    try:
+        loop = target.TargetLoop(emulator, link, rig.sample_period_ns(emulator.settings),
+                                 report=lambda line: print(f'{PROG}: {line}', flush=True))
+        if stopping:
+            loop.stop()
+        host, port = link.address
+        if args.ready_file:
+            _write_ready_file(args.ready_file, f'{host}:{port}')
+        print(f'{PROG}: listening on {host}:{port}', flush=True)
+        loop.run(args.duration)
+    finally:
+        link.close()
+    print(f'{PROG}: stopped: {emulator.summary()}, overruns {loop.figures.overruns}',
+          flush=True)
+    return 0
+
+
+def main(argv=None):
+    """Run bench_emulator with ``argv`` (default: the command line); return the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_:
+        return exit_.code
+    try:
+        return run(args)
+    except (ParameterError, UsageError) as error:
+        print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
+        return EXIT_USAGE
+    except (rig.EmulatorError, transport.TransportError) as error:
+        print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == '__main__':
+    sys.exit(main())
