@@ -2,7 +2,7 @@
 
 import math
 
-from edob_hydraulics.core import config, model, plant
+from edob_hydraulics.core import config, load, model, plant
 import numpy as np
 import pytest
 
@@ -195,3 +195,53 @@ def test_true_load_force_matches_load_model():
     expected = p.damping_extend * 0.05 ** 2 + p.coulomb_friction * math.tanh(
         0.05 / p.friction_velocity_band)
     assert plant.true_load_force(state, p) == pytest.approx(expected)
+
+
+def reference_step(state, valve_command, p):
+    """Do RK4 of one sample on arrays, as ``plant.step`` did before it kept scalars."""
+    command = min(max(valve_command, -p.max_command), p.max_command)
+    h = p.sample_time / p.integration_substeps
+    k1, k2, k3, k4 = (np.empty(plant.STATE_SIZE) for _ in range(4))
+    for _ in range(p.integration_substeps):
+        plant.derivatives(state, command, p, k1)
+        plant.derivatives(state + 0.5 * h * k1, command, p, k2)
+        plant.derivatives(state + 0.5 * h * k2, command, p, k3)
+        plant.derivatives(state + h * k3, command, p, k4)
+        state += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        plant.apply_limits(state, p)
+
+
+@pytest.mark.parametrize('overrides', [
+    (), ('load.solenoid_on=true',), ('valve_dynamics.enabled=true',),
+    ('load.hysteresis_model=maxwell',), ('load.hysteresis_model=none',),
+    ('sample_time=0.0025',)])
+@pytest.mark.parametrize('position', [0.1, 0.695])
+def test_step_is_rk4_on_arrays_to_the_bit(overrides, position):
+    p = params(*overrides)
+    state = plant.initial_state(p, position)
+    expected = state.copy()
+    samples = np.arange(600)
+    commands = 3.0 * np.sin(samples * 0.05) + 0.5 * np.sign(np.sin(samples * 0.3))
+    commands[300:340] = 100.0   # beyond the valve limit, from 0.695 m into the end stop
+    at_stop = 0
+    for command in commands:
+        plant.step(state, command, p)
+        reference_step(expected, command, p)
+        np.testing.assert_array_equal(state, expected)
+        at_stop += state[plant.ROD_POSITION] == p.stroke
+    assert (at_stop > 0) == (position > 0.5)
+
+
+def test_friction_is_fc_tanh_to_the_bit():
+    coulomb, band = 2500.0, 1e-3
+    bands = np.concatenate([np.linspace(-30.0, 30.0, 60001), [19.99999999, 20.0, 20.000001],
+                            np.logspace(-12.0, 2.0, 2000), -np.logspace(-12.0, 2.0, 2000),
+                            [0.0, -0.0, np.inf, -np.inf]])
+    for velocity in bands * band:
+        expected = coulomb * math.tanh(velocity / band)
+        actual = load.friction_force(velocity, coulomb, band)
+        assert actual == expected and math.copysign(1.0, actual) == math.copysign(1.0, expected)
+    assert math.isnan(load.friction_force(math.nan, coulomb, band))
+    # what the shortcut beyond TANH_SATURATION bands rests on: tanh is 1 there, to the bit
+    for x in np.linspace(19.1, 40.0, 2000):
+        assert math.tanh(x) == 1.0

@@ -1,6 +1,6 @@
 """Closed-loop runs (core/simulation.py): invariants of every run and the paper's claims."""
 
-from edob_hydraulics.core import config, laws, plant, simulation
+from edob_hydraulics.core import config, laws, observer, plant, simulation, trajectory
 from edob_hydraulics.core.laws import cascade
 from edob_hydraulics.core.metrics import summary
 from invariants import assert_physical
@@ -80,6 +80,59 @@ def test_traces_and_metrics_shape():
         assert result[name].shape == result.time.shape
     assert set(cascade.FIELDS) <= set(result.names)
     np.testing.assert_array_equal(result.error, result['tracking_error'])
+
+
+def lockstep_by_hand(values, controller, samples):
+    """Return the signals of ``samples`` samples, the public functions called one by one."""
+    entry = laws.controller(controller)
+    law = laws.law_module(entry)
+    values = simulation.configure(values, controller)
+    times = np.arange(samples) * values['sample_time']
+    references = trajectory.trajectory_from_parameters(values).reference(times)
+    plant_p = plant.plant_params(values)
+    state = plant.initial_state(plant_p, values['initial_position'])
+    sensor = plant.initial_sensor_state(state)
+    plant.seed_noise(values['sensors.noise_seed'])
+    law_p = law.build_params(values)
+    law_state = law.initial_state(values, state[plant.ROD_VELOCITY])
+    estimates = np.full(observer.ESTIMATE_SIZE, np.nan)
+    if entry.observer is not None:
+        observer_p = observer.observer_params(values)
+        observer_state = observer.initial_state(values)
+    measurement = np.empty(plant.MEASUREMENT_SIZE)
+    law_out = np.empty(len(law.FIELDS))
+    rows = {name: [] for name in simulation.MEASURED + simulation.TRUE + law.FIELDS}
+    if entry.observer is not None:
+        rows.update({name: [] for name in observer.ESTIMATE_FIELDS})
+    for k in range(samples):
+        plant.measure(state, sensor, plant_p, measurement)
+        if entry.observer is not None:
+            observer.output(observer_state, measurement, observer_p, estimates)
+        command = law.control(measurement, estimates, references[k], law_state, law_p,
+                              law_out)
+        if entry.observer is not None:
+            observer.update(observer_state, measurement, law_out[law.SLIDING_VARIABLE],
+                            observer_p)
+            for name, value in zip(observer.ESTIMATE_FIELDS, estimates):
+                rows[name].append(value)
+        true = tuple(state[:4]) + (plant.true_load_force(state, plant_p),)
+        for name, value in zip(simulation.MEASURED + simulation.TRUE + law.FIELDS,
+                               tuple(measurement) + true + tuple(law_out)):
+            rows[name].append(value)
+        plant.step(state, command, plant_p)
+    return rows, references
+
+
+@pytest.mark.parametrize('controller', ['edobnc', 'arc'])
+def test_the_compiled_loop_is_the_public_functions_in_lockstep(controller):
+    """What the ROS nodes call one by one, the compiled loop calls: the same numbers."""
+    values = config.load_parameters(overrides=REALISTIC)
+    result = simulation.simulate(values, controller, 0.3)
+    rows, references = lockstep_by_hand(values, controller, result.time.size)
+    for name, trace in rows.items():
+        np.testing.assert_array_equal(result[name], trace, err_msg=name)
+    for index, name in enumerate(simulation.REFERENCE):
+        np.testing.assert_array_equal(result[name], references[:, index], err_msg=name)
 
 
 def test_pi_run_has_no_estimates():

@@ -8,6 +8,9 @@ changes. So the cache lives in a directory named by a hash of the whole core's s
 any change of the core starts a fresh cache, and two versions never share machine code.
 ``NUMBA_CACHE_DIR`` still wins when set. ``NUMBA_DISABLE_JIT=1`` runs the very same
 functions as plain Python; the benchmark uses that for its pure-Python reference figure.
+
+``jit`` is the decorator of the core; ``jit_inline`` the same for the small per-sample helpers
+that numba inlines into their callers; ``jit_uncached`` for the closed loops.
 """
 
 import hashlib
@@ -44,9 +47,19 @@ if not os.environ.get('NUMBA_CACHE_DIR'):
     if _DIRECTORY is not None:  # else numba's own default, beside the sources
         numba.config.CACHE_DIR = str(_DIRECTORY)
 
-jit = numba.njit(cache=True, nogil=True)
+# error_model='numpy': a float division by zero gives inf or NaN as in C instead of raising
+# ZeroDivisionError, so no division carries a test and a branch to the raise (about 8 % of
+# a simulation). Every divisor of the core is a parameter the schema keeps strictly
+# positive, or a gain kept above a floor >= 1, so valid parameters never meet the
+# difference; the laws' non-finite guards hold whatever a division gives.
+_OPTIONS = {'nogil': True, 'error_model': 'numpy'}
+jit = numba.njit(cache=True, **_OPTIONS)
+# The small per-sample functions that the RK4 stages and the closed loop call: inlined
+# into their callers by numba (a call passes every field of the parameter tuple and every
+# array's fields, and counts the arrays' references); still callable on their own.
+jit_inline = numba.njit(cache=True, inline='always', **_OPTIONS)
 # For functions that take another compiled function as an argument (the closed loop takes
 # the law's ``control``): their cache index would name the argument's module, so one run with
 # a law from elsewhere (a test's) would break every later process that loads the index.
 # They are small and compile in well under a second once their callees are cached.
-jit_uncached = numba.njit(cache=False, nogil=True)
+jit_uncached = numba.njit(cache=False, **_OPTIONS)

@@ -33,9 +33,24 @@ def quadratic_damping(velocity, damping_extend, damping_retract):
     return -damping_retract * velocity * velocity
 
 
+# From this argument on tanh is 1 to the last bit: the correctly rounded tanh is from about
+# 19.06 (1 - tanh(19.1) = 5e-17 is below half the spacing of doubles under 1), and so is
+# glibc's (from 22 without computing anything).
+TANH_SATURATION = 20.0
+
+
 @jit
 def friction_force(velocity, coulomb_friction, velocity_band):
-    """Return the smoothed Coulomb friction ``Fc tanh(x2 / v_band)``."""
+    """
+    Return the smoothed Coulomb friction ``Fc tanh(x2 / v_band)``.
+
+    Beyond ``TANH_SATURATION`` bands it is ``+-Fc`` exactly, which the RK4 stages reach
+    there without the division and the library call (to the bit the same number).
+    """
+    if velocity >= TANH_SATURATION * velocity_band:
+        return coulomb_friction
+    if velocity <= -TANH_SATURATION * velocity_band:
+        return -coulomb_friction
     return coulomb_friction * math.tanh(velocity / velocity_band)
 
 

@@ -13,6 +13,9 @@ below the friction band's and the valve's time scales whatever the sample time (
 step diverges). After each step the physical limits are applied:
 pressures within [Pt, Ps] (every square-root argument is clamped at 0 as well), the rod within
 its end stops (an inelastic stop), the spool within the valve's saturation.
+``step`` keeps the state in scalars over the sample and allocates nothing, with the
+arithmetic of RK4 on arrays operation for operation (``derivatives`` and ``apply_limits``,
+for one evaluation, compute the very same numbers).
 
 The measurement (``measure``) gives what the rig's transducers give: position, velocity,
 P1, P2 and the supply pressure Ps, optionally quantised (16-bit A/D), noisy, and with the
@@ -23,7 +26,7 @@ import math
 from typing import NamedTuple
 
 from edob_hydraulics.core import actuator, load, model
-from edob_hydraulics.core.jit import jit
+from edob_hydraulics.core.jit import jit, jit_inline
 import numpy as np
 
 ROD_POSITION = 0
@@ -136,51 +139,74 @@ def true_load_force(state, p):
                            p.coulomb_friction, p.friction_velocity_band)
 
 
+@jit_inline
+def _rates(x1, x2, p1, p2, z, spool_state, spool_rate, command, p):
+    """
+    Return the time derivative of the state given as scalars, a 7-tuple in state order.
+
+    The one place of eqs. 1, 2, 6, 8: ``derivatives`` and ``step`` both evaluate it, on
+    scalars, so that the RK4 stages of ``step`` need no arrays (nor their reference counts).
+    """
+    if p.valve_dynamics:
+        spool = min(max(spool_state, -p.max_command), p.max_command)
+        omega = p.natural_frequency
+        spool_acceleration = (omega * omega * (command - spool_state)
+                              - 2.0 * p.damping_ratio * omega * spool_rate)
+    else:
+        spool = command
+        spool_rate = 0.0
+        spool_acceleration = 0.0
+    h1, h2 = model.chamber_stiffness(x1, p)
+    g1 = model.flow_function_piston(spool, p1, p.supply_pressure, p.tank_pressure)
+    g2 = model.flow_function_rod(spool, p2, p.supply_pressure, p.tank_pressure)
+    leakage_flow = p.leakage_coefficient * (p1 - p2)
+    load_force = load.load_force(p.hysteresis_model, z, x2, p.damping_extend,
+                                 p.damping_retract, p.hysteresis_force, p.coulomb_friction,
+                                 p.friction_velocity_band)
+    acceleration = (actuator.force(p1, p2, p) - load_force) / p.mass               # eq. 1
+    piston_rate = h1 * (-p.piston_area * x2 - leakage_flow
+                        + p.flow_gain_piston * spool * g1)                        # eqs. 2, 6
+    rod_rate = h2 * (p.annulus_area * x2 + leakage_flow - p.flow_gain_rod * spool * g2)
+    hysteresis = load.hysteresis_rate(p.hysteresis_model, z, x2, p.damping_extend,
+                                      p.damping_retract, p.hysteresis_length,
+                                      p.maxwell_time_constant)
+    return (x2, acceleration, piston_rate, rod_rate, hysteresis,                  # eq. 8
+            spool_rate, spool_acceleration)
+
+
 @jit
 def derivatives(state, command, p, out):
     """Write the time derivative of ``state`` under the held valve ``command`` into ``out``."""
-    velocity = state[ROD_VELOCITY]
-    piston_pressure = state[PISTON_PRESSURE]
-    rod_pressure = state[ROD_PRESSURE]
-    if p.valve_dynamics:
-        spool = min(max(state[SPOOL], -p.max_command), p.max_command)
-        omega = p.natural_frequency
-        out[SPOOL] = state[SPOOL_RATE]
-        out[SPOOL_RATE] = (omega * omega * (command - state[SPOOL])
-                           - 2.0 * p.damping_ratio * omega * state[SPOOL_RATE])
-    else:
-        spool = command
-        out[SPOOL] = 0.0
-        out[SPOOL_RATE] = 0.0
-    h1, h2 = model.chamber_stiffness(state[ROD_POSITION], p)
-    g1 = model.flow_function_piston(spool, piston_pressure, p.supply_pressure, p.tank_pressure)
-    g2 = model.flow_function_rod(spool, rod_pressure, p.supply_pressure, p.tank_pressure)
-    leakage_flow = p.leakage_coefficient * (piston_pressure - rod_pressure)
-    out[ROD_POSITION] = velocity                                                  # eq. 8
-    out[ROD_VELOCITY] = (actuator.force(piston_pressure, rod_pressure, p)
-                         - true_load_force(state, p)) / p.mass                    # eq. 1
-    out[PISTON_PRESSURE] = h1 * (-p.piston_area * velocity - leakage_flow
-                                 + p.flow_gain_piston * spool * g1)               # eqs. 2, 6
-    out[ROD_PRESSURE] = h2 * (p.annulus_area * velocity + leakage_flow
-                              - p.flow_gain_rod * spool * g2)
-    out[HYSTERESIS] = load.hysteresis_rate(
-        p.hysteresis_model, state[HYSTERESIS], velocity, p.damping_extend, p.damping_retract,
-        p.hysteresis_length, p.maxwell_time_constant)
+    rates = _rates(state[ROD_POSITION], state[ROD_VELOCITY], state[PISTON_PRESSURE],
+                   state[ROD_PRESSURE], state[HYSTERESIS], state[SPOOL], state[SPOOL_RATE],
+                   command, p)
+    for i in range(STATE_SIZE):
+        out[i] = rates[i]
+
+
+@jit
+def _limited(x1, x2, p1, p2, z, p):
+    """Return (x1, x2, P1, P2, z) within the physical limits (see ``apply_limits``)."""
+    p1 = min(max(p1, p.tank_pressure), p.supply_pressure)
+    p2 = min(max(p2, p.tank_pressure), p.supply_pressure)
+    if x1 <= 0.0:
+        x1 = 0.0
+        x2 = max(x2, 0.0)
+    elif x1 >= p.stroke:
+        x1 = p.stroke
+        x2 = min(x2, 0.0)
+    if p.hysteresis_model == load.HYSTERESIS_BOUC_WEN:
+        z = min(max(z, -1.0), 1.0)
+    return x1, x2, p1, p2, z
 
 
 @jit
 def apply_limits(state, p):
     """Keep the state physical: pressures in [Pt, Ps], rod within its end stops."""
-    state[PISTON_PRESSURE] = min(max(state[PISTON_PRESSURE], p.tank_pressure), p.supply_pressure)
-    state[ROD_PRESSURE] = min(max(state[ROD_PRESSURE], p.tank_pressure), p.supply_pressure)
-    if state[ROD_POSITION] <= 0.0:
-        state[ROD_POSITION] = 0.0
-        state[ROD_VELOCITY] = max(state[ROD_VELOCITY], 0.0)
-    elif state[ROD_POSITION] >= p.stroke:
-        state[ROD_POSITION] = p.stroke
-        state[ROD_VELOCITY] = min(state[ROD_VELOCITY], 0.0)
-    if p.hysteresis_model == load.HYSTERESIS_BOUC_WEN:
-        state[HYSTERESIS] = min(max(state[HYSTERESIS], -1.0), 1.0)
+    (state[ROD_POSITION], state[ROD_VELOCITY], state[PISTON_PRESSURE], state[ROD_PRESSURE],
+     state[HYSTERESIS]) = _limited(state[ROD_POSITION], state[ROD_VELOCITY],
+                                   state[PISTON_PRESSURE], state[ROD_PRESSURE],
+                                   state[HYSTERESIS], p)
 
 
 @jit
@@ -189,28 +215,55 @@ def step(state, valve_command, p):
     Advance ``state`` in place by one sample under the held ``valve_command`` [V].
 
     The command is saturated at the valve limit; RK4 with ``p.integration_substeps`` fixed steps.
+    The state lives in scalars over the sample (no arrays are allocated); the arithmetic is
+    that of RK4 on arrays, operation for operation, so the result is the same to the bit.
     """
     command = min(max(valve_command, -p.max_command), p.max_command)
     h = p.sample_time / p.integration_substeps
-    k1 = np.empty(STATE_SIZE)
-    k2 = np.empty(STATE_SIZE)
-    k3 = np.empty(STATE_SIZE)
-    k4 = np.empty(STATE_SIZE)
-    trial = np.empty(STATE_SIZE)
+    half = 0.5 * h
+    sixth = h / 6.0
+    x1 = state[ROD_POSITION]
+    x2 = state[ROD_VELOCITY]
+    p1 = state[PISTON_PRESSURE]
+    p2 = state[ROD_PRESSURE]
+    z = state[HYSTERESIS]
+    v = state[SPOOL]
+    w = state[SPOOL_RATE]
     for _ in range(p.integration_substeps):
-        derivatives(state, command, p, k1)
-        for i in range(STATE_SIZE):
-            trial[i] = state[i] + 0.5 * h * k1[i]
-        derivatives(trial, command, p, k2)
-        for i in range(STATE_SIZE):
-            trial[i] = state[i] + 0.5 * h * k2[i]
-        derivatives(trial, command, p, k3)
-        for i in range(STATE_SIZE):
-            trial[i] = state[i] + h * k3[i]
-        derivatives(trial, command, p, k4)
-        for i in range(STATE_SIZE):
-            state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        apply_limits(state, p)
+        k = _rates(x1, x2, p1, p2, z, v, w, command, p)
+        a0, a1, a2, a3, a4, a5, a6 = k                      # a = k1 + 2 k2 + 2 k3 + k4
+        k = _rates(x1 + half * k[0], x2 + half * k[1], p1 + half * k[2], p2 + half * k[3],
+                   z + half * k[4], v + half * k[5], w + half * k[6], command, p)
+        a0 += 2.0 * k[0]
+        a1 += 2.0 * k[1]
+        a2 += 2.0 * k[2]
+        a3 += 2.0 * k[3]
+        a4 += 2.0 * k[4]
+        a5 += 2.0 * k[5]
+        a6 += 2.0 * k[6]
+        k = _rates(x1 + half * k[0], x2 + half * k[1], p1 + half * k[2], p2 + half * k[3],
+                   z + half * k[4], v + half * k[5], w + half * k[6], command, p)
+        a0 += 2.0 * k[0]
+        a1 += 2.0 * k[1]
+        a2 += 2.0 * k[2]
+        a3 += 2.0 * k[3]
+        a4 += 2.0 * k[4]
+        a5 += 2.0 * k[5]
+        a6 += 2.0 * k[6]
+        k = _rates(x1 + h * k[0], x2 + h * k[1], p1 + h * k[2], p2 + h * k[3],
+                   z + h * k[4], v + h * k[5], w + h * k[6], command, p)
+        x1, x2, p1, p2, z = _limited(x1 + sixth * (a0 + k[0]), x2 + sixth * (a1 + k[1]),
+                                     p1 + sixth * (a2 + k[2]), p2 + sixth * (a3 + k[3]),
+                                     z + sixth * (a4 + k[4]), p)
+        v += sixth * (a5 + k[5])
+        w += sixth * (a6 + k[6])
+    state[ROD_POSITION] = x1
+    state[ROD_VELOCITY] = x2
+    state[PISTON_PRESSURE] = p1
+    state[ROD_PRESSURE] = p2
+    state[HYSTERESIS] = z
+    state[SPOOL] = v
+    state[SPOOL_RATE] = w
 
 
 @jit

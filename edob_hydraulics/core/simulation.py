@@ -20,7 +20,7 @@ built, so an invalid parameter of another law does not stop this run.
 """
 
 from edob_hydraulics.core import actuator, laws, observer, plant, trajectory
-from edob_hydraulics.core.jit import jit, jit_uncached
+from edob_hydraulics.core.jit import jit_inline, jit_uncached
 from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
 import numpy as np
 
@@ -49,13 +49,19 @@ def configure(values, controller):
     return configured
 
 
-@jit
-def _record(row, measurement, plant_state, plant_p, law_out, reference, law_column):
-    row[0:_MEASURED_SIZE] = measurement
-    row[_MEASURED_SIZE:_MEASURED_SIZE + 4] = plant_state[0:4]
-    row[_MEASURED_SIZE + 4] = plant.true_load_force(plant_state, plant_p)
-    row[law_column:law_column + law_out.size] = law_out
-    row[law_column + law_out.size:] = reference
+@jit_inline
+def _record(record, k, measurement, plant_state, plant_p, law_out, reference, law_column):
+    """Write row ``k`` of ``record``: measured, true, (estimates are written apart), law, ref."""
+    for i in range(_MEASURED_SIZE):
+        record[k, i] = measurement[i]
+    for i in range(4):
+        record[k, _MEASURED_SIZE + i] = plant_state[i]
+    record[k, _MEASURED_SIZE + 4] = plant.true_load_force(plant_state, plant_p)
+    for i in range(law_out.size):
+        record[k, law_column + i] = law_out[i]
+    first_reference = law_column + law_out.size
+    for i in range(reference.size):
+        record[k, first_reference + i] = reference[i]
 
 
 def _make_loops(control):
@@ -82,8 +88,9 @@ def _make_loops(control):
             observer.output(observer_state, measurement, observer_p, estimates)
             command = control(measurement, estimates, reference, law_state, law_p, law_out)
             observer.update(observer_state, measurement, law_out[sliding], observer_p)
-            record[k, _FIRST_ESTIMATE:law_column] = estimates
-            _record(record[k], measurement, plant_state, plant_p, law_out, reference,
+            for i in range(observer.ESTIMATE_SIZE):
+                record[k, _FIRST_ESTIMATE + i] = estimates[i]
+            _record(record, k, measurement, plant_state, plant_p, law_out, reference,
                     law_column)
             plant.step(plant_state, command, plant_p)
 
@@ -96,7 +103,7 @@ def _make_loops(control):
             reference = references[k]
             plant.measure(plant_state, sensor_state, plant_p, measurement)
             command = control(measurement, no_estimates, reference, law_state, law_p, law_out)
-            _record(record[k], measurement, plant_state, plant_p, law_out, reference,
+            _record(record, k, measurement, plant_state, plant_p, law_out, reference,
                     _FIRST_ESTIMATE)
             plant.step(plant_state, command, plant_p)
 
