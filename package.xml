@@ -27,6 +27,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <!-- rosbags (pure Python, pip) reads and writes the bags: README, "Installing on Jazzy". -->
 
   <test_depend>ament_flake8</test_depend>

@@ -3,10 +3,14 @@ edob-sim: offline closed-loop simulation, figures and the paper's comparison mat
 
 ``edob-sim run`` simulates one controller in one scenario and writes ``metrics.json`` and
 the figures (``reproduction.runs``). ``edob-sim reproduce`` runs the paper's matrix and
-writes ``summary.json`` and ``REPORT.md`` (``reproduction.matrix``). This module parses the
-arguments, turns them into parameters and dispatches; nothing else.
+writes ``summary.json`` and ``REPORT.md`` (``reproduction.matrix``). ``edob-sim sweep``
+runs a study file (grid, Monte Carlo, controllers) on a local process pool or a Dask
+cluster, resuming where it stopped, and writes ``runs.jsonl`` and ``REPORT.md``
+(``study``). This module parses the arguments, turns them into parameters and dispatches;
+nothing else.
 
-Invalid input (parameter file, --set, scenario, duration, trajectory CSV, --out) ends with
+Invalid input (parameter file, --set, scenario, duration, trajectory CSV, --out, a study
+file, an unreachable --scheduler) ends with
 one line ``edob-sim: error: <reason>`` on stderr and exit status 2, before anything is
 simulated:
 
@@ -26,7 +30,7 @@ import os
 import sys
 import tempfile
 
-from edob_hydraulics import display, plotting
+from edob_hydraulics import display, plotting, study
 from edob_hydraulics.core import config, laws, metrics, observer, simulation
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
 from edob_hydraulics.reproduction import matrix, runs
@@ -34,6 +38,8 @@ from edob_hydraulics.reproduction import matrix, runs
 PROG = 'edob-sim'
 EXIT_USAGE = 2
 EXIT_NOT_FINITE = 1
+EXIT_INTERRUPTED = 130
+SCHEDULER_SCHEMES = ('tcp', 'tls')
 DEFAULT_DURATION = 40.0  # [s], four cycles of the slow reference (Fig. 6)
 MAX_RESULT_BYTES = 2 * 1024 ** 3   # [bytes] of result arrays held at once: 2 GiB
 _GIB = 1024 ** 3
@@ -65,6 +71,25 @@ def _duration(text):
         raise argparse.ArgumentTypeError(f'must be a finite, positive number of seconds, '
                                          f'got {text!r}')
     return value
+
+
+def _workers(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not an integer: {text!r}') from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'must be 0 (in this process) or more, got {text!r}')
+    return value
+
+
+def _scheduler(text):
+    scheme, separator, rest = text.partition('://')
+    host, _, port = rest.rpartition(':')
+    if (not separator or scheme not in SCHEDULER_SCHEMES or not host or not port.isdigit()
+            or not 0 < int(port) < 65536):
+        raise argparse.ArgumentTypeError(f'expected tcp://HOST:PORT, got {text[:80]!r}')
+    return text
 
 
 def result_bytes(samples, controller):
@@ -244,6 +269,34 @@ def command_reproduce(args):
     return 0
 
 
+def command_sweep(args):
+    """Run a study file (``edob-sim sweep``); return the exit status."""
+    if args.scheduler and args.workers is not None:
+        raise UsageError("--workers is for the local pool; with --scheduler the cluster's "
+                         'workers run the study')
+    loaded = study.load_study(args.study)
+    base = config.load_parameters(loaded.params_file, dict(loaded.overrides))
+    check_duration(loaded.duration, base, [max(
+        (entry.name for entry in loaded.controllers),
+        key=lambda name: result_bytes(1, name))])
+    check_out_directory(args.out)
+    try:
+        outcome, runs_planned, rows = study.run_study(
+            loaded, args.out, workers=args.workers, scheduler=args.scheduler,
+            progress=False if args.no_progress else None)
+    except KeyboardInterrupt:
+        recorded, _ = study.read_rows(os.path.join(args.out, study.RESULTS_FILE))
+        print(f'{PROG}: interrupted; {len(recorded)} runs recorded in '
+              f'{os.path.join(args.out, study.RESULTS_FILE)}; the same command resumes',
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    path = study.write_report(loaded, runs_planned, rows, args.out)
+    print(f'{PROG}: study {loaded.name}: {outcome.planned} runs ({outcome.done_before} done '
+          f'before, {outcome.computed} now): {outcome.ok} ok, {outcome.failed} failed; wrote '
+          f'{path}')
+    return 0
+
+
 # The metrics of every run that must be numbers (metrics.summary); null in a file means NaN.
 _CORE_METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
                  'last_cycle_rms_error_m', 'valve_saturated_fraction', 'max_abs_valve_command_v',
@@ -293,6 +346,23 @@ def build_parser():
                                 'comparison: only the overlays per scenario (faster)')
     common(reproduce)
     reproduce.set_defaults(handler=command_reproduce)
+    sweep = commands.add_parser(
+        'sweep', help='run a study: grid, Monte Carlo and controllers; write runs.jsonl and '
+                      'REPORT.md',
+        description='Run the study file STUDY (see params/studies/): every run of its grid x '
+                    'Monte Carlo x controllers not yet in DIR/runs.jsonl, recorded as it '
+                    'ends, so that the same command resumes an interrupted study. Then write '
+                    'DIR/REPORT.md and DIR/figures/.')
+    sweep.add_argument('study', metavar='STUDY.yaml', help='the study file')
+    sweep.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    sweep.add_argument('--workers', type=_workers, metavar='N',
+                       help='local worker processes (default: every core, '
+                            f'{os.cpu_count()} here; 0: in this process)')
+    sweep.add_argument('--scheduler', type=_scheduler, metavar='tcp://HOST:PORT',
+                       help='run on this Dask distributed scheduler instead of the local pool')
+    sweep.add_argument('--no-progress', action='store_true',
+                       help='no progress bar (there is none when stderr is not a terminal)')
+    sweep.set_defaults(handler=command_sweep)
     return parser
 
 
@@ -310,7 +380,8 @@ def main(argv=None):
         return exit_.code
     try:
         return args.handler(args)
-    except (ParameterError, TrajectoryError, matrix.ScenarioError, UsageError) as error:
+    except (ParameterError, TrajectoryError, matrix.ScenarioError, UsageError, study.StudyError,
+            study.SchedulerError) as error:
         message = ' '.join(str(error).split())
         print(f'{PROG}: error: {message}', file=sys.stderr)
         return EXIT_USAGE

@@ -1,0 +1,561 @@
+"""
+The study file: parse and validate it into a Study.
+
+A study file (YAML) names the base scenario, the controllers, what to vary and what to
+collect::
+
+    name: gain_tuning                  # optional; default: the file's name
+    description: ...                   # optional, copied into REPORT.md
+    base:                              # the scenario every run starts from
+      duration: 10.0                   # [s] simulated per run (default 40)
+      params_file: my_rig.yaml         # optional ROS params file, relative to the study file
+      set: {load.solenoid_on: true, trajectory.kind: slow}   # as edob-sim --set
+    controllers:                       # a list of names, or a mapping name -> {set, grid}
+      arc: {grid: {arc.k1: [100.0, 200.0]}}   # a grid of this controller only
+      obcc: {set: {obcc.kf: 600.0}}
+    vary:
+      grid: {hydraulics.supply_pressure: [2.0e7, 2.5e7]}   # every controller; lists of values
+      monte_carlo:
+        seed: 1                        # numpy Generator seed: the same draws everywhere
+        samples: 20                    # draws; every grid point of every controller runs each
+        parameters:
+          hydraulics.bulk_modulus: {distribution: uniform, low: 7.0e8, high: 1.3e9}
+          cylinder.leakage_coefficient: {distribution: log_uniform, low: 1.0e-14, high: 1.0e-12}
+          load.coulomb_friction: {distribution: normal, mean: 2500.0, std: 250.0}
+    metrics: [rms_error_m, max_abs_error_m, valve_saturated_fraction]   # of METRICS
+    best:                              # the best run under a constraint, for tuning
+      minimise: rms_error_m            # or maximise:
+      subject_to: {valve_saturated_fraction: {max: 0.01}}
+
+Every parameter name and value is checked against params/schema.yaml exactly as
+``edob-sim --set`` checks it (``core.config``), and every error is a StudyError naming the
+file and the key (``study.yaml: vary.grid.observer.k11: -3.0 is outside [0, 1e+14]``),
+never quoting the file beyond the key. A normal distribution is truncated to ``low``/
+``high`` (default: the parameter's range) by drawing again.
+"""
+
+import dataclasses
+import hashlib
+import math
+import os
+
+from edob_hydraulics.core import config, laws
+from edob_hydraulics.core.errors import ParameterError
+from edob_hydraulics.study.errors import StudyError
+
+DEFAULT_DURATION = 40.0  # [s] four cycles of the slow reference, as edob-sim run
+MAX_RUNS = 1_000_000     # a plan larger than this is refused
+_SHOWN_STRING = 80       # [characters] of a string value shown in a message
+
+# The scalar metrics of core.metrics.summary a study can collect (SI units in the names;
+# valve_saturated_fraction is the fraction of samples at the valve limit, 0..1).
+METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
+           'last_cycle_rms_error_m', 'valve_saturated_fraction', 'max_abs_valve_command_v',
+           'min_pressure_pa', 'max_pressure_pa')
+DEFAULT_METRICS = ('rms_error_m', 'max_abs_error_m', 'valve_saturated_fraction')
+
+DISTRIBUTIONS = {'uniform': ('low', 'high'), 'log_uniform': ('low', 'high'),
+                 'normal': ('mean', 'std')}
+_NORMAL_BOUNDS = ('low', 'high')
+
+_TOP_KEYS = ('name', 'description', 'base', 'controllers', 'vary', 'metrics', 'best')
+_BASE_KEYS = ('duration', 'params_file', 'set')
+_CONTROLLER_KEYS = ('set', 'grid')
+_VARY_KEYS = ('grid', 'monte_carlo')
+_MONTE_CARLO_KEYS = ('seed', 'samples', 'parameters')
+_BEST_KEYS = ('minimise', 'maximise', 'subject_to')
+_CONSTRAINT_KEYS = ('min', 'max')
+
+
+@dataclasses.dataclass(frozen=True)
+class Distribution:
+    """A Monte Carlo distribution of one double parameter (bounds in its SI unit)."""
+
+    kind: str
+    low: float = None
+    high: float = None
+    mean: float = None
+    std: float = None
+
+
+@dataclasses.dataclass(frozen=True)
+class MonteCarlo:
+    """Monte Carlo draws: ``samples`` rows of ``parameters`` from a Generator seeded ``seed``."""
+
+    seed: int
+    samples: int
+    parameters: tuple  # ((name, Distribution), ...), in the file's order
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerSpec:
+    """One controller of a study, with the overrides and the grid of its own."""
+
+    name: str
+    overrides: tuple = ()  # ((name, value), ...)
+    grid: tuple = ()       # ((name, (value, ...)), ...)
+
+
+@dataclasses.dataclass(frozen=True)
+class Best:
+    """Which run is best: ``metric`` minimised (or maximised) subject to bounds on metrics."""
+
+    metric: str
+    minimise: bool
+    constraints: tuple = ()  # ((metric, low or None, high or None), ...)
+
+    def admits(self, values):
+        """Return whether the metrics ``values`` meet every constraint."""
+        for name, low, high in self.constraints:
+            value = values.get(name)
+            if value is None or (low is not None and value < low) or (
+                    high is not None and value > high):
+                return False
+        return True
+
+    def describe(self):
+        """Return the criterion in words, e.g. ``lowest rms_error_m with ... <= 0.01``."""
+        text = f'{"lowest" if self.minimise else "highest"} {self.metric}'
+        bounds = []
+        for name, low, high in self.constraints:
+            if low is not None:
+                bounds.append(f'{name} >= {low:g}')
+            if high is not None:
+                bounds.append(f'{name} <= {high:g}')
+        return text + (' with ' + ' and '.join(bounds) if bounds else '')
+
+
+@dataclasses.dataclass(frozen=True)
+class Study:
+    """A validated study (see the module's docstring for the file it comes from)."""
+
+    path: str
+    name: str
+    description: str
+    duration: float
+    params_file: str
+    params_file_sha256: str
+    overrides: tuple
+    controllers: tuple
+    grid: tuple
+    monte_carlo: MonteCarlo
+    metrics: tuple
+    best: Best
+
+    def varied(self, controller=None):
+        """Return the names of the varied parameters (of ``controller``, or of any)."""
+        names = [name for name, _ in self.grid]
+        for entry in self.controllers:
+            if controller is None or entry.name == controller:
+                names += [name for name, _ in entry.grid if name not in names]
+        if self.monte_carlo is not None:
+            names += [name for name, _ in self.monte_carlo.parameters]
+        return names
+
+    def to_json(self):
+        """Return the study as a JSON-ready dictionary (written as study.json)."""
+        return {
+            'name': self.name, 'description': self.description, 'study_file': self.path,
+            'duration_s': self.duration, 'params_file': self.params_file,
+            'params_file_sha256': self.params_file_sha256,
+            'set': dict(self.overrides),
+            'controllers': {entry.name: {'set': dict(entry.overrides),
+                                         'grid': {name: list(values)
+                                                  for name, values in entry.grid}}
+                            for entry in self.controllers},
+            'grid': {name: list(values) for name, values in self.grid},
+            'monte_carlo': None if self.monte_carlo is None else {
+                'seed': self.monte_carlo.seed, 'samples': self.monte_carlo.samples,
+                'parameters': {name: {key: value for key, value
+                                      in dataclasses.asdict(distribution).items()
+                                      if value is not None}
+                               for name, distribution in self.monte_carlo.parameters}},
+            'metrics': list(self.metrics),
+            'best': None if self.best is None else {
+                'metric': self.best.metric, 'minimise': self.best.minimise,
+                'constraints': [list(item) for item in self.best.constraints]},
+        }
+
+
+class _Checker:
+    """Validation against the schema, every error naming the study file and the key."""
+
+    def __init__(self, path):
+        self.path = path
+        self.schema = config.load_schema()
+        self._loop_parameters = {}
+
+    def fail(self, key, what):
+        raise StudyError(f'{self.path}: {key}: {what}' if key else f'{self.path}: {what}')
+
+    def mapping(self, key, value, known, required=()):
+        """Return ``value`` if it is a mapping of ``known`` keys holding ``required``."""
+        if not isinstance(value, dict):
+            self.fail(key, f'expected a mapping, not {_kind(value)}')
+        for name in value:
+            if not isinstance(name, str) or name not in known:
+                where = f'{key}.{name}' if key else str(name)
+                self.fail(_cut(where), 'unknown key' + config.did_you_mean(name, known)
+                          + f' (known: {", ".join(known)})')
+        for name in required:
+            if name not in value:
+                self.fail(f'{key}.{name}' if key else name, 'missing')
+        return value
+
+    def number(self, key, value, low=None, high=None, above=None):
+        """Return ``value`` as a finite float within the bounds given."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(key, f'expected a number, not {_kind(value)}')
+        value = float(value)
+        if not math.isfinite(value):
+            self.fail(key, f'must be finite, got {value!r}')
+        if above is not None and value <= above:
+            self.fail(key, f'{value:g} must be above {above:g}')
+        if (low is not None and value < low) or (high is not None and value > high):
+            self.fail(key, f'{value:g} is outside [{low:g}, {high:g}]')
+        return value
+
+    def integer(self, key, value, low):
+        """Return ``value`` if it is an integer of at least ``low``."""
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(key, f'expected an integer, not {_kind(value)}')
+        if value < low:
+            self.fail(key, f'{value} is below {low}')
+        return value
+
+    def parameter_name(self, key, name):
+        """Return the schema entry of ``name``; the error names ``key`` and the closest name."""
+        if not isinstance(name, str) or name not in self.schema:
+            self.fail(_cut(key), 'unknown parameter' + config.did_you_mean(name, self.schema))
+        return self.schema[name]
+
+    def parameter(self, key, name, value):
+        """Return ``value`` checked as ``edob-sim --set name=value`` checks it."""
+        spec = self.parameter_name(key, name)
+        if isinstance(value, str) and len(value) > _SHOWN_STRING:
+            self.fail(key, f'a string of {len(value)} characters (at most {_SHOWN_STRING})')
+        if isinstance(value, (dict, list, tuple)) and spec.type != 'string_array':
+            self.fail(key, f'expected one value, not {_kind(value)}')
+        try:
+            return config.check_value(spec, value, strict=False)
+        except ParameterError as error:
+            message = str(error)
+            if message.startswith(name + ': '):
+                message = message[len(name) + 2:]
+            self.fail(key, message)
+
+    def overrides(self, key, value):
+        """Return the ``((name, value), ...)`` of a mapping of parameter overrides."""
+        if value is None:
+            return ()
+        if not isinstance(value, dict):
+            self.fail(key, f'expected a mapping of parameter names to values, not '
+                           f'{_kind(value)}')
+        return tuple((name, self.parameter(f'{key}.{name}', name, item))
+                     for name, item in value.items())
+
+    def grid(self, key, value):
+        """Return the ``((name, (value, ...)), ...)`` of a grid mapping."""
+        if value is None:
+            return ()
+        if not isinstance(value, dict):
+            self.fail(key, f'expected a mapping of parameter names to lists, not '
+                           f'{_kind(value)}')
+        grid = []
+        for name, values in value.items():
+            where = f'{key}.{name}'
+            self.parameter_name(where, name)
+            if not isinstance(values, list) or not values:
+                self.fail(where, f'expected a non-empty list of values, not {_kind(values)}')
+            checked = [self.parameter(f'{where}[{index}]', name, item)
+                       for index, item in enumerate(values)]
+            for index, item in enumerate(checked):
+                if item in checked[:index]:
+                    self.fail(f'{where}[{index}]', 'repeats an earlier value')
+            grid.append((name, tuple(checked)))
+        return tuple(grid)
+
+    def loop_parameters(self, controller):
+        """Return the names of the parameters the nodes of ``controller``'s loop declare."""
+        if controller not in self._loop_parameters:
+            entry = laws.controller(controller)
+            nodes = ['plant_sim', entry.node] + (['edob_observer'] if entry.observer else [])
+            names = set()
+            for node in nodes:
+                names |= set(config.node_parameters(self.schema, node))
+            self._loop_parameters[controller] = names
+        return self._loop_parameters[controller]
+
+    def affects(self, key, name, controllers):
+        """Refuse a varied parameter that no node of one of ``controllers``' loops reads."""
+        for controller in controllers:
+            if name not in self.loop_parameters(controller):
+                self.fail(key, f'has no effect on controller {controller} (a parameter of '
+                               f'{self.schema[name].section}); vary it under '
+                               f'controllers.<name>.grid of the controllers it applies to')
+
+
+def _kind(value):
+    if value is None:
+        return 'null'
+    if isinstance(value, bool):
+        return 'a boolean'
+    if isinstance(value, (int, float)):
+        return 'a number'
+    if isinstance(value, str):
+        return 'a string'
+    if isinstance(value, list):
+        return 'a list'
+    if isinstance(value, dict):
+        return 'a mapping'
+    return 'a value of another kind'
+
+
+def _cut(text):
+    return text if len(text) <= _SHOWN_STRING else text[:_SHOWN_STRING] + '...'
+
+
+def _distribution(check, key, name, value):
+    spec = check.parameter_name(key, name)
+    if spec.type != 'double':
+        check.fail(key, f'cannot draw a parameter of type {spec.type}; vary it in vary.grid')
+    if not isinstance(value, dict):
+        check.fail(key, f'expected a mapping with distribution, not {_kind(value)}')
+    kind = value.get('distribution')
+    if kind not in DISTRIBUTIONS:
+        check.mapping(key, value, ('distribution',) + _NORMAL_BOUNDS + ('mean', 'std'),
+                      required=('distribution',))
+        check.fail(f'{key}.distribution', 'unknown distribution'
+                   + config.did_you_mean(kind, DISTRIBUTIONS)
+                   + f' (known: {", ".join(DISTRIBUTIONS)})')
+    needed = DISTRIBUTIONS[kind]
+    known = ('distribution',) + needed + (_NORMAL_BOUNDS if kind == 'normal' else ())
+    check.mapping(key, value, known, required=needed)
+    low, high = spec.range or (-math.inf, math.inf)
+    numbers = {field: check.parameter(f'{key}.{field}', name, value[field])
+               for field in ('low', 'high', 'mean') if field in value}
+    if kind == 'normal':
+        std = check.number(f'{key}.std', value['std'], above=0.0)
+        bottom, top = numbers.get('low', low), numbers.get('high', high)
+        if not bottom < top:
+            check.fail(f'{key}.high', f'{top:g} must be above low ({bottom:g})')
+        if not bottom <= numbers['mean'] <= top:
+            check.fail(f'{key}.mean', f'{numbers["mean"]:g} is outside [{bottom:g}, {top:g}]')
+        return Distribution(kind, low=numbers.get('low'), high=numbers.get('high'),
+                            mean=numbers['mean'], std=std)
+    if not numbers['low'] < numbers['high']:
+        check.fail(f'{key}.high', f'{numbers["high"]:g} must be above low '
+                                  f'({numbers["low"]:g})')
+    if kind == 'log_uniform' and numbers['low'] <= 0.0:
+        check.fail(f'{key}.low', f'{numbers["low"]:g} must be above 0 for a log-uniform '
+                                 'distribution')
+    return Distribution(kind, low=numbers['low'], high=numbers['high'])
+
+
+def _monte_carlo(check, value):
+    if value is None:
+        return None
+    key = 'vary.monte_carlo'
+    check.mapping(key, value, _MONTE_CARLO_KEYS, required=_MONTE_CARLO_KEYS)
+    seed = check.integer(f'{key}.seed', value['seed'], 0)
+    samples = check.integer(f'{key}.samples', value['samples'], 1)
+    parameters = value['parameters']
+    if not isinstance(parameters, dict) or not parameters:
+        check.fail(f'{key}.parameters', f'expected a non-empty mapping of parameter names to '
+                                        f'distributions, not {_kind(parameters)}')
+    drawn = tuple((name, _distribution(check, f'{key}.parameters.{name}', name, item))
+                  for name, item in parameters.items())
+    return MonteCarlo(seed=seed, samples=samples, parameters=drawn)
+
+
+def _controllers(check, value):
+    key = 'controllers'
+    if isinstance(value, list):
+        for index, name in enumerate(value):
+            if not isinstance(name, str):
+                check.fail(f'{key}[{index}]', f'expected a controller name, not {_kind(name)}')
+            if name in value[:index]:
+                check.fail(f'{key}[{index}]', 'repeats an earlier controller')
+        value = dict.fromkeys(value)
+    if not isinstance(value, dict) or not value:
+        check.fail(key, 'expected a non-empty list of controller names or a mapping of them, '
+                        f'not {_kind(value) if value else "an empty one"}')
+    entries = []
+    for name, body in value.items():
+        where = f'{key}.{name}'
+        if name not in laws.names():
+            check.fail(_cut(where), 'unknown controller' + config.did_you_mean(name, laws.names())
+                       + f' (known: {", ".join(laws.names())})')
+        body = {} if body is None else check.mapping(where, body, _CONTROLLER_KEYS)
+        grid = check.grid(f'{where}.grid', body.get('grid'))
+        for parameter, _ in grid:
+            check.affects(f'{where}.grid.{parameter}', parameter, [name])
+        entries.append(ControllerSpec(name=name,
+                                      overrides=check.overrides(f'{where}.set', body.get('set')),
+                                      grid=grid))
+    return tuple(entries)
+
+
+def _metrics(check, value):
+    if value is None:
+        return DEFAULT_METRICS
+    if not isinstance(value, list) or not value:
+        check.fail('metrics', f'expected a non-empty list of metric names, not {_kind(value)}')
+    for index, name in enumerate(value):
+        if name not in METRICS:
+            check.fail(_cut(f'metrics[{index}]'), 'unknown metric'
+                       + config.did_you_mean(name, METRICS) + f' (known: {", ".join(METRICS)})')
+        if name in value[:index]:
+            check.fail(f'metrics[{index}]', 'repeats an earlier metric')
+    return tuple(value)
+
+
+def _best(check, value, collected):
+    if value is None:
+        return None
+    check.mapping('best', value, _BEST_KEYS)
+    goals = [goal for goal in ('minimise', 'maximise') if goal in value]
+    if len(goals) != 1:
+        check.fail('best', 'expected exactly one of minimise or maximise')
+    goal = goals[0]
+
+    def metric(key, name):
+        if name not in collected:
+            known = METRICS if name not in METRICS else collected
+            what = ('unknown metric' if name not in METRICS
+                    else "not among the study's metrics")
+            check.fail(_cut(key), what + config.did_you_mean(name, known)
+                       + f' (collected: {", ".join(collected)})')
+        return name
+
+    chosen = metric(f'best.{goal}', value[goal])
+    constraints = []
+    bounds = value.get('subject_to') or {}
+    if not isinstance(bounds, dict):
+        check.fail('best.subject_to', f'expected a mapping of metric names, not {_kind(bounds)}')
+    for name, body in bounds.items():
+        where = f'best.subject_to.{name}'
+        metric(where, name)
+        body = check.mapping(where, body, _CONSTRAINT_KEYS)
+        if not body:
+            check.fail(where, 'expected min, max or both')
+        low = check.number(f'{where}.min', body['min']) if 'min' in body else None
+        high = check.number(f'{where}.max', body['max']) if 'max' in body else None
+        if low is not None and high is not None and low > high:
+            check.fail(f'{where}.max', f'{high:g} is below min ({low:g})')
+        constraints.append((name, low, high))
+    return Best(metric=chosen, minimise=goal == 'minimise', constraints=tuple(constraints))
+
+
+def _read(path):
+    try:
+        return config._read_yaml(path)  # the params files' reader: size, kind, YAML 1.2 floats
+    except ParameterError as error:
+        raise StudyError(str(error)) from None
+
+
+def _sha256(path):
+    with open(path, 'rb') as stream:
+        return hashlib.sha256(stream.read()).hexdigest()
+
+
+def load_study(path):
+    """
+    Return the Study of the file ``path``.
+
+    Raises
+    ------
+    StudyError
+        The file is missing, a directory, not YAML, not a mapping, or a key is unknown,
+        missing or holds an invalid value; the message names the file and the key.
+
+    """
+    raw = _read(path)
+    check = _Checker(path)
+    if raw is None:
+        check.fail('', 'empty; expected a mapping of study keys '
+                       f'({", ".join(_TOP_KEYS)})')
+    if not isinstance(raw, dict):
+        check.fail('', f'expected a mapping of study keys, not {_kind(raw)}')
+    check.mapping('', raw, _TOP_KEYS, required=('controllers',))
+    name = raw.get('name', os.path.splitext(os.path.basename(path))[0])
+    description = raw.get('description', '')
+    for key, text in (('name', name), ('description', description)):
+        if not isinstance(text, str):
+            check.fail(key, f'expected a string, not {_kind(text)}')
+    base = check.mapping('base', raw.get('base') or {}, _BASE_KEYS)
+    duration = check.number('base.duration', base.get('duration', DEFAULT_DURATION),
+                            above=0.0)
+    params_file = base.get('params_file')
+    params_sha256 = None
+    if params_file is not None:
+        if not isinstance(params_file, str) or not params_file:
+            check.fail('base.params_file', f'expected a file name, not {_kind(params_file)}')
+        params_file = os.path.join(os.path.dirname(os.path.abspath(path)), params_file)
+        try:
+            config.parse_params_file(params_file, check.schema)
+        except ParameterError as error:
+            check.fail('base.params_file', str(error))
+        params_sha256 = _sha256(params_file)
+    overrides = check.overrides('base.set', base.get('set'))
+    controllers = _controllers(check, raw['controllers'])
+    vary = check.mapping('vary', raw.get('vary') or {}, _VARY_KEYS)
+    grid = check.grid('vary.grid', vary.get('grid'))
+    for parameter, _ in grid:
+        check.affects(f'vary.grid.{parameter}', parameter,
+                      [entry.name for entry in controllers])
+    monte_carlo = _monte_carlo(check, vary.get('monte_carlo'))
+    for parameter, _ in monte_carlo.parameters if monte_carlo else ():
+        check.affects(f'vary.monte_carlo.parameters.{parameter}', parameter,
+                      [entry.name for entry in controllers])
+    _check_overlaps(check, overrides, controllers, grid, monte_carlo)
+    collected = _metrics(check, raw.get('metrics'))
+    study = Study(path=path, name=name, description=description, duration=duration,
+                  params_file=params_file, params_file_sha256=params_sha256,
+                  overrides=overrides, controllers=controllers, grid=grid,
+                  monte_carlo=monte_carlo, metrics=collected,
+                  best=_best(check, raw.get('best'), collected))
+    _check_base(check, study)
+    return study
+
+
+def _check_overlaps(check, overrides, controllers, grid, monte_carlo):
+    """Refuse a parameter that is set or varied in two places: which would win is unclear."""
+    drawn = [name for name, _ in monte_carlo.parameters] if monte_carlo else []
+    common = {name: 'base.set' for name, _ in overrides}
+    for name, _ in grid:
+        if name in common:
+            check.fail(f'vary.grid.{name}', f'also in {common[name]}')
+        common[name] = 'vary.grid'
+    for name in drawn:
+        if name in common:
+            check.fail(f'vary.monte_carlo.parameters.{name}', f'also in {common[name]}')
+        common[name] = 'vary.monte_carlo'
+    for entry in controllers:
+        own = {}
+        for section, pairs in (('set', entry.overrides), ('grid', entry.grid)):
+            for name, _ in pairs:
+                where = f'controllers.{entry.name}.{section}.{name}'
+                if name in common or name in own:
+                    check.fail(where, f'also in {common.get(name) or own[name]}')
+                own[name] = f'controllers.{entry.name}.{section}'
+
+
+def _check_base(check, study):
+    """Refuse base overrides that are invalid together, and too large a plan."""
+    for entry in study.controllers:
+        try:
+            values = config.load_parameters(study.params_file,
+                                            dict(study.overrides + entry.overrides))
+        except ParameterError as error:
+            check.fail(f'controllers.{entry.name}.set' if entry.overrides else 'base.set',
+                       str(error))
+        if study.duration < values['sample_time']:
+            check.fail('base.duration', f'{study.duration:g} s is shorter than one sample '
+                                        f'({values["sample_time"]:g} s)')
+    runs = 0
+    samples = study.monte_carlo.samples if study.monte_carlo else 1
+    for entry in study.controllers:
+        runs += math.prod(len(values) for _, values in study.grid + entry.grid) * samples
+    if runs > MAX_RUNS:
+        check.fail('vary', f'the plan has {runs} runs, above the bound of {MAX_RUNS}')
