@@ -35,6 +35,8 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/params', sorted(glob('params/*.yaml'))),
+        ('share/' + PACKAGE + '/params/profiles', sorted(glob('params/profiles/*.yaml'))),
+        ('share/' + PACKAGE + '/params/studies', sorted(glob('params/studies/*.yaml'))),
         ('share/' + PACKAGE + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'matplotlib', 'rosbags',

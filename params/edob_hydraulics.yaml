@@ -99,6 +99,15 @@ plant_sim:
       pressure_noise_std: 2.0e4
       velocity_from_difference: false # rig: backward difference of the position (Section 5)
       noise_seed: 1
+      supply_pressure_transducer: false   # rig: Ps measured by a transducer (noise, A/D as P1, P2)
+    valve:
+      dac_quantisation: false         # rig: valve voltage through a 16-bit D/A (Section 5)
+      dac_bits: 16                    # two's complement over +-max_command, 0 V = 0 counts
+    computation_delay_samples: 0      # rig: 1, the command of sample k acts over sample k+1
+    mismatch:                         # true plant = nominal model (Table 1) changed by these
+      bulk_modulus_factor: 1.0        # true beta_e / hydraulics.bulk_modulus
+      flow_gain_factor: 1.0           # true kq kx / valve.flow_gain_* (both chambers)
+      leakage_coefficient: 0.0        # [m^3/(s Pa)] true Ct - cylinder.leakage_coefficient
     command_timeout_samples: 5        # realtime: no fresh command for 5 samples -> valve to 0 V
 
 bag_recorder:
@@ -119,8 +128,8 @@ edob_observer:
       k11: 4.0e10                     # Table 2; 0 gives the DOB
       k12: 1.25e11                    # Table 2; 0 gives the DOB
       k13: 6.0e6                      # Table 2; k11 = k12 = k13 = 0 gives no observer (NC)
-      disturbance_min: -2.0e4         # dmin of eq. 15 (docs/MODEL.md section 3)
-      disturbance_max: 2.0e4          # dmax of eq. 15
+      disturbance_min: -3.5e4         # dmin of eq. 15: Assumption 2 for every configuration
+      disturbance_max: 3.5e4          # dmax of eq. 15 (docs/MODEL_CHOICES.md, issue 13)
       damping_min: 0.0                # projection of b1^, b2^: no negative damping
       damping_max: 1.0e8              # far above any damping of docs/MODEL.md section 2
       initial_b1: 3.54e6              # Table 2
@@ -138,6 +147,7 @@ cascade_controller:
       eps: 0.05                       # Table 2, Remark 2 boundary layer
       acceleration_source: desired    # x2' inside a3' (docs/MODEL.md section 4): desired | observer
       f3_floor: 1.0e6                 # guard of u = ub / f3 near pressure saturation (Remark 3)
+      a3_rate_terms: eq29             # estimate rates in a3' (docs/MODEL_CHOICES.md): eq29 | slow_estimates
 
 pi_controller:
   ros__parameters:

@@ -234,6 +234,27 @@ sensors.velocity_from_difference:
 sensors.noise_seed:
   {type: integer, unit: '1', range: [0, 2147483647], read_only: true, section: plant_sim,
    description: Seed of the measurement noise generator}
+sensors.supply_pressure_transducer:
+  {type: bool, read_only: true, section: plant_sim,
+   description: 'Ps (measurement[4]) is a transducer reading with the noise and the A/D of P1 and P2 (sensors.noise, sensors.quantisation); false: the exact hydraulics.supply_pressure'}
+valve.dac_quantisation:
+  {type: bool, read_only: true, section: plant_sim,
+   description: 'The valve voltage passes a two''s-complement D/A of valve.dac_bits over +-valve.max_command (0 V = 0 counts, docs/BENCH_PROTOCOL.md); applied in plant.step'}
+valve.dac_bits:
+  {type: integer, unit: bit, range: [4, 32], read_only: true, section: plant_sim,
+   description: 'D/A resolution: one LSB = max_command / 2^(bits - 1)'}
+computation_delay_samples:
+  {type: integer, unit: samples, range: [0, 1], read_only: true, section: plant_sim,
+   description: '1: the command computed from sample k acts over sample k+1 (the rig''s one-sample computation delay, plant.hold_command); 0: over sample k, as in Section 4'}
+mismatch.bulk_modulus_factor:
+  {type: double, unit: '1', range: [0.1, 10.0], read_only: true, section: plant_sim,
+   description: 'True plant bulk modulus = this x hydraulics.bulk_modulus (the nominal model the controllers carry)'}
+mismatch.flow_gain_factor:
+  {type: double, unit: '1', range: [0.1, 10.0], read_only: true, section: plant_sim,
+   description: 'True plant flow gains = this x valve.flow_gain_piston and valve.flow_gain_rod (nominal)'}
+mismatch.leakage_coefficient:
+  {type: double, unit: m^3/(s Pa), range: [0.0, 1.0e-9], read_only: true, section: plant_sim,
+   description: 'True plant internal leakage Ct = cylinder.leakage_coefficient (nominal) + this'}
 command_timeout_samples:
   {type: integer, unit: samples, range: [2, 1000], read_only: true, section: plant_sim,
    description: 'Realtime: no fresh valve command for this many sample times sends the valve to 0 V and says so'}
@@ -317,6 +338,9 @@ controller.acceleration_source:
 controller.f3_floor:
   {type: double, unit: Pa/(s V), range: [1.0, 1.0e12], read_only: false, section: cascade_controller,
    description: Lower bound of f3 in u = ub / f3 (Remark 3), near pressure saturation}
+controller.a3_rate_terms:
+  {type: string, choices: [eq29, slow_estimates], read_only: true, section: cascade_controller,
+   description: 'Estimate rates in a3 dot: eq29 (b1^, b2^, d^ rates as backward differences, as eq. 29) or slow_estimates (left out, the form before issue 13)'}
 estimate_age:
   {type: integer, unit: samples, range: [0, 100], read_only: true, section: shared,
    used_by: [observed_controllers],

@@ -26,7 +26,9 @@ PERIOD = PER_CYCLE * SAMPLE_TIME     # [s]
 AMPLITUDES = (0.01, 0.004, 0.001)    # error amplitude of each cycle [m]
 TOLERANCE = 1e-12
 # The signals a simulation has that no recording can: the plant's true state.
-TRUE_STATE = {'true_position', 'true_velocity', 'true_piston_pressure', 'true_rod_pressure'}
+# What only a simulation knows: the plant's true state and when its pressure clamp acted.
+TRUE_STATE = {'true_position', 'true_velocity', 'true_piston_pressure', 'true_rod_pressure',
+              'pressure_clamp_active'}
 # The topics a bag of the current contract has, and one recorded before the measurement topic.
 CURRENT_KEYS = set(bag.TOPIC_KEYS) - {'chamber_pressures'}
 OLDER_KEYS = set(bag.TOPIC_KEYS) - {'measurement'}
@@ -697,6 +699,8 @@ def test_simulated_run_as_a_bag_gives_the_simulation_metrics(tmp_path, controlle
     np.testing.assert_array_equal(evaluated.run['supply_pressure'],
                                   simulated['supply_pressure'])
     expected = metrics.json_ready(metrics.summary(simulated))
+    # The pressure clamp's time is the simulated plant's own (no bag carries it).
+    assert expected.pop('pressure_clamp_fraction') is not None
     assert expected['per_cycle'] and expected.get('final_estimates')
     _assert_same_metrics({key: result[key] for key in expected}, expected)
     assert result['label'] == simulated.info.label

@@ -313,9 +313,11 @@ def test_observer_gain_change_takes_effect(ros):
 def test_observer_consistency_rule_is_enforced(ros):
     observer = ros.nodes[OBSERVER]
     result = set_one(ros, OBSERVER, 'observer.disturbance_min', 0.0)
-    assert result.successful, result.reason   # 0 N is still below dmax = 2e4 N
+    assert result.successful, result.reason   # 0 N is still below the default dmax
     snapshot = observer.snapshot
-    assert (snapshot.disturbance_min, snapshot.disturbance_max) == (0.0, 2.0e4)
+    default_max = config.load_parameters()['observer.disturbance_max']
+    assert default_max > 0.0
+    assert (snapshot.disturbance_min, snapshot.disturbance_max) == (0.0, default_max)
     result = set_one(ros, OBSERVER, 'observer.disturbance_max', 0.0)
     assert not result.successful
     assert result.reason == ('observer.disturbance_min (0 N) must be below '

@@ -157,8 +157,9 @@ def test_a_non_finite_state_stops_the_plant_with_one_line(monkeypatch):
     real_step = core_plant.step
 
     def diverging_step(state, command, params):
-        real_step(state, command, params)
+        clamped = real_step(state, command, params)
         state[1] = np.nan
+        return clamped
     ros = plant_harness(2, start_delay=0.0)
     try:
         node = ros.nodes[PLANT]

@@ -155,12 +155,13 @@ def rig_plant_params(values):
     """
     Return the core's PlantParams for the bench: plant_sim's physics, the bench's valve.
 
-    The core's own sensor models are off: the emulator reads the true state through its
-    own transducers and A/D (counts, not SI values).
+    The core's own sensor models and D/A are off: the emulator reads the true state through
+    its own transducers and A/D (counts, not SI values) and drives the valve through its own
+    D/A, so nothing is quantised twice.
     """
     return plant.plant_params(values)._replace(
         valve_dynamics=values['emulator.valve_dynamics'], quantisation=False, noise=False,
-        velocity_from_difference=False)
+        velocity_from_difference=False, dac_quantisation=False)
 
 
 class RigEmulator:

@@ -7,12 +7,13 @@ writes ``summary.json`` and ``REPORT.md`` (``reproduction.matrix``). ``edob-sim 
 runs a study file (grid, Monte Carlo, controllers) on a local process pool or a Dask
 cluster, resuming where it stopped, and writes ``runs.jsonl`` and ``REPORT.md``
 (``study``). This module parses the arguments, turns them into parameters and dispatches;
-nothing else.
+nothing else. ``--profile NAME`` (each command) loads the plant profile
+``params/profiles/NAME.yaml`` (ideal: Section 4; rig, rig_large_signal: Section 5) as the
+first overlay of the defaults, before ``--params`` (or a study's params file) and ``--set``.
 
-Invalid input (parameter file, --set, scenario, duration, trajectory CSV, --out, a study
-file, an unreachable --scheduler) ends with
-one line ``edob-sim: error: <reason>`` on stderr and exit status 2, before anything is
-simulated:
+Invalid input (parameter file, unknown profile, --set, scenario, duration, trajectory CSV,
+--out, a study file, an unreachable --scheduler) ends with one line
+``edob-sim: error: <reason>`` on stderr and exit status 2, before anything is simulated:
 
 - ``--duration`` must be finite and positive, at least one sample, and its result arrays
   (samples x signals x 8 bytes, for the runs held at once) must fit in MAX_RESULT_BYTES;
@@ -25,6 +26,8 @@ rclpy.
 """
 
 import argparse
+import dataclasses
+import hashlib
 import math
 import os
 import sys
@@ -198,9 +201,23 @@ def _value_at(summary, name):
     return value
 
 
+def _params_files(args):
+    """Return the overlay files of ``args``: the --profile's, then --params (None: none)."""
+    files = [config.profile_file(args.profile)] if args.profile else []
+    files += [args.params] if args.params else []
+    return files or None
+
+
+def _params_label(args):
+    """Return what the metrics record as the params file: 'profile NAME' and/or --params."""
+    parts = ([f'profile {args.profile}'] if args.profile else []) + (
+        [args.params] if args.params else [])
+    return ' + '.join(parts) or None
+
+
 def _parameters(args, extra=()):
-    """Return validated parameters: defaults, --params, ``extra`` overrides, then --set."""
-    return config.load_parameters(args.params, list(extra) + list(args.set or ()))
+    """Return validated parameters: defaults, --profile, --params, ``extra``, then --set."""
+    return config.load_parameters(_params_files(args), list(extra) + list(args.set or ()))
 
 
 def _scenario_overrides(args):
@@ -234,7 +251,7 @@ def command_run(args):
     except BaseException:
         _remove_if_created(args.out, created)
         raise
-    summary = runs.run_metrics(run, scenario, config.load_parameters(), args.params)
+    summary = runs.run_metrics(run, scenario, config.load_parameters(), _params_label(args))
     summary['figures'] = plotting.run_figures(run, args.out)
     runs.write_metrics(summary, args.out)
     print(f'{PROG}: {scenario} {args.controller}: max |e| '
@@ -254,7 +271,8 @@ def command_reproduce(args):
     check_duration(args.duration, common, matrix.scenario_controllers(largest))
     check_out_directory(args.out)
     summary = matrix.reproduce(common, args.duration, args.out, chosen,
-                               params_file=args.params, with_figures=args.figures == 'all')
+                               params_file=_params_label(args),
+                               with_figures=args.figures == 'all')
     # The metrics files hold null for what is not finite; the status says so.
     for name, run in summary['runs'].items():
         core = {key: run.get(key) for key in _CORE_METRICS}
@@ -269,12 +287,30 @@ def command_reproduce(args):
     return 0
 
 
+def _with_profile(loaded, profile):
+    """
+    Return the study ``loaded`` with the plant profile ``profile`` as its first overlay.
+
+    The profile's file goes before the study's params file, and its content into the hash
+    that names the runs, so that a study with a profile never resumes one without it.
+    """
+    if not profile:
+        return loaded
+    path = config.profile_file(profile)
+    with open(path, 'rb') as stream:
+        digest = hashlib.sha256(stream.read())
+    digest.update((loaded.params_file_sha256 or '').encode())
+    # A tuple: the study's runs key a cache on it (study.execute).
+    files = (path,) + ((loaded.params_file,) if loaded.params_file else ())
+    return dataclasses.replace(loaded, params_file=files, params_file_sha256=digest.hexdigest())
+
+
 def command_sweep(args):
     """Run a study file (``edob-sim sweep``); return the exit status."""
     if args.scheduler and args.workers is not None:
         raise UsageError("--workers is for the local pool; with --scheduler the cluster's "
                          'workers run the study')
-    loaded = study.load_study(args.study)
+    loaded = _with_profile(study.load_study(args.study), args.profile)
     base = config.load_parameters(loaded.params_file, dict(loaded.overrides))
     check_duration(loaded.duration, base, [max(
         (entry.name for entry in loaded.controllers),
@@ -310,11 +346,17 @@ def build_parser():
                                '(Guo et al., Mechatronics 27, 2015).')
     commands = parser.add_subparsers(dest='command', required=True)
 
+    def profile(sub):
+        sub.add_argument('--profile', metavar='NAME',
+                         help='plant profile params/profiles/NAME.yaml, applied before --params '
+                              'and --set (' + ', '.join(config.profile_names()) + ')')
+
     def common(sub):
         sub.add_argument('--out', required=True, help='output directory')
         sub.add_argument('--duration', type=_duration, default=DEFAULT_DURATION,
                          help=f'simulated time per run [s] (default {DEFAULT_DURATION:g}: '
                               'four slow cycles)')
+        profile(sub)
         sub.add_argument('--params', metavar='FILE',
                          help='ROS params file whose values replace the defaults')
         sub.add_argument('--set', action='append', metavar='NAME=VALUE',
@@ -355,6 +397,7 @@ def build_parser():
                     'DIR/REPORT.md and DIR/figures/.')
     sweep.add_argument('study', metavar='STUDY.yaml', help='the study file')
     sweep.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    profile(sweep)
     sweep.add_argument('--workers', type=_workers, metavar='N',
                        help='local worker processes (default: every core, '
                             f'{os.cpu_count()} here; 0: in this process)')

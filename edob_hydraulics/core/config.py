@@ -102,6 +102,34 @@ def default_params_file():
     return os.path.join(params_dir(), PARAMS_FILE_NAME)
 
 
+PROFILES_DIR_NAME = 'profiles'
+
+
+def profile_names():
+    """Return the names of the plant profiles (``params/profiles/NAME.yaml``), sorted."""
+    directory = os.path.join(params_dir(), PROFILES_DIR_NAME)
+    if not os.path.isdir(directory):
+        return []
+    return sorted(name[:-len('.yaml')] for name in os.listdir(directory)
+                  if name.endswith('.yaml'))
+
+
+def profile_file(name):
+    """
+    Return the path of the plant profile ``name`` (an overlay params file).
+
+    Raises
+    ------
+    ParameterError
+        No profile of that name (the message lists the known ones).
+
+    """
+    known = profile_names()
+    if name not in known:
+        raise ParameterError(f'unknown profile {shown(name)} (known: {", ".join(known)})')
+    return os.path.join(params_dir(), PROFILES_DIR_NAME, name + '.yaml')
+
+
 MAX_PARAMS_FILE_SIZE = 16 * 1024 * 1024   # [bytes] a parameter file larger than this is refused
 
 
@@ -370,8 +398,9 @@ def load_parameters(path=None, overrides=(), schema=None):
 
     Parameters
     ----------
-    path : str, optional
-        A params file in ROS format whose values replace the defaults.
+    path : str or sequence of str, optional
+        A params file in ROS format whose values replace the defaults, or several, applied
+        in order (a profile, then a user's file).
     overrides : iterable of str or dict
         ``name=value`` strings (command line) or a ``{name: value}`` mapping.
     schema : dict, optional
@@ -389,8 +418,9 @@ def load_parameters(path=None, overrides=(), schema=None):
     missing = sorted(set(schema) - set(values))
     if missing:
         raise ParameterError(f'{defaults_path}: no default for ' + ', '.join(missing))
-    if path:
-        values.update(parse_params_file(path, schema))
+    for overlay in [path] if isinstance(path, str) else (path or ()):
+        if overlay:
+            values.update(parse_params_file(overlay, schema))
     if isinstance(overrides, dict):
         for name, value in overrides.items():
             if name not in schema:

@@ -59,6 +59,23 @@ def saturated_fraction(valve_command, max_command):
     return float(np.mean(np.abs(valve_command) >= max_command * (1.0 - 1e-9)))
 
 
+# A simulation's 0/1 per sample: the plant's pressure clamp acted (core.simulation).
+PRESSURE_CLAMP_SIGNAL = 'pressure_clamp_active'
+
+
+def clamp_fraction(active):
+    """
+    Return the fraction of samples whose plant step clamped a pressure at Pt or Ps.
+
+    While the clamp acts the pressure equations (eq. 2) do not conserve the oil's mass, so
+    a run whose fraction is not small relies on the clamp, not on the model.
+    """
+    active = np.asarray(active, dtype=float)
+    if active.size == 0:
+        return math.nan
+    return float(np.mean(active > 0.0))
+
+
 def pressure_signals(run):
     """
     Return ``(P1, P2)`` [Pa] for the pressure figures of a run.
@@ -86,7 +103,9 @@ def summary(run):
     -------
     dict
         Error figures [m], per cycle, valve saturation, pressure range [Pa], finiteness,
-        and the estimates' final values, ranges and whether they stayed bounded.
+        the fraction of samples under the pressure clamp (``pressure_clamp_fraction``, a
+        simulation only), and the estimates' final values, ranges and whether they stayed
+        bounded.
 
     """
     info = run.info
@@ -113,6 +132,8 @@ def summary(run):
         'finite': bool(np.all(np.isfinite(error)) and np.all(np.isfinite(valve_command))
                        and np.all(np.isfinite(pressures))),
     }
+    if PRESSURE_CLAMP_SIGNAL in run:
+        result['pressure_clamp_fraction'] = clamp_fraction(run[PRESSURE_CLAMP_SIGNAL])
     estimates = {name: np.asarray(run[signal], dtype=float)
                  for name, signal, _ in info.estimates if signal in run}
     if estimates:

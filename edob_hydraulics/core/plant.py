@@ -13,13 +13,24 @@ below the friction band's and the valve's time scales whatever the sample time (
 step diverges). After each step the physical limits are applied:
 pressures within [Pt, Ps] (every square-root argument is clamped at 0 as well), the rod within
 its end stops (an inelastic stop), the spool within the valve's saturation.
+``step`` returns how many of its RK4 steps the pressure clamp acted in (the clamp breaks the
+conservation of the oil's mass while it acts: a count of it says how long a run relied on it).
 ``step`` keeps the state in scalars over the sample and allocates nothing, with the
 arithmetic of RK4 on arrays operation for operation (``derivatives`` and ``apply_limits``,
 for one evaluation, compute the very same numbers).
 
 The measurement (``measure``) gives what the rig's transducers give: position, velocity,
 P1, P2 and the supply pressure Ps, optionally quantised (16-bit A/D), noisy, and with the
-velocity from the backward difference of the position (Section 5).
+velocity from the backward difference of the position (Section 5); with
+``sensors.supply_pressure_transducer`` Ps is a transducer's reading as well (noise, A/D).
+
+Options of the rig (Section 5, params/profiles/rig.yaml), each off by default so that the
+ideal plant of Section 4 is unchanged to the bit:
+
+- ``mismatch.*``: the true plant's bulk modulus, flow gains and leakage differ from the
+  nominal model the controllers carry (``true_values``);
+- ``valve.dac_quantisation``: the valve voltage through a two's-complement D/A (``dac_output``);
+- ``computation_delay_samples``: the command of sample k acts over sample k+1 (``hold_command``).
 """
 
 import math
@@ -83,19 +94,61 @@ class PlantParams(NamedTuple):
     position_noise_std: float
     pressure_noise_std: float
     velocity_from_difference: bool
+    supply_pressure_transducer: bool
+    dac_quantisation: bool
+    dac_lsb: float
+    computation_delay_samples: int
+
+
+def true_values(values):
+    """
+    Return the plant's true hydraulic values: the nominal ones with the ``mismatch.*`` applied.
+
+    The 'cylinder.', 'hydraulics.' and 'valve.' parameters are the nominal model (Table 1), the
+    one the controllers and the observer carry. The true plant differs from it by
+    ``mismatch.bulk_modulus_factor`` (beta_e), ``mismatch.flow_gain_factor`` (kq1 kx and
+    kq2 kx) and ``mismatch.leakage_coefficient`` (Ct added to the nominal one). With the
+    defaults (1, 1, 0) every value is the nominal one, unchanged to the bit.
+    """
+    bulk_factor = values['mismatch.bulk_modulus_factor']
+    flow_factor = values['mismatch.flow_gain_factor']
+    extra_leakage = values['mismatch.leakage_coefficient']
+    true = {}
+    if bulk_factor != 1.0:
+        true['bulk_modulus'] = bulk_factor * values['hydraulics.bulk_modulus']
+    if flow_factor != 1.0:
+        true['flow_gain_piston'] = flow_factor * values['valve.flow_gain_piston']
+        true['flow_gain_rod'] = flow_factor * values['valve.flow_gain_rod']
+    if extra_leakage != 0.0:
+        true['leakage_coefficient'] = values['cylinder.leakage_coefficient'] + extra_leakage
+    return true
 
 
 def plant_params(values):
     """Build PlantParams from validated flat parameters (see config.load_parameters)."""
     solenoid = ('load.solenoid_on_values.' if values['load.solenoid_on']
                 else 'load.solenoid_off_values.')
+    given = {
+        'hysteresis_model': load.HYSTERESIS_MODELS[values['load.hysteresis_model']],
+        'valve_dynamics': values['valve_dynamics.enabled'],
+        'adc_levels': float(2 ** values['sensors.adc_bits'] - 1),
+        'integration_substeps': substeps(values['sample_time'], values['integration_step']),
+        'dac_lsb': dac_lsb(values['valve.max_command'], values['valve.dac_bits'])}
+    given.update(true_values(values))
     return model.gather(values, PlantParams, (
         '', 'cylinder.', 'hydraulics.', 'valve.', 'load.', solenoid, 'valve_dynamics.',
-        'sensors.'), given={
-            'hysteresis_model': load.HYSTERESIS_MODELS[values['load.hysteresis_model']],
-            'valve_dynamics': values['valve_dynamics.enabled'],
-            'adc_levels': float(2 ** values['sensors.adc_bits'] - 1),
-            'integration_substeps': substeps(values['sample_time'], values['integration_step'])})
+        'sensors.'), given=given)
+
+
+def dac_lsb(max_command, bits):
+    """
+    Return [V] one count of a two's-complement D/A of ``bits`` over +-``max_command``.
+
+    As the bench's D/A (docs/BENCH_PROTOCOL.md): ``-2^(bits-1)`` counts is ``-max_command``,
+    0 counts exactly 0 V, so the LSB is ``max_command / 2^(bits-1)`` and the largest
+    positive output one LSB below ``max_command``.
+    """
+    return max_command / 2.0 ** (bits - 1)
 
 
 def substeps(sample_time, largest_step):
@@ -210,15 +263,58 @@ def apply_limits(state, p):
 
 
 @jit
+def dac_output(valve_command, p):
+    """
+    Return [V] what the valve receives for ``valve_command``: saturated, then D/A-quantised.
+
+    With ``p.dac_quantisation`` the voltage is rounded to the nearest count of the
+    two's-complement D/A (``dac_lsb``), counts within ``[-2^(bits-1), 2^(bits-1) - 1]``.
+    """
+    command = min(max(valve_command, -p.max_command), p.max_command)
+    if p.dac_quantisation:
+        counts = round(command / p.dac_lsb)
+        top = p.max_command / p.dac_lsb
+        command = min(max(counts, -top), top - 1.0) * p.dac_lsb
+    return command
+
+
+@jit
+def hold_command(held, valve_command, p):
+    """
+    Return the command the plant applies over this sample; remember ``valve_command``.
+
+    ``held[0]`` is the command of the previous sample. With ``p.computation_delay_samples``
+    1, the command of sample k acts over sample k+1's interval (the rig's one-sample
+    computation delay) and ``held[0]`` takes ``valve_command``; with 0 it is returned as is.
+    The offline loop and plant_sim call this before ``step``, so both delay alike.
+    """
+    if p.computation_delay_samples == 0:
+        return valve_command
+    applied = held[0]
+    held[0] = valve_command
+    return applied
+
+
+@jit
 def step(state, valve_command, p):
     """
     Advance ``state`` in place by one sample under the held ``valve_command`` [V].
 
-    The command is saturated at the valve limit; RK4 with ``p.integration_substeps`` fixed steps.
+    The command is saturated at the valve limit (and D/A-quantised with
+    ``p.dac_quantisation``, ``dac_output``); RK4 with ``p.integration_substeps`` fixed steps.
     The state lives in scalars over the sample (no arrays are allocated); the arithmetic is
     that of RK4 on arrays, operation for operation, so the result is the same to the bit.
+
+    Returns
+    -------
+    int
+        The RK4 steps of this sample after which the pressure clamp of ``apply_limits`` acted
+        (P1 or P2 held at Pt or Ps): while it acts, the pressure equations do not conserve
+        the oil's mass.
+
     """
-    command = min(max(valve_command, -p.max_command), p.max_command)
+    command = dac_output(valve_command, p)
+    clamped = 0
     h = p.sample_time / p.integration_substeps
     half = 0.5 * h
     sixth = h / 6.0
@@ -252,9 +348,12 @@ def step(state, valve_command, p):
         a6 += 2.0 * k[6]
         k = _rates(x1 + h * k[0], x2 + h * k[1], p1 + h * k[2], p2 + h * k[3],
                    z + h * k[4], v + h * k[5], w + h * k[6], command, p)
+        p1_free = p1 + sixth * (a2 + k[2])
+        p2_free = p2 + sixth * (a3 + k[3])
         x1, x2, p1, p2, z = _limited(x1 + sixth * (a0 + k[0]), x2 + sixth * (a1 + k[1]),
-                                     p1 + sixth * (a2 + k[2]), p2 + sixth * (a3 + k[3]),
-                                     z + sixth * (a4 + k[4]), p)
+                                     p1_free, p2_free, z + sixth * (a4 + k[4]), p)
+        if p1 != p1_free or p2 != p2_free:
+            clamped += 1
         v += sixth * (a5 + k[5])
         w += sixth * (a6 + k[6])
     state[ROD_POSITION] = x1
@@ -264,6 +363,7 @@ def step(state, valve_command, p):
     state[HYSTERESIS] = z
     state[SPOOL] = v
     state[SPOOL_RATE] = w
+    return clamped
 
 
 @jit
@@ -306,4 +406,11 @@ def measure(state, sensor_state, p, out):
     out[1] = velocity
     out[2] = piston_pressure
     out[3] = rod_pressure
-    out[4] = p.supply_pressure
+    supply_pressure = p.supply_pressure
+    if p.supply_pressure_transducer:
+        if p.noise:
+            supply_pressure += p.pressure_noise_std * np.random.standard_normal()
+        if p.quantisation:
+            supply_pressure = _quantise(supply_pressure, 0.0, p.pressure_full_scale,
+                                        p.adc_levels)
+    out[4] = supply_pressure

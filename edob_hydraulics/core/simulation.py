@@ -8,7 +8,9 @@ The data flow of sample k is the one the ROS nodes follow in lockstep:
 3. the controller's u_k and internals from y_k, the estimates and the reference r_k
    (the law's ``control``);
 4. the observer advanced to k+1 with y_k and the controller's s_k (``observer.update``);
-5. the plant advanced to k+1 under u_k held (``plant.step``).
+5. the plant advanced to k+1 under u_k held (``plant.step``), or under u_{k-1} with the
+   one-sample computation delay (``plant.hold_command``, as plant_sim does); the samples
+   whose step clamped a pressure are recorded (``pressure_clamp_active``).
 
 A controller without an observer (``Controller.observer`` None: PI, ARC, OBCC) skips steps 2
 and 4; whatever it estimates is part of its own law state.
@@ -28,6 +30,8 @@ MEASURED = plant.MEASUREMENT_FIELDS
 TRUE = ('true_position', 'true_velocity', 'true_piston_pressure', 'true_rod_pressure',
         'true_load_force')
 REFERENCE = tuple('reference_' + name for name in trajectory.REFERENCE_FIELDS)
+# 1 for a sample whose plant step clamped a pressure at Pt or Ps (plant.step), else 0.
+PRESSURE_CLAMP = 'pressure_clamp_active'
 _MEASURED_SIZE = len(MEASURED)
 _FIRST_ESTIMATE = _MEASURED_SIZE + len(TRUE)
 
@@ -77,8 +81,9 @@ def _make_loops(control):
 
     @jit_uncached
     def with_observer(law_p, law_state, observer_state, observer_p, sliding, plant_state,
-                      sensor_state, plant_p, references, record):
+                      sensor_state, plant_p, references, record, clamped):
         measurement = np.empty(plant.MEASUREMENT_SIZE)
+        held = np.zeros(1)
         estimates = np.empty(observer.ESTIMATE_SIZE)
         law_column = _FIRST_ESTIMATE + observer.ESTIMATE_SIZE
         law_out = np.empty(record.shape[1] - law_column - references.shape[1])
@@ -92,11 +97,14 @@ def _make_loops(control):
                 record[k, _FIRST_ESTIMATE + i] = estimates[i]
             _record(record, k, measurement, plant_state, plant_p, law_out, reference,
                     law_column)
-            plant.step(plant_state, command, plant_p)
+            clamped[k] = plant.step(plant_state, plant.hold_command(held, command, plant_p),
+                                    plant_p) > 0
 
     @jit_uncached
-    def alone(law_p, law_state, plant_state, sensor_state, plant_p, references, record):
+    def alone(law_p, law_state, plant_state, sensor_state, plant_p, references, record,
+              clamped):
         measurement = np.empty(plant.MEASUREMENT_SIZE)
+        held = np.zeros(1)
         no_estimates = np.full(observer.ESTIMATE_SIZE, np.nan)
         law_out = np.empty(record.shape[1] - _FIRST_ESTIMATE - references.shape[1])
         for k in range(references.shape[0]):
@@ -105,7 +113,8 @@ def _make_loops(control):
             command = control(measurement, no_estimates, reference, law_state, law_p, law_out)
             _record(record, k, measurement, plant_state, plant_p, law_out, reference,
                     _FIRST_ESTIMATE)
-            plant.step(plant_state, command, plant_p)
+            clamped[k] = plant.step(plant_state, plant.hold_command(held, command, plant_p),
+                                    plant_p) > 0
 
     return with_observer, alone
 
@@ -185,19 +194,24 @@ def simulate(values, controller, duration):
     estimate_fields = observer.ESTIMATE_FIELDS if entry.observer is not None else ()
     columns = MEASURED + TRUE + estimate_fields + tuple(law.FIELDS) + REFERENCE
     record = np.empty((samples, len(columns)))
+    clamped = np.empty(samples)
     run_with_observer, run_alone = _loops(law)
     if entry.observer is not None:
         observer_p = observer.observer_params(values)
         observer_state = observer.initial_state(values)
         run_with_observer(law_p, law_state, observer_state, observer_p, law.SLIDING_VARIABLE,
-                          plant_state, sensor_state, plant_p, references, record)
+                          plant_state, sensor_state, plant_p, references, record, clamped)
     else:
-        run_alone(law_p, law_state, plant_state, sensor_state, plant_p, references, record)
+        run_alone(law_p, law_state, plant_state, sensor_state, plant_p, references, record,
+                  clamped)
     signals = {'sample': np.arange(samples, dtype=np.int64),
                'stamp': np.arange(samples, dtype=np.int64) * int(round(sample_time * 1e9))}
     for index, name in enumerate(columns):
         signals[name] = record[:, index]
+    # 1 where the pressure clamp acted in the step from this sample to the next.
+    signals[PRESSURE_CLAMP] = clamped
     signals['driving_force'] = actuator.force(signals['piston_pressure'], signals['rod_pressure'],
                                               plant_p)
     return RunData(time=times, signals=signals, info=run_info(values, controller, law),
-                   units=units_of(signals, law.UNITS), parameters=values)
+                   units=units_of(signals, dict(law.UNITS, **{PRESSURE_CLAMP: '1'})),
+                   parameters=values)

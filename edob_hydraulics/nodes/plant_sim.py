@@ -40,6 +40,10 @@ class PlantSim(base.EdobNode):
         self.state = plant.initial_state(params, self.value('initial_position'))
         self.sensor_state = plant.initial_sensor_state(self.state)
         self.measurement = np.empty(plant.MEASUREMENT_SIZE)
+        # The previous command, for the one-sample computation delay (plant.hold_command).
+        self.held_command = np.zeros(1)
+        # Samples whose step clamped a pressure at Pt or Ps (plant.step).
+        self.pressure_clamp_samples = 0
         self.warm_up()
         plant.seed_noise(self.value('sensors.noise_seed'))   # after the warm-up's draws
         self.last_sent = None
@@ -84,7 +88,9 @@ class PlantSim(base.EdobNode):
 
     def warm_up(self):
         """Load the compiled step and measurement now, not at the first sample."""
-        plant.step(self.state.copy(), 0.0, self.snapshot)
+        plant.step(self.state.copy(),
+                   plant.hold_command(self.held_command.copy(), 0.0, self.snapshot),
+                   self.snapshot)
         plant.measure(self.state.copy(), self.sensor_state.copy(), self.snapshot,
                       self.measurement)
 
@@ -161,8 +167,15 @@ class PlantSim(base.EdobNode):
         self.publish_state(self.sequence.sample)
 
     def advance(self, command):
-        """Step the plant under ``command``; on a non-finite state, stop (False)."""
-        plant.step(self.state, command, self.snapshot)
+        """
+        Step the plant under ``command``; on a non-finite state, stop (False).
+
+        With ``computation_delay_samples`` 1 the plant applies the previous sample's command
+        (plant.hold_command), as the offline loop does, so lockstep still equals edob-sim.
+        """
+        applied = plant.hold_command(self.held_command, command, self.snapshot)
+        if plant.step(self.state, applied, self.snapshot) > 0:
+            self.pressure_clamp_samples += 1
         if np.all(np.isfinite(self.state)):
             return True
         message = (f'plant state not finite after sample {self.sequence.sample - 1} '
@@ -224,8 +237,9 @@ class PlantSim(base.EdobNode):
         self.sequence.sent(self.sequence.sample, base.wall_time())
 
     def diagnostic_values(self):
-        """Report the sample counter, the clock mode and the watchdog commands taken."""
-        values = {'sample': self.sequence.sample, 'clock_mode': self.value('clock_mode')}
+        """Report the sample counter, the clock mode, the pressure clamp and watchdog commands."""
+        values = {'sample': self.sequence.sample, 'clock_mode': self.value('clock_mode'),
+                  'pressure_clamp_samples': self.pressure_clamp_samples}
         if not self.lockstep:
             values['watchdog_commands'] = self.sequence.watchdog_commands
         return values

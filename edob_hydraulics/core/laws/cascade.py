@@ -4,23 +4,56 @@ Nonlinear cascade controller: sliding-mode position loop, backstepping pressure 
 Eqs. 19-34 with Remarks 2 and 3. EDOBNC, DOBNC and NC are this one controller fed by the
 observer in its three gain configurations (observer.VARIANT_ZEROED_GAINS).
 
-The derivative of the virtual control a3 (eq. 29) needs the rod acceleration, which the paper
-leaves open. By default (``acceleration_source: desired``) it is replaced by the desired
-acceleration xd'' (the desired-compensation idea of Yao's ARC): then ``s' = k (x2 - xd')`` and
-``d/dt (b^ x2^2) = 2 b^ x2 xd''``. The alternative (``observer``) takes the model acceleration
+Eq. 29 needs the derivative of the virtual control a3 of eq. 21, in full::
+
+    A1 a3' = F_l^' + m (xd''' - k (x2' - xd'') - c1 s' - c2 (1 - tanh(s/eps)^2) s' / eps)
+    F_l^'  = 2 b^ x2 x2' + b1^' sg(x2) x2^2 - b2^' sg(-x2) x2^2 + d^'
+
+with ``b^ = b1^`` for x2 >= 0 and ``-b2^`` below, and ``s' = x2' - xd'' + k (x2 - xd')``
+(eqs. 19, 20).
+
+The rod acceleration x2' is not measured, and the paper leaves it open. By default
+(``acceleration_source: desired``) it is replaced by the desired acceleration xd'' (the
+desired-compensation idea of Yao's ARC): then ``s' = k (x2 - xd')`` and the first term of
+F_l^' is ``2 b^ x2 xd''``. The alternative (``observer``) takes the model acceleration
 ``(A1 x3b - F_l^) / m``; docs/MODEL.md measured it unstable with the solenoid on, and
-docs/MODEL_CHOICES.md shows it. The rates of the estimates are left out of a3' (they are slow
-next to the pressure loop).
+docs/MODEL_CHOICES.md shows it.
+
+The rates of the estimates (``a3_rate_terms``): ``eq29`` keeps them, as eq. 29 does;
+``slow_estimates`` leaves them out (the form before issue 13, which took them as slow next
+to the pressure loop). The observer's rates of sample k are known only after its update
+(eqs. 14, 15, 26), which needs the s_k that this law computes. So the law takes the backward
+differences of the estimates it is given::
+
+    b1^' = (b1^_k - b1^_k-1) / T,   b2^' = (b2^_k - b2^_k-1) / T,   d^' = (d^_k - d^_k-1) / T
+
+For the forward-Euler observer with its projection (core.observer.update) these are, up to
+rounding, the projected rates of its update from k-1 to k: the observer's rates (eqs. 14, 15,
+26), one sample old. The law state keeps the previous estimates (STATE_* indices). At the
+first sample, and after a restart from ``initial_state``, there are none, and the rates are
+0. docs/MODEL_CHOICES.md measures both forms.
 """
 
 import math
 
-from edob_hydraulics.core import model
+from edob_hydraulics.core import load, model
 from edob_hydraulics.core.jit import jit
+import numpy as np
 
 ACCELERATION_DESIRED = 0
 ACCELERATION_OBSERVER = 1
 ACCELERATION_SOURCES = {'desired': ACCELERATION_DESIRED, 'observer': ACCELERATION_OBSERVER}
+A3_RATE_EQ29 = 0
+A3_RATE_SLOW_ESTIMATES = 1
+A3_RATE_TERMS = {'eq29': A3_RATE_EQ29, 'slow_estimates': A3_RATE_SLOW_ESTIMATES}
+
+# The law state: whether it holds previous estimates (1.0) or not (0.0), then b1^, b2^ and d^
+# of the previous sample.
+STATE_HAS_PREVIOUS = 0
+STATE_B1 = 1
+STATE_B2 = 2
+STATE_D = 3
+STATE_SIZE = 4
 
 FIELDS = ('valve_command', 'tracking_error', 'sliding_variable', 'virtual_control',
           'pressure_error')
@@ -33,16 +66,50 @@ NOMINAL_MODEL = True
 CascadeParams = model.params_type(
     'CascadeParams', 'Nominal model and gains of the cascade controller.', [
         ('k', float), ('c1', float), ('c2', float), ('c3', float), ('k31', float),
-        ('k2', float), ('eps', float), ('acceleration_source', int), ('f3_floor', float)],
+        ('k2', float), ('eps', float), ('acceleration_source', int), ('f3_floor', float),
+        ('a3_rate_terms', int), ('sample_time', float)],
     __name__)
 
 
 def build_params(values):
     """Build CascadeParams from validated flat parameters (Table 2 gains)."""
     source = ACCELERATION_SOURCES[values['controller.acceleration_source']]
+    rate_terms = A3_RATE_TERMS[values['controller.a3_rate_terms']]
     return model.gather(values, CascadeParams,
                         model.NOMINAL_PREFIXES + ('controller.', 'lyapunov.'),
-                        given={'acceleration_source': source})
+                        given={'acceleration_source': source, 'a3_rate_terms': rate_terms,
+                               'sample_time': values['sample_time']})
+
+
+def initial_state(values, initial_velocity=0.0):
+    """Return the law state at a start: no previous estimates, so eq. 29's rates are 0."""
+    return np.zeros(STATE_SIZE)
+
+
+@jit
+def estimate_rate_terms(velocity, estimates, state, sample_time):
+    """
+    Return the estimate rates of eq. 29's a3': ``b1^' sg(x2) x2^2 - b2^' sg(-x2) x2^2 + d^'``.
+
+    Each rate is the backward difference of the estimate over one sample, from the previous
+    estimates in ``state``: 0 when ``state`` holds none (first sample, restart). This
+    sample's estimates are stored in ``state`` for the next. A ``state`` shorter than
+    STATE_SIZE (a caller that passes none) gives 0 and is not written.
+    """
+    if state.shape[0] < STATE_SIZE:
+        return 0.0
+    b1 = estimates[1]
+    b2 = estimates[2]
+    d = estimates[3]
+    terms = 0.0
+    if state[STATE_HAS_PREVIOUS] > 0.0:
+        terms = (load.quadratic_damping(velocity, b1 - state[STATE_B1], b2 - state[STATE_B2])
+                 + d - state[STATE_D]) / sample_time
+    state[STATE_HAS_PREVIOUS] = 1.0
+    state[STATE_B1] = b1
+    state[STATE_B2] = b2
+    state[STATE_D] = d
+    return terms
 
 
 @jit
@@ -59,7 +126,8 @@ def control(measurement, estimates, reference, state, p, out):
     reference : ndarray
         ``[xd, xd', xd'', xd''']`` of this sample.
     state : ndarray
-        Unused (empty): the law keeps no state of its own.
+        The law state (initial_state): the previous sample's estimates, for the estimate
+        rates of eq. 29; advanced to this sample's.
     p : CascadeParams
         Nominal model and gains.
     out : ndarray
@@ -98,6 +166,9 @@ def control(measurement, estimates, reference, state, p, out):
     s_rate = acceleration - ad + p.k * velocity_error
     damping_slope = b1 if velocity >= 0.0 else -b2
     load_rate = 2.0 * damping_slope * velocity * acceleration
+    rate_terms = estimate_rate_terms(velocity, estimates, state, p.sample_time)
+    if p.a3_rate_terms == A3_RATE_EQ29:
+        load_rate += rate_terms                                      # eq. 29, the estimates
     a3_rate = (load_rate + p.mass * (jd - p.k * (acceleration - ad) - p.c1 * s_rate
                                      - p.c2 * (1.0 - switching * switching) * s_rate / p.eps)
                ) / p.piston_area

@@ -1,0 +1,177 @@
+"""
+Issue 13: the form of a3' in eq. 29, and the disturbance bounds of Assumption 2.
+
+Four studies of the cascade controller (EDOBNC, DOBNC, NC), each a list of rows (dicts) that
+a report can print:
+
+- ``a3_form_table``: last-cycle max / RMS tracking error and valve saturation with a3' as
+  eq. 29 has it (``controller.a3_rate_terms: eq29``, the estimate rates in) and without the
+  estimate rates (``slow_estimates``);
+- ``disturbance_demand``: what d must absorb in each configuration (Assumption 2), run with
+  the projection of eq. 15 opened wide so that it does not shape the answer::
+
+      d_needed = F_l - (b1^ sg(x2) x2^2 - b2^ sg(-x2) x2^2)        (eqs. 7, 12)
+
+  with the true load force F_l of the simulation, the measured x2 and the damping estimates
+  b1^, b2^ of the run (fixed at their initial values in DOBNC and NC, adapted in EDOBNC);
+  also the range d^ itself reaches;
+- ``model_demand``: the same from the model alone, along the reference: the lumped d of the
+  configuration's design model, ``(b - b_model) x2^2 +- (Fc + H)`` with x2 = xd', where
+  b_model is the true b for EDOBNC (the paper's d of eq. 10, once b^ has converged) and the
+  initial b^ for DOBNC and NC (fixed there). ``proposed_bounds`` adds a margin to it;
+- ``bound_sensitivity``: last-cycle figures of EDOBNC and DOBNC for symmetric bounds.
+
+Each run is ``simulation.simulate`` with the default parameters and the overrides given.
+"""
+
+import math
+
+from edob_hydraulics.core import config, load, metrics, simulation
+from edob_hydraulics.core.trajectory import trajectory_from_parameters
+import numpy as np
+
+A3_FORMS = ('eq29', 'slow_estimates')
+CASCADE_CONTROLLERS = ('edobnc', 'dobnc', 'nc')
+TRAJECTORIES = ('slow', 'fast')
+SOLENOID = (False, True)
+# Bounds of the sensitivity study [N] (issue 13; docs/MODEL_CHOICES.md): symmetric, +-value.
+SENSITIVITY_BOUNDS = (5.0e3, 7.5e3, 1.0e4, 1.5e4, 2.0e4, 3.0e4, 3.5e4, 5.0e4)
+# Opened bounds for the demand study [N]: no run reaches them.
+OPEN_BOUND = 1.0e6
+DURATION = 40.0
+
+
+def scenario_values(trajectory, solenoid_on, overrides=()):
+    """Return the validated parameters of a scenario, with ``overrides`` (``NAME=VALUE``)."""
+    return config.load_parameters(overrides=[
+        f'trajectory.kind={trajectory}', f'load.solenoid_on={str(bool(solenoid_on)).lower()}',
+        *overrides])
+
+
+def _bounds(value):
+    return [f'observer.disturbance_min={-value!r}', f'observer.disturbance_max={value!r}']
+
+
+def figures(run):
+    """Return the last-cycle max / RMS error [m], the saturated fraction and d^'s range [N]."""
+    result = metrics.summary(run)
+    d_range = result['estimate_ranges'].get('d', [math.nan, math.nan])
+    return {'last_cycle_max_abs_error_m': result['last_cycle_max_abs_error_m'],
+            'last_cycle_rms_error_m': result['last_cycle_rms_error_m'],
+            'valve_saturated_fraction': result['valve_saturated_fraction'],
+            'finite': result['finite'], 'd_estimate_min_n': d_range[0],
+            'd_estimate_max_n': d_range[1]}
+
+
+def _scenarios():
+    return [(trajectory, solenoid) for trajectory in TRAJECTORIES for solenoid in SOLENOID]
+
+
+def a3_form_table(duration=DURATION, controllers=CASCADE_CONTROLLERS, overrides=()):
+    """Return one row per controller, scenario and a3' form (``controller.a3_rate_terms``)."""
+    rows = []
+    for trajectory, solenoid in _scenarios():
+        for controller in controllers:
+            for form in A3_FORMS:
+                values = scenario_values(trajectory, solenoid,
+                                         [f'controller.a3_rate_terms={form}', *overrides])
+                run = simulation.simulate(values, controller, duration)
+                rows.append({'controller': controller, 'trajectory': trajectory,
+                             'solenoid_on': solenoid, 'a3_rate_terms': form, **figures(run)})
+    return rows
+
+
+def needed_disturbance(run):
+    """Return ``F_l - (b1^ sg(x2) x2^2 - b2^ sg(-x2) x2^2)`` [N] per sample: what d must carry."""
+    velocity = run['rod_velocity']
+    damping = np.array([load.quadratic_damping(v, b1, b2) for v, b1, b2 in zip(
+        velocity, run['damping_extend_estimate'], run['damping_retract_estimate'])])
+    return run['true_load_force'] - damping
+
+
+def _scenario_load(values):
+    group = ('load.solenoid_on_values.' if values['load.solenoid_on']
+             else 'load.solenoid_off_values.')
+    return (values[group + 'damping_extend'], values[group + 'damping_retract'],
+            values['load.coulomb_friction'] + values[group + 'hysteresis_force'])
+
+
+def model_demand(values, controller, duration=DURATION):
+    """
+    Return ``(d_min, d_max)`` [N]: the range of d in the design model of ``controller``.
+
+    ``d = (b1 - b1m) sg(x2) x2^2 - (b2 - b2m) sg(-x2) x2^2 + F_other`` with x2 = xd' and
+    ``|F_other| <= Fc + H`` (Coulomb friction plus the hysteresis force of the scenario);
+    (b1m, b2m) is the true damping for EDOBNC (its b^ carries the damping) and the initial
+    estimates for DOBNC and NC.
+    """
+    b1, b2, other = _scenario_load(values)
+    if controller == 'edobnc':
+        b1m, b2m = b1, b2
+    else:
+        b1m, b2m = values['observer.initial_b1'], values['observer.initial_b2']
+    reference = trajectory_from_parameters(values)
+    times = np.arange(int(round(duration / values['sample_time']))) * values['sample_time']
+    velocity = reference.reference(times)[:, 1]
+    parametric = np.where(velocity >= 0.0, (b1 - b1m), -(b2 - b2m)) * velocity * velocity
+    return float(parametric.min() - other), float(parametric.max() + other)
+
+
+def _last_cycle(run):
+    ranges = metrics.cycles(np.asarray(run.time, dtype=float), run.info.period)
+    return slice(*ranges[-1]) if ranges else slice(None)
+
+
+def disturbance_demand(duration=DURATION, controllers=CASCADE_CONTROLLERS, overrides=()):
+    """
+    Return, per controller and scenario, the range of d it must absorb and of d^ [N].
+
+    Run with the bounds of eq. 15 at +-OPEN_BOUND. ``needed_*``: the range of
+    ``needed_disturbance`` over the run and over its last cycle; ``estimate_*``: d^'s;
+    ``model_*``: ``model_demand``.
+    """
+    rows = []
+    for trajectory, solenoid in _scenarios():
+        for controller in controllers:
+            values = scenario_values(trajectory, solenoid, [*_bounds(OPEN_BOUND), *overrides])
+            run = simulation.simulate(values, controller, duration)
+            needed = needed_disturbance(run)
+            last = _last_cycle(run)
+            estimate = run['disturbance_estimate']
+            model_min, model_max = model_demand(values, controller, duration)
+            rows.append({'controller': controller, 'trajectory': trajectory,
+                         'solenoid_on': solenoid,
+                         'needed_min_n': float(needed.min()), 'needed_max_n': float(needed.max()),
+                         'needed_last_cycle_min_n': float(needed[last].min()),
+                         'needed_last_cycle_max_n': float(needed[last].max()),
+                         'estimate_min_n': float(estimate.min()),
+                         'estimate_max_n': float(estimate.max()),
+                         'model_min_n': model_min, 'model_max_n': model_max})
+    return rows
+
+
+def proposed_bounds(rows, margin=1.25, step=2.5e3):
+    """
+    Return ``{(controller, trajectory, solenoid_on): bound}``: symmetric +-bound [N].
+
+    The bound covers the design model's d (``model_min_n``, ``model_max_n`` of
+    ``disturbance_demand``), times ``margin``, rounded up to ``step``.
+    """
+    return {(row['controller'], row['trajectory'], row['solenoid_on']):
+            step * math.ceil(margin * max(-row['model_min_n'], row['model_max_n']) / step)
+            for row in rows}
+
+
+def bound_sensitivity(bounds=SENSITIVITY_BOUNDS, duration=DURATION,
+                      controllers=('edobnc', 'dobnc'), overrides=()):
+    """Return one row per bound, controller and scenario: ``figures`` with +-bound [N]."""
+    rows = []
+    for bound in bounds:
+        for trajectory, solenoid in _scenarios():
+            for controller in controllers:
+                values = scenario_values(trajectory, solenoid, [*_bounds(bound), *overrides])
+                run = simulation.simulate(values, controller, duration)
+                rows.append({'bound_n': bound, 'controller': controller,
+                             'trajectory': trajectory, 'solenoid_on': solenoid,
+                             **figures(run)})
+    return rows
