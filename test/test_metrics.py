@@ -108,3 +108,85 @@ def test_summary_judges_the_true_pressures_where_there_are_any():
     assert summary(run_of(np.zeros(10), np.zeros(10), measured))['max_pressure_pa'] == 3.0e7
     assert summary(run_of(np.zeros(10), np.zeros(10), measured,
                           true_pressures=true))['max_pressure_pa'] == 2.0e7
+
+
+# Figures of the reproduction's claims (issue 13).
+
+def test_true_error_figures_use_the_true_position():
+    time = np.arange(20000) * SAMPLE_TIME
+    reference = np.zeros(time.size)
+    measured_error = np.full(time.size, 2.0e-5)     # the measured position's error
+    run = run_of(measured_error, np.zeros(time.size), np.ones((time.size, 2)), PERIOD)
+    assert metrics.true_error_figures(run) == {}    # a recording: no true position
+    run.signals['reference_position'] = reference
+    run.signals['true_position'] = np.full(time.size, -1.0e-5)
+    result = metrics.true_error_figures(run)
+    assert result['true_max_abs_error_m'] == pytest.approx(1.0e-5)
+    assert result['true_rms_error_m'] == pytest.approx(1.0e-5)
+    assert result['true_last_cycle_max_abs_error_m'] == pytest.approx(1.0e-5)
+    assert len(result['true_per_cycle']) == 2
+    assert result['true_per_cycle'][1]['true_rms_error_m'] == pytest.approx(1.0e-5)
+
+
+def test_pressure_margins():
+    piston = np.array([2.0e6, 1.0e7, 2.4e7])
+    rod = np.array([5.0e6, 5.0e5, 1.0e7])
+    margins = metrics.pressure_margins(piston, rod, 0.0, 2.5e7)
+    assert margins['p1_above_tank_pa'] == 2.0e6
+    assert margins['p1_below_supply_pa'] == pytest.approx(1.0e6)
+    assert margins['p2_above_tank_pa'] == 5.0e5
+    assert margins['min_pa'] == 5.0e5
+    assert margins['min_fraction'] == pytest.approx(0.02)
+    clamped = metrics.pressure_margins(np.array([0.0, 1.0e7]), rod[:2], 0.0, 2.5e7)
+    assert clamped['min_pa'] == 0.0 and clamped['min_fraction'] == 0.0
+
+
+def test_sum_pressure_figures_see_drift_and_limits():
+    time = np.arange(30000) * SAMPLE_TIME
+    steady = metrics.sum_pressure_figures(time, np.full(time.size, 1.0e7),
+                                          np.full(time.size, 5.0e6), PERIOD, 0.0, 2.5e7)
+    assert steady['last_drift_fraction'] == 0.0
+    assert steady['margin_fraction'] == pytest.approx(1.5e7 / 5.0e7)
+    assert steady['last_cycle_margin_fraction'] == pytest.approx(1.5e7 / 5.0e7)
+    drifting = metrics.sum_pressure_figures(time, np.linspace(1.0e7, 2.5e7, time.size),
+                                            np.full(time.size, 5.0e6), PERIOD, 0.0, 2.5e7)
+    assert drifting['last_drift_fraction'] == pytest.approx(0.2, rel=1e-3)
+    assert drifting['last_cycle_margin_fraction'] == pytest.approx(0.4, rel=1e-3)  # 2e7..3e7
+    assert len(drifting['cycle_means_pa']) == 3
+    assert metrics.sum_pressure_figures(time[:10], np.ones(10), np.ones(10), PERIOD, 0.0,
+                                        2.5e7)['last_drift_fraction'] is None
+
+
+def _sine(samples=20000):
+    time = np.arange(samples) * SAMPLE_TIME
+    return time, np.cos(2.0 * np.pi * time / PERIOD)   # reverses + to - at T/4, - to + at 3T/4
+
+
+def test_reversal_errors_by_direction():
+    time, velocity = _sine()
+    error = np.zeros(time.size)
+    error[2500] = 3.0e-4      # at the positive-to-negative reversal (t = 2.5 s)
+    error[7500] = -1.0e-4     # at the negative-to-positive one
+    result = metrics.reversal_errors(error, velocity, 100)
+    assert result['positive_to_negative']['max_abs_error_m'] == 3.0e-4
+    assert result['negative_to_positive']['max_abs_error_m'] == 1.0e-4
+    assert result['positive_to_negative']['count'] == 2
+    none = metrics.reversal_errors(error, np.ones(time.size), 100)
+    assert math.isnan(none['positive_to_negative']['max_abs_error_m'])
+
+
+def test_reversal_jump_and_loop_width():
+    time, velocity = _sine()
+    friction = 2500.0 * np.sign(velocity)
+    jumps = metrics.reversal_jump(friction, velocity, 50)
+    assert jumps['positive_to_negative'] == pytest.approx(-5000.0)
+    assert jumps['negative_to_positive'] == pytest.approx(5000.0)
+    # A force that lags the velocity (hysteresis) has a positive width at v = 0; a force
+    # that is a function of the velocity alone has none.
+    lagging = 1000.0 * np.cos(2.0 * np.pi * time / PERIOD - 0.3)
+    assert metrics.loop_width_at_zero_velocity(lagging, velocity) > 0.0
+    assert metrics.loop_width_at_zero_velocity(3.0 * velocity, velocity) == pytest.approx(
+        0.0, abs=1e-6)
+    leading = 1000.0 * np.cos(2.0 * np.pi * time / PERIOD + 0.3)
+    assert metrics.loop_width_at_zero_velocity(leading, velocity) < 0.0
+    assert math.isnan(metrics.loop_width_at_zero_velocity(velocity, np.ones(time.size)))

@@ -128,9 +128,9 @@ def test_quantity_text_is_in_the_report_units(value, metric, text):
 
 
 def test_the_claims_name_runs_of_the_matrix():
-    """Every quantity of a claim names a scenario and a controller the matrix runs."""
-    runs = {(scenario.name, controller) for scenario in matrix.scenarios()
-            for controller in matrix.scenario_controllers(scenario.name)}
+    """Every quantity of a claim names a case and a controller the matrix runs."""
+    runs = {(case.name, controller) for case in matrix.cases()
+            for controller in matrix.scenario_controllers(case.name)}
     for claim in claims.CLAIMS:
         for quantity in claims.quantities(claim):
             assert verdict.matching_runs(quantity, dict.fromkeys(runs)), (claim.text, quantity)
@@ -191,3 +191,188 @@ def test_report_flags_the_saturated_scenario():
     assert 'caveat' not in calm
     assert 'Valve saturated: EDOBNC 20.0 %, PI 20.0 %.' in saturated
     assert '| on_fast | EDOBNC | 1.0000 | 0.5000 | 1.0000 | 0.5000 | 20.0 |' in saturated
+
+
+# The cases of the matrix: Section 4 on the ideal plant, Section 5 on the rig.
+
+def _plant_of(name):
+    return {case.name: case.plant for case in matrix.cases()}[name]
+
+
+def test_the_sections_claims_name_their_plants():
+    """Section 4 claims decide on ideal runs only, Section 5 claims on rig runs only."""
+    for claim in claims.CLAIMS:
+        named = {side.scenario for condition in claim.conditions
+                 for side in (condition.left, condition.right)
+                 if isinstance(side, Quantity) and side.scenario != ANY}
+        plants = {_plant_of(name) for name in named}
+        if claim.source.startswith('Section 4'):
+            assert plants == {'ideal'}, claim.text
+        elif claim.source.startswith('Section 5'):
+            assert plants == {'rig'}, claim.text
+
+
+def test_the_experimental_claims_are_decided_on_the_rig():
+    """Claims 9-11 and 13-15 (and the new Section 5 ones) decide on rig runs."""
+    for index in (9, 10, 11, 13, 14, 15, 17, 19):
+        claim = claims.CLAIMS[index - 1]
+        assert 'Section 5' in claim.source
+        assert all(_plant_of(condition.left.scenario) == 'rig'
+                   for condition in claim.conditions
+                   if condition.left.scenario != ANY), claim.text
+
+
+def test_a_case_applies_its_profile_and_load():
+    from edob_hydraulics.core import capacity, config
+    common = config.load_parameters()
+    case = matrix.Case('rig', matrix.Scenario('on', 'fast'), matrix.FEASIBLE_DAMPING_FACTOR)
+    assert case.name == 'rig_on_fast_damping1.5x' and case.section == 5
+    values = case.apply(common)
+    assert values['valve_dynamics.enabled'] is True
+    assert values['load.solenoid_on_values.damping_retract'] == pytest.approx(
+        1.5 * values['load.solenoid_off_values.damping_retract'])
+    # Claim 13 is decided where the cylinder has the force; the paper's twofold load is not.
+    feasible = capacity.capacity(values)
+    assert feasible['extend']['feasible'] and feasible['retract']['feasible']
+    twofold = capacity.capacity(matrix.Case('rig', matrix.Scenario('on', 'fast')).apply(common))
+    assert not twofold['retract']['feasible']
+    assert twofold['retract']['load_force_n'] > twofold['retract']['available_force_n']
+    ideal = matrix.Case('ideal', matrix.Scenario('on', 'slow'))
+    assert ideal.name == 'on_slow' and ideal.apply(common)['valve_dynamics.enabled'] is False
+    assert ideal.duration(2.0) >= 100.0
+    assert matrix.Case('ideal', matrix.Scenario('on', 'fast')).duration(2.0) == 2.0
+
+
+def test_the_cases_of_a_subset():
+    names = [case.name for case in matrix.cases([matrix.Scenario('on', 'fast')])]
+    assert names == ['on_fast', 'rig_on_fast_damping1.5x', 'rig_on_fast']
+
+
+def test_claim_13_is_decided_on_the_feasible_load():
+    claim = claims.CLAIMS[12]
+    decided = {condition.left.scenario for condition in claim.conditions}
+    assert decided == {claims.FEASIBLE_FAST}
+    assert any('feasible' in condition.left.metric for condition in claim.conditions)
+    shown = {quantity.scenario for quantity in claim.context}
+    assert claims.INFEASIBLE_FAST in shown
+
+
+# Every claim can fail: fed made-up metrics that contradict it, it is NOT HELD.
+
+def _set(metrics_dict, path, value):
+    parts = path.split('.')
+    for index, part in enumerate(parts[:-1]):
+        following = parts[index + 1]
+        if part.lstrip('-').isdigit():
+            part = int(part)
+            while len(metrics_dict) <= part:
+                metrics_dict.append({})
+            if not isinstance(metrics_dict[part], (dict, list)):
+                metrics_dict[part] = {}
+            metrics_dict = metrics_dict[part]
+            continue
+        default = [] if following.lstrip('-').isdigit() else {}
+        metrics_dict = metrics_dict.setdefault(part, default)
+    last = parts[-1]
+    if last.lstrip('-').isdigit():
+        while len(metrics_dict) <= int(last):
+            metrics_dict.append(None)
+        metrics_dict[int(last)] = value
+    else:
+        metrics_dict[last] = value
+
+
+def _contradicting_runs(claim):
+    """
+    Return made-up runs where the first condition of ``claim`` fails and the others hold.
+
+    Each run's metric is set so that a condition holds (or, for the first, fails): the left
+    side 1 and the right side 2 (or the reverse), constants met by choice of the left side.
+    """
+    runs = {case_key: {} for case_key in
+            {(case.name, controller) for case in matrix.cases()
+             for controller in matrix.scenario_controllers(case.name)}}
+    for index, condition in enumerate(claim.conditions):
+        fail = index == 0
+        relation = condition.relation
+        wants_small = relation in ('<', '<=')
+        if isinstance(condition.right, Quantity):
+            small, large = 1.0, 4.0
+            left, right = (small, large) if wants_small != fail else (large, small)
+            if relation == '==':
+                left, right = (1.0, 2.0) if fail else (1.0, 1.0)
+            for key in verdict.matching_runs(condition.right, runs):
+                _set(runs[key], condition.right.metric, right / condition.factor
+                     if condition.factor != 1.0 else right)
+        elif isinstance(condition.right, bool):
+            left = (not condition.right) if fail else condition.right
+        else:
+            bound = condition.right
+            step = abs(bound) + 1.0
+            if relation == '==':
+                left = bound + step if fail else bound
+            else:
+                left = bound - step if wants_small != fail else bound + step
+        for key in verdict.matching_runs(condition.left, runs):
+            _set(runs[key], condition.left.metric, left)
+    return runs
+
+
+@pytest.mark.parametrize('index', range(len(claims.CLAIMS)))
+def test_every_claim_can_fail(index):
+    claim = claims.CLAIMS[index]
+    result = verdict.evaluate_claim(claim, _contradicting_runs(claim))
+    assert result['held'] is False, (index + 1, claim.text, result['checks'])
+
+
+def test_claim_12_fails_on_a_run_with_a_clamp():
+    claim = claims.CLAIMS[11]
+    good = {'pressure_margins': {'min_fraction': 0.05}, 'pressure_clamp_fraction': 0.0,
+            'valve_saturated_fraction': 0.0, 'finite': True}
+    runs = {(scenario, name): {**good} for scenario in claims.RIG_SLOW
+            for name in claims.PAPER_CONTROLLERS}
+    assert verdict.evaluate_claim(claim, runs)['held'] is True
+    runs[('rig_on_slow', 'edobnc')] = {**good, 'pressure_clamp_fraction': 0.002,
+                                       'pressure_margins': {'min_fraction': 0.0}}
+    result = verdict.evaluate_claim(claim, runs)
+    assert result['held'] is False
+    failing = [check['check'] for check in result['checks'] if not check['holds']]
+    assert any('pressure_clamp_fraction' in text and 'rig_on_slow EDOBNC' in text
+               for text in failing)
+
+
+def test_a_true_error_check_joins_where_it_differs():
+    claim = beats('edobnc', 'dobnc', 'rig_on_slow')
+    runs = {('rig_on_slow', 'edobnc'): {RMS: 1.0e-4, 'true_rms_error_m': 3.0e-4,
+                                        'max_abs_error_m': 2e-4},
+            ('rig_on_slow', 'dobnc'): {RMS: 2.0e-4, 'true_rms_error_m': 2.0e-4}}
+    result = verdict.evaluate_claim(claim, runs)
+    assert result['held'] is False     # the measured error holds, the true one does not
+    assert [check['holds'] for check in result['checks']] == [True, False]
+    assert 'true_rms_error_m' in result['checks'][1]['check']
+    assert result['errors']['rig_on_slow EDOBNC'] == {'max': 2e-4, 'RMS': 1.0e-4,
+                                                      'true RMS': 3.0e-4}
+    same = {key: {**value, 'true_rms_error_m': value[RMS]} for key, value in runs.items()}
+    assert len(verdict.evaluate_claim(claim, same)['checks']) == 1   # no twin when equal
+
+
+@pytest.mark.parametrize('metric, twin', [
+    ('rms_error_m', 'true_rms_error_m'),
+    ('per_cycle.1.rms_error_m', 'true_per_cycle.1.true_rms_error_m'),
+    ('velocity_reversal.measured.positive_to_negative.max_abs_error_m',
+     'velocity_reversal.true.positive_to_negative.max_abs_error_m'),
+    ('valve_saturated_fraction', None)])
+def test_true_metric(metric, twin):
+    assert verdict.true_metric(metric) == twin
+
+
+def test_report_shows_each_claims_errors_and_criterion():
+    claim = Claim('edobnc beats pi', 'test', beats('edobnc', 'pi', 'on_fast').conditions,
+                  note='why this criterion')
+    summary = fake_summary(True)
+    summary['claims'] = [verdict.evaluate_claim(claim, {
+        ('on_fast', 'edobnc'): metrics(5e-4, max_abs_error_m=1e-3),
+        ('on_fast', 'pi'): metrics(6e-4, max_abs_error_m=2e-3)})]
+    text = '\n'.join(report.report_lines(summary))
+    assert '    - errors, on_fast EDOBNC: max 1, RMS 0.5 mm' in text
+    assert '    - criterion: why this criterion' in text

@@ -93,12 +93,9 @@ def reproduced(tmp_path_factory):
 
 def test_reproduce_writes_summary_report_and_runs(reproduced):
     summary = read_json(os.path.join(reproduced, 'summary.json'))
-    expected = {f'{solenoid}_{kind}_{controller}' for solenoid in matrix.SOLENOIDS
-                for kind in matrix.TRAJECTORIES for controller in matrix.CONTROLLERS}
-    expected |= {f'{scenario}_{controller}'
-                 for scenario, controllers in matrix.EXTRA_CONTROLLERS.items()
-                 for controller in controllers}
-    assert {'on_slow_arc', 'on_slow_obcc'} <= expected
+    expected = {f'{case.name}_{controller}' for case in matrix.cases()
+                for controller in matrix.scenario_controllers(case.name)}
+    assert {'rig_on_slow_arc', 'rig_on_slow_obcc'} <= expected
     assert set(summary['runs']) == expected
     for name in expected:
         assert os.path.isfile(os.path.join(reproduced, name, 'metrics.json'))
@@ -129,15 +126,15 @@ def test_reproduce_evaluates_the_fig22_claims(reproduced):
     for claim in fig22:
         assert claim['held'] in (True, False), claim
         assert not claim['missing']
-        assert 'on_slow ARC rms_error_m' in claim['numbers']
-        assert 'on_slow EDOBNC rms_error_m' in claim['numbers']
-    assert 'on_slow OBCC rms_error_m' in fig22[1]['numbers']
-    assert summary['extra_controllers'] == {'on_slow': ['arc', 'obcc']}
-    assert 'compare_on_slow_fig22.png' in summary['comparison_figures']
-    with open(os.path.join(reproduced, 'compare_on_slow_fig22.png'), 'rb') as stream:
+        assert 'rig_on_slow ARC rms_error_m' in claim['numbers']
+        assert 'rig_on_slow EDOBNC rms_error_m' in claim['numbers']
+    assert 'rig_on_slow OBCC rms_error_m' in fig22[1]['numbers']
+    assert summary['extra_controllers'] == {'rig_on_slow': ['arc', 'obcc']}
+    assert 'compare_rig_on_slow_fig22.png' in summary['comparison_figures']
+    with open(os.path.join(reproduced, 'compare_rig_on_slow_fig22.png'), 'rb') as stream:
         assert stream.read(8) == b'\x89PNG\r\n\x1a\n'
     report = open(os.path.join(reproduced, 'REPORT.md'), encoding='utf-8').read()
-    section = report[report.index('## Fig. 22: EDOBNC, ARC, OBCC, on_slow'):]
+    section = report[report.index('## Fig. 22: EDOBNC, ARC, OBCC, rig_on_slow'):]
     section = section[:section.index('## Physical capacity')]
     for label in ('EDOBNC', 'ARC', 'OBCC'):
         assert f'| {label} |' in section

@@ -88,6 +88,155 @@ def pressure_signals(run):
     return run['piston_pressure'], run['rod_pressure']
 
 
+def true_error_figures(run):
+    """
+    Return the error figures of the true position, ``true_position - reference_position``.
+
+    With sensor models on, ``tracking_error`` is the measured position's error (quantised,
+    noisy): the true error is the physics. Returns ``{}`` for a run without ``true_position``
+    (a recording); the keys are those of ``summary`` prefixed ``true_``, per cycle too.
+    """
+    if 'true_position' not in run or 'reference_position' not in run:
+        return {}
+    error = (np.asarray(run['true_position'], dtype=float)
+             - np.asarray(run['reference_position'], dtype=float))
+    peak, rms = tracking_figures(error)
+    per_cycle = per_cycle_figures(run.time, error, run.info.period)
+    last = per_cycle[-1] if per_cycle else {'max_abs_error_m': peak, 'rms_error_m': rms}
+    return {'true_max_abs_error_m': peak, 'true_rms_error_m': rms,
+            'true_last_cycle_max_abs_error_m': last['max_abs_error_m'],
+            'true_last_cycle_rms_error_m': last['rms_error_m'],
+            'true_per_cycle': [{'true_max_abs_error_m': cycle['max_abs_error_m'],
+                                'true_rms_error_m': cycle['rms_error_m']}
+                               for cycle in per_cycle]}
+
+
+def pressure_margins(piston, rod, tank, supply):
+    """
+    Return the least distance of P1 and P2 [Pa] to the tank and supply pressures.
+
+    ``{'p1_above_tank_pa', 'p1_below_supply_pa', 'p2_above_tank_pa', 'p2_below_supply_pa',
+    'min_pa', 'min_fraction'}``: the minima over the run of ``P - Pt`` and ``Ps - P``, their
+    least, and that least relative to ``Ps - Pt``. Negative or zero: the pressure reached a
+    limit (the plant clamps it there).
+    """
+    margins = {}
+    for name, pressure in (('p1', piston), ('p2', rod)):
+        pressure = np.asarray(pressure, dtype=float)
+        margins[f'{name}_above_tank_pa'] = float(np.min(pressure - tank)) if pressure.size \
+            else math.nan
+        margins[f'{name}_below_supply_pa'] = float(np.min(supply - pressure)) if pressure.size \
+            else math.nan
+    least = min(margins.values())
+    margins['min_pa'] = least
+    margins['min_fraction'] = least / (supply - tank) if supply > tank else math.nan
+    return margins
+
+
+def sum_pressure_figures(time, piston, rod, period, tank, supply):
+    """
+    Return how the sum pressure P1 + P2 (x4 of Section 3.1, the internal dynamics) behaves.
+
+    ``min_pa``, ``max_pa``; ``margin_fraction``, the least distance of P1 + P2 to 2 Pt and
+    2 Ps relative to ``2 (Ps - Pt)``, and ``last_cycle_margin_fraction`` the same over the
+    last complete cycle (the whole run without one), where the initial pressures no longer
+    count; ``cycle_means_pa``; and ``last_drift_fraction``, the
+    change of the cycle mean from the next-to-last to the last cycle relative to Ps (None
+    with fewer than 2 cycles). A bounded internal dynamics keeps away from the limits and
+    does not drift.
+    """
+    total = np.asarray(piston, dtype=float) + np.asarray(rod, dtype=float)
+    if total.size == 0:
+        return {'min_pa': math.nan, 'max_pa': math.nan, 'margin_fraction': math.nan,
+                'last_cycle_margin_fraction': math.nan, 'cycle_means_pa': [],
+                'last_drift_fraction': None}
+
+    def margin(values):
+        return (min(float(np.min(values)) - 2.0 * tank, 2.0 * supply - float(np.max(values)))
+                / (2.0 * (supply - tank)))
+
+    spans = cycles(time, period)
+    first, last = spans[-1] if spans else (0, total.size)
+    means = [float(np.mean(total[begin:end])) for begin, end in spans]
+    return {'min_pa': float(np.min(total)), 'max_pa': float(np.max(total)),
+            'margin_fraction': margin(total),
+            'last_cycle_margin_fraction': margin(total[first:last]),
+            'cycle_means_pa': means,
+            'last_drift_fraction': abs(means[-1] - means[-2]) / supply if len(means) >= 2
+            else None}
+
+
+def reversal_windows(velocity, half_width):
+    """
+    Return the sample windows around the velocity reversals, by direction.
+
+    ``{'positive_to_negative': [(first, last), ...], 'negative_to_positive': [...]}``: a
+    reversal is a sign change of ``velocity`` (the reference velocity); its window is
+    ``half_width`` samples either side, cut at the run's ends.
+    """
+    velocity = np.asarray(velocity, dtype=float)
+    sign = np.sign(velocity)
+    windows = {'positive_to_negative': [], 'negative_to_positive': []}
+    for index in np.flatnonzero(sign[:-1] * sign[1:] < 0) + 1:
+        kind = 'positive_to_negative' if sign[index - 1] > 0 else 'negative_to_positive'
+        windows[kind].append((max(0, int(index) - half_width),
+                              min(velocity.size, int(index) + half_width)))
+    return windows
+
+
+def reversal_errors(error, velocity, half_width):
+    """
+    Return max |e| and RMS e [m] around the velocity reversals, by direction.
+
+    ``{direction: {'max_abs_error_m', 'rms_error_m', 'count'}}`` over the windows of
+    ``reversal_windows`` (NaN without a reversal of that direction). The paper finds the
+    error larger at the positive-to-negative reversal (Section 4: friction).
+    """
+    error = np.asarray(error, dtype=float)
+    result = {}
+    for kind, spans in reversal_windows(velocity, half_width).items():
+        picked = np.concatenate([error[first:last] for first, last in spans]) if spans \
+            else np.empty(0)
+        peak, rms = tracking_figures(picked)
+        result[kind] = {'max_abs_error_m': peak, 'rms_error_m': rms, 'count': len(spans)}
+    return result
+
+
+def reversal_jump(signal, velocity, half_width):
+    """
+    Return the mean change of ``signal`` across the velocity reversals, by direction.
+
+    The change is ``signal`` at the window's end minus at its start (``reversal_windows``):
+    a force that jumps at the reversal (friction, Fig. 17) changes by about twice the jump.
+    """
+    signal = np.asarray(signal, dtype=float)
+    result = {}
+    for kind, spans in reversal_windows(velocity, half_width).items():
+        changes = [signal[last - 1] - signal[first] for first, last in spans]
+        result[kind] = float(np.mean(changes)) if changes else math.nan
+    return result
+
+
+def loop_width_at_zero_velocity(force, velocity):
+    """
+    Return the width [N] of a force-velocity loop at v = 0 (Figs. 3, 5).
+
+    The mean force where the velocity crosses zero from positive to negative minus the mean
+    force where it crosses from negative to positive; a loop without hysteresis has width 0.
+    The force is interpolated linearly at each crossing.
+    """
+    force = np.asarray(force, dtype=float)
+    velocity = np.asarray(velocity, dtype=float)
+    crossings = {True: [], False: []}
+    for index in np.flatnonzero(np.sign(velocity[:-1]) * np.sign(velocity[1:]) < 0):
+        v0, v1 = velocity[index], velocity[index + 1]
+        weight = v0 / (v0 - v1)
+        crossings[bool(v0 > 0)].append(force[index] + weight * (force[index + 1] - force[index]))
+    if not crossings[True] or not crossings[False]:
+        return math.nan
+    return float(np.mean(crossings[True]) - np.mean(crossings[False]))
+
+
 def summary(run):
     """
     Return the metrics dictionary of a run (the common keys of every metrics.json).

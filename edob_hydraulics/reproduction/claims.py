@@ -8,7 +8,9 @@ hold in every run that matches. ``verdict`` decides the claims; nothing here mea
 formats.
 
 The paper gives no numbers for its qualitative claims ("alike", "well estimated"); the
-criteria below are how they are read here.
+criteria below are how they are read here. A claim of Section 4 (the simulation) names the
+runs of the ``ideal`` plant (scenario names such as ``on_slow``), one of Section 5 (the
+experiments) those of the ``rig`` plant (``rig_on_slow``; ``matrix.cases``).
 """
 
 import dataclasses
@@ -19,6 +21,12 @@ ALIKE_FACTOR = 1.25            # "alike", "almost unchanged": within 25 % of eac
 NONCONSTANT_FRACTION = 0.01    # an estimate that still moves by > 1 % of its mean per cycle
 LOAD_ESTIMATE_FRACTION = 0.1   # "well estimated": RMS error below 10 % of the RMS load force
 ISSUE_MAX_ERROR = 2.0e-4       # [m] issue 2: slow, solenoid on, EDOBNC last-cycle max |e|
+PRESSURE_MARGIN_FRACTION = 0.01  # P1, P2 keep 1 % of Ps - Pt (0.25 MPa) away from Pt and Ps
+REVERSAL_FACTOR = 1.1          # "relatively large": 10 % above the other reversal's max |e|
+SUM_PRESSURE_MARGIN = 0.05     # P1 + P2 keeps 5 % of 2 (Ps - Pt) away from 2 Pt and 2 Ps
+SUM_PRESSURE_DRIFT = 0.01      # and its cycle mean moves by < 1 % of Ps per cycle at the end
+FORCE_FOLLOW_FRACTION = 0.1    # Fig. 17: RMS(F_d - F_l^) below 10 % of RMS(F_d)
+TWOFOLD = (1.5, 2.5)           # "nearly twofold": a ratio within these
 
 ANY = '*'
 RELATIONS = ('<', '<=', '>', '>=', '==')
@@ -26,6 +34,7 @@ RELATIONS = ('<', '<=', '>', '>=', '==')
 RMS = 'rms_error_m'
 PEAK = 'max_abs_error_m'
 LAST_PEAK = 'last_cycle_max_abs_error_m'
+LAST_RMS = 'last_cycle_rms_error_m'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,13 +98,15 @@ class Claim:
     One of the paper's claims.
 
     ``conditions`` must all hold for the claim to be HELD; ``context`` quantities are shown
-    beside the deciding numbers but decide nothing.
+    beside the deciding numbers but decide nothing; ``note`` says why the criterion is
+    what it is (shown in the report).
     """
 
     text: str
     source: str
     conditions: tuple
     context: tuple = ()
+    note: str = ''
 
 
 def _q(scenario, controller, metric):
@@ -120,6 +131,19 @@ def _saturation(scenario, controllers):
     return tuple(_q(scenario, name, 'valve_saturated_fraction') for name in controllers)
 
 
+def _each(scenarios, controller, metric, relation, right):
+    """Return ``metric relation right`` in every listed scenario (controller may be ANY)."""
+    return tuple(Condition(_q(scenario, controller, metric), relation, right)
+                 for scenario in scenarios)
+
+
+RIG_SLOW = ('rig_off_slow', 'rig_on_slow')
+SLOW = ('off_slow', 'on_slow') + RIG_SLOW
+FEASIBLE_FAST = 'rig_on_fast_damping1.5x'
+INFEASIBLE_FAST = 'rig_on_fast'
+REVERSAL = 'velocity_reversal.measured.'
+PAPER_CONTROLLERS = ('edobnc', 'dobnc', 'nc', 'pi')
+
 CLAIMS = (
     Claim('Solenoid off: EDOBNC and DOBNC beat NC (RMS error)', 'Section 4, Fig. 7',
           _better('off_slow', 'edobnc', ['nc'], RMS) + _better('off_slow', 'dobnc', ['nc'], RMS),
@@ -142,11 +166,12 @@ CLAIMS = (
                      _q('on_slow', 'edobnc', 'per_cycle.0.rms_error_m')),),
           (_q('on_slow', 'edobnc', 'per_cycle.0.max_abs_error_m'),
            _q('on_slow', 'edobnc', 'per_cycle.2.max_abs_error_m'))),
-    Claim('The estimates stay bounded: finite, d^ within [dmin, dmax] (eq. 15)',
-          'Section 4, Figs. 8, 10, 14, 19',
+    Claim('The estimates stay bounded: finite, d^ within [dmin, dmax] (eq. 15), both plants',
+          'Sections 4, 5, Figs. 8, 10, 14, 19',
           tuple(Condition(_q(ANY, 'edobnc', f'estimates_bounded.{name}'), '==', True)
                 for name in ('b1', 'b2', 'd')),
-          (_q('on_slow', 'edobnc', 'estimate_ranges.d'),)),
+          (_q('on_slow', 'edobnc', 'estimate_ranges.d'),
+           _q('rig_on_slow', 'edobnc', 'estimate_ranges.d'))),
     Claim(f'Solenoid on: b1^ and b2^ do not converge to constants but keep moving in limit '
           f'cycles (last-cycle peak-to-peak above {NONCONSTANT_FRACTION:.0%} of the mean)',
           'Section 4, Figs. 10, 19',
@@ -165,40 +190,134 @@ CLAIMS = (
           tuple(_q('on_slow', 'edobnc', f'estimate_drift.{name}.cycle_means')
                 for name in ('b1', 'b2'))),
     Claim('EDOBNC beats PI (RMS and max error), solenoid off and on', 'Section 5, Figs. 13, 18',
-          _better('off_slow', 'edobnc', ['pi'], RMS) + _better('on_slow', 'edobnc', ['pi'], RMS)
-          + _better('off_slow', 'edobnc', ['pi'], PEAK)
-          + _better('on_slow', 'edobnc', ['pi'], PEAK)),
-    Claim(f'Switching the solenoid on increases the errors of PI and DOBNC while EDOBNC stays '
-          f'almost unchanged (last-cycle max error within a factor {ALIKE_FACTOR:g})',
+          _better('rig_off_slow', 'edobnc', ['pi'], RMS)
+          + _better('rig_on_slow', 'edobnc', ['pi'], RMS)
+          + _better('rig_off_slow', 'edobnc', ['pi'], PEAK)
+          + _better('rig_on_slow', 'edobnc', ['pi'], PEAK)),
+    Claim(f'Switching the solenoid on increases the errors of PI and DOBNC (RMS) while EDOBNC '
+          f'stays almost unchanged (last-cycle max error within a factor {ALIKE_FACTOR:g})',
           'Section 5, Fig. 18',
-          (Condition(_q('on_slow', 'pi', RMS), '>', _q('off_slow', 'pi', RMS)),
-           Condition(_q('on_slow', 'dobnc', RMS), '>', _q('off_slow', 'dobnc', RMS)),
-           Condition(_q('on_slow', 'edobnc', LAST_PEAK), '<=', _q('off_slow', 'edobnc', LAST_PEAK),
-                     ALIKE_FACTOR)),
-          (_q('off_slow', 'edobnc', RMS), _q('on_slow', 'edobnc', RMS))),
+          (Condition(_q('rig_on_slow', 'pi', RMS), '>', _q('rig_off_slow', 'pi', RMS)),
+           Condition(_q('rig_on_slow', 'dobnc', RMS), '>', _q('rig_off_slow', 'dobnc', RMS)),
+           Condition(_q('rig_on_slow', 'edobnc', LAST_PEAK), '<=',
+                     _q('rig_off_slow', 'edobnc', LAST_PEAK), ALIKE_FACTOR)),
+          (_q('rig_off_slow', 'edobnc', RMS), _q('rig_on_slow', 'edobnc', RMS),
+           _q('rig_off_slow', 'pi', PEAK), _q('rig_on_slow', 'pi', PEAK),
+           _q('rig_off_slow', 'dobnc', PEAK), _q('rig_on_slow', 'dobnc', PEAK))),
     Claim(f'The load force is well estimated: RMS(F_l^ - F_l) below '
           f'{LOAD_ESTIMATE_FRACTION:.0%} of RMS(F_l), EDOBNC, solenoid off and on',
           'Section 5, Figs. 17, 20',
-          tuple(Condition(_q(scenario, 'edobnc', 'load_force_estimation.relative_rms_error'),
-                          '<', LOAD_ESTIMATE_FRACTION) for scenario in ('off_slow', 'on_slow'))),
-    Claim('Pressures stay within [Pt, Ps] and |u| within the valve limit in every run',
+          _each(RIG_SLOW, 'edobnc', 'load_force_estimation.relative_rms_error', '<',
+                LOAD_ESTIMATE_FRACTION),
+          (_q('off_slow', 'edobnc', 'load_force_estimation.relative_rms_error'),
+           _q('on_slow', 'edobnc', 'load_force_estimation.relative_rms_error'))),
+    Claim(f'P1, P2 and u stay bounded as assumed: on the slow reference, EDOBNC, DOBNC, NC '
+          f'and PI keep P1 and P2 at least {PRESSURE_MARGIN_FRACTION:.0%} of Ps - Pt away from '
+          f"Pt and Ps, never need the plant's pressure clamp and never saturate the valve",
           'Section 5, Figs. 15, 16; Assumption 1',
-          (Condition(_q(ANY, ANY, 'pressures_within_limits'), '==', True),
-           Condition(_q(ANY, ANY, 'valve_within_limit'), '==', True),
-           Condition(_q(ANY, ANY, 'finite'), '==', True))),
+          tuple(condition for name in PAPER_CONTROLLERS for condition in
+                _each(RIG_SLOW, name, 'pressure_margins.min_fraction', '>',
+                      PRESSURE_MARGIN_FRACTION)
+                + _each(RIG_SLOW, name, 'pressure_clamp_fraction', '<=', 0.0)
+                + _each(RIG_SLOW, name, 'valve_saturated_fraction', '<=', 0.0))
+          + (Condition(_q(ANY, ANY, 'finite'), '==', True),),
+          (_q(INFEASIBLE_FAST, 'edobnc', 'pressure_margins.min_fraction'),
+           _q(INFEASIBLE_FAST, 'edobnc', 'pressure_clamp_fraction'),
+           _q(INFEASIBLE_FAST, 'edobnc', 'valve_saturated_fraction'),
+           _q('rig_on_slow', 'arc', 'valve_saturated_fraction'),
+           _q('rig_on_slow', 'obcc', 'valve_saturated_fraction')),
+          'The plant clamps P1, P2 to [Pt, Ps] and u is limited by construction, so "within '
+          'the limits" cannot fail; the margins, the clamp time and the saturation can. The '
+          'paper shows EDOBNC (Figs. 15, 16); its baselines are held to the same. The '
+          'infeasible fast case and our ARC, OBCC reconstructions are shown for contrast.'),
     Claim('Fast trajectory, solenoid on: EDOBNC has a smaller tracking error than DOBNC and PI '
-          '(RMS and max error)', 'Section 5, Fig. 21',
-          _better('on_fast', 'edobnc', ['dobnc', 'pi'], RMS)
-          + _better('on_fast', 'edobnc', ['dobnc', 'pi'], PEAK),
-          _saturation('on_fast', ('edobnc', 'dobnc', 'pi'))),
+          '(RMS and max error), decided at 1.5x the solenoid-off damping, where the cylinder '
+          'has the force the reference needs',
+          'Section 5, Fig. 21',
+          _better(FEASIBLE_FAST, 'edobnc', ['dobnc', 'pi'], RMS)
+          + _better(FEASIBLE_FAST, 'edobnc', ['dobnc', 'pi'], PEAK)
+          + tuple(Condition(_q(FEASIBLE_FAST, 'edobnc', f'capacity.{direction}.feasible'),
+                            '==', True) for direction in ('extend', 'retract')),
+          (_q(FEASIBLE_FAST, 'edobnc', 'capacity.retract.load_force_n'),
+           _q(FEASIBLE_FAST, 'edobnc', 'capacity.retract.available_force_n'))
+          + _saturation(FEASIBLE_FAST, ('edobnc', 'dobnc', 'pi'))
+          + (_q(INFEASIBLE_FAST, 'edobnc', 'capacity.retract.load_force_n'),
+             _q(INFEASIBLE_FAST, 'edobnc', 'capacity.retract.available_force_n'))
+          + tuple(_q(INFEASIBLE_FAST, name, metric) for name in ('edobnc', 'dobnc', 'pi')
+                  for metric in (RMS, PEAK, 'valve_saturated_fraction')),
+          "At the paper's twofold damping (rig_on_fast) retracting at the peak speed needs "
+          'more force than Ps A2 - Pt A1: that case is infeasible and is shown, not decided. '
+          'At 1.5x the valve saturation is shown, not a condition: the force margin at the '
+          "peak speed is small, and the acceleration and the controllers' transients add "
+          'to it.'),
     Claim(f'ARC performs close to EDOBNC (RMS error within a factor {ALIKE_FACTOR:g}), '
-          f'solenoid on, slow', 'Section 5, Fig. 22', _alike('on_slow', 'arc', 'edobnc', RMS)),
+          f'solenoid on, slow', 'Section 5, Fig. 22',
+          _alike('rig_on_slow', 'arc', 'edobnc', RMS),
+          (_q('rig_on_slow', 'arc', PEAK), _q('rig_on_slow', 'edobnc', PEAK))),
     Claim('OBCC has the largest error of EDOBNC, ARC and OBCC, solenoid on, slow',
           'Section 5, Fig. 22',
-          tuple(Condition(_q('on_slow', other, RMS), '<', _q('on_slow', 'obcc', RMS))
+          tuple(Condition(_q('rig_on_slow', other, RMS), '<', _q('rig_on_slow', 'obcc', RMS))
                 for other in ('edobnc', 'arc'))
-          + tuple(Condition(_q('on_slow', other, PEAK), '<', _q('on_slow', 'obcc', PEAK))
+          + tuple(Condition(_q('rig_on_slow', other, PEAK), '<', _q('rig_on_slow', 'obcc', PEAK))
                   for other in ('edobnc', 'arc'))),
+    Claim(f'Solenoid on: the tracking error is larger at the positive-to-negative velocity '
+          f'reversal than at the negative-to-positive one (EDOBNC, max |e| within 5 % of a '
+          f'period of the reversals, at least {REVERSAL_FACTOR:g} x)', 'Section 4, Fig. 9',
+          (Condition(_q('on_slow', 'edobnc', REVERSAL + 'positive_to_negative.max_abs_error_m'),
+                     '>', _q('on_slow', 'edobnc',
+                             REVERSAL + 'negative_to_positive.max_abs_error_m'),
+                     REVERSAL_FACTOR),),
+          tuple(_q('on_slow', 'edobnc', REVERSAL + f'{kind}.rms_error_m')
+                for kind in ('positive_to_negative', 'negative_to_positive'))
+          + tuple(_q('on_slow', name, 'velocity_reversal.ratio') for name in ('dobnc', 'nc')),
+          '"Relatively large" is read as 10 % above the other reversal: a 1 % difference is '
+          'within what the cycle-to-cycle spread makes of it.'),
+    Claim(f'Experiments, solenoid on: the improvement is reached within the first cycle (2nd-'
+          f"cycle RMS below the 1st's) and the remaining updates change little (last-cycle "
+          f"RMS within a factor {ALIKE_FACTOR:g} of the 2nd cycle's)", 'Section 5, Figs. 18, 19',
+          (Condition(_q('rig_on_slow', 'edobnc', 'per_cycle.1.rms_error_m'), '<',
+                     _q('rig_on_slow', 'edobnc', 'per_cycle.0.rms_error_m')),
+           Condition(_q('rig_on_slow', 'edobnc', LAST_RMS), '<=',
+                     _q('rig_on_slow', 'edobnc', 'per_cycle.1.rms_error_m'), ALIKE_FACTOR),
+           Condition(_q('rig_on_slow', 'edobnc', 'per_cycle.1.rms_error_m'), '<=',
+                     _q('rig_on_slow', 'edobnc', LAST_RMS), ALIKE_FACTOR))),
+    Claim(f'The internal dynamics is stable: the sum pressure P1 + P2 stays at least '
+          f'{SUM_PRESSURE_MARGIN:.0%} of 2 (Ps - Pt) from 2 Pt and 2 Ps (whole run and last '
+          f'cycle) and its cycle mean moves '
+          f'by less than {SUM_PRESSURE_DRIFT:.0%} of Ps in the last cycle (EDOBNC, slow, both '
+          f'plants)', 'Section 3.1',
+          _each(SLOW, 'edobnc', 'sum_pressure.margin_fraction', '>', SUM_PRESSURE_MARGIN)
+          + _each(SLOW, 'edobnc', 'sum_pressure.last_cycle_margin_fraction', '>',
+                  SUM_PRESSURE_MARGIN)
+          + _each(SLOW, 'edobnc', 'sum_pressure.last_drift_fraction', '<', SUM_PRESSURE_DRIFT),
+          tuple(_q(scenario, 'edobnc', f'sum_pressure.{name}')
+                for scenario in ('on_slow', 'rig_on_slow') for name in ('min_pa', 'max_pa'))),
+    Claim(f'The estimated load force follows the cylinder driving force (P1 - a P2) A1: RMS '
+          f'difference below {FORCE_FOLLOW_FRACTION:.0%} of RMS(F_d), and the jump at the '
+          f'velocity reversal (change within 1 % of a period either side) of F_l^ within a '
+          f'factor {ALIKE_FACTOR:g} of that of F_d (EDOBNC, solenoid off)', 'Section 5, Fig. 17',
+          (Condition(_q('rig_off_slow', 'edobnc', 'load_force_tracking.relative_rms_difference'),
+                     '<', FORCE_FOLLOW_FRACTION),
+           Condition(_q('rig_off_slow', 'edobnc', 'load_force_tracking.jump_ratio'), '>=',
+                     1.0 / ALIKE_FACTOR),
+           Condition(_q('rig_off_slow', 'edobnc', 'load_force_tracking.jump_ratio'), '<=',
+                     ALIKE_FACTOR)),
+          (_q('rig_off_slow', 'edobnc', 'load_force_tracking.driving_jump_n'),
+           _q('rig_off_slow', 'edobnc', 'load_force_tracking.estimate_jump_n'))),
+    Claim(f'The force-velocity loops (true F_l against x2, last cycle) are hysteresis loops, '
+          f'wider with the solenoid on, and the peak force is nearly twofold with the solenoid '
+          f'on (ratio within [{TWOFOLD[0]:g}, {TWOFOLD[1]:g}])', 'Section 4, Figs. 3, 5',
+          (Condition(_q('off_slow', 'edobnc', 'force_velocity_loop.width_at_zero_velocity_n'),
+                     '>', 0.0),
+           Condition(_q('on_slow', 'edobnc', 'force_velocity_loop.width_at_zero_velocity_n'),
+                     '>', _q('off_slow', 'edobnc',
+                             'force_velocity_loop.width_at_zero_velocity_n')),
+           Condition(_q('on_slow', 'edobnc', 'force_velocity_loop.peak_force_n'), '>=',
+                     _q('off_slow', 'edobnc', 'force_velocity_loop.peak_force_n'), TWOFOLD[0]),
+           Condition(_q('on_slow', 'edobnc', 'force_velocity_loop.peak_force_n'), '<=',
+                     _q('off_slow', 'edobnc', 'force_velocity_loop.peak_force_n'), TWOFOLD[1])),
+          (), 'The width is the force at v = 0 when slowing from positive speed minus that '
+          'when slowing from negative speed: positive for a force that lags the velocity.'),
 )
 
 

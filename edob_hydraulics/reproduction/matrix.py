@@ -1,15 +1,20 @@
 """
-The paper's comparison matrix: its scenarios, its runs, the overlays, and summary.json.
+The paper's comparison matrix: its cases, its runs, the overlays, and summary.json.
 
-The matrix of Section 4 (Figs. 7-11, 13-21) is solenoid off/on x slow/fast reference x
-CONTROLLERS; the paper compares ARC and OBCC with EDOBNC on the slow reference with the
-solenoid on only (Section 5, Fig. 22), so EXTRA_CONTROLLERS run in the scenarios they name.
-The matrix names controllers of the controller table (``core.laws``), which gives their
-laws and labels; it names the paper's controllers, so a controller registered later is not
-added to it.
+The paper decides its claims on two plants: the simulation of Section 4 (Figs. 5-11) and the
+test rig of Section 5 (Figs. 12-22). A case (Case) is a plant profile
+(``params/profiles/NAME.yaml``: ``ideal``, ``rig``), a scenario (solenoid off/on x slow/fast
+reference) and load overrides; the matrix runs CONTROLLERS in every case and
+EXTRA_CONTROLLERS in the cases they name (ARC and OBCC on the rig, slow, solenoid on:
+Fig. 22). The Section 4 cases keep the scenario names (``on_slow``); the rig's are prefixed
+``rig_``. The rig's fast reference runs twice: with the solenoid-on damping at 1.5 times the
+solenoid-off one (``rig_on_fast_damping1.5x``), where the cylinder can give the force the
+reference needs (``core.capacity``), and at the paper's twofold damping (``rig_on_fast``),
+where it cannot: that case is reported, not decided. The slow cases run at least
+LIMIT_CYCLE_DURATION, so that the limit-cycle claims judge settled estimates.
 
 ``reproduce`` runs the matrix, writes every run's directory (``runs.simulate_and_write``),
-overlays the tracking errors per scenario (Figs. 13, 18, 21) and as EXTRA_COMPARISONS say
+overlays the tracking errors per case (Figs. 13, 18, 21) and as EXTRA_COMPARISONS say
 (Fig. 22), decides the claims (``verdict``) and writes ``summary.json`` and ``REPORT.md``
 (``report``).
 """
@@ -26,7 +31,10 @@ SOLENOID_STATES = {'off': False, 'on': True}
 SOLENOIDS = ('off', 'on')
 TRAJECTORIES = ('slow', 'fast')
 CONTROLLERS = ('edobnc', 'dobnc', 'nc', 'pi')
-EXTRA_CONTROLLERS = {'on_slow': ('arc', 'obcc')}
+EXTRA_CONTROLLERS = {'rig_on_slow': ('arc', 'obcc')}
+PLANTS = ('ideal', 'rig')      # plant profiles: Section 4's simulation, Section 5's rig
+LIMIT_CYCLE_DURATION = 100.0   # [s] least simulated time of a slow case (10 periods)
+FEASIBLE_DAMPING_FACTOR = 1.5  # solenoid-on damping / solenoid-off damping of claim 13
 # The parameters a scenario sets; the others are common to every run of the matrix.
 SCENARIO_PARAMETERS = ('load.solenoid_on', 'trajectory.kind')
 
@@ -111,8 +119,89 @@ def scenarios():
     return [Scenario(solenoid, kind) for solenoid in SOLENOIDS for kind in TRAJECTORIES]
 
 
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """
+    One case of the matrix: a plant profile, a scenario and load overrides.
+
+    Attributes
+    ----------
+    plant : str
+        A plant profile (PLANTS).
+    scenario : Scenario
+        The solenoid and the reference.
+    damping_factor : float or None
+        When set, the solenoid-on damping coefficients are this factor times the
+        solenoid-off ones (the paper's solenoid doubles them: ``None``).
+
+    """
+
+    plant: str
+    scenario: Scenario
+    damping_factor: object = None
+
+    @property
+    def name(self):
+        """Return e.g. ``on_slow`` (ideal), ``rig_on_slow``, ``rig_on_fast_damping1.5x``."""
+        name = (self.scenario.name if self.plant == 'ideal'
+                else f'{self.plant}_{self.scenario.name}')
+        if self.damping_factor is not None:
+            name += f'_damping{self.damping_factor:g}x'
+        return name
+
+    @property
+    def section(self):
+        """Return the paper's section of the plant: 4 (ideal) or 5 (the rig)."""
+        return 4 if self.plant == 'ideal' else 5
+
+    def duration(self, requested):
+        """Return the simulated time of the case: a slow case at least LIMIT_CYCLE_DURATION."""
+        if self.scenario.trajectory == 'slow':
+            return max(requested, LIMIT_CYCLE_DURATION)
+        return requested
+
+    def apply(self, common):
+        """
+        Return ``common`` with the plant profile, the load overrides and the scenario set.
+
+        The profile's values replace those of ``common`` (a --params or --set of the same
+        name is overridden: the case fixes its plant).
+
+        Raises
+        ------
+        ParameterError
+            The parameters are not consistent (config.check_consistency).
+
+        """
+        values = dict(common)
+        values.update(config.parse_params_file(config.profile_file(self.plant)))
+        if self.damping_factor is not None:
+            for name in ('damping_extend', 'damping_retract'):
+                values[f'load.solenoid_on_values.{name}'] = (
+                    self.damping_factor * values[f'load.solenoid_off_values.{name}'])
+        return self.scenario.apply(values)
+
+
+def cases(chosen=None):
+    """
+    Return the cases of the matrix, in run order, for the scenarios ``chosen`` (default all).
+
+    Section 4 (ideal): every scenario. Section 5 (rig): the slow scenarios, and the fast one
+    with the solenoid on at FEASIBLE_DAMPING_FACTOR and at the paper's twofold damping.
+    """
+    chosen = scenarios() if chosen is None else list(chosen)
+    result = [Case('ideal', scenario) for scenario in chosen]
+    for scenario in chosen:
+        if scenario.trajectory != 'fast':
+            result.append(Case('rig', scenario))
+        elif scenario.solenoid_on:
+            result.append(Case('rig', scenario, FEASIBLE_DAMPING_FACTOR))
+            result.append(Case('rig', scenario))
+    return result
+
+
 def scenario_controllers(scenario):
-    """Return the controllers the matrix runs in the scenario named ``scenario``, in order."""
+    """Return the controllers the matrix runs in the case named ``scenario``, in order."""
     return CONTROLLERS + tuple(name for name in EXTRA_CONTROLLERS.get(scenario, ())
                                if name not in CONTROLLERS)
 
@@ -140,7 +229,7 @@ class Comparison:
 
 
 EXTRA_COMPARISONS = (
-    Comparison('compare_on_slow_fig22.png', 'on_slow', ('edobnc', 'arc', 'obcc'),
+    Comparison('compare_rig_on_slow_fig22.png', 'rig_on_slow', ('edobnc', 'arc', 'obcc'),
                'Fig. 22',
                "EDOBNC runs with the paper's gains (Table 2). ARC and OBCC are reconstructions "
                'of the cited designs (core/laws/arc.py, core/laws/obcc.py) whose gains were '
@@ -165,7 +254,8 @@ def _write_comparison(comparison, scenario, scenario_runs, out):
     plotting.compare_errors(
         {laws.label(name): scenario_runs[name] for name in comparison.controllers},
         os.path.join(out, comparison.figure),
-        f'Tracking errors, {scenario.trajectory} trajectory, solenoid {scenario.solenoid}'
+        f'Tracking errors, {scenario.plant} plant, {scenario.scenario.trajectory} trajectory, '
+        f'solenoid {scenario.scenario.solenoid}'
         + (f' ({comparison.source})' if comparison.source else ''))
 
 
@@ -180,11 +270,12 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         Validated flat parameters for every run; each scenario then sets
         SCENARIO_PARAMETERS.
     duration : float
-        Simulated time per run [s].
+        Simulated time per run [s]; a slow case runs at least LIMIT_CYCLE_DURATION.
     out : str
         Output directory (created if needed).
     chosen : list of Scenario, optional
-        The scenarios to run (default: all of ``scenarios()``).
+        The scenarios to run (default: all of ``scenarios()``), each on the plants
+        ``cases`` gives it.
     defaults : dict, optional
         The default parameters (loaded when not given).
     params_file : str, optional
@@ -196,42 +287,48 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
     -------
     dict
         The content of summary.json: ``runs`` (metrics per run name), ``capacity`` per
-        scenario (``core.capacity``), ``claims`` (``verdict.evaluate_claims``), the overlay
-        figures and the settings.
+        case (``core.capacity``), ``claims`` (``verdict.evaluate_claims``), the overlay
+        figures, ``cases`` with their ``plants`` and ``case_durations_s``, and the settings.
 
     """
     chosen = scenarios() if chosen is None else list(chosen)
     defaults = config.load_parameters() if defaults is None else defaults
     os.makedirs(out, exist_ok=True)
-    measured = {}        # (scenario, controller): metrics, for the claims
+    measured = {}        # (case, controller): metrics, for the claims
     named = {}           # run name: metrics, for summary.json
     capacities = {}
+    durations = {}
+    plants = {}
     figures = []
     extra_comparisons = []
-    for scenario in chosen:
-        values = scenario.apply(common)
-        capacities[scenario.name] = capacity.capacity(values)
+    for case in cases(chosen):
+        values = case.apply(common)
+        capacities[case.name] = capacity.capacity(values)
+        durations[case.name] = case.duration(duration)
+        plants[case.name] = case.plant
         scenario_runs = {}
-        for controller in scenario_controllers(scenario.name):
-            name = run_name(scenario.name, controller)
+        for controller in scenario_controllers(case.name):
+            name = run_name(case.name, controller)
             summary, run = runs.simulate_and_write(
-                values, controller, duration, os.path.join(out, name), scenario.name,
+                values, controller, durations[case.name], os.path.join(out, name), case.name,
                 defaults, params_file, with_figures)
-            measured[(scenario.name, controller)] = summary
+            summary['scenario']['plant'] = case.plant
+            measured[(case.name, controller)] = summary
             named[name] = summary
             scenario_runs[controller] = run
-        for comparison in comparisons(scenario.name):
-            _write_comparison(comparison, scenario, scenario_runs, out)
+        for comparison in comparisons(case.name):
+            _write_comparison(comparison, case, scenario_runs, out)
             figures.append(comparison.figure)
             if comparison.source:
                 extra_comparisons.append(dataclasses.asdict(comparison))
     names = [scenario.name for scenario in chosen]
     summary = metrics.json_ready({
         'duration_s': duration, 'sample_time_s': common['sample_time'],
+        'case_durations_s': durations, 'plants': plants,
         'controllers': list(CONTROLLERS),
         'extra_controllers': {name: list(EXTRA_CONTROLLERS[name])
-                              for name in names if name in EXTRA_CONTROLLERS},
-        'scenarios': names,
+                              for name in plants if name in EXTRA_CONTROLLERS},
+        'scenarios': names, 'cases': list(plants),
         'parameters_differing_from_defaults': runs.differing_parameters(
             {name: value for name, value in common.items()
              if name not in SCENARIO_PARAMETERS}, defaults),

@@ -14,12 +14,17 @@ import math
 import os
 
 from edob_hydraulics import plotting
-from edob_hydraulics.core import config, metrics, simulation
+from edob_hydraulics.core import capacity, config, metrics, simulation
 import numpy as np
 
 METRICS_FILE = 'metrics.json'
 # The damping estimates whose cycle-to-cycle motion the claims read: (metric name, signal).
 DAMPING_ESTIMATES = (('b1', 'damping_extend_estimate'), ('b2', 'damping_retract_estimate'))
+# The windows around a velocity reversal, as fractions of the reference period: for the
+# tracking error there (Section 4: larger at the positive-to-negative reversal) and for the
+# force jump (Fig. 17), which is narrower so that the damping force b v^2 adds little.
+REVERSAL_ERROR_WINDOW = 0.05
+REVERSAL_JUMP_WINDOW = 0.01
 
 
 def _rms(values):
@@ -83,6 +88,104 @@ def estimate_drift(run, spans):
     return drift
 
 
+def _half_width(run, fraction):
+    """Return ``fraction`` of the reference period in samples (at least 1)."""
+    period = run.info.period or 0.0
+    return max(1, int(round(fraction * period / run.parameters['sample_time'])))
+
+
+def _last_cycle(run):
+    spans = metrics.cycles(run.time, run.info.period)
+    return spans[-1] if spans else (0, run.time.size)
+
+
+def reversal_metrics(run):
+    """
+    Return the tracking error around the reference's velocity reversals, by direction.
+
+    ``{'measured': ..., 'true': ...}`` of ``metrics.reversal_errors`` in windows of
+    REVERSAL_ERROR_WINDOW periods either side, with the measured and (if the run has it)
+    the true position's error; ``ratio``, the positive-to-negative max |e| over the
+    negative-to-positive one, of the true error where there is one.
+    """
+    velocity = run['reference_velocity']
+    width = _half_width(run, REVERSAL_ERROR_WINDOW)
+    result = {'measured': metrics.reversal_errors(run.error, velocity, width)}
+    chosen = result['measured']
+    if 'true_position' in run:
+        result['true'] = metrics.reversal_errors(
+            run['true_position'] - run['reference_position'], velocity, width)
+        chosen = result['true']
+    low = chosen['negative_to_positive']['max_abs_error_m']
+    high = chosen['positive_to_negative']['max_abs_error_m']
+    result['ratio'] = high / low if low and math.isfinite(low) and low > 0.0 else math.nan
+    return result
+
+
+def load_force_tracking(run):
+    """
+    Return how the estimated load force F_l^ follows the cylinder's driving force (Fig. 17).
+
+    ``relative_rms_difference``: RMS(F_d - F_l^) / RMS(F_d), F_d = (P1 - a P2) A1 of the
+    measured pressures; ``driving_jump_n`` and ``estimate_jump_n``: the mean magnitude of
+    their change across the velocity reversals (REVERSAL_JUMP_WINDOW periods either side,
+    both directions); ``jump_ratio``: estimate over driving force.
+    """
+    driving = np.asarray(run['driving_force'], dtype=float)
+    estimate = np.asarray(run['load_force_estimate'], dtype=float)
+    size = _rms(driving)
+    width = _half_width(run, REVERSAL_JUMP_WINDOW)
+    velocity = run['reference_velocity']
+    jumps = {}
+    for name, signal in (('driving', driving), ('estimate', estimate)):
+        changes = metrics.reversal_jump(signal, velocity, width)
+        jumps[name] = float(np.nanmean([abs(value) for value in changes.values()])) \
+            if any(math.isfinite(value) for value in changes.values()) else math.nan
+    return {'relative_rms_difference': _rms(driving - estimate) / size if size > 0.0
+            else math.nan,
+            'driving_jump_n': jumps['driving'], 'estimate_jump_n': jumps['estimate'],
+            'jump_ratio': jumps['estimate'] / jumps['driving'] if jumps['driving'] else math.nan}
+
+
+def force_velocity_loop(run):
+    """
+    Return the shape of the true load force against the true velocity (Figs. 3, 5).
+
+    Over the last cycle: ``width_at_zero_velocity_n`` (``metrics.loop_width_at_zero_velocity``,
+    positive when the force lags the velocity, a hysteresis loop) and ``peak_force_n``, the
+    largest |F_l|.
+    """
+    first, last = _last_cycle(run)
+    force = np.asarray(run['true_load_force'], dtype=float)[first:last]
+    velocity = np.asarray(run['true_velocity'], dtype=float)[first:last]
+    return {'width_at_zero_velocity_n': metrics.loop_width_at_zero_velocity(force, velocity),
+            'peak_force_n': float(np.max(np.abs(force))) if force.size else math.nan}
+
+
+def physics_metrics(run):
+    """
+    Return the reproduction's figures of the physics of a simulated run.
+
+    ``pressure_margins`` (``metrics.pressure_margins`` of the true P1, P2),
+    ``sum_pressure`` (``metrics.sum_pressure_figures``), ``velocity_reversal``
+    (``reversal_metrics``), ``force_velocity_loop`` and ``capacity`` (``core.capacity``),
+    and the true error figures (``metrics.true_error_figures``).
+    """
+    values = run.parameters
+    low, high = values['hydraulics.tank_pressure'], values['hydraulics.supply_pressure']
+    piston, rod = metrics.pressure_signals(run)
+    result = metrics.true_error_figures(run)
+    result['pressure_margins'] = metrics.pressure_margins(piston, rod, low, high)
+    result['sum_pressure'] = metrics.sum_pressure_figures(run.time, piston, rod,
+                                                          run.info.period, low, high)
+    if 'reference_velocity' in run:
+        result['velocity_reversal'] = reversal_metrics(run)
+    if 'true_load_force' in run and 'true_velocity' in run:
+        result['force_velocity_loop'] = force_velocity_loop(run)
+    result['capacity'] = capacity.capacity(values)
+    return result
+
+
 def run_metrics(run, scenario, defaults, params_file=None):
     """
     Return the metrics.json dictionary of a simulated run.
@@ -105,8 +208,8 @@ def run_metrics(run, scenario, defaults, params_file=None):
         ``metrics.summary(run)`` (with ``final_estimates`` None for a run without estimates),
         ``scenario``, ``parameters_differing_from_defaults``, ``pressure_limits_pa``,
         ``pressures_within_limits``, ``valve_within_limit``, ``true_load_parameters``, and
-        with the observer ``load_force_estimation``, ``last_cycle_estimate_variation`` and
-        ``estimate_drift``.
+        with the observer ``load_force_estimation``, ``load_force_tracking``,
+        ``last_cycle_estimate_variation`` and ``estimate_drift``; and ``physics_metrics``.
 
     """
     values = run.parameters
@@ -127,10 +230,12 @@ def run_metrics(run, scenario, defaults, params_file=None):
     if 'load_force_estimate' in run:
         # Only the observer estimates F_l (eq. 26); its b1^, b2^ come with it.
         summary['load_force_estimation'] = load_force_estimation(run)
+        summary['load_force_tracking'] = load_force_tracking(run)
         spans = metrics.cycles(run.time, run.info.period)
         summary['last_cycle_estimate_variation'] = last_cycle_variation(run, spans)
         summary['estimate_drift'] = estimate_drift(run, spans)
     summary['true_load_parameters'] = true_load_parameters(values)
+    summary.update(physics_metrics(run))
     return summary
 
 

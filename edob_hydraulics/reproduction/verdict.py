@@ -9,13 +9,18 @@ run or metric is missing (e.g. the Fig. 22 claims when on_slow was not run) is n
 
 The checks are kept as text with their numbers in the report's units (mm, %), so that
 summary.json and REPORT.md show the same deciding numbers.
+
+A condition on a tracking-error metric of the measured position is checked again on the true
+position's error (``true_metric``) where both runs have it and it differs (sensor models on:
+the rig); the claim holds only if both hold. Every claim lists the max and RMS error of each
+run it names (``errors``), measured and true.
 """
 
 import operator
 
 from edob_hydraulics import display
 from edob_hydraulics.core import laws
-from edob_hydraulics.reproduction.claims import ANY, CLAIMS, Quantity
+from edob_hydraulics.reproduction.claims import ANY, CLAIMS, Condition, quantities, Quantity
 
 OPERATORS = {'<': operator.lt, '<=': operator.le, '>': operator.gt, '>=': operator.ge,
              '==': operator.eq}
@@ -77,6 +82,73 @@ def quantity_text(value, metric):
     return f'{value:.{SIGNIFICANT_DIGITS}g}'
 
 
+ERROR_METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
+                 'last_cycle_rms_error_m')
+# The error figures every claim shows for each run it names: (label, metric).
+ERROR_FIGURES = (('max', 'max_abs_error_m'), ('RMS', 'rms_error_m'),
+                 ('true max', 'true_max_abs_error_m'), ('true RMS', 'true_rms_error_m'))
+
+
+def true_metric(metric):
+    """
+    Return the path of the true-error twin of a tracking-error metric, or None.
+
+    ``rms_error_m`` -> ``true_rms_error_m``, ``per_cycle.1.rms_error_m`` ->
+    ``true_per_cycle.1.true_rms_error_m``, ``velocity_reversal.measured.X`` ->
+    ``velocity_reversal.true.X`` (``metrics.true_error_figures``, ``runs.reversal_metrics``).
+    """
+    parts = metric.split('.')
+    if metric in ERROR_METRICS:
+        return 'true_' + metric
+    if len(parts) == 3 and parts[0] == 'per_cycle' and parts[2] in ERROR_METRICS:
+        return f'true_per_cycle.{parts[1]}.true_{parts[2]}'
+    if parts[:2] == ['velocity_reversal', 'measured']:
+        return '.'.join(['velocity_reversal', 'true'] + parts[2:])
+    return None
+
+
+def _true_twin(condition):
+    """Return the condition on the true error of a condition on the measured one, or None."""
+    left = true_metric(condition.left.metric)
+    if left is None:
+        return None
+    right = condition.right
+    if isinstance(right, Quantity):
+        twin = true_metric(right.metric)
+        if twin is None:
+            return None
+        right = Quantity(right.scenario, right.controller, twin)
+    return Condition(Quantity(condition.left.scenario, condition.left.controller, left),
+                     condition.relation, right, condition.factor)
+
+
+def run_errors(runs, keys):
+    """
+    Return ``{run label: {max, RMS, true max, true RMS}}`` [m] of the runs ``keys``.
+
+    The true figures are left out where the run has none or they equal the measured ones.
+    """
+    result = {}
+    for scenario, controller in keys:
+        if (scenario, controller) not in runs:
+            continue
+        figures = {label: metric_value(runs[(scenario, controller)], metric)
+                   for label, metric in ERROR_FIGURES}
+        if (figures['true max'], figures['true RMS']) == (figures['max'], figures['RMS']):
+            del figures['true max'], figures['true RMS']   # exact sensors: the same
+        result[f'{scenario} {laws.label(controller)}'] = {
+            label: value for label, value in figures.items() if value is not None}
+    return result
+
+
+def _named_keys(claim, runs):
+    """Return the ``(scenario, controller)`` of the runs a claim names, in order."""
+    keys = []
+    for quantity in quantities(claim):
+        keys += matching_runs(quantity, runs) if not quantity.wildcard else []
+    return list(dict.fromkeys(keys))
+
+
 def _holds(condition, left, right):
     bound = right * condition.factor if condition.factor != 1.0 else right
     return bool(OPERATORS[condition.relation](left, bound))
@@ -100,6 +172,28 @@ def _right_side(condition, runs):
     return condition.right.label(), value
 
 
+def _measured_metric(metric):
+    """Return the measured-error metric whose true twin is ``metric``."""
+    if metric.startswith('true_per_cycle.'):
+        parts = metric.split('.')
+        return f'per_cycle.{parts[1]}.{parts[2][len("true_"):]}'
+    if metric.startswith('true_'):
+        return metric[len('true_'):]
+    return metric.replace('velocity_reversal.true.', 'velocity_reversal.measured.')
+
+
+def _same_as_measured(condition, runs, scenario, controller, left, right):
+    """Return whether a true-error check has the numbers of its measured twin (no sensors)."""
+    measured_left = metric_value(runs[(scenario, controller)],
+                                 _measured_metric(condition.left.metric))
+    if measured_left != left:
+        return False
+    if isinstance(condition.right, Quantity):
+        key = (condition.right.scenario, condition.right.controller)
+        return metric_value(runs[key], _measured_metric(condition.right.metric)) == right
+    return True
+
+
 def evaluate_claim(claim, runs):
     """
     Decide one claim against ``runs``.
@@ -117,27 +211,39 @@ def evaluate_claim(claim, runs):
         ``text``, ``source``; ``held`` (True, False, or None when a run or metric it needs
         is missing); ``numbers`` (``{label: value}`` of the quantities of named runs, SI);
         ``checks`` (each condition as text with its outcome, ``holds``); ``missing`` (what
-        could not be compared); ``scenarios`` (those of the named runs it compared).
+        could not be compared); ``scenarios`` (those of the named runs it compared);
+        ``errors`` (``run_errors`` of the runs it names); ``note`` (the claim's).
 
     """
     numbers = {}
     checks = []
     missing = []
     scenarios = set()
+    conditions = []
     for condition in claim.conditions:
+        conditions.append((condition, False))
+        twin = _true_twin(condition)
+        if twin is not None:
+            conditions.append((twin, True))
+    for condition, optional in conditions:
         keys = matching_runs(condition.left, runs)
         if not keys:
             missing.append(condition.left.label())
             continue
         failed = []
+        checked = 0
         for scenario, controller in keys:
             left = metric_value(runs[(scenario, controller)], condition.left.metric)
             left_label = condition.left.label(scenario, controller)
             right_label, right = _right_side(condition, runs)
+            if optional and (left is None or right is None or _same_as_measured(
+                    condition, runs, scenario, controller, left, right)):
+                continue  # no true error, or the same as the measured one
             if left is None or right is None:
                 missing.append(f'{left_label} {condition.relation} {right_label}')
                 continue
             holds = _holds(condition, left, right)
+            checked += 1
             if condition.left.wildcard:
                 if not holds:
                     failed.append(f'{scenario} {laws.label(controller)}')
@@ -149,10 +255,10 @@ def evaluate_claim(claim, runs):
                 numbers[right_label] = right
             checks.append({'check': _check_text(condition, left_label, left, right_label,
                                                 right), 'holds': holds})
-        if condition.left.wildcard:
+        if condition.left.wildcard and checked:
             text = (f'{condition.left.metric} {condition.relation} '
                     f'{quantity_text(condition.right, condition.left.metric)} in all '
-                    f'{len(keys)} runs of {condition.left.label()}')
+                    f'{checked} runs of {condition.left.label()}')
             if failed:
                 text += ' - fails in ' + ', '.join(failed)
             checks.append({'check': text, 'holds': not failed})
@@ -163,7 +269,8 @@ def evaluate_claim(claim, runs):
     missing = list(dict.fromkeys(missing))
     held = None if missing or not checks else all(check['holds'] for check in checks)
     return {'text': claim.text, 'source': claim.source, 'held': held, 'numbers': numbers,
-            'checks': checks, 'missing': missing, 'scenarios': sorted(scenarios)}
+            'checks': checks, 'missing': missing, 'scenarios': sorted(scenarios),
+            'errors': run_errors(runs, _named_keys(claim, runs)), 'note': claim.note}
 
 
 def evaluate_claims(runs, claims=CLAIMS):
