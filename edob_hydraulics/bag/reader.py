@@ -26,12 +26,12 @@ from edob_hydraulics.bag import contract as topic_contract
 from edob_hydraulics.bag import mcap_chunks, recovery as unclosed_bags
 from edob_hydraulics.bag.decode import LAYOUT_REASONS, TopicDecoder
 from edob_hydraulics.bag.errors import BagError
+from edob_hydraulics.bag.recording import load_bag_yaml
 import msg_adapters
 import numpy as np
 from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.serde import SerdeError
 from rosbags.typesys import get_typestore, Stores
-import yaml
 
 if sys.version_info >= (3, 14):  # rosbags' own choice of zstd module
     from compression.zstd import ZstdError
@@ -186,19 +186,7 @@ def _bag_metadata(path):
     """
     if not os.path.isdir(path):
         return None, 'mcap' if path.endswith('.mcap') else 'sqlite3'
-    name = os.path.join(path, METADATA_FILE)
-    try:
-        with open(name, encoding='utf-8') as stream:
-            content = yaml.safe_load(stream)
-    except yaml.YAMLError as error:
-        mark = getattr(error, 'problem_mark', None)
-        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
-        raise BagError(f'{path}: corrupt bag: {METADATA_FILE} is not valid YAML{where}') \
-            from None
-    except UnicodeDecodeError:
-        raise BagError(f'{path}: corrupt bag: {METADATA_FILE} is not UTF-8 text') from None
-    except OSError as error:
-        raise BagError(f'{path}: cannot read {METADATA_FILE}: {error.strerror}') from None
+    content = load_bag_yaml(path, METADATA_FILE)
     info = content.get(METADATA_ROOT) if isinstance(content, dict) else None
     if not isinstance(info, dict):
         raise BagError(f'{path}: corrupt bag: {METADATA_FILE} has no {METADATA_ROOT} mapping')

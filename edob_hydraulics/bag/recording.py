@@ -44,6 +44,32 @@ ROS_DISTRO = 'rosbags'          # what rosbags writes into metadata.yaml
 SIDECAR_TOPIC_KEYS = ('name', 'type', 'serialization_format', 'type_description_hash')
 
 
+def load_bag_yaml(directory, file_name):
+    """
+    Return the YAML content of ``file_name`` in the bag ``directory`` (metadata, sidecar).
+
+    Raises
+    ------
+    BagError
+        Unreadable, not UTF-8 or not YAML: one line naming the file and where, never its
+        content.
+
+    """
+    name = os.path.join(directory, file_name)
+    try:
+        with open(name, encoding='utf-8') as stream:
+            return yaml.safe_load(stream)
+    except yaml.YAMLError as error:
+        mark = getattr(error, 'problem_mark', None)
+        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
+        raise BagError(f'{directory}: corrupt bag: {file_name} is not valid YAML{where}') \
+            from None
+    except UnicodeDecodeError:
+        raise BagError(f'{directory}: corrupt bag: {file_name} is not UTF-8 text') from None
+    except OSError as error:
+        raise BagError(f'{directory}: cannot read {file_name}: {error.strerror}') from None
+
+
 def _takes_no_arguments(function):
     try:
         return not inspect.signature(function).parameters
@@ -217,21 +243,9 @@ def read_sidecar(directory):
         writes; the message names what is wrong, never the file's content.
 
     """
-    name = os.path.join(directory, SIDECAR)
-    if not os.path.isfile(name):
+    if not os.path.isfile(os.path.join(directory, SIDECAR)):
         return None
-    try:
-        with open(name, encoding='utf-8') as stream:
-            content = yaml.safe_load(stream)
-    except yaml.YAMLError as error:
-        mark = getattr(error, 'problem_mark', None)
-        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
-        raise BagError(f'{directory}: corrupt bag: {SIDECAR} is not valid YAML{where}') \
-            from None
-    except UnicodeDecodeError:
-        raise BagError(f'{directory}: corrupt bag: {SIDECAR} is not UTF-8 text') from None
-    except OSError as error:
-        raise BagError(f'{directory}: cannot read {SIDECAR}: {error.strerror}') from None
+    content = load_bag_yaml(directory, SIDECAR)
     info = content.get(SIDECAR_ROOT) if isinstance(content, dict) else None
 
     def refuse(what):

@@ -24,11 +24,11 @@ import sys
 
 from edob_hydraulics.bench import emulator as rig
 from edob_hydraulics.bench import target, transport
+from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config
 from edob_hydraulics.core.errors import ParameterError
 
 PROG = 'bench_emulator'
-EXIT_USAGE = 2
 EXIT_FAILED = 1
 DEFAULT_LISTEN = '127.0.0.1:47210'
 DEFAULT_BRIDGE = '127.0.0.1:47211'
@@ -36,15 +36,6 @@ DEFAULT_BRIDGE = '127.0.0.1:47211'
 
 class UsageError(Exception):
     """Arguments that are invalid; the message names them."""
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose error is one line."""
-
-    def error(self, message):
-        """Print ``bench_emulator: error: <message>`` and exit with status 2."""
-        self.exit(EXIT_USAGE, f'{PROG}: error: {" ".join(message.split())} '
-                              f'(see {self.prog} --help)\n')
 
 
 def address(text):
@@ -69,9 +60,9 @@ def _duration(text):
 
 def build_parser():
     """Return the argument parser of bench_emulator."""
-    parser = _Parser(prog=PROG, description="Emulate the test rig's realtime target: the "
-                     'plant of the parameters behind the UDP bench protocol '
-                     '(docs/BENCH_PROTOCOL.md).')
+    parser = OneLineParser(prog=PROG, description="Emulate the test rig's realtime target: "
+                           'the plant of the parameters behind the UDP bench protocol '
+                           '(docs/BENCH_PROTOCOL.md).')
     parser.add_argument('--params', metavar='FILE',
                         help='ROS params file whose values replace the defaults (the plant: '
                              'plant_sim section; the target: bench_emulator section)')

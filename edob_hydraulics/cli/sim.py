@@ -34,12 +34,12 @@ import sys
 import tempfile
 
 from edob_hydraulics import display, plotting, study
+from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config, laws, metrics, observer, simulation
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
 from edob_hydraulics.reproduction import matrix, runs
 
 PROG = 'edob-sim'
-EXIT_USAGE = 2
 EXIT_NOT_FINITE = 1
 EXIT_INTERRUPTED = 130
 SCHEDULER_SCHEMES = ('tcp', 'tls')
@@ -54,15 +54,6 @@ class UsageError(Exception):
 
 class NotFiniteError(Exception):
     """A run's metrics are not all finite; the message names the first one."""
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose error is one line (with where to find the usage)."""
-
-    def error(self, message):
-        """Print ``edob-sim: error: <message>`` and exit with status 2."""
-        self.exit(EXIT_USAGE, f'{PROG}: error: {" ".join(message.split())} '
-                              f'(see {self.prog} --help)\n')
 
 
 def _duration(text):
@@ -341,7 +332,7 @@ _CORE_METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
 
 def build_parser():
     """Return the argument parser of edob-sim."""
-    parser = _Parser(
+    parser = OneLineParser(
         prog=PROG, description='Offline simulation of the EDOB cascade controller '
                                '(Guo et al., Mechatronics 27, 2015).')
     commands = parser.add_subparsers(dest='command', required=True)
