@@ -96,6 +96,27 @@ def ros2():
     return beside if os.access(beside, os.X_OK) else shutil.which('ros2')
 
 
+CLI_ATTEMPTS = 5   # a fresh ros2 process may not have discovered the node yet
+CLI_RETRY_PAUSE = 0.5   # [s]
+
+
+def ros2_cli(*arguments, env=None, timeout=120):
+    """
+    Run ``ros2 ARGUMENTS`` in a session of its own and return the completed process.
+
+    Each call is a new ros2 process with discovery of its own (no daemon): one that has not
+    seen the node yet says "Node not found" (more likely on a loaded machine), so such a call
+    is made again, a few times. Any other answer, right or wrong, is returned as it is.
+    """
+    for _ in range(CLI_ATTEMPTS):
+        result = subprocess.run([ros2(), *arguments], env=env, capture_output=True, text=True,
+                                timeout=timeout, check=False, start_new_session=True)
+        if 'Node not found' not in result.stdout + result.stderr:
+            break
+        time.sleep(CLI_RETRY_PAUSE)
+    return result
+
+
 class Process:
     """A process in its own session, its output in a file; ended as a process group."""
 

@@ -8,16 +8,15 @@ test waits for the measurement and the valve commands to flow, sets a gain with 
 launch has shut the nodes down (SIGINT to each, as Ctrl-C does) checks that every node
 ended with exit code 0 and printed no traceback, and that the bag it recorded is
 complete. A second test runs ``ros2 launch`` itself in a terminal's place: Ctrl-C (SIGINT
-to launch) ends launch and every node cleanly. Skips where launch_pytest or the ros2
-command line is missing (a Jazzy install has them).
+to launch and its nodes, one process group) ends launch and every node cleanly. Skips
+where launch_pytest or the ros2 command line is missing (a Jazzy install has them).
 """
 
 import os
 import signal
-import subprocess
 
 import pytest
-from ros_install import Process, ros2, traces
+from ros_install import Process, ros2, ros2_cli, traces
 from std_msgs.msg import Float64MultiArray
 
 MISSING = '(a Jazzy install has it)'
@@ -81,9 +80,8 @@ def loop(environment, installed, bag):
 
 
 def ros2_param(*arguments):
-    """Run ``ros2 param`` without the daemon; return the completed process."""
-    return subprocess.run([ros2(), 'param', *arguments], capture_output=True, text=True,
-                          timeout=120, check=False, start_new_session=True)
+    """Run ``ros2 param`` without the daemon (again while it has not found the node)."""
+    return ros2_cli('param', *arguments)
 
 
 @pytest.mark.launch(fixture=loop)
@@ -123,7 +121,9 @@ def test_ros2_launch_ends_cleanly_on_ctrl_c(installed, tmp_path):
     try:
         assert launch.wait_for_output('[pi_controller]: ready (', timeout=120), launch.output()
         assert launch.wait_for_output('[plant_sim]: ready (', timeout=120), launch.output()
-        launch.signal(signal.SIGINT)   # what Ctrl-C in the terminal sends launch
+        # Ctrl-C in a terminal: SIGINT to the foreground process group, launch and its nodes.
+        # (SIGINT to launch alone is sometimes not acted on at all: ros2/launch#495.)
+        launch.signal(signal.SIGINT, group=True)
         code, took = launch.wait()
         output = launch.output()
         print(f'ros2 launch: exit {code} after {took:.2f} s')

@@ -27,7 +27,7 @@ from edob_hydraulics.nodes import base
 import msg_adapters
 import pytest
 from ros_harness import Harness, wait_for
-from ros_install import Process, ros2, traces
+from ros_install import Process, ros2, ros2_cli, traces
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
@@ -101,24 +101,10 @@ def environment():
     return env
 
 
-CLI_ATTEMPTS = 5   # a fresh ros2 process may not have discovered the node yet
-
-
 def lifecycle(*arguments):
-    """
-    Run ``ros2 lifecycle ...`` and return its output.
-
-    Each call is a new ros2 process with discovery of its own (no daemon): one that has not
-    seen the node yet says "Node not found", so such a call is made again, a few times.
-    """
-    for _ in range(CLI_ATTEMPTS):
-        result = subprocess.run([ros2(), 'lifecycle', *arguments], env=environment(),
-                                capture_output=True, text=True, timeout=60)
-        output = result.stdout + result.stderr
-        if 'Node not found' not in output:
-            break
-        time.sleep(0.5)
-    return output
+    """Run ``ros2 lifecycle ...`` (again while it has not found the node); return its output."""
+    result = ros2_cli('lifecycle', *arguments, env=environment(), timeout=60)
+    return result.stdout + result.stderr
 
 
 @pytest.fixture(scope='module')

@@ -13,8 +13,10 @@ happened.
 
 import os
 import signal
+import sys
 import time
 
+import hanging_node
 import pytest
 from ros_install import Process, ros2, traces
 
@@ -65,6 +67,30 @@ def test_a_node_ends_cleanly_on_a_signal(installed, tmp_path, executable, how):
         process.kill()
     if executable == 'bag_recorder':
         assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
+
+
+def test_a_teardown_that_hangs_ends_with_the_stacks_and_exit_code_1(tmp_path):
+    """
+    Past runner.TEARDOWN_TIMEOUT in destroy_node the process ends by itself, and says where.
+
+    SIGTERM is ignored during the teardown (so that the nodes can close what they hold), so
+    without the bound a hang there could only be ended by SIGKILL.
+    """
+    script = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'hanging_node.py')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(_domain(9)), PYTHONUNBUFFERED='1',
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    process = Process([sys.executable, script], env, tmp_path / 'output.log', cwd=tmp_path)
+    try:
+        assert process.wait_for_output(READY, timeout=120), process.output()
+        process.signal(signal.SIGINT)
+        code, took = process.wait()
+        output = process.output()
+        print(f'hanging teardown: exit {code} after {took:.2f} s')
+        assert code == 1, output
+        assert f'[hanging_node] {hanging_node.LAST_WORDS}' in output   # said before the hang
+        assert 'Timeout' in output and 'in destroy_node' in output, output   # faulthandler
+    finally:
+        process.kill()
 
 
 @pytest.mark.parametrize('how', ['sigint_group', 'sigterm'])

@@ -8,8 +8,10 @@ KeyboardInterrupt wherever the main thread is; inside a callback of the EventsEx
 is reported as an exception in the callback, with its stack.) Then both signals are
 ignored, so that a second Ctrl-C cannot break the teardown; the nodes close what they hold
 and say their last words on stderr, are destroyed, the context is shut down, and the
-process exits 0, within a second. A bad parameter (file or command line) ends it with one
-line naming the parameter and exit code 2, not a traceback.
+process exits 0, within a second. Should that teardown hang (rcl, the middleware), after
+TEARDOWN_TIMEOUT the stacks of every thread are written to stderr and the process exits 1.
+A bad parameter (file or command line) ends it with one line naming the parameter and exit
+code 2, not a traceback.
 
 Before rclpy.init, ``startup.check`` reads the ROS arguments in plain Python: a params file
 that is missing, unreadable or malformed, or a key in it (or a ``-p``) that the node would
@@ -32,6 +34,7 @@ Both run one callback at a time, which the parameter snapshot swap relies on.
 """
 
 import contextlib
+import faulthandler
 import functools
 import gc
 import os
@@ -59,6 +62,7 @@ EVENTS = 'events'
 SINGLE_THREADED = 'single_threaded'
 EXECUTORS = (EVENTS, SINGLE_THREADED)
 SPIN_TIMEOUT = 0.25   # [s] the executor returns this often to see a stop request
+TEARDOWN_TIMEOUT = 3.0   # [s] destroying the nodes and shutting rclpy down, at most
 
 
 def one_line(error):
@@ -262,7 +266,16 @@ def main_for(name, factories, args=None, node_names=None):
         for node in nodes:
             for line in node.last_words():
                 print(f'[{node.get_name()}] {line}', file=sys.stderr)
-            node.destroy_node()
-        if initialized:
-            rclpy.try_shutdown()
+        # What the nodes hold is closed; what is left is rcl's and the middleware's teardown,
+        # which once hung (a bag_recorder in CI, SIGTERM ignored here, so launch had to
+        # SIGKILL it). Bounded: past TEARDOWN_TIMEOUT every thread's stack goes to stderr and
+        # the process exits 1 (faulthandler's own thread: it needs no GIL).
+        faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT, exit=True)
+        try:
+            for node in nodes:
+                node.destroy_node()
+            if initialized:
+                rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
     return code
