@@ -50,6 +50,23 @@ def test_saturated_fraction():
     assert math.isnan(metrics.saturated_fraction([], 10.0))
 
 
+@pytest.mark.parametrize('samples', [10000, 10001])   # even: a Nyquist bin; odd: none
+def test_high_frequency_rms_sees_only_what_is_above_the_cutoff(samples):
+    time = np.arange(samples) * SAMPLE_TIME
+    slow = 2.0 + np.sin(2.0 * np.pi * 0.1 * time)             # the tracking command
+    chatter = 0.3 * np.sin(2.0 * np.pi * 200.0 * time)
+    # Not a whole number of periods in the odd case: a little leakage, 1e-5 of the amplitude.
+    assert metrics.high_frequency_rms(slow, SAMPLE_TIME) == pytest.approx(0.0, abs=1e-5)
+    both = metrics.high_frequency_rms(slow + chatter, SAMPLE_TIME)
+    assert both == pytest.approx(0.3 / math.sqrt(2.0), rel=1e-3)   # a sine's RMS
+    # Parseval: everything above 0 Hz is the trace's standard deviation.
+    assert metrics.high_frequency_rms(slow + chatter, SAMPLE_TIME, frequency=-1.0) == \
+        pytest.approx(np.std(slow + chatter), rel=1e-9)
+    assert metrics.high_frequency_rms(3.0 * chatter, SAMPLE_TIME) == pytest.approx(3.0 * both,
+                                                                                   rel=1e-3)
+    assert math.isnan(metrics.high_frequency_rms([1.0], SAMPLE_TIME))
+
+
 def run_of(error, command, pressures, period=None, estimates=(), true_pressures=None):
     """Return a RunData of the given signals at 1 ms sampling."""
     time = np.arange(len(error)) * SAMPLE_TIME

@@ -59,6 +59,32 @@ def saturated_fraction(valve_command, max_command):
     return float(np.mean(np.abs(valve_command) >= max_command * (1.0 - 1e-9)))
 
 
+# [Hz] Valve command content above this is chatter or amplified noise: a reference below
+# 1 Hz needs next to none of it, and a valve of 50-100 Hz bandwidth (the rig's, Section 5)
+# still passes it to the spool.
+CHATTER_FREQUENCY = 50.0
+
+
+def high_frequency_rms(signal, sample_time, frequency=CHATTER_FREQUENCY):
+    """
+    Return the RMS of the part of ``signal`` above ``frequency`` [Hz] (the unit of signal).
+
+    By Parseval over the discrete Fourier transform of the whole trace (its mean removed):
+    the mean square of the bins above ``frequency``. NaN for fewer than two samples.
+    """
+    signal = np.asarray(signal, dtype=float)
+    if signal.size < 2 or not np.all(np.isfinite(signal)):
+        return math.nan
+    spectrum = np.fft.rfft(signal - np.mean(signal))
+    weight = np.full(spectrum.size, 2.0)   # each bin but DC and Nyquist stands for two
+    weight[0] = 1.0
+    if signal.size % 2 == 0:
+        weight[-1] = 1.0
+    above = np.fft.rfftfreq(signal.size, sample_time) > frequency
+    power = weight[above] * np.abs(spectrum[above]) ** 2
+    return float(np.sqrt(np.sum(power)) / signal.size)
+
+
 # A simulation's 0/1 per sample: the plant's pressure clamp acted (core.simulation).
 PRESSURE_CLAMP_SIGNAL = 'pressure_clamp_active'
 
@@ -251,7 +277,8 @@ def summary(run):
     Returns
     -------
     dict
-        Error figures [m], per cycle, valve saturation, pressure range [Pa], finiteness,
+        Error figures [m], per cycle, valve saturation, the valve command's RMS above
+        CHATTER_FREQUENCY (``valve_command_hf_rms_v``: chatter), pressure range [Pa], finiteness,
         the fraction of samples under the pressure clamp (``pressure_clamp_fraction``, a
         simulation only), and the estimates' final values, ranges and whether they stayed
         bounded.
@@ -276,6 +303,8 @@ def summary(run):
         'valve_saturated_fraction': saturated_fraction(valve_command, info.max_command),
         'max_abs_valve_command_v': float(np.max(np.abs(valve_command))) if valve_command.size
         else math.nan,
+        'valve_command_hf_rms_v': high_frequency_rms(
+            valve_command, float(np.median(np.diff(time))) if time.size > 1 else math.nan),
         'min_pressure_pa': float(np.min(pressures)) if pressures.size else math.nan,
         'max_pressure_pa': float(np.max(pressures)) if pressures.size else math.nan,
         'finite': bool(np.all(np.isfinite(error)) and np.all(np.isfinite(valve_command))

@@ -48,10 +48,11 @@ MAX_RUNS = 1_000_000     # a plan larger than this is refused
 _SHOWN_STRING = 80       # [characters] of a string value shown in a message
 
 # The scalar metrics of core.metrics.summary a study can collect (SI units in the names;
-# valve_saturated_fraction is the fraction of samples at the valve limit, 0..1).
+# valve_saturated_fraction is the fraction of samples at the valve limit, 0..1;
+# valve_command_hf_rms_v the valve command's RMS above metrics.CHATTER_FREQUENCY: chatter).
 METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
            'last_cycle_rms_error_m', 'valve_saturated_fraction', 'max_abs_valve_command_v',
-           'min_pressure_pa', 'max_pressure_pa')
+           'valve_command_hf_rms_v', 'min_pressure_pa', 'max_pressure_pa')
 DEFAULT_METRICS = ('rms_error_m', 'max_abs_error_m', 'valve_saturated_fraction')
 
 DISTRIBUTIONS = {'uniform': ('low', 'high'), 'log_uniform': ('low', 'high'),
