@@ -37,6 +37,7 @@ setup(
         ('share/' + PACKAGE + '/params', sorted(glob('params/*.yaml'))),
         ('share/' + PACKAGE + '/params/profiles', sorted(glob('params/profiles/*.yaml'))),
         ('share/' + PACKAGE + '/params/studies', sorted(glob('params/studies/*.yaml'))),
+        ('share/' + PACKAGE + '/params/tuned', sorted(glob('params/tuned/*.yaml'))),
         ('share/' + PACKAGE + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'matplotlib', 'rosbags',

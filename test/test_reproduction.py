@@ -1,7 +1,7 @@
 """The reproduction package without simulating: claims as data, verdicts, scenarios, report."""
 
 from edob_hydraulics.core import laws
-from edob_hydraulics.reproduction import claims, matrix, report, verdict
+from edob_hydraulics.reproduction import claims, matrix, report, variants, verdict
 from edob_hydraulics.reproduction.claims import ANY, Claim, Condition, Quantity
 import pytest
 
@@ -138,7 +138,8 @@ def test_the_claims_name_runs_of_the_matrix():
 
 def test_the_matrix_names_controllers_of_the_table():
     named = set(matrix.CONTROLLERS).union(*matrix.EXTRA_CONTROLLERS.values())
-    assert named <= set(laws.CONTROLLERS)
+    assert {variants.controller_of(name) for name in named} <= set(laws.CONTROLLERS)
+    assert named - set(laws.CONTROLLERS) <= set(variants.VARIANTS)
     for extra in matrix.EXTRA_COMPARISONS:
         assert extra.scenario in matrix.EXTRA_CONTROLLERS
 

@@ -9,7 +9,7 @@ from edob_hydraulics import plotting
 from edob_hydraulics.cli import sim
 from edob_hydraulics.core import laws, simulation
 from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
-from edob_hydraulics.reproduction import claims, matrix, verdict
+from edob_hydraulics.reproduction import claims, matrix, robustness, variants, verdict
 import numpy as np
 import pytest
 
@@ -118,6 +118,22 @@ def test_reproduce_writes_summary_report_and_runs(reproduced):
                                                  for claim in summary['claims'])
 
 
+def test_reproduce_writes_the_robustness_section(reproduced):
+    summary = read_json(os.path.join(reproduced, 'summary.json'))
+    robust = summary['robustness']
+    assert robust['duration_s'] == matrix.LIMIT_CYCLE_DURATION   # as long as a slow case
+    assert len(robust['cells']) == len(robustness.PROFILES) * 3 * 2 ** 3
+    assert {cell['profile'] for cell in robust['cells']} == set(robustness.PROFILES)
+    with open(os.path.join(reproduced, robust['figure']), 'rb') as stream:
+        assert stream.read(8) == b'\x89PNG\r\n\x1a\n'
+    report = open(os.path.join(reproduced, 'REPORT.md'), encoding='utf-8').read()
+    section = report[report.index('## Robustness'):]
+    section = section[:section.index('## Physical capacity')]
+    assert section.count('\n| rig |') == 8 and section.count('\n| ideal |') == 8
+    for profile in robustness.PROFILES:
+        assert os.path.isfile(os.path.join(reproduced, 'robustness', profile, 'REPORT.md'))
+
+
 def test_reproduce_evaluates_the_fig22_claims(reproduced):
     """ARC and OBCC run in on_slow, so the Fig. 22 claims are decided (whichever way)."""
     summary = read_json(os.path.join(reproduced, 'summary.json'))
@@ -129,14 +145,20 @@ def test_reproduce_evaluates_the_fig22_claims(reproduced):
         assert 'rig_on_slow ARC rms_error_m' in claim['numbers']
         assert 'rig_on_slow EDOBNC rms_error_m' in claim['numbers']
     assert 'rig_on_slow OBCC rms_error_m' in fig22[1]['numbers']
-    assert summary['extra_controllers'] == {'rig_on_slow': ['arc', 'obcc']}
+    assert summary['extra_controllers'] == {'rig_on_slow': ['arc', 'obcc', 'edobnc_tuned']}
+    # ARC and OBCC with the gains tuned on the rig; EDOBNC with the paper's, and tuned beside.
+    for name, tuned in (('arc', 'rig'), ('obcc', 'rig'), ('edobnc', None),
+                        ('edobnc_tuned', 'rig_edobnc')):
+        run = summary['runs'][f'rig_on_slow_{name}']['scenario']
+        assert (run['run'], run['tuned_gains']) == (name, tuned)
+    assert summary['runs']['on_slow_edobnc']['scenario']['tuned_gains'] is None
     assert 'compare_rig_on_slow_fig22.png' in summary['comparison_figures']
     with open(os.path.join(reproduced, 'compare_rig_on_slow_fig22.png'), 'rb') as stream:
         assert stream.read(8) == b'\x89PNG\r\n\x1a\n'
     report = open(os.path.join(reproduced, 'REPORT.md'), encoding='utf-8').read()
-    section = report[report.index('## Fig. 22: EDOBNC, ARC, OBCC, rig_on_slow'):]
+    section = report[report.index('## Fig. 22: EDOBNC, ARC, OBCC, EDOBNC tuned, rig_on_slow'):]
     section = section[:section.index('## Physical capacity')]
-    for label in ('EDOBNC', 'ARC', 'OBCC'):
+    for label in ('EDOBNC', 'ARC', 'OBCC', 'EDOBNC tuned'):
         assert f'| {label} |' in section
     for claim in fig22:
         assert claim['text'] in section
@@ -147,7 +169,7 @@ def test_extra_comparisons_only_name_runs_that_exist():
         assert set(extra.controllers) <= set(matrix.scenario_controllers(extra.scenario))
         assert any(extra.source in claim.source for claim in claims.CLAIMS)
     for controllers in matrix.EXTRA_CONTROLLERS.values():
-        assert set(controllers) <= set(laws.CONTROLLERS)
+        assert {variants.controller_of(name) for name in controllers} <= set(laws.CONTROLLERS)
 
 
 def test_reproduce_reports_the_saturated_scenario(reproduced):

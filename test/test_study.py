@@ -185,10 +185,14 @@ def test_example_studies_are_valid():
     directory = os.path.join(os.path.dirname(__file__), '..', 'params', 'studies')
     names = sorted(os.listdir(directory))
     assert names == ['arc_obcc_gain_tuning.yaml', 'fig22_mismatch.yaml',
-                     'monte_carlo_plant.yaml']
+                     'fig22_robustness.yaml', 'monte_carlo_plant.yaml', 'rig_tuning.yaml']
+    sizes = {'rig_tuning.yaml': 3 * 7 ** 3}   # test_tuning.py: the tuning of issue 13
     for name in names:
         loaded = study.load_study(os.path.join(directory, name))
-        assert 0 < len(study.plan_runs(loaded)) <= 100, name
+        if name in sizes:
+            assert len(study.plan_runs(loaded)) == sizes[name]
+        else:
+            assert 0 < len(study.plan_runs(loaded)) <= 100, name
         assert loaded.best is not None
 
 

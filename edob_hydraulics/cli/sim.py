@@ -26,8 +26,6 @@ rclpy.
 """
 
 import argparse
-import dataclasses
-import hashlib
 import math
 import os
 import sys
@@ -37,7 +35,7 @@ from edob_hydraulics import display, plotting, study
 from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config, laws, metrics, observer, simulation
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
-from edob_hydraulics.reproduction import matrix, runs
+from edob_hydraulics.reproduction import matrix, runs, variants
 
 PROG = 'edob-sim'
 EXIT_NOT_FINITE = 1
@@ -278,30 +276,12 @@ def command_reproduce(args):
     return 0
 
 
-def _with_profile(loaded, profile):
-    """
-    Return the study ``loaded`` with the plant profile ``profile`` as its first overlay.
-
-    The profile's file goes before the study's params file, and its content into the hash
-    that names the runs, so that a study with a profile never resumes one without it.
-    """
-    if not profile:
-        return loaded
-    path = config.profile_file(profile)
-    with open(path, 'rb') as stream:
-        digest = hashlib.sha256(stream.read())
-    digest.update((loaded.params_file_sha256 or '').encode())
-    # A tuple: the study's runs key a cache on it (study.execute).
-    files = (path,) + ((loaded.params_file,) if loaded.params_file else ())
-    return dataclasses.replace(loaded, params_file=files, params_file_sha256=digest.hexdigest())
-
-
 def command_sweep(args):
     """Run a study file (``edob-sim sweep``); return the exit status."""
     if args.scheduler and args.workers is not None:
         raise UsageError("--workers is for the local pool; with --scheduler the cluster's "
                          'workers run the study')
-    loaded = _with_profile(study.load_study(args.study), args.profile)
+    loaded = study.with_profile(study.load_study(args.study), args.profile)
     base = config.load_parameters(loaded.params_file, dict(loaded.overrides))
     check_duration(loaded.duration, base, [max(
         (entry.name for entry in loaded.controllers),
@@ -368,12 +348,15 @@ def build_parser():
         'reproduce', help="run the paper's matrix; write summary.json and REPORT.md",
         description='Run solenoid off/on x slow/fast x '
         + ', '.join(laws.label(name) for name in matrix.CONTROLLERS)
-        + ''.join(f', and {", ".join(laws.label(name) for name in names)} in {where}'
-                  for where, names in matrix.EXTRA_CONTROLLERS.items())
-        + '. --params and --set apply to every run; each scenario then sets '
-          'load.solenoid_on and trajectory.kind.')
+        + ''.join(f', and {", ".join(variants.label(name) for name in names)} '
+                  f'in {where}' for where, names in matrix.EXTRA_CONTROLLERS.items())
+        + ', each scenario on the ideal plant (Section 4) and on the rig (Section 5: the '
+          'slow scenarios, and solenoid-on fast at 1.5x and 2x damping; profiles ideal and '
+          'rig, which replace --profile). --params and --set apply to every run; each '
+          'scenario then sets load.solenoid_on and trajectory.kind.')
     reproduce.add_argument('--scenario', action='append',
-                           help='run only this scenario (repeatable; default: off/on x slow/fast)')
+                           help='run only this scenario (repeatable; default: off/on x '
+                                'slow/fast), on both plants')
     reproduce.add_argument('--figures', choices=('all', 'comparison'), default='all',
                            help="all: every run's figures and the overlays (default); "
                                 'comparison: only the overlays per scenario (faster)')

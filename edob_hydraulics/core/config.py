@@ -130,6 +130,25 @@ def profile_file(name):
     return os.path.join(params_dir(), PROFILES_DIR_NAME, name + '.yaml')
 
 
+TUNED_DIR_NAME = 'tuned'
+
+
+def tuned_file(name):
+    """
+    Return the path of the tuned gains ``params/tuned/NAME.yaml`` (tools/tune_rig.py).
+
+    Raises
+    ------
+    ParameterError
+        No such file.
+
+    """
+    path = os.path.join(params_dir(), TUNED_DIR_NAME, name + '.yaml')
+    if not os.path.isfile(path):
+        raise ParameterError(f'no tuned gains {shown(name)} in {os.path.dirname(path)}')
+    return path
+
+
 MAX_PARAMS_FILE_SIZE = 16 * 1024 * 1024   # [bytes] a parameter file larger than this is refused
 
 

@@ -15,7 +15,7 @@ experiments) those of the ``rig`` plant (``rig_on_slow``; ``matrix.cases``).
 
 import dataclasses
 
-from edob_hydraulics.core import laws
+from edob_hydraulics.reproduction import variants
 
 ALIKE_FACTOR = 1.25            # "alike", "almost unchanged": within 25 % of each other
 NONCONSTANT_FRACTION = 0.01    # an estimate that still moves by > 1 % of its mean per cycle
@@ -65,7 +65,7 @@ class Quantity:
 
     def label(self, scenario=None, controller=None):
         """Return a readable name, e.g. ``on_slow EDOBNC rms_error_m``, of one matching run."""
-        return (f'{scenario or self.scenario} {laws.label(controller or self.controller)} '
+        return (f'{scenario or self.scenario} {variants.label(controller or self.controller)} '
                 f'{self.metric}')
 
 
@@ -259,7 +259,11 @@ CLAIMS = (
           tuple(Condition(_q('rig_on_slow', other, RMS), '<', _q('rig_on_slow', 'obcc', RMS))
                 for other in ('edobnc', 'arc'))
           + tuple(Condition(_q('rig_on_slow', other, PEAK), '<', _q('rig_on_slow', 'obcc', PEAK))
-                  for other in ('edobnc', 'arc'))),
+                  for other in ('edobnc', 'arc')),
+          (_q('rig_on_slow', 'edobnc_tuned', RMS), _q('rig_on_slow', 'edobnc_tuned', PEAK))
+          + _saturation('rig_on_slow', ('edobnc', 'arc', 'obcc', 'edobnc_tuned')),
+          'ARC and OBCC run with the gains tuned on the rig (Fig. 22 section); EDOBNC tuned '
+          "(the same procedure) is shown, not decided: the claim is about the paper's gains."),
     Claim(f'Solenoid on: the tracking error is larger at the positive-to-negative velocity '
           f'reversal than at the negative-to-positive one (EDOBNC, max |e| within 5 % of a '
           f'period of the reversals, at least {REVERSAL_FACTOR:g} x)', 'Section 4, Fig. 9',

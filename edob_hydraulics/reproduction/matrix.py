@@ -6,8 +6,9 @@ test rig of Section 5 (Figs. 12-22). A case (Case) is a plant profile
 (``params/profiles/NAME.yaml``: ``ideal``, ``rig``), a scenario (solenoid off/on x slow/fast
 reference) and load overrides; the matrix runs CONTROLLERS in every case and
 EXTRA_CONTROLLERS in the cases they name (ARC and OBCC on the rig, slow, solenoid on:
-Fig. 22). The Section 4 cases keep the scenario names (``on_slow``); the rig's are prefixed
-``rig_``. The rig's fast reference runs twice: with the solenoid-on damping at 1.5 times the
+Fig. 22, with the gains tuned on the rig, and EDOBNC tuned so too: ``variants``). The
+Section 4 cases keep the scenario names (``on_slow``); the rig's are prefixed ``rig_``.
+The rig's fast reference runs twice: with the solenoid-on damping at 1.5 times the
 solenoid-off one (``rig_on_fast_damping1.5x``), where the cylinder can give the force the
 reference needs (``core.capacity``), and at the paper's twofold damping (``rig_on_fast``),
 where it cannot: that case is reported, not decided. The slow cases run at least
@@ -24,14 +25,14 @@ import json
 import os
 
 from edob_hydraulics import plotting
-from edob_hydraulics.core import capacity, config, laws, metrics
-from edob_hydraulics.reproduction import report, runs, verdict
+from edob_hydraulics.core import capacity, config, metrics
+from edob_hydraulics.reproduction import report, robustness, runs, variants, verdict
 
 SOLENOID_STATES = {'off': False, 'on': True}
 SOLENOIDS = ('off', 'on')
 TRAJECTORIES = ('slow', 'fast')
 CONTROLLERS = ('edobnc', 'dobnc', 'nc', 'pi')
-EXTRA_CONTROLLERS = {'rig_on_slow': ('arc', 'obcc')}
+EXTRA_CONTROLLERS = {'rig_on_slow': ('arc', 'obcc', 'edobnc_tuned')}   # run labels (variants)
 PLANTS = ('ideal', 'rig')      # plant profiles: Section 4's simulation, Section 5's rig
 LIMIT_CYCLE_DURATION = 100.0   # [s] least simulated time of a slow case (10 periods)
 FEASIBLE_DAMPING_FACTOR = 1.5  # solenoid-on damping / solenoid-off damping of claim 13
@@ -229,14 +230,20 @@ class Comparison:
 
 
 EXTRA_COMPARISONS = (
-    Comparison('compare_rig_on_slow_fig22.png', 'rig_on_slow', ('edobnc', 'arc', 'obcc'),
-               'Fig. 22',
-               "EDOBNC runs with the paper's gains (Table 2). ARC and OBCC are reconstructions "
-               'of the cited designs (core/laws/arc.py, core/laws/obcc.py) whose gains were '
-               'tuned here on this very scenario (params/edob_hydraulics.yaml, arc_controller '
-               'and obcc_controller): their equations and gains could not be read from the '
+    Comparison('compare_rig_on_slow_fig22.png', 'rig_on_slow',
+               ('edobnc', 'arc', 'obcc', 'edobnc_tuned'), 'Fig. 22',
+               "EDOBNC runs with the paper's gains (Table 2); the claims judge it so. ARC and "
+               'OBCC are reconstructions of the cited designs (core/laws/arc.py, '
+               'core/laws/obcc.py): their equations and gains could not be read from the '
                'original papers (docs/baselines_research.md, section 0), so this comparison '
-               "measures our baselines, not the paper's."),
+               "measures our baselines, not the paper's. They run with the gains tuned on this "
+               'rig (params/tuned/rig.yaml); EDOBNC tuned is EDOBNC with the gains the same '
+               'procedure gives it (params/tuned/rig_edobnc.yaml). The procedure: '
+               'tools/tune_rig.py, the sweep of params/studies/rig_tuning.yaml, three loop gains '
+               'per controller at 1/16 to 4 times the default (343 runs each), the least '
+               'last-cycle RMS error with at most 1 % saturation and at most 0.5 V of valve '
+               'command above 50 Hz; its report: docs/tuning/rig/REPORT.md. A controller with '
+               'no run meeting that keeps its defaults.'),
 )
 
 
@@ -252,7 +259,7 @@ def _write_comparison(comparison, scenario, scenario_runs, out):
         raise ScenarioError(f'{comparison.figure} needs runs of {", ".join(missing)} in '
                             f'{scenario.name} (EXTRA_CONTROLLERS)')
     plotting.compare_errors(
-        {laws.label(name): scenario_runs[name] for name in comparison.controllers},
+        {variants.label(name): scenario_runs[name] for name in comparison.controllers},
         os.path.join(out, comparison.figure),
         f'Tracking errors, {scenario.plant} plant, {scenario.scenario.trajectory} trajectory, '
         f'solenoid {scenario.scenario.solenoid}'
@@ -260,7 +267,7 @@ def _write_comparison(comparison, scenario, scenario_runs, out):
 
 
 def reproduce(common, duration, out, chosen=None, defaults=None, params_file=None,
-              with_figures=True):
+              with_figures=True, with_robustness=True):
     """
     Run the matrix; write the runs, the overlays, summary.json and REPORT.md into ``out``.
 
@@ -282,13 +289,17 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         The params file ``common`` came from, recorded in each run's metrics.
     with_figures : bool
         Write every run's figures; the overlays are written either way.
+    with_robustness : bool
+        Also run the robustness study (``robustness.run``: Fig. 22 across the plant profiles
+        and the mismatches, as long as a slow case) for REPORT.md's robustness section.
 
     Returns
     -------
     dict
         The content of summary.json: ``runs`` (metrics per run name), ``capacity`` per
         case (``core.capacity``), ``claims`` (``verdict.evaluate_claims``), the overlay
-        figures, ``cases`` with their ``plants`` and ``case_durations_s``, and the settings.
+        figures, ``cases`` with their ``plants`` and ``case_durations_s``, ``robustness``
+        (``robustness.to_json`` and its figure, or None), and the settings.
 
     """
     chosen = scenarios() if chosen is None else list(chosen)
@@ -307,12 +318,15 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         durations[case.name] = case.duration(duration)
         plants[case.name] = case.plant
         scenario_runs = {}
-        for controller in scenario_controllers(case.name):
+        for controller in scenario_controllers(case.name):   # a run label: variants
             name = run_name(case.name, controller)
             summary, run = runs.simulate_and_write(
-                values, controller, durations[case.name], os.path.join(out, name), case.name,
-                defaults, params_file, with_figures)
+                variants.values_for(values, case.plant, controller),
+                variants.controller_of(controller), durations[case.name],
+                os.path.join(out, name), case.name, defaults, params_file, with_figures)
             summary['scenario']['plant'] = case.plant
+            summary['scenario']['run'] = controller
+            summary['scenario']['tuned_gains'] = variants.tuned_of(case.plant, controller)
             measured[(case.name, controller)] = summary
             named[name] = summary
             scenario_runs[controller] = run
@@ -321,6 +335,13 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
             figures.append(comparison.figure)
             if comparison.source:
                 extra_comparisons.append(dataclasses.asdict(comparison))
+    robust = None
+    if with_robustness:
+        result = robustness.run(out, duration=max(duration, LIMIT_CYCLE_DURATION))
+        robust = dict(robustness.to_json(result), figure=robustness.FIGURE)
+        robustness.figure(result['cells'], os.path.join(out, robustness.FIGURE),
+                          'Fig. 22 controllers across plants and nominal-model mismatches '
+                          '(solenoid on, slow)')
     names = [scenario.name for scenario in chosen]
     summary = metrics.json_ready({
         'duration_s': duration, 'sample_time_s': common['sample_time'],
@@ -333,7 +354,8 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
             {name: value for name, value in common.items()
              if name not in SCENARIO_PARAMETERS}, defaults),
         'runs': named, 'capacity': capacities, 'claims': verdict.evaluate_claims(measured),
-        'comparison_figures': figures, 'extra_comparisons': extra_comparisons})
+        'comparison_figures': figures, 'extra_comparisons': extra_comparisons,
+        'robustness': robust})
     with open(os.path.join(out, SUMMARY_FILE), 'w', encoding='utf-8') as stream:
         json.dump(summary, stream, indent=2)
     report.write_report(os.path.join(out, REPORT_FILE), summary)

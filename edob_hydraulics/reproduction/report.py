@@ -11,7 +11,8 @@ sensor models on) true, and the reason for its criterion where it has one.
 """
 
 from edob_hydraulics import display
-from edob_hydraulics.core import laws
+from edob_hydraulics.core import metrics
+from edob_hydraulics.reproduction import robustness, variants
 from edob_hydraulics.reproduction.verdict import quantity_text, verdict
 
 SATURATION_NOTE_FRACTION = 0.01  # a run at the valve limit more often than this is flagged
@@ -32,7 +33,7 @@ def _scenario(run):
 
 
 def _label(run):
-    return laws.label(run['scenario']['controller'])
+    return variants.label(run['scenario'].get('run', run['scenario']['controller']))
 
 
 def _durations_text(summary):
@@ -80,12 +81,14 @@ def _header(summary):
 
 def _comparison_section(extra, runs, claims):
     """Return the lines of one extra comparison (e.g. Fig. 22)."""
-    labels = ', '.join(laws.label(name) for name in extra['controllers'])
+    labels = ', '.join(variants.label(name) for name in extra['controllers'])
     lines = ['', f'## {extra["source"]}: {labels}, {extra["scenario"]}', '']
     lines += display.run_table(
         [runs[f'{extra["scenario"]}_{controller}'] for controller in extra['controllers']],
         leading=[('controller', _label)],
-        trailing=[('max abs u [V]', lambda run: display.number(run['max_abs_valve_command_v']))])
+        trailing=[('max abs u [V]', lambda run: display.number(run['max_abs_valve_command_v'])),
+                  (f'u above {metrics.CHATTER_FREQUENCY:g} Hz, RMS [V]',
+                   lambda run: display.number(run.get('valve_command_hf_rms_v')))])
     lines += ['', f'Figure: `{extra["figure"]}`.']
     if extra['note']:
         lines += ['', extra['note']]
@@ -206,7 +209,7 @@ def _figures_section(summary):
     lines.append('Controllers overlaid per scenario (Figs. 13, 18, 21): ' + ', '.join(
         f'`{name}`' for name in summary['comparison_figures'] if name not in extras) + '.')
     for name, extra in extras.items():
-        labels = ', '.join(laws.label(item) for item in extra['controllers'])
+        labels = ', '.join(variants.label(item) for item in extra['controllers'])
         lines.append(f'{labels} overlaid, {extra["scenario"]} ({extra["source"]}): `{name}`.')
     return lines
 
@@ -220,6 +223,8 @@ def report_lines(summary):
                                                        ('controller', _label)])
     for extra in summary['extra_comparisons']:
         lines += _comparison_section(extra, runs, summary['claims'])
+    if summary.get('robustness'):
+        lines += robustness.section_lines(summary['robustness'])
     lines += _capacity_section(summary)
     lines += _claims_section(summary)
     lines += _figures_section(summary)

@@ -19,7 +19,7 @@ run it names (``errors``), measured and true.
 import operator
 
 from edob_hydraulics import display
-from edob_hydraulics.core import laws
+from edob_hydraulics.reproduction import variants
 from edob_hydraulics.reproduction.claims import ANY, CLAIMS, Condition, quantities, Quantity
 
 OPERATORS = {'<': operator.lt, '<=': operator.le, '>': operator.gt, '>=': operator.ge,
@@ -136,7 +136,7 @@ def run_errors(runs, keys):
                    for label, metric in ERROR_FIGURES}
         if (figures['true max'], figures['true RMS']) == (figures['max'], figures['RMS']):
             del figures['true max'], figures['true RMS']   # exact sensors: the same
-        result[f'{scenario} {laws.label(controller)}'] = {
+        result[f'{scenario} {variants.label(controller)}'] = {
             label: value for label, value in figures.items() if value is not None}
     return result
 
@@ -246,7 +246,7 @@ def evaluate_claim(claim, runs):
             checked += 1
             if condition.left.wildcard:
                 if not holds:
-                    failed.append(f'{scenario} {laws.label(controller)}')
+                    failed.append(f'{scenario} {variants.label(controller)}')
                 continue
             scenarios.add(scenario)
             numbers[left_label] = left

@@ -54,6 +54,16 @@ def _show(name, value):
     return f'{value * scale:.4g}'
 
 
+def _shown_files(files):
+    """Return the params file(s) as text: relative to the working directory where below it."""
+    shown = []
+    for path in (files,) if isinstance(files, str) else files:
+        path = os.path.normpath(os.path.abspath(path))
+        below = os.path.relpath(path)
+        shown.append(f'`{path if below.startswith(os.pardir) else below}`')
+    return ', then '.join(shown)
+
+
 def _parameter_label(name, schema):
     unit = schema[name].unit if name in schema else ''
     return f'{name} [{unit}]' if unit and unit != '1' else name
@@ -287,7 +297,8 @@ def write_report(study, runs, rows, out):
               + (f', {len(runs) - len(ordered)} not run yet' if len(runs) > len(ordered)
                  else ''),
               f'- each run: {study.duration:g} s simulated'
-              + (f', params file `{study.params_file}`' if study.params_file else '')
+              + (f', params file {_shown_files(study.params_file)}' if study.params_file
+                 else '')
               + (', with ' + ', '.join(f'{name} = {_value(value)}'
                                        for name, value in study.overrides)
                  if study.overrides else '')]

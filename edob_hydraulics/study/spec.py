@@ -520,6 +520,25 @@ def load_study(path):
     return study
 
 
+def with_profile(loaded, profile):
+    """
+    Return the study ``loaded`` with the plant profile ``profile`` as its first overlay.
+
+    The profile's file (``params/profiles/NAME.yaml``) goes before the study's params file,
+    and its content into the hash that names the runs, so that a study with a profile never
+    resumes one without it. A falsy ``profile`` returns ``loaded`` as it is.
+    """
+    if not profile:
+        return loaded
+    path = config.profile_file(profile)
+    with open(path, 'rb') as stream:
+        digest = hashlib.sha256(stream.read())
+    digest.update((loaded.params_file_sha256 or '').encode())
+    # A tuple: the study's runs key a cache on it (study.execute).
+    files = (path,) + ((loaded.params_file,) if loaded.params_file else ())
+    return dataclasses.replace(loaded, params_file=files, params_file_sha256=digest.hexdigest())
+
+
 def _check_overlaps(check, overrides, controllers, grid, monte_carlo):
     """Refuse a parameter that is set or varied in two places: which would win is unclear."""
     drawn = [name for name, _ in monte_carlo.parameters] if monte_carlo else []

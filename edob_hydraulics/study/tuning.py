@@ -1,0 +1,123 @@
+"""
+Tuning with a study: each controller's best run, saved as a params overlay.
+
+A tuning study (params/studies/rig_tuning.yaml) gives every controller a grid of its own
+gains and one ``best`` criterion. ``tuned_gains`` picks each controller's best ok run under
+it (``report.best_run``); ``overlay_text`` writes those gains as a ROS params file, each
+under the section of the controller's node (``laws.controller(name).node``), with comments
+that say where the values came from. A controller none of whose runs meets the criterion
+keeps its defaults, and the file says so.
+"""
+
+import dataclasses
+
+from edob_hydraulics.core import laws
+from edob_hydraulics.study import report
+
+
+@dataclasses.dataclass(frozen=True)
+class TunedGains:
+    """The outcome of tuning one controller: its best row, or None where none qualifies."""
+
+    controller: str
+    row: object            # the study's row (dict), or None
+    grid: tuple            # ((parameter, (value, ...)), ...) searched
+
+    @property
+    def gains(self):
+        """Return ``{parameter: value}`` of the best run (empty: the defaults are kept)."""
+        return dict(self.row['parameters']) if self.row is not None else {}
+
+    def at_grid_edge(self):
+        """Return the parameters whose best value is the smallest or largest of the grid."""
+        edge = []
+        for name, values in self.grid:
+            if name in self.gains and self.gains[name] in (min(values), max(values)):
+                edge.append(name)
+        return edge
+
+
+def tuned_gains(study, rows, controllers=None):
+    """
+    Return a TunedGains per controller of ``study`` (or of ``controllers``), in study order.
+
+    Parameters
+    ----------
+    study : Study
+        A study with a ``best`` criterion.
+    rows : iterable of dict
+        Its rows (``run_study``'s ``rows.values()``, or ``read_rows`` of runs.jsonl).
+    controllers : sequence of str, optional
+        The controllers wanted (default: every controller of the study).
+
+    """
+    rows = list(rows)
+    chosen = [entry for entry in study.controllers
+              if controllers is None or entry.name in controllers]
+    return [TunedGains(entry.name, report.best_run(study, rows, entry.name), entry.grid)
+            for entry in chosen]
+
+
+def _yaml_value(value):
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def _yaml_lines(tree, indent):
+    lines = []
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            lines.append(f'{indent}{key}:')
+            lines += _yaml_lines(value, indent + '  ')
+        else:
+            lines.append(f'{indent}{key}: {_yaml_value(value)}')
+    return lines
+
+
+def overlay_text(study, tuned, title):
+    """
+    Return a params file (YAML text) with the gains of ``tuned`` (TunedGains).
+
+    Parameters
+    ----------
+    study : Study
+        The study the gains come from (named in the comments, with its criterion).
+    tuned : sequence of TunedGains
+        One entry per controller; each goes under its node's section.
+    title : str
+        The first comment line.
+
+    """
+    lines = [f'# {title}', '#',
+             f'# Written by tools/tune_rig.py from the study {study.name} '
+             f'({study.duration:g} s per run):',
+             '# do not edit by hand, run the tool again.',
+             f'# Criterion: {study.best.describe()}.']
+    for entry in tuned:
+        label = laws.label(entry.controller)
+        searched = ', '.join(f'{name} x {len(values)}' for name, values in entry.grid)
+        lines += ['#', f'# {label}: searched {searched}.']
+        if entry.row is None:
+            lines.append(f'# {label}: no run meets the criterion; its defaults are kept.')
+            continue
+        lines.append(f'# {label}: best run {entry.row["run_id"]} (SI units):')
+        lines += [f'#   {name}: {value:.4g}' for name, value in entry.row['metrics'].items()
+                  if value is not None]
+        edge = entry.at_grid_edge()
+        if edge:
+            lines.append(f'# {label}: at the edge of its grid: {", ".join(edge)}.')
+    sections = {}
+    for entry in tuned:
+        if entry.gains:
+            section = sections.setdefault(laws.controller(entry.controller).node, {})
+            section.update(entry.gains)
+    for node, gains in sections.items():
+        lines += ['', f'{node}:', '  ros__parameters:']
+        tree = {}
+        for name, value in gains.items():
+            *groups, key = name.split('.')
+            branch = tree
+            for group in groups:
+                branch = branch.setdefault(group, {})
+            branch[key] = value
+        lines += _yaml_lines(tree, '    ')
+    return '\n'.join(lines) + '\n'
