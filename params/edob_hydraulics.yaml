@@ -10,6 +10,7 @@
 /**:
   ros__parameters:
     sample_time: 0.001                # 1 ms control and measurement sampling (Section 5)
+    supply_pressure_measured: false   # controllers' model: Ps nominal; true: the measured Ps
     clock_mode: lockstep              # lockstep (deterministic, sim time) or realtime
     executor: events                  # events (EventsExecutor) or single_threaded (README, Runtime)
     realtime_priority: 0              # > 0: SCHED_FIFO for plant and controller (README, Runtime)
@@ -108,6 +109,7 @@ plant_sim:
       bulk_modulus_factor: 1.0        # true beta_e / hydraulics.bulk_modulus
       flow_gain_factor: 1.0           # true kq kx / valve.flow_gain_* (both chambers)
       leakage_coefficient: 0.0        # [m^3/(s Pa)] true Ct - cylinder.leakage_coefficient
+      supply_pressure_factor: 1.0     # true Ps / hydraulics.supply_pressure
     command_timeout_samples: 5        # realtime: no fresh command for 5 samples -> valve to 0 V
 
 bag_recorder:

@@ -16,6 +16,9 @@ sample_time:
   {type: double, unit: s, range: [1.0e-4, 1.0e-2], read_only: true, section: shared,
    used_by: [plant_sim, edob_observer, controllers, hardware_bridge],
    description: Sampling period of measurement, observer and control (ZOH on the valve command)}
+supply_pressure_measured:
+  {type: bool, read_only: true, section: shared, used_by: [model_controllers],
+   description: 'The controllers'' nominal model takes Ps from the measurement (measurement[4], a transducer in Section 5) where it is finite and above the tank pressure; false: hydraulics.supply_pressure'}
 executor:
   {type: string, choices: [events, single_threaded], read_only: true, section: shared,
    used_by: [plant_sim, edob_observer, controllers, bag_recorder, hardware_bridge],
@@ -252,6 +255,9 @@ mismatch.bulk_modulus_factor:
 mismatch.flow_gain_factor:
   {type: double, unit: '1', range: [0.1, 10.0], read_only: true, section: plant_sim,
    description: 'True plant flow gains = this x valve.flow_gain_piston and valve.flow_gain_rod (nominal)'}
+mismatch.supply_pressure_factor:
+  {type: double, unit: '1', range: [0.1, 2.0], read_only: true, section: plant_sim,
+   description: 'True supply pressure = this x hydraulics.supply_pressure (nominal): what a transducer on Ps reads, and what the controllers follow with supply_pressure_measured'}
 mismatch.leakage_coefficient:
   {type: double, unit: m^3/(s Pa), range: [0.0, 1.0e-9], read_only: true, section: plant_sim,
    description: 'True plant internal leakage Ct = cylinder.leakage_coefficient (nominal) + this'}

@@ -11,9 +11,9 @@ import json
 import math
 
 from edob_hydraulics.cli import sim
-from edob_hydraulics.core import config, metrics, plant, simulation
+from edob_hydraulics.core import config, metrics, model, plant, simulation
 from edob_hydraulics.core.errors import ParameterError
-from edob_hydraulics.core.laws import obcc
+from edob_hydraulics.core.laws import cascade, obcc
 import numpy as np
 import pytest
 
@@ -68,6 +68,8 @@ def test_rig_sets_every_item_of_issue_13(profile, valve_hz):
     assert values['mismatch.flow_gain_factor'] == 0.9
     assert values['mismatch.leakage_coefficient'] > 0.0
     assert values['sensors.supply_pressure_transducer']
+    assert values['supply_pressure_measured']        # and the controllers use it
+    assert values['mismatch.supply_pressure_factor'] == 1.0   # no source for a Ps apart
 
 
 def test_a_profile_goes_before_params_and_set(tmp_path):
@@ -216,6 +218,48 @@ def test_measured_supply_pressure_has_the_transducer_noise():
 def test_without_the_transducer_noise_leaves_supply_pressure_exact():
     run = _run('pi', ['sensors.noise=true'], duration=0.2)
     assert np.all(run['supply_pressure'] == 2.5e7)
+
+
+LOW_SUPPLY = ('mismatch.supply_pressure_factor=0.8', 'sensors.supply_pressure_transducer=true')
+
+
+def test_a_supply_pressure_apart_from_the_nominal_is_what_the_transducer_reads():
+    run = _run('pi', LOW_SUPPLY, duration=0.2)
+    assert np.all(run['supply_pressure'] == 0.8 * 2.5e7)
+    assert run.parameters['hydraulics.supply_pressure'] == 2.5e7     # the nominal model's
+    assert np.max(run['true_piston_pressure']) <= 0.8 * 2.5e7       # the true plant's Ps
+
+
+@pytest.mark.parametrize('controller', ['edobnc', 'arc', 'obcc'])
+def test_measured_ps_is_used_only_when_asked(controller):
+    nominal = _run(controller, LOW_SUPPLY, duration=0.5)
+    measured = _run(controller, LOW_SUPPLY + ('supply_pressure_measured=true',), duration=0.5)
+    assert not np.array_equal(nominal['valve_command'], measured['valve_command'])
+    # With the supply at its nominal value the measured Ps is the nominal one, to the bit.
+    exact = ('sensors.supply_pressure_transducer=true',)
+    assert np.array_equal(_run(controller, exact, duration=0.5)['valve_command'],
+                          _run(controller, exact + ('supply_pressure_measured=true',),
+                               duration=0.5)['valve_command'])
+
+
+def test_measured_ps_keeps_edobnc_on_track_when_the_supply_is_low():
+    # The nominal model's Ps 25 % above the true one overestimates the flow gain (eq. 34).
+    slow = ('trajectory.kind=slow', 'load.solenoid_on=true')
+    exact = _rms(_run('edobnc', slow, duration=20.0))
+    nominal = _rms(_run('edobnc', slow + LOW_SUPPLY, duration=20.0))
+    measured = _rms(_run('edobnc', slow + LOW_SUPPLY + ('supply_pressure_measured=true',),
+                         duration=20.0))
+    assert measured < nominal
+    assert measured == pytest.approx(exact, rel=0.1)
+
+
+def test_a_dead_ps_transducer_leaves_the_nominal_ps():
+    values = config.load_parameters(None, ['supply_pressure_measured=true'])
+    p = cascade.build_params(values)
+    for reading in (0.0, -1.0, math.nan, math.inf, 1.0e5):   # 1e5: the tank pressure
+        assert model.supply_pressure_of(np.array([0.1, 0.0, 1e6, 1e6, reading]), p) == 2.5e7
+    assert model.supply_pressure_of(np.array([0.1, 0.0, 1e6, 1e6, 2.0e7]), p) == 2.0e7
+    assert model.supply_pressure_of(np.array([0.1, 0.0, 1e6, 1e6]), p) == 2.5e7   # no Ps
 
 
 # -- pressure clamp ---------------------------------------------------------------------------

@@ -48,31 +48,33 @@ def force_drift(position, velocity, piston_pressure, rod_pressure, p):
 
 
 @jit
-def force_gain(position, piston_pressure, rod_pressure, direction, p):
+def force_gain(position, piston_pressure, rod_pressure, direction, supply_pressure, p):
     """
     Return ``g(x, sg(direction))`` [N/(s V)], the force rate per volt of valve command.
 
     ``direction`` is the sign the command will have (that of the required force rate); it
-    selects the square-root branch of each chamber.
+    selects the square-root branch of each chamber. ``supply_pressure`` is the model's Ps
+    (``model.supply_pressure_of``).
     """
     h1, h2 = model.chamber_stiffness(position, p)
-    g1 = model.flow_function_piston(direction, piston_pressure, p.supply_pressure,
+    g1 = model.flow_function_piston(direction, piston_pressure, supply_pressure,
                                     p.tank_pressure)
-    g2 = model.flow_function_rod(direction, rod_pressure, p.supply_pressure, p.tank_pressure)
+    g2 = model.flow_function_rod(direction, rod_pressure, supply_pressure, p.tank_pressure)
     return (p.piston_area * h1 * p.flow_gain_piston * g1
             + p.annulus_area * h2 * p.flow_gain_rod * g2)
 
 
 @jit
-def invert(required_rate, position, piston_pressure, rod_pressure, p):
+def invert(required_rate, position, piston_pressure, rod_pressure, supply_pressure, p):
     """
     Return the valve command [V] that gives ``g u = required_rate`` [N/s], saturated.
 
-    g is evaluated with the sign of ``required_rate`` and kept above ``p.flow_gain_floor``
-    (near pressure saturation it tends to zero); a non-finite result gives 0 V.
+    g is evaluated with the sign of ``required_rate``, with the model's Ps
+    ``supply_pressure``, and kept above ``p.flow_gain_floor`` (near pressure saturation it
+    tends to zero); a non-finite result gives 0 V.
     """
-    gain = max(force_gain(position, piston_pressure, rod_pressure, required_rate, p),
-               p.flow_gain_floor)
+    gain = max(force_gain(position, piston_pressure, rod_pressure, required_rate,
+                          supply_pressure, p), p.flow_gain_floor)
     command = min(max(required_rate / gain, -p.max_command), p.max_command)
     if not math.isfinite(command):
         return 0.0

@@ -25,6 +25,22 @@ NOMINAL_MODEL = ('mass', 'piston_area', 'annulus_area', 'stroke', 'dead_volume_p
 NOMINAL_PREFIXES = ('cylinder.', 'hydraulics.', 'valve.')
 
 
+@jit
+def supply_pressure_of(measurement, p):
+    """
+    Return the Ps [Pa] the controller's model uses: measured or nominal.
+
+    With ``p.supply_pressure_measured`` the measurement's Ps (``measurement[4]``) where it is
+    finite and above the tank pressure (a dead transducer reads 0: the nominal value is
+    safer than a model without flow), else ``p.supply_pressure``.
+    """
+    if p.supply_pressure_measured and measurement.shape[0] > 4:
+        measured = measurement[4]
+        if math.isfinite(measured) and measured > p.tank_pressure:
+            return measured
+    return p.supply_pressure
+
+
 def params_type(name, doc, fields, module):
     """
     Return a NamedTuple class of the nominal model's fields followed by ``fields``.

@@ -107,8 +107,9 @@ def true_values(values):
     The 'cylinder.', 'hydraulics.' and 'valve.' parameters are the nominal model (Table 1), the
     one the controllers and the observer carry. The true plant differs from it by
     ``mismatch.bulk_modulus_factor`` (beta_e), ``mismatch.flow_gain_factor`` (kq1 kx and
-    kq2 kx) and ``mismatch.leakage_coefficient`` (Ct added to the nominal one). With the
-    defaults (1, 1, 0) every value is the nominal one, unchanged to the bit.
+    kq2 kx), ``mismatch.leakage_coefficient`` (Ct added to the nominal one) and
+    ``mismatch.supply_pressure_factor`` (Ps). With the defaults (1, 1, 0, 1) every value is
+    the nominal one, unchanged to the bit.
     """
     bulk_factor = values['mismatch.bulk_modulus_factor']
     flow_factor = values['mismatch.flow_gain_factor']
@@ -121,6 +122,9 @@ def true_values(values):
         true['flow_gain_rod'] = flow_factor * values['valve.flow_gain_rod']
     if extra_leakage != 0.0:
         true['leakage_coefficient'] = values['cylinder.leakage_coefficient'] + extra_leakage
+    supply_factor = values['mismatch.supply_pressure_factor']
+    if supply_factor != 1.0:
+        true['supply_pressure'] = supply_factor * values['hydraulics.supply_pressure']
     return true
 
 

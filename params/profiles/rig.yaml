@@ -33,3 +33,8 @@ plant_sim:
       flow_gain_factor: 0.9           # assumed: true kq kx 10 % below Table 1's (issue 13)
       leakage_coefficient: 2.5e-13    # assumed: true Ct above Table 1's 0 (0.15 l/min at
                                       # 10 MPa across the piston), unknown to the controllers
+
+/**:
+  ros__parameters:
+    supply_pressure_measured: true    # Section 5: "supply pressure Ps [was] directly measured
+                                      # by transducers": the controllers' model uses it

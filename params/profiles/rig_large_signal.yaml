@@ -26,3 +26,8 @@ plant_sim:
       bulk_modulus_factor: 0.7        # assumed, as rig.yaml (issue 13)
       flow_gain_factor: 0.9           # assumed, as rig.yaml (issue 13)
       leakage_coefficient: 2.5e-13    # assumed, as rig.yaml
+
+/**:
+  ros__parameters:
+    supply_pressure_measured: true    # Section 5: "supply pressure Ps [was] directly measured
+                                      # by transducers": the controllers' model uses it

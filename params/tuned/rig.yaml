@@ -8,13 +8,13 @@
 # ARC: no run meets the criterion; its defaults are kept.
 #
 # OBCC: searched obcc.kp x 7, obcc.kd x 7, obcc.kf x 7.
-# OBCC: best run e4a3aa583917ebe7dde2 (SI units):
-#   last_cycle_rms_error_m: 1.29e-05
-#   last_cycle_max_abs_error_m: 4.938e-05
-#   rms_error_m: 1.283e-05
-#   max_abs_error_m: 5.212e-05
+# OBCC: best run f5fe038833d3a9f05d4e (SI units):
+#   last_cycle_rms_error_m: 1.295e-05
+#   last_cycle_max_abs_error_m: 4.506e-05
+#   rms_error_m: 1.286e-05
+#   max_abs_error_m: 6.28e-05
 #   valve_saturated_fraction: 0
-#   valve_command_hf_rms_v: 0.4729
+#   valve_command_hf_rms_v: 0.4733
 
 obcc_controller:
   ros__parameters:

@@ -5,13 +5,13 @@
 # Criterion: lowest last_cycle_rms_error_m with valve_saturated_fraction <= 0.01 and valve_command_hf_rms_v <= 0.5.
 #
 # EDOBNC: searched controller.k x 7, controller.c1 x 7, controller.c3 x 7.
-# EDOBNC: best run 3731b6a722005f2eb5c8 (SI units):
-#   last_cycle_rms_error_m: 2.983e-05
-#   last_cycle_max_abs_error_m: 0.0001285
-#   rms_error_m: 3.147e-05
-#   max_abs_error_m: 0.0001531
+# EDOBNC: best run 246f6675da90a5f41b9b (SI units):
+#   last_cycle_rms_error_m: 2.971e-05
+#   last_cycle_max_abs_error_m: 0.000139
+#   rms_error_m: 3.143e-05
+#   max_abs_error_m: 0.0001539
 #   valve_saturated_fraction: 0
-#   valve_command_hf_rms_v: 0.2889
+#   valve_command_hf_rms_v: 0.2888
 # EDOBNC: at the edge of its grid: controller.k.
 
 cascade_controller:

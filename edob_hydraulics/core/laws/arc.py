@@ -98,7 +98,8 @@ ARCParams = model.params_type(
         ('k3', float), ('step2_weight', float), ('kappa2', float), ('kappa3', float),
         ('uncertainty_force', float), ('uncertainty_force_rate', float),
         ('friction_velocity', float), ('acceleration_source', int), ('adaptation_gain', tuple),
-        ('lower_bound', tuple), ('upper_bound', tuple)], __name__)
+        ('lower_bound', tuple), ('upper_bound', tuple), ('supply_pressure_measured', bool)],
+    __name__)
 
 
 def _vector(values, group):
@@ -215,13 +216,13 @@ def control(measurement, estimates, reference, state, p, out):
     magnitude_slope[1] = -psi_slope[1]
     magnitude_slope[2] = math.copysign(psi_slope[2], velocity)
     magnitude_slope[3] = 0.0
-    model = 0.0
-    model_slope = 0.0
+    modelled_force = 0.0
+    modelled_force_slope = 0.0
     spread = p.uncertainty_force        # |theta_M|^T |psi| + delta1
     spread_slope = 0.0
     for i in range(PARAMETER_COUNT):
-        model += psi[i] * state[i]
-        model_slope += psi_slope[i] * state[i]
+        modelled_force += psi[i] * state[i]
+        modelled_force_slope += psi_slope[i] * state[i]
         width = p.upper_bound[i] - p.lower_bound[i]
         spread += width * abs(psi[i])
         spread_slope += width * magnitude_slope[i]
@@ -231,18 +232,18 @@ def control(measurement, estimates, reference, state, p, out):
     z2_time = -(ad + p.k1 * vd)
     equivalent_rate = ad - p.k1 * (velocity - vd)                    # x2eq'
     robust2, robust2_slope, ratio2 = _robust(spread, z2, p.kappa2)
-    alpha2 = p.mass * equivalent_rate + model - p.k2 * z2 - robust2  # A8
+    alpha2 = p.mass * equivalent_rate + modelled_force - p.k2 * z2 - robust2  # A8
     # Partials of h2 tanh(h2 z2 / kappa2): h2 depends on x2 only.
     robust2_x2 = spread_slope * ratio2 + spread * robust2_slope * (spread_slope * z2 + spread)
     robust2_z2 = spread * spread * robust2_slope
     alpha2_x1 = -(p.k2 + robust2_z2) * p.k1
-    alpha2_x2 = -p.mass * p.k1 + model_slope - p.k2 - robust2_x2
+    alpha2_x2 = -p.mass * p.k1 + modelled_force_slope - p.k2 - robust2_x2
     alpha2_t = p.mass * (jd + p.k1 * ad) - (p.k2 + robust2_z2) * z2_time
     # Step 2 (A10-A12): the computable part of alpha2'.
     actuator_force = actuator.force(piston_pressure, rod_pressure, p)
     z3 = actuator_force - alpha2
     if p.acceleration_source == ACCELERATION_MODEL:
-        acceleration = (actuator_force - model) / p.mass            # x2h'
+        acceleration = (actuator_force - modelled_force) / p.mass            # x2h'
     else:
         acceleration = ad
     alpha2_rate = alpha2_x1 * velocity + alpha2_x2 * acceleration + alpha2_t
@@ -252,7 +253,8 @@ def control(measurement, estimates, reference, state, p, out):
     robust3, _, _ = _robust(bound3, z3, p.kappa3)
     drift = actuator.force_drift(position, velocity, piston_pressure, rod_pressure, p)
     required_rate = -drift + alpha2_rate - z2 / p.step2_weight - p.k3 * z3 - robust3      # A11
-    command = actuator.invert(required_rate, position, piston_pressure, rod_pressure, p)
+    command = actuator.invert(required_rate, position, piston_pressure, rod_pressure,
+                              model.supply_pressure_of(measurement, p), p)
     out[0] = command
     out[1] = error
     out[2] = z2

@@ -67,7 +67,7 @@ CascadeParams = model.params_type(
     'CascadeParams', 'Nominal model and gains of the cascade controller.', [
         ('k', float), ('c1', float), ('c2', float), ('c3', float), ('k31', float),
         ('k2', float), ('eps', float), ('acceleration_source', int), ('f3_floor', float),
-        ('a3_rate_terms', int), ('sample_time', float)],
+        ('a3_rate_terms', int), ('sample_time', float), ('supply_pressure_measured', bool)],
     __name__)
 
 
@@ -78,7 +78,8 @@ def build_params(values):
     return model.gather(values, CascadeParams,
                         model.NOMINAL_PREFIXES + ('controller.', 'lyapunov.'),
                         given={'acceleration_source': source, 'a3_rate_terms': rate_terms,
-                               'sample_time': values['sample_time']})
+                               'sample_time': values['sample_time'],
+                               'supply_pressure_measured': values['supply_pressure_measured']})
 
 
 def initial_state(values, initial_velocity=0.0):
@@ -177,8 +178,9 @@ def control(measurement, estimates, reference, state, p, out):
     f2 = h1 + ratio * h2
     ub = (f1 * velocity + f2 * p.leakage_coefficient * (piston_pressure - rod_pressure) + a3_rate
           - p.c3 * z3 - p.k31 / p.k2 * p.piston_area / p.mass * s)   # eq. 34
-    g1 = model.flow_function_piston(ub, piston_pressure, p.supply_pressure, p.tank_pressure)
-    g2 = model.flow_function_rod(ub, rod_pressure, p.supply_pressure, p.tank_pressure)
+    supply_pressure = model.supply_pressure_of(measurement, p)      # measured in Section 5
+    g1 = model.flow_function_piston(ub, piston_pressure, supply_pressure, p.tank_pressure)
+    g2 = model.flow_function_rod(ub, rod_pressure, supply_pressure, p.tank_pressure)
     f3 = max(p.flow_gain_piston * h1 * g1 + ratio * p.flow_gain_rod * h2 * g2, p.f3_floor)
     command = min(max(ub / f3, -p.max_command), p.max_command)     # eq. 34, Remark 3
     if not math.isfinite(command):

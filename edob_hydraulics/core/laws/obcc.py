@@ -56,7 +56,8 @@ NOMINAL_MODEL = True
 OBCCParams = model.params_type(
     'OBCCParams', 'Nominal model and gains of the OBCC.', [
         ('sample_time', float), ('flow_gain_floor', float), ('kp', float), ('kd', float),
-        ('kf', float), ('filter_bandwidth', float)], __name__)
+        ('kf', float), ('filter_bandwidth', float), ('supply_pressure_measured', bool)],
+    __name__)
 
 
 def build_params(values):
@@ -138,7 +139,8 @@ def control(measurement, estimates, reference, state, p, out):
                                     + p.kp * velocity_error) + disturbance_rate)   # O6
     drift = actuator.force_drift(position, velocity, piston_pressure, rod_pressure, p)
     required_rate = -drift + desired_force_rate + p.kf * (desired_force - actuator_force)
-    command = actuator.invert(required_rate, position, piston_pressure, rod_pressure, p)
+    command = actuator.invert(required_rate, position, piston_pressure, rod_pressure,
+                              model.supply_pressure_of(measurement, p), p)
     out[0] = command
     out[1] = -error
     out[2] = desired_force
