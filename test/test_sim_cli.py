@@ -9,7 +9,8 @@ from edob_hydraulics import plotting
 from edob_hydraulics.cli import sim
 from edob_hydraulics.core import laws, simulation
 from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
-from edob_hydraulics.reproduction import claims, matrix, robustness, variants, verdict
+from edob_hydraulics.reproduction import (claims, matrix, robustness, sensitivity, variants,
+                                          verdict)
 import numpy as np
 import pytest
 
@@ -107,7 +108,9 @@ def test_reproduce_writes_summary_report_and_runs(reproduced):
         assert claim['text'] and claim['source']
     report = open(os.path.join(reproduced, 'REPORT.md'), encoding='utf-8').read()
     assert '| scenario | controller | max abs e [mm]' in report
-    assert report.count('| on_slow |') == len(matrix.scenario_controllers('on_slow'))
+    tracking = report[report.index('## Tracking error'):]
+    tracking = tracking[:tracking.index('\n## ', 1)]
+    assert tracking.count('| on_slow |') == len(matrix.scenario_controllers('on_slow'))
     # Every claim is listed with its own verdict, and the claims section marks as many HELD
     # and NOT HELD as summary.json has ('HELD' in report would match 'NOT HELD' as well).
     claims_section = report[report.index("## The paper's claims"):]
@@ -132,6 +135,24 @@ def test_reproduce_writes_the_robustness_section(reproduced):
     assert section.count('\n| rig |') == 8 and section.count('\n| ideal |') == 8
     for profile in robustness.PROFILES:
         assert os.path.isfile(os.path.join(reproduced, 'robustness', profile, 'REPORT.md'))
+
+
+def test_reproduce_writes_the_disturbance_bounds_section(reproduced):
+    """Assumption 2 per configuration and the bounds' sensitivity, in REPORT.md (issue 13)."""
+    bounds = read_json(os.path.join(reproduced, 'summary.json'))['disturbance_bounds']
+    assert len(bounds['demand']) == 3 * 4          # EDOBNC, DOBNC, NC x the four scenarios
+    demand = {(row['controller'], row['trajectory'], row['solenoid_on']): row
+              for row in bounds['demand']}
+    # EDOBNC's b^ takes the damping: it leaves d far less to absorb than DOBNC's fixed b.
+    assert (demand[('edobnc', 'slow', True)]['proposed_bound_n']
+            < demand[('dobnc', 'slow', True)]['proposed_bound_n'])
+    assert {row['bound_n'] for row in bounds['sensitivity']} == set(
+        sensitivity.SENSITIVITY_BOUNDS)
+    report = open(os.path.join(reproduced, 'REPORT.md'), encoding='utf-8').read()
+    section = report[report.index('## Disturbance bounds'):]
+    section = section[:section.index('## Physical capacity')]
+    assert section.count('\n| on_slow | ') == 3
+    assert section.count('\n| 35.0 | ') == 1
 
 
 def test_reproduce_evaluates_the_fig22_claims(reproduced):

@@ -26,7 +26,8 @@ import os
 
 from edob_hydraulics import plotting
 from edob_hydraulics.core import capacity, config, metrics
-from edob_hydraulics.reproduction import report, robustness, runs, variants, verdict
+from edob_hydraulics.reproduction import (report, robustness, runs, sensitivity, variants,
+                                          verdict)
 
 SOLENOID_STATES = {'off': False, 'on': True}
 SOLENOIDS = ('off', 'on')
@@ -291,7 +292,9 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         Write every run's figures; the overlays are written either way.
     with_robustness : bool
         Also run the robustness study (``robustness.run``: Fig. 22 across the plant profiles
-        and the mismatches, as long as a slow case) for REPORT.md's robustness section.
+        and the mismatches, as long as a slow case) for REPORT.md's robustness section, and
+        the disturbance-bound studies (``sensitivity.report_data``) for its section on
+        Assumption 2.
 
     Returns
     -------
@@ -299,7 +302,8 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         The content of summary.json: ``runs`` (metrics per run name), ``capacity`` per
         case (``core.capacity``), ``claims`` (``verdict.evaluate_claims``), the overlay
         figures, ``cases`` with their ``plants`` and ``case_durations_s``, ``robustness``
-        (``robustness.to_json`` and its figure, or None), and the settings.
+        (``robustness.to_json`` and its figure, or None), ``disturbance_bounds``
+        (``sensitivity.report_data``, or None), and the settings.
 
     """
     chosen = scenarios() if chosen is None else list(chosen)
@@ -335,8 +339,9 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
             figures.append(comparison.figure)
             if comparison.source:
                 extra_comparisons.append(dataclasses.asdict(comparison))
-    robust = None
+    robust = bounds = None
     if with_robustness:
+        bounds = sensitivity.report_data()
         result = robustness.run(out, duration=max(duration, LIMIT_CYCLE_DURATION))
         robust = dict(robustness.to_json(result), figure=robustness.FIGURE)
         robustness.figure(result['cells'], os.path.join(out, robustness.FIGURE),
@@ -355,7 +360,7 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
              if name not in SCENARIO_PARAMETERS}, defaults),
         'runs': named, 'capacity': capacities, 'claims': verdict.evaluate_claims(measured),
         'comparison_figures': figures, 'extra_comparisons': extra_comparisons,
-        'robustness': robust})
+        'robustness': robust, 'disturbance_bounds': bounds})
     with open(os.path.join(out, SUMMARY_FILE), 'w', encoding='utf-8') as stream:
         json.dump(summary, stream, indent=2)
     report.write_report(os.path.join(out, REPORT_FILE), summary)

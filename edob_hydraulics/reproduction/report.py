@@ -12,7 +12,7 @@ sensor models on) true, and the reason for its criterion where it has one.
 
 from edob_hydraulics import display
 from edob_hydraulics.core import metrics
-from edob_hydraulics.reproduction import robustness, variants
+from edob_hydraulics.reproduction import robustness, sensitivity, variants
 from edob_hydraulics.reproduction.verdict import quantity_text, verdict
 
 SATURATION_NOTE_FRACTION = 0.01  # a run at the valve limit more often than this is flagged
@@ -225,6 +225,8 @@ def report_lines(summary):
         lines += _comparison_section(extra, runs, summary['claims'])
     if summary.get('robustness'):
         lines += robustness.section_lines(summary['robustness'])
+    if summary.get('disturbance_bounds'):
+        lines += sensitivity.section_lines(summary['disturbance_bounds'])
     lines += _capacity_section(summary)
     lines += _claims_section(summary)
     lines += _figures_section(summary)

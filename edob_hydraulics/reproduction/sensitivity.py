@@ -21,12 +21,16 @@ a report can print:
   initial b^ for DOBNC and NC (fixed there). ``proposed_bounds`` adds a margin to it;
 - ``bound_sensitivity``: last-cycle figures of EDOBNC and DOBNC for symmetric bounds.
 
+``report_data`` gathers the last two for ``edob-sim reproduce``, and ``section_lines``
+writes them as REPORT.md's disturbance-bounds section.
+
 Each run is ``simulation.simulate`` with the default parameters and the overrides given.
 """
 
 import math
 
-from edob_hydraulics.core import config, load, metrics, simulation
+from edob_hydraulics import display
+from edob_hydraulics.core import config, laws, load, metrics, simulation
 from edob_hydraulics.core.trajectory import trajectory_from_parameters
 import numpy as np
 
@@ -175,3 +179,75 @@ def bound_sensitivity(bounds=SENSITIVITY_BOUNDS, duration=DURATION,
                              'trajectory': trajectory, 'solenoid_on': solenoid,
                              **figures(run)})
     return rows
+
+
+def report_data(duration=DURATION, bounds=SENSITIVITY_BOUNDS):
+    """
+    Return what REPORT.md's disturbance-bounds section shows (JSON-ready).
+
+    ``demand``: ``disturbance_demand`` with ``proposed_bound_n`` per row (``proposed_bounds``);
+    ``sensitivity``: ``bound_sensitivity`` over ``bounds``; the defaults' bounds and the
+    duration.
+    """
+    values = config.load_parameters()
+    demand = disturbance_demand(duration)
+    proposed = proposed_bounds(demand)
+    for row in demand:
+        row['proposed_bound_n'] = proposed[(row['controller'], row['trajectory'],
+                                            row['solenoid_on'])]
+    return {'duration_s': duration, 'demand': demand,
+            'sensitivity': bound_sensitivity(bounds, duration),
+            'default_bounds_n': [values['observer.disturbance_min'],
+                                 values['observer.disturbance_max']]}
+
+
+def _case(row):
+    return f'{"on" if row["solenoid_on"] else "off"}_{row["trajectory"]}'
+
+
+def _kn(value):
+    return display.MISSING if value is None else f'{value * display.KN_PER_N:.1f}'
+
+
+def section_lines(data):
+    """Return REPORT.md's section on the disturbance bounds from ``report_data``'s content."""
+    low, high = data['default_bounds_n']
+    lines = ['', '## Disturbance bounds (Assumption 2, eq. 15)', '',
+             f'The paper gives no dmin, dmax; the default is [{_kn(low)}, {_kn(high)}] kN '
+             f'(docs/MODEL_CHOICES.md). What d must absorb per configuration (ideal plant, '
+             f'{data["duration_s"]:g} s, the bounds opened so that they shape nothing): from '
+             'the design model along the reference ((b - b_model) x2^2 +- (Fc + H); b_model '
+             'the true b for EDOBNC, the initial b^ for DOBNC and NC), and in the run '
+             '(F_l - b^ x2^2); the bound Assumption 2 asks of each (the model demand x 1.25, '
+             'rounded up to 2.5 kN). [kN]', '']
+    header = ['case', 'controller', 'model d min .. max', 'run d min .. max',
+              'd^ min .. max', 'bound +-']
+    rows = [[_case(row), laws.label(row['controller']),
+             f'{_kn(row["model_min_n"])} .. {_kn(row["model_max_n"])}',
+             f'{_kn(row["needed_min_n"])} .. {_kn(row["needed_max_n"])}',
+             f'{_kn(row["estimate_min_n"])} .. {_kn(row["estimate_max_n"])}',
+             _kn(row['proposed_bound_n'])] for row in data['demand']]
+    lines += display.markdown_table(header, rows)
+    cases = list(dict.fromkeys(_case(row) for row in data['sensitivity']))
+    controllers = list(dict.fromkeys(row['controller'] for row in data['sensitivity']))
+    lines += ['', 'Sensitivity: last-cycle RMS error [mm] with symmetric bounds +-B (the same '
+                  'runs otherwise; a `*` marks a run whose d^ reached a bound):', '']
+    header = ['B [kN]'] + [f'{case} {laws.label(name)}' for case in cases
+                           for name in controllers]
+    by_key = {(row['bound_n'], _case(row), row['controller']): row
+              for row in data['sensitivity']}
+    rows = []
+    for bound in dict.fromkeys(row['bound_n'] for row in data['sensitivity']):
+        cells = [_kn(bound)]
+        for case in cases:
+            for name in controllers:
+                row = by_key[(bound, case, name)]
+                rms = row['last_cycle_rms_error_m']
+                at_bound = (row['d_estimate_max_n'] is not None and row['d_estimate_min_n']
+                            is not None and max(abs(row['d_estimate_min_n']),
+                                                abs(row['d_estimate_max_n'])) >= bound * 0.999)
+                cells.append(display.MISSING if rms is None else
+                             f'{rms * display.MM_PER_M:.4f}' + ('*' if at_bound else ''))
+        rows.append(cells)
+    lines += display.markdown_table(header, rows)
+    return lines
