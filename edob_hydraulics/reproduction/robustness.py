@@ -245,8 +245,8 @@ def figure(cells, path, title=None):
         axis.set_yscale('log')
         axis.set_ylabel(f'{profile}\nlast-cycle RMS [mm]')
         axis.grid(True, axis='y', linewidth=plotting.GRID_LINE_WIDTH)
-    handles, labels = axes[0].get_legend_handles_labels()
-    shown.legend(handles, labels, loc='upper right', ncol=len(controllers))
+    axes[0].legend(loc='lower center', bbox_to_anchor=(0.5, 1.0), ncol=len(controllers),
+                   frameon=False)   # above the first panel, clear of the bars and the title
     axes[-1].set_xticks(positions)
     axes[-1].set_xticklabels(mismatches, rotation=20, ha='right')
     axes[-1].set_xlabel('nominal-model mismatch (true / nominal; hatched: saturates or '
