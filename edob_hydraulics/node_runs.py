@@ -7,8 +7,9 @@ starts the same nodes.
 For a controller it starts, each in its own process and process group, with the installed
 params file plus a per-run overlay params file (a later ``--params-file`` wins; a
 node-specific section of the first file would beat ``-p``): bag_recorder, edob_observer
-(controllers that run with it), the controller node, and plant_sim last. Composed, they
-run in one process instead (edob_container).
+(controllers that run with it), the controller node, and plant_sim last (the loop
+description, core/laws/loop.py). Composed, they run in one process instead
+(edob_container).
 On the bench (``plant='bench'``) the plant is hardware_bridge, against a bench_emulator
 process started first (a plain process playing the rig's target over UDP on free local
 ports): the bridge configures and activates by itself once the loop subscribes
@@ -28,15 +29,16 @@ import time
 
 from edob_hydraulics.bag import run_info
 from edob_hydraulics.core import config, laws, simulation
+from edob_hydraulics.core.laws import loop
 import yaml
 
 STOP_GRACE = 10.0             # [s] wall time a node gets to exit after SIGINT
 LOCKSTEP_WALL_PER_SIM = 30.0  # plant_sim wall-time budget per simulated second (lockstep)
 START_BUDGET = 60.0           # [s] plus this for start-up and discovery
 POLL_PERIOD = 0.2             # [s]
-PLANTS = {'sim': 'plant_sim', 'bench': 'hardware_bridge'}
-EMULATOR = 'bench_emulator'
-EMULATOR_READY = 'bench_emulator: listening on'
+EMULATOR = 'bench_emulator'   # the bench's far end (loop.Plant.far_end)
+READY = ': listening on'      # a far end's line once it listens, after its name
+EMULATOR_READY = EMULATOR + READY
 LOCALHOST = '127.0.0.1'
 
 
@@ -53,14 +55,12 @@ def executable(name):
     return found
 
 
-def node_names(controller, plant='sim'):
-    """Return the nodes a run of ``controller`` has, the plant's (PLANTS) last."""
-    entry = laws.controller(controller)
-    names = ['bag_recorder'] + (['edob_observer'] if entry.observer is not None else [])
-    return names + [entry.node, PLANTS[plant]]
+def node_names(controller, plant=loop.DEFAULT_PLANT):
+    """Return the nodes of a run of ``controller`` (loop.loop, with the recorder), plant last."""
+    return [node.node for node in loop.loop(laws.controller(controller), plant, recorder=True)]
 
 
-def processes(controller, composed=False, plant='sim'):
+def processes(controller, composed=False, plant=loop.DEFAULT_PLANT):
     """Return ``[(executable, arguments)]`` to start for a run, the plant's process last."""
     if composed:   # the recorder too: drained by a timer, it adds no callback per message
         return [('edob_container', ['--controller', controller, '--recorder',
@@ -80,25 +80,26 @@ def free_udp_ports(count):
             each.close()
 
 
-def overlay(values, controller, duration, bag, storage, plant='sim', ports=None):
+def overlay(values, controller, duration, bag, storage, plant=loop.DEFAULT_PLANT, ports=None):
     """
     Return the per-run params file content: every value that differs from the defaults.
 
     Each parameter goes into the section the schema gives it (``/**`` or its node's); the
-    recorder's bag gets the run's description (bag.run_info) as its custom_data. On the
-    bench, ``ports`` are the target's and the bridge's UDP ports.
+    recorder's bag gets the run's description (bag.run_info) as its custom_data. The plant
+    gets the run's duration and the count of the other nodes to wait for, a lifecycle plant
+    its autostart, and a plant with a far end ``ports``, the far end's and its own UDP ports
+    (loop.Plant: their parameter names).
     """
     schema = config.load_schema()
     defaults = config.load_parameters()
     changed = {name: value for name, value in values.items() if value != defaults[name]}
-    subscribers = len(node_names(controller, plant)) - 1
-    if plant == 'bench':
-        changed.update({'bridge.run_duration': float(duration), 'bridge.autostart': True,
-                        'bridge.start_subscribers': subscribers,
-                        'bridge.target_port': ports[0], 'bridge.local_port': ports[1]})
-    else:
-        changed['run_duration'] = float(duration)
-        changed['start_subscribers'] = subscribers
+    entry = loop.plant(plant)
+    changed[entry.duration_parameter] = float(duration)
+    changed[entry.subscribers_parameter] = len(node_names(controller, plant)) - 1
+    if entry.autostart_parameter is not None:
+        changed[entry.autostart_parameter] = True
+    if entry.port_parameters:
+        changed.update(zip(entry.port_parameters, ports))
     sections = {}
     for name, value in sorted(changed.items()):
         section = schema[name].section
@@ -196,11 +197,12 @@ def _set_text(value):
 
 
 def run_controller(values, controller, duration, clock_mode, storage, directory, env,
-                   params=None, composed=False, plant='sim'):
+                   params=None, composed=False, plant=loop.DEFAULT_PLANT):
     """
     Run one controller through the nodes; return the bag path.
 
-    ``plant``: 'sim' (plant_sim) or 'bench' (hardware_bridge against a bench_emulator).
+    ``plant``: a plant of the loop description: 'sim' (plant_sim) or 'bench'
+    (hardware_bridge against a bench_emulator, its far end).
 
     Raises
     ------
@@ -214,7 +216,8 @@ def run_controller(values, controller, duration, clock_mode, storage, directory,
     os.makedirs(logs, exist_ok=True)
     bag = os.path.join(directory, f'{controller}_bag')  # its name names its evaluation
     run_params = os.path.join(directory, 'run_params.yaml')
-    ports = free_udp_ports(2) if plant == 'bench' else None
+    entry = loop.plant(plant)
+    ports = free_udp_ports(len(entry.port_parameters)) if entry.far_end else None
     with open(run_params, 'w', encoding='utf-8') as stream:
         yaml.safe_dump(overlay(values, controller, duration, bag, storage, plant, ports), stream,
                        sort_keys=True)
@@ -222,11 +225,11 @@ def run_controller(values, controller, duration, clock_mode, storage, directory,
     *others, (last, arguments) = processes(controller, composed, plant)
     started = []
     try:
-        if plant == 'bench':
-            emulator = NodeProcess(EMULATOR, [], logs, env, emulator_arguments(values, ports),
-                                   ros=False)
+        if entry.far_end:   # first: the plant's link needs it up
+            emulator = NodeProcess(entry.far_end, [], logs, env,
+                                   emulator_arguments(values, ports), ros=False)
             started.append(emulator)
-            emulator.wait_for_line(EMULATOR_READY, START_BUDGET)
+            emulator.wait_for_line(entry.far_end + READY, START_BUDGET)
         for name, extra in others:
             started.append(NodeProcess(name, params_files, logs, env, extra))
         plant = NodeProcess(last, params_files, logs, env, arguments)

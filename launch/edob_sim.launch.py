@@ -21,11 +21,12 @@ Launch arguments:
   wall clock).
 - ``record``: true starts bag_recorder; ``bag`` is its bag.output ('' = bags/edob_<date>),
   ``storage`` its bag.storage (mcap or sqlite3).
-- ``plant``: sim (plant_sim, the default) or bench: hardware_bridge in its place, every node
-  in realtime (a rig runs on the wall clock). ``emulator``: true also starts bench_emulator
-  (the rig's target, played on this machine); ``autostart``: true lets the bridge
-  configure and activate by itself (else ``ros2 lifecycle set /hardware_bridge configure``,
-  then ``activate``: on a rig a person does it).
+- ``plant``: a plant of the loop description (core/laws/loop.py): sim (plant_sim, the
+  default) or bench: hardware_bridge in its place, every node in realtime (a rig runs on
+  the wall clock). ``emulator``: true also starts the plant's far end, bench_emulator (the
+  rig's target, played on this machine); ``autostart``: true lets the bridge (a lifecycle
+  node) configure and activate by itself (else ``ros2 lifecycle set /hardware_bridge
+  configure``, then ``activate``: on a rig a person does it).
 - ``composed``: true runs the nodes (the recorder too) in one process and one executor,
   edob_container (manual composition: the same nodes, names, parameters and topics).
 
@@ -36,6 +37,7 @@ own name rather than ``/**``: a node-specific section of the defaults (e.g. bag_
 """
 
 from edob_hydraulics.core import laws, observer
+from edob_hydraulics.core.laws import loop
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
@@ -48,7 +50,6 @@ PARAMS_FILE = 'edob_hydraulics.yaml'
 DEFAULT_CONTROLLER = 'edobnc'
 CLOCK_MODES = ('lockstep', 'realtime')
 STORAGES = ('mcap', 'sqlite3')
-PLANTS = {'sim': 'plant_sim', 'bench': 'hardware_bridge'}
 
 
 def text(name):
@@ -68,27 +69,30 @@ def node(executable, overrides, **kwargs):
                 output='screen', emulate_tty=True, parameters=parameters(overrides), **kwargs)
 
 
+def flag(context, name):
+    """Return the true/false launch argument ``name`` as a bool."""
+    return LaunchConfiguration(name).perform(context).lower() == 'true'
+
+
 def loop_nodes(context):
-    """Return the plant, the controller's node, the observer where it needs it, the recorder."""
+    """Return the loop's nodes (loop.loop) or their container, its plant's far end if asked."""
     entry = laws.controller(LaunchConfiguration('controller').perform(context))
-    plant = LaunchConfiguration('plant').perform(context)
-    bench = plant == 'bench'
-    clock_mode = {'clock_mode': 'realtime' if bench else text('clock_mode')}
+    plant = loop.plant(LaunchConfiguration('plant').perform(context))
+    clock_mode = {'clock_mode': plant.clock_mode or text('clock_mode')}
     plant_parameters = dict(clock_mode)
-    if bench:
-        plant_parameters['bridge.autostart'] = (
-            LaunchConfiguration('autostart').perform(context).lower() == 'true')
-    record = LaunchConfiguration('record').perform(context).lower() == 'true'
+    if plant.autostart_parameter is not None:
+        plant_parameters[plant.autostart_parameter] = flag(context, 'autostart')
+    record = flag(context, 'record')
     actions = []
-    if bench and LaunchConfiguration('emulator').perform(context).lower() == 'true':
+    if plant.far_end is not None and flag(context, 'emulator'):
         actions.append(ExecuteProcess(
             cmd=[PathJoinSubstitution([FindPackagePrefix(PACKAGE), 'lib', PACKAGE,
-                                       'bench_emulator']),
+                                       plant.far_end]),
                  '--params', PathJoinSubstitution([FindPackageShare(PACKAGE), 'params',
                                                    PARAMS_FILE])],
-            name='bench_emulator', output='screen'))
-    if LaunchConfiguration('composed').perform(context).lower() == 'true':
-        arguments = ['--controller', entry.name, '--plant', plant]
+            name=plant.far_end, output='screen'))
+    if flag(context, 'composed'):
+        arguments = ['--controller', entry.name, '--plant', plant.name]
         if record:
             arguments += ['--recorder', '--bag', LaunchConfiguration('bag'), '--storage',
                           LaunchConfiguration('storage')]
@@ -96,13 +100,17 @@ def loop_nodes(context):
         return actions + [Node(package=PACKAGE, executable='edob_container', output='screen',
                                emulate_tty=True, arguments=arguments,
                                parameters=parameters(plant_parameters))]
-    actions += [node(PLANTS[plant], plant_parameters), node(entry.node, clock_mode)]
-    if entry.observer is not None:
-        gains = dict.fromkeys(observer.VARIANT_ZEROED_GAINS[entry.observer], 0.0)
-        actions.append(node('edob_observer', {**clock_mode, **gains}))
-    if record:
-        actions.append(node('bag_recorder', {'bag.output': text('bag'),
-                                             'bag.storage': text('storage')}))
+    # Reversed: the plant first, as this file has always started them (each node waits for
+    # its peers by itself, so the order only orders the output).
+    for each in reversed(loop.loop(entry, plant.name, record)):
+        overrides = dict(clock_mode) if each.clocked else {}
+        if each.role == 'plant':
+            overrides = plant_parameters
+        if each.observer is not None:
+            overrides.update(dict.fromkeys(observer.VARIANT_ZEROED_GAINS[each.observer], 0.0))
+        if each.role == 'recorder':
+            overrides.update({'bag.output': text('bag'), 'bag.storage': text('storage')})
+        actions.append(node(each.node, overrides))
     return actions
 
 
@@ -132,8 +140,8 @@ def generate_launch_description():
             'composed', default_value='false', choices=['true', 'false'],
             description='true: every node in one process and executor (edob_container)'),
         DeclareLaunchArgument(
-            'plant', default_value='sim', choices=list(PLANTS),
-            description='sim: plant_sim; bench: hardware_bridge (realtime) in its place'),
+            'plant', default_value=loop.DEFAULT_PLANT, choices=list(loop.plant_names()),
+            description=f"the plant (the others in plant_sim's place): {loop.summary()}"),
         DeclareLaunchArgument(
             'emulator', default_value='false', choices=['true', 'false'],
             description='plant:=bench: also start bench_emulator, the rig played here'),

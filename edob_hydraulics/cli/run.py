@@ -2,8 +2,8 @@
 edob-run: run scenarios through the ROS nodes as separate processes, record, evaluate.
 
 One bag per controller (edob_hydraulics.node_runs), then edob-evaluate over all of them.
-``--plant bench`` runs hardware_bridge against a bench_emulator instead of plant_sim
-(realtime only).
+``--plant`` is a plant of the loop description (core/laws/loop.py): ``bench`` runs
+hardware_bridge against a bench_emulator instead of plant_sim (realtime only).
 Exit code 2 with one line on bad input.
 """
 
@@ -17,6 +17,7 @@ from edob_hydraulics import node_runs
 from edob_hydraulics.cli import evaluate, sim
 from edob_hydraulics.core import config, laws
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
+from edob_hydraulics.core.laws import loop
 from edob_hydraulics.core.trajectory import trajectory_from_parameters
 
 PROG = 'edob-run'
@@ -33,10 +34,12 @@ def _parser():
     parser.add_argument('--solenoid', default='on', choices=('on', 'off'))
     parser.add_argument('--duration', type=float, default=DEFAULT_DURATION,
                         help='simulated time [s] (default %(default)s)')
+    forced = ', '.join(f'{entry.name}: {entry.clock_mode}' for entry in loop.PLANTS.values()
+                       if entry.clock_mode)
     parser.add_argument('--clock-mode', choices=('lockstep', 'realtime'),
-                        help='default: lockstep with --plant sim, realtime with bench')
-    parser.add_argument('--plant', default='sim', choices=tuple(node_runs.PLANTS),
-                        help='sim: plant_sim; bench: hardware_bridge against bench_emulator')
+                        help=f'default: lockstep, or the one the plant runs in ({forced})')
+    parser.add_argument('--plant', default=loop.DEFAULT_PLANT, choices=loop.plant_names(),
+                        help=loop.summary())
     parser.add_argument('--storage', default='mcap', choices=('mcap', 'sqlite3'))
     parser.add_argument('--out', default='out/ros_run', help='output directory')
     parser.add_argument('--params', help='extra params file (ROS format) for every node')
@@ -75,16 +78,25 @@ def _print_figures(out, controllers):
               f'({metrics.get("samples", "?")} samples, from the bag)')
 
 
+def _plant_text(plant):
+    """Return what a run's line says of a plant other than the default (its node, far end)."""
+    if plant.name == loop.DEFAULT_PLANT:
+        return ''
+    return f', {plant.name} ({", ".join(filter(None, (plant.node, plant.far_end)))})'
+
+
 def main(argv=None):
     """Run ``edob-run``; return the exit code."""
     arguments = _parser().parse_args(argv)
     try:
         controllers = controllers_of(arguments.controller)
-        bench = arguments.plant == 'bench'
-        if bench and arguments.clock_mode == 'lockstep':
-            raise node_runs.RunError('--plant bench runs on the wall clock: --clock-mode '
-                                     'lockstep is not possible (a rig cannot wait)')
-        arguments.clock_mode = arguments.clock_mode or ('realtime' if bench else 'lockstep')
+        plant = loop.plant(arguments.plant)
+        if plant.clock_mode and arguments.clock_mode not in (None, plant.clock_mode):
+            # A plant forces realtime only (loop.FORCED_CLOCK_MODES): a rig's wall clock.
+            raise node_runs.RunError(f'--plant {plant.name} runs on the wall clock: '
+                                     f'--clock-mode {arguments.clock_mode} is not possible '
+                                     '(a rig cannot wait)')
+        arguments.clock_mode = arguments.clock_mode or plant.clock_mode or 'lockstep'
         if not (math.isfinite(arguments.duration) and arguments.duration > 0.0):
             raise node_runs.RunError(f'--duration must be a finite, positive number of '
                                      f'seconds, got {arguments.duration:g}')
@@ -104,7 +116,7 @@ def main(argv=None):
             print(f'{PROG}: {controller}: {arguments.duration:g} s of {arguments.trajectory}, '
                   f'solenoid {arguments.solenoid}, {arguments.clock_mode}'
                   + (', composed' if arguments.composed else '')
-                  + (', bench (hardware_bridge, bench_emulator)' if bench else ''), flush=True)
+                  + _plant_text(plant), flush=True)
             bags.append(node_runs.run_controller(
                 values, controller, arguments.duration, arguments.clock_mode, arguments.storage,
                 os.path.join(arguments.out, controller), env, arguments.params,

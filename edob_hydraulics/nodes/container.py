@@ -9,8 +9,9 @@ executor, so a sample's messages never leave the process. Usage (one command lin
     ros2 run edob_hydraulics edob_container --controller edobnc [--recorder]
         [--plant sim|bench] --ros-args --params-file <params>
 
-``--plant bench`` puts hardware_bridge in plant_sim's place (realtime, a rig's target or
-bench_emulator on the other end of the UDP link).
+``--plant`` is a plant of the loop description (core/laws/loop.py): ``bench`` puts
+hardware_bridge in plant_sim's place (realtime, a rig's target or bench_emulator on the
+other end of the UDP link).
 
 ``--recorder`` adds bag_recorder to the process. It costs the loop little there: its
 subscriptions are drained by a timer, not called per message, and a publish that only
@@ -21,20 +22,16 @@ node by its name as usual (``--params-file`` sections, ``-p``); the executor is 
 
 import argparse
 import functools
+import importlib
 import sys
 
 from edob_hydraulics.core import laws, observer
+from edob_hydraulics.core.laws import loop
 from edob_hydraulics.nodes import runner
-from edob_hydraulics.nodes.bag_recorder import BagRecorder
-from edob_hydraulics.nodes.controller import ControllerNode
-from edob_hydraulics.nodes.edob_observer import EdobObserver
-from edob_hydraulics.nodes.hardware_bridge import HardwareBridge
-from edob_hydraulics.nodes.plant_sim import PlantSim
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 NAME = 'edob_container'
-PLANTS = {'sim': PlantSim, 'bench': HardwareBridge}
 EXIT_USAGE = 2
 
 
@@ -57,24 +54,35 @@ def _parser():
     parser.add_argument('--bag', help="the recorder's bag.output (it wins over params files)")
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'),
                         help="the recorder's bag.storage")
-    parser.add_argument('--plant', default='sim', choices=tuple(PLANTS),
-                        help='sim: plant_sim (default); bench: hardware_bridge')
+    parser.add_argument('--plant', default=loop.DEFAULT_PLANT, choices=loop.plant_names(),
+                        help=f'{loop.summary()} (default %(default)s)')
     return parser
 
 
-def factories(controller, recorder=False, bag=None, storage=None, plant='sim'):
-    """Return the node factories of the composed loop of ``controller``."""
-    entry = laws.controller(controller)
-    made = [PLANTS[plant]]
-    if entry.observer is not None:
-        gains = [Parameter(name, value=0.0)
-                 for name in observer.VARIANT_ZEROED_GAINS[entry.observer]]
-        made.append(functools.partial(EdobObserver, parameter_overrides=gains))
-    made.append(functools.partial(ControllerNode, entry.node))
-    if recorder:
-        given = {'bag.output': bag, 'bag.storage': storage}
-        made.append(functools.partial(BagRecorder, parameter_overrides=[
-            Parameter(name, value=value) for name, value in given.items() if value]))
+def node_class(path):
+    """Return the class a loop description's ``package.module:Class`` names."""
+    module, _, name = path.partition(':')
+    return getattr(importlib.import_module(module), name)
+
+
+def factories(controller, recorder=False, bag=None, storage=None, plant=loop.DEFAULT_PLANT):
+    """Return the node factories of the composed loop of ``controller`` (loop.loop)."""
+    *others, plant_node = loop.loop(laws.controller(controller), plant, recorder)
+    # The plant first: runner.main_for takes the process's executor and scheduling from the
+    # first node. The recorder last.
+    made = []
+    for node in [plant_node] + sorted(others, key=lambda node: node.role == 'recorder'):
+        overrides = []
+        if node.observer is not None:
+            overrides = [Parameter(name, value=0.0)
+                         for name in observer.VARIANT_ZEROED_GAINS[node.observer]]
+        if node.role == 'recorder':
+            given = {'bag.output': bag, 'bag.storage': storage}
+            overrides = [Parameter(name, value=value) for name, value in given.items() if value]
+        keywords = {'parameter_overrides': overrides} if overrides else {}
+        made_by = node_class(node.node_class)
+        made.append(functools.partial(made_by, *node.arguments, **keywords)
+                    if node.arguments or keywords else made_by)
     return made
 
 

@@ -34,7 +34,7 @@ SOLENOIDS = ('off', 'on')
 TRAJECTORIES = ('slow', 'fast')
 CONTROLLERS = ('edobnc', 'dobnc', 'nc', 'pi')
 EXTRA_CONTROLLERS = {'rig_on_slow': ('arc', 'obcc', 'edobnc_tuned')}   # run labels (variants)
-PLANTS = ('ideal', 'rig')      # plant profiles: Section 4's simulation, Section 5's rig
+PROFILES = ('ideal', 'rig')    # plant profiles: Section 4's simulation, Section 5's rig
 LIMIT_CYCLE_DURATION = 100.0   # [s] least simulated time of a slow case (10 periods)
 FEASIBLE_DAMPING_FACTOR = 1.5  # solenoid-on damping / solenoid-off damping of claim 13
 # The parameters a scenario sets; the others are common to every run of the matrix.
@@ -129,7 +129,7 @@ class Case:
     Attributes
     ----------
     plant : str
-        A plant profile (PLANTS).
+        A plant profile (PROFILES).
     scenario : Scenario
         The solenoid and the reference.
     damping_factor : float or None

@@ -41,6 +41,7 @@ import os
 
 from edob_hydraulics.core import config, laws
 from edob_hydraulics.core.errors import ParameterError
+from edob_hydraulics.core.laws import loop
 from edob_hydraulics.study.errors import StudyError
 
 DEFAULT_DURATION = 40.0  # [s] four cycles of the slow reference, as edob-sim run
@@ -279,11 +280,10 @@ class _Checker:
     def loop_parameters(self, controller):
         """Return the names of the parameters the nodes of ``controller``'s loop declare."""
         if controller not in self._loop_parameters:
-            entry = laws.controller(controller)
-            nodes = ['plant_sim', entry.node] + (['edob_observer'] if entry.observer else [])
             names = set()
-            for node in nodes:
-                names |= set(config.node_parameters(self.schema, node))
+            # The simulated loop, as a study runs it; the recorder changes no result.
+            for node in loop.loop(laws.controller(controller)):
+                names |= set(config.node_parameters(self.schema, node.node))
             self._loop_parameters[controller] = names
         return self._loop_parameters[controller]
 

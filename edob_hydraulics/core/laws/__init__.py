@@ -1,5 +1,5 @@
 """
-The control laws and the controller table (``table``).
+The control laws, the controller table (``table``) and the loop description (``loop``).
 
 A law module provides (``table.law_module`` returns them as a ``Law``, with the defaults of
 the optional ones filled in):
