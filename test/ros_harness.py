@@ -1,15 +1,15 @@
 """
 In-process ROS harness of the node tests: own Context, threaded executor, probe node.
 
-Each test module runs its nodes in a Context of its own, on a ROS_DOMAIN_ID of its own with
-localhost-only discovery (set in ``os.environ`` before the Context is created and restored
-afterwards), so parallel runs and other modules cannot meet. The nodes and a probe node spin
+Each test module runs its nodes in a Context of its own, on a ROS_DOMAIN_ID leased for it
+(conftest's ``ros_domain``: ``rclpy.init(domain_id=...)``, the environment untouched) with
+localhost-only discovery (conftest sets it for the whole suite), so parallel runs and other
+modules cannot meet. The nodes and a probe node spin
 in one SingleThreadedExecutor in a background thread, as in rclpy's own tests: callbacks run
 one at a time, as in the nodes' own ``main``. Waiting is always for an event, with a generous
 deadline; no assertion depends on how long something took.
 """
 
-import os
 import threading
 import time
 
@@ -18,12 +18,6 @@ from rclpy.executors import SingleThreadedExecutor
 
 WAIT_TIMEOUT = 10.0   # [s] generous deadline of every wait for an event
 POLL_PERIOD = 0.01    # [s]
-ENVIRONMENT = ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')
-
-
-def domain_id(base, count):
-    """Return a ROS_DOMAIN_ID in ``[base, base + count)`` that depends on the process id."""
-    return base + os.getpid() % count
 
 
 def wait_for(condition, timeout=WAIT_TIMEOUT):
@@ -45,11 +39,8 @@ class Harness:
     """
 
     def __init__(self, domain, factories):
-        self._saved = {name: os.environ.get(name) for name in ENVIRONMENT}
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        rclpy.init(context=self.context, domain_id=domain)
         self.nodes = {}
         self.probe = None
         self.executor = None
@@ -104,8 +95,3 @@ class Harness:
         for node in self.all_nodes():
             node.destroy_node()
         rclpy.try_shutdown(context=self.context)   # a node under test may have shut it down
-        for name, value in self._saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value

@@ -9,12 +9,15 @@ Every process starts in a session (process group) of its own and is ended as a g
 ``ros2 run`` and ``ros2 launch`` do not pass every signal on to the nodes they start.
 """
 
+import importlib
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import time
+
+import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE = 'edob_hydraulics'
@@ -94,6 +97,71 @@ def ros2():
     """Return the path of the ros2 command line, or None where it is not installed."""
     beside = os.path.join(VENV_BIN, 'ros2')
     return beside if os.access(beside, os.X_OK) else shutil.which('ros2')
+
+
+# .ci/run sets this after it installed the ROS command line and launch: then a test that
+# needs them fails where it would skip, so CI never passes by skipping them.
+TOOLS_REQUIRED = 'EDOB_REQUIRE_ROS_TOOLS'
+
+
+def missing(what):
+    """
+    Skip for the missing ``what`` (a Jazzy install has it), or fail where it must be there.
+
+    Callable at module level too (a module-level skip or a collection error).
+    """
+    reason = f'{what} is not installed (a Jazzy install has it)'
+    if os.environ.get(TOOLS_REQUIRED) == '1':
+        pytest.fail(f'{reason}, but {TOOLS_REQUIRED}=1 says it was installed', pytrace=False)
+    pytest.skip(reason, allow_module_level=True)
+
+
+def need_ros2():
+    """Return the path of the ros2 command line; skip (or fail, see missing) without it."""
+    found = ros2()
+    if found is None:
+        missing('the ros2 command line')
+    return found
+
+
+def import_tool(name):
+    """Return the ROS tool module ``name`` (launch, launch_ros, ...), as missing() says."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        missing(name)
+
+
+DAEMON = 'ros2cli.daemon.daemonize'
+
+
+def stop_ros2_daemons(domain):
+    """
+    End the ros2 daemons of ``domain`` that a test's ``ros2`` calls left running.
+
+    The first ``ros2 param|node|topic ...`` call on a domain starts a daemon in a session
+    of its own, beyond any process group a test ends; a leased domain takes it along.
+    """
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f'/proc/{entry}/cmdline', 'rb') as stream:
+                words = stream.read().decode(errors='replace').split('\0')
+        except OSError:
+            continue
+        if any(DAEMON in word for word in words) and _domain_of(words) == str(domain):
+            try:
+                os.kill(int(entry), signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def _domain_of(words):
+    for index, word in enumerate(words[:-1]):
+        if word == '--ros-domain-id':
+            return words[index + 1]
+    return None
 
 
 CLI_ATTEMPTS = 5   # a fresh ros2 process may not have discovered the node yet

@@ -9,7 +9,7 @@ The bench end to end: bench_emulator, hardware_bridge, edob_observer and cascade
   own watchdog sends the valve to 0 V and latches its fault.
 
 Every process runs in its own process group (``node_runs.NodeProcess``; edob-run ends its
-own) on a ROS_DOMAIN_ID of this module's (225-229) with localhost discovery, and is ended as
+own) on a leased ROS_DOMAIN_ID with localhost discovery, and is ended as
 a group whatever happens. No assertion depends on how fast the machine runs the loop.
 """
 
@@ -25,17 +25,16 @@ from edob_hydraulics.core import config, simulation
 import pytest
 import yaml
 
-DOMAIN = 225 + os.getpid() % 5
 BIN = os.path.dirname(sys.executable)
 WAIT = 120.0          # [s] a generous deadline for each event, only so that nothing hangs
 RUN_DURATION = 3.0    # [s] of the composed scenario run
 
 
-def _group_run(command, timeout):
+def _group_run(command, timeout, domain):
     """Run ``command`` in its own process group; end the group whatever happens."""
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, start_new_session=True,
-                               env=node_runs.environment(DOMAIN))
+                               env=node_runs.environment(domain))
     try:
         out, err = process.communicate(timeout=timeout)
     finally:
@@ -50,11 +49,12 @@ def _group_run(command, timeout):
 
 
 @pytest.mark.ros
-def test_the_paper_scenario_runs_through_the_bridge_against_the_emulator(tmp_path):
+def test_the_paper_scenario_runs_through_the_bridge_against_the_emulator(tmp_path, ros_domain):
     out = tmp_path / 'run'
     code, printed, errors = _group_run(
         [os.path.join(BIN, 'edob-run'), '--plant', 'bench', '--composed', '--duration',
-         str(RUN_DURATION), '--out', str(out), '--domain-id', str(DOMAIN)], WAIT * 3)
+         str(RUN_DURATION), '--out', str(out), '--domain-id', str(ros_domain)],
+        WAIT * 3, ros_domain)
     assert code == 0, errors
     assert 'Traceback' not in errors
     metrics = json.loads((out / 'evaluation' / 'metrics.json').read_text())
@@ -71,7 +71,7 @@ def test_the_paper_scenario_runs_through_the_bridge_against_the_emulator(tmp_pat
     assert 'run_duration reached' in bridge and 'safe value (0 V, enable 0) sent' in bridge
 
 
-def _loop(tmp_path):
+def _loop(tmp_path, domain):
     """Start emulator, bridge (autostart), observer and controller; return the processes."""
     values = simulation.configure(config.load_parameters(
         overrides=['clock_mode=realtime']), 'edobnc')
@@ -84,7 +84,7 @@ def _loop(tmp_path):
     run_params.write_text(yaml.safe_dump(overlay, sort_keys=True))
     logs = tmp_path / 'logs'
     logs.mkdir()
-    env = node_runs.environment(DOMAIN)
+    env = node_runs.environment(domain)
     files = [config.default_params_file(), str(run_params)]
     started = [node_runs.NodeProcess(node_runs.EMULATOR, [], str(logs), env,
                                      node_runs.emulator_arguments(values, ports), ros=False)]
@@ -113,8 +113,9 @@ def _lines(process):
 
 
 @pytest.mark.ros
-def test_killed_controller_then_killed_bridge_end_with_the_valve_at_0_volts(tmp_path):
-    started = _loop(tmp_path)
+def test_killed_controller_then_killed_bridge_end_with_the_valve_at_0_volts(
+        tmp_path, ros_domain):
+    started = _loop(tmp_path, ros_domain)
     emulator, observer, controller, bridge = started
     try:
         _wait_for(bridge, 'active: the run starts at sample 0')

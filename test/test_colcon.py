@@ -17,16 +17,13 @@ import subprocess
 import sys
 
 import pytest
-from ros_install import colcon, PACKAGE, ROOT, ros2
+from ros_install import colcon, need_ros2, PACKAGE, ROOT
 
 pytestmark = pytest.mark.colcon
 
-DOMAIN = 150 + os.getpid() % 50
 INSTALLED_SHARE_FILES = ('package.xml', 'params/edob_hydraulics.yaml', 'params/schema.yaml',
                          'launch/edob_sim.launch.py')
 TOOLS = ('edob-sim', 'edob-evaluate', 'edob-run')
-NO_ROS2 = pytest.mark.skipif(ros2() is None, reason='the ros2 command line is not installed '
-                             '(a Jazzy install has it)')
 
 
 def setup_nodes():
@@ -73,12 +70,12 @@ def test_share_files_installed(installed, relative):
         assert path.read_bytes() == source.read(), f'{relative} differs from the source'
 
 
-def test_install_space_is_what_runs(installed):
+def test_install_space_is_what_runs(installed, ros_domain):
     """The package and its params resolve to the install space, not the source tree."""
     process = subprocess.run(
         [sys.executable, '-c', 'import edob_hydraulics; from edob_hydraulics.core import config;'
          ' print(edob_hydraulics.__file__); print(config.params_dir())'],
-        env=installed.env(DOMAIN), cwd=str(installed.base), capture_output=True, text=True,
+        env=installed.env(ros_domain), cwd=str(installed.base), capture_output=True, text=True,
         check=False)
     assert process.returncode == 0, process.stderr
     module, params = process.stdout.splitlines()
@@ -86,10 +83,10 @@ def test_install_space_is_what_runs(installed):
     assert params == str(installed.prefix / 'share' / PACKAGE / 'params'), params
 
 
-def test_installed_node_rejects_a_bad_parameter(installed):
+def test_installed_node_rejects_a_bad_parameter(installed, ros_domain):
     process = subprocess.run(
         [str(installed.executable('plant_sim')), '--ros-args', '-p', 'sample_time:=-1.0'],
-        env=installed.env(DOMAIN), cwd=str(installed.base), capture_output=True, text=True,
+        env=installed.env(ros_domain), cwd=str(installed.base), capture_output=True, text=True,
         timeout=120, check=False)
     output = process.stdout + process.stderr
     assert process.returncode == 2, output
@@ -99,39 +96,38 @@ def test_installed_node_rejects_a_bad_parameter(installed):
     assert lines[0].startswith('plant_sim: error: ') and 'sample_time' in lines[0]
 
 
-@NO_ROS2
-def test_ros2_pkg_finds_the_package(installed):
-    process = subprocess.run([ros2(), 'pkg', 'prefix', PACKAGE], env=installed.env(DOMAIN),
-                             capture_output=True, text=True, timeout=120, check=False)
+def test_ros2_pkg_finds_the_package(installed, ros_domain):
+    process = subprocess.run([need_ros2(), 'pkg', 'prefix', PACKAGE],
+                             env=installed.env(ros_domain), capture_output=True, text=True,
+                             timeout=120, check=False)
     assert process.returncode == 0, process.stderr
     assert process.stdout.strip() == str(installed.prefix)
-    process = subprocess.run([ros2(), 'pkg', 'executables', PACKAGE],
-                             env=installed.env(DOMAIN), capture_output=True, text=True,
+    process = subprocess.run([need_ros2(), 'pkg', 'executables', PACKAGE],
+                             env=installed.env(ros_domain), capture_output=True, text=True,
                              timeout=120, check=False)
     listed = {line.split()[1] for line in process.stdout.splitlines() if line.strip()}
     assert set(setup_nodes()) | set(TOOLS) <= listed
 
 
-@NO_ROS2
 @pytest.mark.parametrize('tool', TOOLS)
-def test_ros2_run_starts_the_offline_tools(installed, tool):
+def test_ros2_run_starts_the_offline_tools(installed, tool, ros_domain):
     """The README's ``ros2 run edob_hydraulics edob-evaluate ...`` after a colcon install."""
-    process = subprocess.run([ros2(), 'run', PACKAGE, tool, '--help'],
-                             env=installed.env(DOMAIN), capture_output=True, text=True,
+    process = subprocess.run([need_ros2(), 'run', PACKAGE, tool, '--help'],
+                             env=installed.env(ros_domain), capture_output=True, text=True,
                              timeout=120, check=False)
     assert process.returncode == 0, process.stderr
     assert f'usage: {tool}' in process.stdout
 
 
-@NO_ROS2
-def test_ros2_run_evaluates_a_bag(installed, tmp_path):
+def test_ros2_run_evaluates_a_bag(installed, tmp_path, ros_domain):
     """edob-evaluate through ros2 run reads a bag and writes its metrics."""
     from edob_hydraulics.bag import writer
     from edob_hydraulics.core import config, simulation
     run = simulation.simulate(config.load_parameters(), 'pi', 1.0)
     writer.write_run(tmp_path / 'bag', run)
-    process = subprocess.run([ros2(), 'run', PACKAGE, 'edob-evaluate', str(tmp_path / 'bag'),
-                              '--out', str(tmp_path / 'evaluation')], env=installed.env(DOMAIN),
-                             capture_output=True, text=True, timeout=300, check=False)
+    process = subprocess.run([need_ros2(), 'run', PACKAGE, 'edob-evaluate',
+                              str(tmp_path / 'bag'), '--out', str(tmp_path / 'evaluation')],
+                             env=installed.env(ros_domain), capture_output=True, text=True,
+                             timeout=300, check=False)
     assert process.returncode == 0, process.stdout + process.stderr
     assert (tmp_path / 'evaluation' / 'metrics.json').is_file()

@@ -20,7 +20,8 @@ from edob_hydraulics.core.metrics import summary
 import msg_adapters
 import numpy as np
 import pytest
-from ros_harness import domain_id, Harness
+from ros_harness import Harness
+from ros_install import import_tool
 import toy_law
 import yaml
 
@@ -66,7 +67,7 @@ def test_setup_py_installs_a_node_per_table_node():
 
 
 def test_launch_file_offers_every_controller_of_the_table():
-    pytest.importorskip('launch_ros', reason='launch_ros not installed (a Jazzy install has it)')
+    import_tool('launch_ros')
     spec = importlib.util.spec_from_file_location('edob_sim_launch', LAUNCH_FILE)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -136,9 +137,9 @@ def test_a_seventh_controller_gets_its_layout_and_parameters(toy):
 
 
 @pytest.mark.ros
-def test_a_seventh_controller_is_a_node(toy):
+def test_a_seventh_controller_is_a_node(toy, ros_domain):
     from edob_hydraulics.nodes.controller import ControllerNode
-    harness = Harness(domain_id(30, 30), {
+    harness = Harness(ros_domain, {
         toy_law.NODE: functools.partial(ControllerNode, toy_law.NODE)})
     try:
         node = harness.nodes[toy_law.NODE]

@@ -83,6 +83,7 @@ def test_csv_exports_the_aligned_series(tmp_path):
             'damping_extend_estimate [N s^2/m^2]', 'virtual_control [Pa]'} <= set(rows[0])
 
 
+@pytest.mark.slow
 def test_several_bags_are_compared(tmp_path, capsys):
     write_run(tmp_path / 'edob', (0.01, 0.001), controller='edobnc')
     write_run(tmp_path / 'pi', (0.02, 0.02), controller='pi', storage='sqlite3')
@@ -110,6 +111,7 @@ def test_several_bags_are_compared(tmp_path, capsys):
     assert '| cascade | cascade | n/a |' in report
 
 
+@pytest.mark.slow
 def test_labels_and_period_from_the_command_line(tmp_path):
     write_run(tmp_path / 'a', (0.01, 0.001), custom=False)
     write_run(tmp_path / 'b', (0.01, 0.001), custom=False)
@@ -126,6 +128,7 @@ def test_labels_and_period_from_the_command_line(tmp_path):
     assert (out / 'comparison_cycles.png').is_file()
 
 
+@pytest.mark.slow
 def test_same_bag_name_twice_gets_two_directories(tmp_path):
     write_run(tmp_path / 'x' / 'run', (0.01,))
     write_run(tmp_path / 'y' / 'run', (0.02,))
@@ -232,6 +235,7 @@ def _killed(path, amplitudes, storage='mcap'):
     return run, bf.unclosed(closed, path, cut=cut)
 
 
+@pytest.mark.slow
 def test_a_bag_its_recorder_never_closed_is_recovered_and_says_so(tmp_path, capsys):
     run, killed = _killed(tmp_path / 'killed', (0.01, 0.004, 0.002, 0.001))
     out = tmp_path / 'out'
@@ -248,6 +252,7 @@ def test_a_bag_its_recorder_never_closed_is_recovered_and_says_so(tmp_path, caps
     assert 0 < metrics['samples'] < len(run['sample'])
 
 
+@pytest.mark.slow
 def test_a_recovered_bag_among_several_is_named_in_the_report(tmp_path, capsys):
     write_run(tmp_path / 'closed', (0.01, 0.001))
     _killed(tmp_path / 'killed', (0.01, 0.004, 0.002, 0.001))

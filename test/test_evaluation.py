@@ -238,6 +238,7 @@ def test_writer_takes_the_supply_pressure_from_the_run_info_or_refuses():
 @pytest.mark.parametrize('compression', [None, CompressionMode.STORAGE,
                                          CompressionMode.MESSAGE, CompressionMode.FILE],
                          ids=['plain', 'zstd chunks', 'zstd messages', 'zstd file'])
+@pytest.mark.slow
 def test_whole_bag_decodes_the_same_fast_and_slow(tmp_path, compression):
     # Several mcap chunks; the fast path reads the chunks itself, the slow one uses
     # rosbags' Reader.messages and deserialize_cdr, then msg_adapters.
@@ -284,6 +285,7 @@ def _renamed_decompress(original):
 
 @pytest.mark.parametrize('change', ['no decompress', 'no read_exact', 'no McapReader',
                                     'decompress renamed parameters'])
+@pytest.mark.slow
 def test_changed_rosbags_internals_fall_back_to_the_public_reader(tmp_path, monkeypatch,
                                                                   change):
     run = bf.sinusoid_run(8, 1000, SAMPLE_TIME, [0.01] * 8)
@@ -803,6 +805,7 @@ def test_truncated_and_incomplete_bags_are_refused(tmp_path, run):
         bag.read_bag(killed)
 
 
+@pytest.mark.slow
 def test_corrupt_sqlite3_database_is_refused(tmp_path, run):
     path = recorder_bag(tmp_path / 'bag', run, storage='sqlite3')
     error = bf.corrupt_sqlite_pages(path)
@@ -870,6 +873,7 @@ def _cuts(ends, size):
 
 @pytest.mark.parametrize('compression', [None, CompressionMode.STORAGE],
                          ids=['plain chunks', 'zstd chunks'])
+@pytest.mark.slow
 def test_an_unclosed_mcap_is_recovered_up_to_its_last_complete_chunk(tmp_path, compression):
     run = _long_run()
     if compression is None:   # as the recorder writes it: flushed every second, sidecar
@@ -1040,6 +1044,7 @@ def test_a_bad_custom_data_value_in_the_sidecar_is_refused_naming_the_key(tmp_pa
     assert 'ten volts' not in str(caught.value)
 
 
+@pytest.mark.slow
 def test_recovery_without_rosbags_decompress_reads_plain_chunks_only(tmp_path, monkeypatch):
     run = _long_run()
     plain = bf.recoverable_bag(tmp_path / 'plain', run)

@@ -2,18 +2,14 @@
 Faults of the running realtime loop, as processes: the valve ends safe, a restart resyncs.
 
 Each case starts the loop (bag_recorder, edob_observer, cascade_controller, plant_sim) as
-separate processes in realtime, each in its own process group, on a ROS_DOMAIN_ID of this
-module (230-232) with localhost discovery, injects one fault of
+separate processes in realtime, each in its own process group, on a leased ROS_DOMAIN_ID with
+localhost discovery, injects one fault of
 ``edob_hydraulics.fault_drill`` and reads the nodes' logs. It asserts what happens, never
 how fast: the README quotes the times that ``tools/fault_drill.py`` prints.
 """
 
-import os
-
 from edob_hydraulics import fault_drill, node_runs
 import pytest
-
-pytestmark = pytest.mark.ros
 
 
 def fault(name):
@@ -21,21 +17,20 @@ def fault(name):
     return next(fault for fault in fault_drill.FAULTS if fault.name == name)
 
 
-def environment(offset):
-    """Return the nodes' environment on this module's domain."""
-    return node_runs.environment(230 + (os.getpid() + offset) % 3)
-
-
-def test_a_killed_controller_leaves_the_valve_closed(tmp_path):
-    outcome = fault_drill.drill(fault('kill controller'), str(tmp_path), environment(0))
+@pytest.mark.ros
+def test_a_killed_controller_leaves_the_valve_closed(tmp_path, ros_domain):
+    outcome = fault_drill.drill(fault('kill controller'), str(tmp_path),
+                                node_runs.environment(ros_domain))
     assert outcome.seconds is not None, 'plant_sim never said the valve is safe'
     lines = fault_drill.log_lines(str(tmp_path / 'logs' / 'plant_sim.log'))
     assert any(severity == 'WARN' and fault_drill.VALVE_SAFE in message
                for _, severity, _, message in lines)
 
 
-def test_a_restarted_plant_is_picked_up_from_sample_0(tmp_path):
-    outcome = fault_drill.drill(fault('restart plant'), str(tmp_path), environment(1))
+@pytest.mark.ros
+def test_a_restarted_plant_is_picked_up_from_sample_0(tmp_path, ros_domain):
+    outcome = fault_drill.drill(fault('restart plant'), str(tmp_path),
+                                node_runs.environment(ros_domain))
     assert outcome.seconds is not None, 'the controller never commanded zero'
     assert outcome.resumed_seconds is not None, 'the loop never started over'
     for node in ('edob_observer', 'cascade_controller'):

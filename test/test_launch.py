@@ -16,23 +16,19 @@ import os
 import signal
 
 import pytest
-from ros_install import Process, ros2, ros2_cli, traces
+from ros_install import import_tool, need_ros2, Process, ros2_cli, traces
 from std_msgs.msg import Float64MultiArray
 
-MISSING = '(a Jazzy install has it)'
-launch_pytest = pytest.importorskip('launch_pytest', reason=f'launch_pytest missing {MISSING}')
-launch = pytest.importorskip('launch', reason=f'launch missing {MISSING}')
-actions = pytest.importorskip('launch.actions')
-handlers = pytest.importorskip('launch.event_handlers')
-sources = pytest.importorskip('launch.launch_description_sources')
-testing_ros = pytest.importorskip('launch_testing_ros',
-                                  reason=f'launch_testing_ros missing {MISSING}')
-if ros2() is None:
-    pytest.skip(f'the ros2 command line is not installed {MISSING}', allow_module_level=True)
+launch_pytest = import_tool('launch_pytest')
+launch = import_tool('launch')
+actions = import_tool('launch.actions')
+handlers = import_tool('launch.event_handlers')
+sources = import_tool('launch.launch_description_sources')
+testing_ros = import_tool('launch_testing_ros')
+ROS2 = need_ros2()
 
 pytestmark = pytest.mark.ros
 
-DOMAIN = 40 + os.getpid() % 10   # this module's ROS_DOMAIN_IDs: 40-49
 NODES = ('plant_sim', 'edob_observer', 'cascade_controller', 'bag_recorder')
 EXITS = {}     # process name -> exit code
 OUTPUT = {}    # process name -> text
@@ -48,10 +44,10 @@ def _wrote(event):
 
 
 @pytest.fixture(scope='module')
-def environment(installed):
-    """Run this module on the install space's environment, on its own domain."""
+def environment(installed, ros_domain):
+    """Run this module on the install space's environment, on its leased domain."""
     saved = dict(os.environ)
-    wanted = installed.env(DOMAIN)
+    wanted = installed.env(ros_domain)
     os.environ.clear()
     os.environ.update(wanted)
     yield os.environ
@@ -115,9 +111,9 @@ def test_every_node_ends_cleanly(bag):
     assert (bag / 'metadata.yaml').is_file()
 
 
-def test_ros2_launch_ends_cleanly_on_ctrl_c(installed, tmp_path):
-    launch = Process([ros2(), 'launch', 'edob_hydraulics', 'edob_sim.launch.py',
-                      'controller:=pi'], installed.env(DOMAIN + 1), tmp_path / 'launch.log')
+def test_ros2_launch_ends_cleanly_on_ctrl_c(installed, tmp_path, lease_domain):
+    launch = Process([ROS2, 'launch', 'edob_hydraulics', 'edob_sim.launch.py',
+                      'controller:=pi'], installed.env(lease_domain()), tmp_path / 'launch.log')
     try:
         assert launch.wait_for_output('[pi_controller]: ready (', timeout=120), launch.output()
         assert launch.wait_for_output('[plant_sim]: ready (', timeout=120), launch.output()

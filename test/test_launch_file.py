@@ -15,12 +15,12 @@ import os
 
 from edob_hydraulics.core import laws, observer
 import pytest
+from ros_install import import_tool
 import yaml
 
-launch = pytest.importorskip('launch', reason='launch not installed (a Jazzy install has it)')
-utilities = pytest.importorskip('launch.utilities')
-actions = pytest.importorskip('launch_ros.actions',
-                              reason='launch_ros not installed (a Jazzy install has it)')
+launch = import_tool('launch')
+utilities = import_tool('launch.utilities')
+actions = import_tool('launch_ros.actions')
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LAUNCH_FILE = os.path.join(ROOT, 'launch', 'edob_sim.launch.py')

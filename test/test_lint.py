@@ -1,4 +1,9 @@
-"""Code style of the package: ament_flake8 and ament_pep257, as in the ROS 2 templates."""
+"""
+Code style of the package: ament_flake8 and ament_pep257, as in the ROS 2 templates.
+
+They only read the sources, so the fast loop's coverage measurement pauses meanwhile (it
+would triple their time for nothing).
+"""
 
 import os
 
@@ -15,11 +20,11 @@ def checked_paths():
             if os.path.exists(os.path.join(ROOT, name))]
 
 
-def test_flake8():
+def test_flake8(coverage_paused):
     rc, errors = main_with_errors(argv=checked_paths())
     assert rc == 0, f'Found {len(errors)} code style errors / warnings:\n' + '\n'.join(errors)
 
 
-def test_pep257():
+def test_pep257(coverage_paused):
     rc = main(argv=checked_paths())
     assert rc == 0, 'Found code style errors / warnings'

@@ -6,8 +6,10 @@ naming the file and the key, never the file's contents; so are a missing, unread
 non-YAML or malformed file and what rcl refuses in rclpy.init. A file that also holds other
 nodes' sections (other packages' too) and ROS's own parameters still starts the node.
 
-Each node runs in its own process and session on a domain of its own (200-209), with
-localhost-only discovery; its process group is killed at the end whatever happens.
+Each node runs in its own process and session on the module's leased ROS_DOMAIN_ID, with
+localhost-only discovery; its process group is killed at the end whatever happens. The
+refusals come before or in rclpy.init, but a node that failed to refuse would start: so the
+module is marked ``ros``.
 """
 
 import os
@@ -18,6 +20,8 @@ import threading
 
 from edob_hydraulics.core import config
 import pytest
+
+pytestmark = pytest.mark.ros
 
 TIMEOUT = 60.0   # [s] generous: only so that a node that does not exit cannot hang the suite
 MAINS = {
@@ -30,11 +34,22 @@ MAINS = {
 SECRET = 'S3CRET-VALUE-0815'
 
 
+@pytest.fixture(autouse=True, scope='module')
+def _domain(ros_domain):
+    """Lease the module's domain; environment() gives it to every node."""
+    DOMAIN.append(ros_domain)
+    yield
+    DOMAIN.clear()
+
+
+DOMAIN = []   # the module's leased ROS_DOMAIN_ID while its tests run
+
+
 def environment():
-    """Return the nodes' environment: own domain, localhost only, no security asked."""
+    """Return the nodes' environment: the leased domain, localhost only, no security asked."""
     env = {name: value for name, value in os.environ.items()
            if not name.startswith('ROS_SECURITY')}
-    env['ROS_DOMAIN_ID'] = str(200 + os.getpid() % 10)
+    env['ROS_DOMAIN_ID'] = str(DOMAIN[0])
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     return env
 

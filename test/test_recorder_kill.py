@@ -7,8 +7,8 @@ A recording survives its recorder being killed with SIGKILL, losing at most abou
   may be lost is known exactly.
 - The loop through ROS: bag_recorder, edob_observer, cascade_controller and plant_sim in
   lockstep, each its own process and process group (``node_runs.NodeProcess``, with an
-  overlay params file as ``node_runs.overlay`` writes it), on a ROS_DOMAIN_ID of its own in
-  50-59 with localhost discovery. A probe node in the test process watches the measurement;
+  overlay params file as ``node_runs.overlay`` writes it), on a leased ROS_DOMAIN_ID with
+  localhost discovery. A probe node in the test process watches the measurement;
   when the plant is past a given sample the recorder is killed, the run goes on to its end,
   and ``edob-evaluate`` recovers the bag: a gap-free run from sample 0 that equals
   edob-sim. The bound on what is lost is the writer's, tested above with a clock that is the
@@ -42,7 +42,6 @@ import yaml
 SAMPLE_TIME = 0.001
 FLUSH_PERIOD = config.load_parameters()['bag.flush_period']   # the params file's
 FLUSH_SAMPLES = int(round(FLUSH_PERIOD / SAMPLE_TIME))
-DOMAIN_BASE = 50                    # this module's ROS_DOMAIN_IDs: 50-59
 RUN_DURATION = 12.0                 # [s] of simulated time
 KILL_AFTER_SAMPLE = 5000            # the recorder is killed once the plant is past this
 EQUIVALENCE_TOLERANCE = 1e-9        # [m] a lockstep run equals edob-sim
@@ -89,8 +88,10 @@ def killed_writer(path, storage, kill_at, flush_period=FLUSH_PERIOD):
 # The writer alone.
 
 @pytest.mark.parametrize('storage', sorted(recording.STORAGES))
-@pytest.mark.parametrize('kill_at, flush_period', [(1500, 1.0), (5500, 1.0), (9999, 1.0),
-                                                   (5500, 0.25)])
+@pytest.mark.parametrize('kill_at, flush_period', [
+    (1500, 1.0), (5500, 1.0),
+    pytest.param(9999, 1.0, marks=pytest.mark.slow),
+    pytest.param(5500, 0.25, marks=pytest.mark.slow)])
 def test_a_killed_writer_loses_at_most_the_flush_period(tmp_path, storage, kill_at,
                                                         flush_period):
     path = tmp_path / 'bag'
@@ -186,10 +187,10 @@ def _wait(condition, what, processes, logs):
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize('storage, offset', [('mcap', 0), ('sqlite3', 1)])
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_sigkill_of_the_recorder_mid_run_leaves_a_recoverable_bag_of_the_run(
-        tmp_path, storage, offset):
-    domain = DOMAIN_BASE + (os.getpid() + offset) % 10
+        tmp_path, storage, lease_domain):
+    domain = lease_domain()
     values = simulation.configure(config.load_parameters(), 'edobnc')
     bag = tmp_path / 'edobnc_bag'
     overlay = node_runs.overlay(values, 'edobnc', RUN_DURATION, str(bag), storage)

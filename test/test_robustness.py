@@ -85,6 +85,7 @@ def test_the_figure_and_the_section(tmp_path):
     assert '| rig | beta_e 0.7 | 0.16 / 0.04 | 0.04 / 0.01 | failed |' in section
 
 
+@pytest.mark.slow
 def test_a_short_sweep_on_two_profiles(tmp_path):
     result = robustness.run(str(tmp_path), duration=0.3, profiles=('ideal', 'rig'))
     cells = result['cells']

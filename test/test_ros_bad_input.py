@@ -1,7 +1,7 @@
 """
 Malformed input to edob_observer and cascade_controller: dropped, counted, never passed on.
 
-Both nodes run in-process (own Context, own ROS_DOMAIN_ID in 100-139, localhost discovery,
+Both nodes run in-process (own Context, a leased ROS_DOMAIN_ID, localhost discovery,
 no plant, lockstep). A probe node publishes hand-made broken messages on their input topics
 (NaN and infinite values, wrong lengths, wrong layout labels, no layout, invalid sample
 stamps, 200 000 labels, physically impossible values), then a valid sample, then forged
@@ -29,7 +29,7 @@ import msg_adapters
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Log
-from ros_harness import domain_id, Harness, wait_for
+from ros_harness import Harness, wait_for
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 pytestmark = pytest.mark.ros
@@ -165,9 +165,9 @@ def content(message):
 
 
 @pytest.fixture(scope='module')
-def ros():
+def ros(ros_domain):
     """Run both nodes and a probe that publishes their inputs and records their outputs."""
-    harness = Harness(domain_id(100, 40), {
+    harness = Harness(ros_domain, {
         OBSERVER: EdobObserver, CONTROLLER: functools.partial(ControllerNode, CONTROLLER)})
     try:
         probe = harness.probe

@@ -3,7 +3,7 @@ hardware_bridge as a process, driven through the real lifecycle services, agains
 
 The test plays the rig's target itself (protocol.encode_measurement over a UdpTransport on
 an ephemeral port: no bench emulator) and, from a probe node, the controller. The bridge runs
-in its own process group on a ROS_DOMAIN_ID in 1-19 with localhost discovery; the lifecycle
+in its own process group on a leased ROS_DOMAIN_ID with localhost discovery; the lifecycle
 goes through ``ros2 lifecycle set|get|list`` (the venv's ros2; skipped without it). Shown:
 inactive answers every measurement with 0 V and enable 0; active forwards the controller's
 command; a silent controller leaves the valve at 0 V within the timeout (WARN on
@@ -27,7 +27,7 @@ from edob_hydraulics.nodes import base
 import msg_adapters
 import pytest
 from ros_harness import Harness, wait_for
-from ros_install import Process, ros2, ros2_cli, traces
+from ros_install import need_ros2, Process, ros2_cli, traces
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
@@ -39,7 +39,7 @@ COMMANDS = '/valve_controller/commands'
 MEASUREMENT = '/cylinder/measurement'
 COUNTS = (18724, 5617, 11035, 46810)   # 0.2 m, 3.0e6, 5.9e6, 2.5e7 Pa: inside every limit
 TIMEOUT_SAMPLES = 20
-DOMAIN = 1 + os.getpid() % 19
+DOMAIN = []   # the module's leased ROS_DOMAIN_ID while its tests run
 BRIDGE = os.path.join(os.path.dirname(sys.executable), 'hardware_bridge')
 
 
@@ -94,11 +94,18 @@ class FakeTarget:
         self.transport.close()
 
 
+@pytest.fixture(autouse=True, scope='module')
+def _domain(ros_domain):
+    """Lease the module's domain; environment() and the probe take it."""
+    DOMAIN.append(ros_domain)
+    yield
+    DOMAIN.clear()
+
+
 def environment():
     """Return the environment of the bridge and the ros2 commands."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1')
-    return env
+    return dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN[0]),
+                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
 
 
 def lifecycle(*arguments):
@@ -110,8 +117,7 @@ def lifecycle(*arguments):
 @pytest.fixture(scope='module')
 def rig(tmp_path_factory):
     """Start the fake target, the bridge process and a probe node that plays the controller."""
-    if ros2() is None:
-        pytest.skip('the ros2 command line is not installed (ros2 lifecycle needs it)')
+    need_ros2()   # ros2 lifecycle
     target = FakeTarget()
     log = tmp_path_factory.mktemp('bridge') / 'hardware_bridge.log'
     bridge = Process([BRIDGE, '--ros-args', '-p', 'clock_mode:=realtime',
@@ -121,7 +127,7 @@ def rig(tmp_path_factory):
     harness = None
     try:
         assert bridge.wait_for_output('ready'), bridge.output()
-        harness = Harness(DOMAIN, {})
+        harness = Harness(DOMAIN[0], {})
         probe = harness.probe
         harness.target, harness.bridge = target, bridge
         harness.diagnostics, harness.measurements = [], []
@@ -323,8 +329,7 @@ def test_lockstep_is_refused_in_one_line(tmp_path):
 
 
 def test_configure_without_a_target_fails_saying_why(tmp_path):
-    if ros2() is None:
-        pytest.skip('the ros2 command line is not installed (ros2 lifecycle needs it)')
+    need_ros2()   # ros2 lifecycle
     bridge = Process([BRIDGE, '--ros-args', '-p', 'clock_mode:=realtime',
                       '-p', 'bridge.target_port:=9', '-p', 'bridge.local_port:=0',
                       '-p', 'bridge.configure_timeout:=0.2'], environment(),

@@ -25,18 +25,13 @@ pytestmark = pytest.mark.ros
 
 EQUIVALENCE_TOLERANCE = 1e-9   # [m] issue 3: the same error trace within 1e-9 m
 SLOW_ON_MAX_ERROR = 2.0e-4     # [m] issue 2's bound for EDOBNC, slow, solenoid on
-DOMAIN_BASE = 140              # ROS_DOMAIN_ID range of this module: 140-149
 RUN_TIMEOUT = 900              # [s] a generous wall-time bound for one edob-run
 
 
-def _domain(offset):
-    return DOMAIN_BASE + (os.getpid() + offset) % 10
-
-
-def run_nodes(tmp_path, controller, duration, offset, composed=False):
+def run_nodes(tmp_path, controller, duration, domain, composed=False):
     """Run ``controller`` through the nodes with edob-run; return the decoded bag."""
     out = tmp_path / controller
-    environment = dict(os.environ, ROS_DOMAIN_ID=str(_domain(offset)),
+    environment = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     command = [os.path.join(os.path.dirname(sys.executable), 'edob-run'), '--controller',
                controller, '--duration', str(duration), '--out', str(out), '--no-evaluate']
@@ -57,9 +52,9 @@ def offline(controller, duration):
 
 
 @pytest.fixture(scope='module')
-def edobnc_run(tmp_path_factory):
+def edobnc_run(tmp_path_factory, ros_domain):
     """20 s of simulated time of EDOBNC, slow trajectory, solenoid on, through the nodes."""
-    return run_nodes(tmp_path_factory.mktemp('edobnc'), 'edobnc', 20.0, 0)
+    return run_nodes(tmp_path_factory.mktemp('edobnc'), 'edobnc', 20.0, ros_domain)
 
 
 def test_every_sample_is_recorded(edobnc_run):
@@ -121,20 +116,20 @@ def test_lockstep_equals_the_offline_simulator(edobnc_run):
                                rtol=1e-12, atol=1e-9)
 
 
-@pytest.mark.parametrize('controller, offset', [('nc', 1), ('pi', 2), ('arc', 3), ('obcc', 4)])
-def test_other_controllers_equal_the_offline_simulator(tmp_path, controller, offset):
+@pytest.mark.parametrize('controller', ['nc', 'pi', 'arc', 'obcc'])
+def test_other_controllers_equal_the_offline_simulator(tmp_path, controller, lease_domain):
     """Every controller's node gives the core's numbers (1 s runs)."""
-    _, aligned, report = run_nodes(tmp_path, controller, 1.0, offset)
+    _, aligned, report = run_nodes(tmp_path, controller, 1.0, lease_domain())
     reference = offline(controller, 1.0)
     assert report['missing_samples'] == 0
     assert aligned['sample'].size == reference.error.size
     assert np.max(np.abs(aligned['tracking_error'] - reference.error)) <= EQUIVALENCE_TOLERANCE
 
 
-@pytest.mark.parametrize('controller, offset', [('edobnc', 5), ('arc', 6)])
-def test_composed_nodes_equal_the_offline_simulator(tmp_path, controller, offset):
+@pytest.mark.parametrize('controller', ['edobnc', 'arc'])
+def test_composed_nodes_equal_the_offline_simulator(tmp_path, controller, lease_domain):
     """The same nodes in one process (edob_container) give the core's numbers too."""
-    _, aligned, report = run_nodes(tmp_path, controller, 3.0, offset, composed=True)
+    _, aligned, report = run_nodes(tmp_path, controller, 3.0, lease_domain(), composed=True)
     reference = offline(controller, 3.0)
     assert report['missing_samples'] == 0
     assert aligned['sample'].size == reference.error.size

@@ -1,7 +1,7 @@
 """
 edob_observer reports an estimate that its projection holds at a bound.
 
-The observer runs in-process in lockstep (own Context, own ROS_DOMAIN_ID in 190-199,
+The observer runs in-process in lockstep (own Context, a leased ROS_DOMAIN_ID,
 localhost discovery) with observer.damping_max just above b1^(0); the probe plays plant and
 controller, sending measurements of an extending rod and a sliding variable that drives b1^
 up (eq. 26). The published b1^ never passes the bound, /diagnostics says which estimate sits
@@ -14,7 +14,7 @@ from edob_hydraulics.nodes.edob_observer import EdobObserver
 import msg_adapters
 import pytest
 from rclpy.parameter import Parameter
-from ros_harness import domain_id, Harness, wait_for
+from ros_harness import Harness, wait_for
 from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
@@ -29,9 +29,9 @@ SAMPLES = 8
 
 
 @pytest.fixture(scope='module')
-def ros():
+def ros(ros_domain):
     """Run the observer with a tight damping bound; feed SAMPLES samples through it."""
-    harness = Harness(domain_id(190, 10), {OBSERVER: lambda context: EdobObserver(
+    harness = Harness(ros_domain, {OBSERVER: lambda context: EdobObserver(
         context=context, parameter_overrides=[Parameter('observer.damping_max',
                                                         value=DAMPING_MAX)])})
     try:

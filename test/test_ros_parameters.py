@@ -1,8 +1,8 @@
 """
 Parameters of the nodes through the rcl_interfaces services that ``ros2 param`` calls.
 
-cascade_controller and edob_observer run in-process (own Context, own ROS_DOMAIN_ID in
-60-99, localhost discovery, no plant); a probe node calls /<node>/describe_parameters,
+cascade_controller and edob_observer run in-process (own Context, a leased
+ROS_DOMAIN_ID, localhost discovery, no plant); a probe node calls /<node>/describe_parameters,
 list_parameters, get_parameters, set_parameters and set_parameters_atomically. A change that
 is accepted must reach the node's snapshot and the next sample: the controller's sample
 method (``compute``, the one its subscriptions call) is run in the executor for the same
@@ -27,7 +27,7 @@ from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, ListParameters,
                                 SetParameters, SetParametersAtomically)
 from rclpy.parameter import Parameter, parameter_value_to_python
-from ros_harness import domain_id, Harness, wait_for
+from ros_harness import Harness, wait_for
 from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
@@ -54,9 +54,9 @@ SECRET = 'hunter2-secret'
 
 
 @pytest.fixture(scope='module')
-def ros():
+def ros(ros_domain):
     """Run both nodes and a probe with parameter clients and a valve-command subscription."""
-    harness = Harness(domain_id(60, 40), {
+    harness = Harness(ros_domain, {
         CONTROLLER: functools.partial(ControllerNode, CONTROLLER), OBSERVER: EdobObserver})
     try:
         probe = harness.probe

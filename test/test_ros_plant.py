@@ -1,7 +1,7 @@
 """
 plant_sim's own safety: command timeout, watchdog commands, stalls, a non-finite state.
 
-plant_sim runs in-process (own Context, own ROS_DOMAIN_ID in 170-189, localhost discovery);
+plant_sim runs in-process (own Context, a leased ROS_DOMAIN_ID, localhost discovery);
 the probe plays the controller. In realtime, one +2 V command and then silence must end with
 the valve at 0 V after ``command_timeout_samples`` sample times, said on the log and on
 /diagnostics (ERROR), and the rod at rest inside its stroke (the defect: it ran on at
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
-from ros_harness import domain_id, Harness, wait_for
+from ros_harness import Harness, wait_for
 from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
@@ -32,10 +32,10 @@ STROKE = 0.7
 OPEN_COMMAND = 2.0   # [V] moves the rod at about 0.1 m/s
 
 
-def plant_harness(offset, **overrides):
+def plant_harness(domain, **overrides):
     """Return a started Harness of plant_sim with parameter ``overrides`` and a probe."""
     parameters = [Parameter(name, value=value) for name, value in overrides.items()]
-    harness = Harness(domain_id(170 + offset, 5), {
+    harness = Harness(domain, {
         PLANT: lambda context: PlantSim(context=context, parameter_overrides=parameters)})
     try:
         probe = harness.probe
@@ -77,9 +77,9 @@ def command(ros, sample, value):
 
 
 @pytest.fixture(scope='module')
-def realtime():
+def realtime(ros_domain):
     """plant_sim in realtime, started, after one +2 V command and then silence."""
-    ros = plant_harness(0, clock_mode='realtime', start_delay=0.0)
+    ros = plant_harness(ros_domain, clock_mode='realtime', start_delay=0.0)
     try:
         sequence = ros.nodes[PLANT].sequence
         # No command since the start: the first timeout; then the one command.
@@ -138,8 +138,8 @@ def test_a_watchdog_command_closes_the_valve_at_once(realtime):
     assert wait_for(lambda: figures()['command_timeouts'] == timeouts + 1)
 
 
-def test_an_unanswered_lockstep_sample_is_reported_as_stalled():
-    ros = plant_harness(1, start_delay=0.0, lockstep_resend_period=0.05)
+def test_an_unanswered_lockstep_sample_is_reported_as_stalled(lease_domain):
+    ros = plant_harness(lease_domain(), start_delay=0.0, lockstep_resend_period=0.05)
     try:
         assert wait_for(lambda: len(ros.measurements) >= 1)
         assert wait_for(lambda: any('stalled: no command for sample 0' in status.message
@@ -153,14 +153,14 @@ def test_an_unanswered_lockstep_sample_is_reported_as_stalled():
         ros.close()
 
 
-def test_a_non_finite_state_stops_the_plant_with_one_line(monkeypatch):
+def test_a_non_finite_state_stops_the_plant_with_one_line(monkeypatch, lease_domain):
     real_step = core_plant.step
 
     def diverging_step(state, command, params):
         clamped = real_step(state, command, params)
         state[1] = np.nan
         return clamped
-    ros = plant_harness(2, start_delay=0.0)
+    ros = plant_harness(lease_domain(), start_delay=0.0)
     try:
         node = ros.nodes[PLANT]
         assert wait_for(lambda: len(ros.measurements) >= 1)

@@ -18,11 +18,10 @@ import time
 
 import hanging_node
 import pytest
-from ros_install import Process, ros2, traces
+from ros_install import need_ros2, Process, traces
 
 pytestmark = pytest.mark.ros
 
-DOMAIN_BASE = 20       # this module's ROS_DOMAIN_IDs: 20-29
 READY = ': ready ('     # what the runner logs once the nodes spin
 EXECUTABLES = ['plant_sim', 'edob_observer', 'cascade_controller', 'pi_controller',
                'bag_recorder', 'edob_container']
@@ -30,19 +29,15 @@ SIGNALS = {'sigint_group': (signal.SIGINT, True), 'sigint': (signal.SIGINT, Fals
            'sigterm': (signal.SIGTERM, False), 'double_sigint': (signal.SIGINT, True)}
 
 
-def _domain(offset):
-    return DOMAIN_BASE + (os.getpid() + offset) % 10
-
-
-def start(installed, tmp_path, executable, through_ros2, offset):
+def start(installed, tmp_path, executable, through_ros2, domain):
     """Start ``executable`` from the install space; return the Process once it is ready."""
     arguments = []
     if executable == 'bag_recorder':
         arguments = ['--ros-args', '-p', f'bag.output:={tmp_path / "bag"}']
     command = [installed.executable(executable)] + arguments
     if through_ros2:
-        command = [ros2(), 'run', 'edob_hydraulics', executable] + arguments
-    process = Process(command, installed.env(_domain(offset)), tmp_path / 'output.log',
+        command = [need_ros2(), 'run', 'edob_hydraulics', executable] + arguments
+    process = Process(command, installed.env(domain), tmp_path / 'output.log',
                       cwd=tmp_path)
     assert process.wait_for_output(READY, timeout=120), process.output()
     return process
@@ -50,8 +45,8 @@ def start(installed, tmp_path, executable, through_ros2, offset):
 
 @pytest.mark.parametrize('how', sorted(SIGNALS))
 @pytest.mark.parametrize('executable', EXECUTABLES)
-def test_a_node_ends_cleanly_on_a_signal(installed, tmp_path, executable, how):
-    process = start(installed, tmp_path, executable, False, EXECUTABLES.index(executable))
+def test_a_node_ends_cleanly_on_a_signal(installed, tmp_path, executable, how, ros_domain):
+    process = start(installed, tmp_path, executable, False, ros_domain)
     try:
         number, group = SIGNALS[how]
         process.signal(number, group)
@@ -69,7 +64,7 @@ def test_a_node_ends_cleanly_on_a_signal(installed, tmp_path, executable, how):
         assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
 
 
-def test_a_teardown_that_hangs_ends_with_the_stacks_and_exit_code_1(tmp_path):
+def test_a_teardown_that_hangs_ends_with_the_stacks_and_exit_code_1(tmp_path, ros_domain):
     """
     Past runner.TEARDOWN_TIMEOUT in destroy_node the process ends by itself, and says where.
 
@@ -77,7 +72,7 @@ def test_a_teardown_that_hangs_ends_with_the_stacks_and_exit_code_1(tmp_path):
     without the bound a hang there could only be ended by SIGKILL.
     """
     script = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'hanging_node.py')
-    env = dict(os.environ, ROS_DOMAIN_ID=str(_domain(9)), PYTHONUNBUFFERED='1',
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), PYTHONUNBUFFERED='1',
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     process = Process([sys.executable, script], env, tmp_path / 'output.log', cwd=tmp_path)
     try:
@@ -94,7 +89,7 @@ def test_a_teardown_that_hangs_ends_with_the_stacks_and_exit_code_1(tmp_path):
 
 
 @pytest.mark.parametrize('how', ['sigint_group', 'sigterm'])
-def test_a_busy_lockstep_loop_ends_on_a_signal(installed, tmp_path, how):
+def test_a_busy_lockstep_loop_ends_on_a_signal(installed, tmp_path, how, ros_domain):
     """
     A composed lockstep loop never idles (the defect: it ignored SIGTERM for minutes).
 
@@ -104,7 +99,7 @@ def test_a_busy_lockstep_loop_ends_on_a_signal(installed, tmp_path, how):
     command = [installed.executable('edob_container'), '--controller', 'pi', '--ros-args',
                '-p', 'run_duration:=0.0', '-p', 'start_subscribers:=1',
                '-p', 'start_delay:=0.0']
-    process = Process(command, installed.env(_domain(7 + sorted(SIGNALS).index(how))),
+    process = Process(command, installed.env(ros_domain),
                       tmp_path / 'output.log', cwd=tmp_path)
     try:
         assert process.wait_for_output('sample 0 sent, the loop runs', timeout=120), \
@@ -121,12 +116,10 @@ def test_a_busy_lockstep_loop_ends_on_a_signal(installed, tmp_path, how):
         process.kill()
 
 
-@pytest.mark.skipif(ros2() is None, reason='the ros2 command line is not installed '
-                    '(a Jazzy install has it)')
 @pytest.mark.parametrize('executable', ['plant_sim', 'cascade_controller', 'edob_container'])
-def test_ros2_run_ends_cleanly_on_ctrl_c(installed, tmp_path, executable):
+def test_ros2_run_ends_cleanly_on_ctrl_c(installed, tmp_path, executable, ros_domain):
     """``ros2 run`` passes no signal on: a terminal's Ctrl-C reaches the node as a group."""
-    process = start(installed, tmp_path, executable, True, 5)
+    process = start(installed, tmp_path, executable, True, ros_domain)
     try:
         process.signal(signal.SIGINT, group=True)
         code, took = process.wait()

@@ -1,7 +1,7 @@
 """
 The controller's watchdog in realtime: zero commands when its inputs stop, from its own thread.
 
-cascade_controller runs in-process in realtime (own Context, own ROS_DOMAIN_ID in 150-169,
+cascade_controller runs in-process in realtime (own Context, a leased ROS_DOMAIN_ID,
 localhost discovery, no plant, no observer): the probe plays both, publishing measurements
 and estimates stamped with the present. It shows the watchdog's conditions, each with its
 name and level: ``waiting`` (OK, no zero command) before the first measurement; commands
@@ -21,7 +21,7 @@ import msg_adapters
 import pytest
 from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
-from ros_harness import domain_id, Harness, wait_for
+from ros_harness import Harness, wait_for
 from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
@@ -37,9 +37,9 @@ TIMEOUT_SAMPLES = 20
 
 
 @pytest.fixture(scope='module')
-def ros():
+def ros(ros_domain):
     """Run the controller in realtime and a probe that plays plant and observer."""
-    harness = Harness(domain_id(150, 20), {CONTROLLER: functools.partial(
+    harness = Harness(ros_domain, {CONTROLLER: functools.partial(
         ControllerNode, CONTROLLER, parameter_overrides=[
             Parameter('clock_mode', value='realtime'),
             Parameter('state_timeout_samples', value=TIMEOUT_SAMPLES)])})

@@ -15,7 +15,7 @@ and with an empty one. Where the middleware does provide security (detected by c
 node in an enclave), that test is skipped and the other one runs: secured nodes talk with
 each other, not with a node outside the enclaves.
 
-Each process runs in its own session on a domain of its own (200-209), localhost only; its
+Each process runs in its own session on a leased ROS_DOMAIN_ID, localhost only; its
 process group is killed at the end whatever happens.
 """
 
@@ -28,9 +28,10 @@ import textwrap
 
 import pytest
 
+pytestmark = pytest.mark.ros
+
 TIMEOUT = 60.0     # [s] generous: only so that a node that does not exit cannot hang the suite
 LISTEN = 8.0       # [s] how long the listeners of the secured case listen
-DOMAIN = 200 + os.getpid() % 10
 ENCLAVES = ('/edob/plant_sim', '/edob/cascade_controller', '/edob/probe')
 NODE = 'import sys; from edob_hydraulics.nodes.plant_sim import main; sys.exit(main())'
 NO_SECURITY_LIBRARIES = "doesn't have the security libraries"
@@ -71,11 +72,11 @@ LISTENER = textwrap.dedent("""
 """)
 
 
-def environment(keystore=None, strategy='Enforce'):
-    """Return a process environment: own domain, localhost only, security as given."""
+def environment(domain, keystore=None, strategy='Enforce'):
+    """Return a process environment: ``domain``, localhost only, security as given."""
     env = {name: value for name, value in os.environ.items()
            if not name.startswith('ROS_SECURITY')}
-    env['ROS_DOMAIN_ID'] = str(DOMAIN)
+    env['ROS_DOMAIN_ID'] = str(domain)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     if keystore is not None:
         env.update(ROS_SECURITY_ENABLE='true', ROS_SECURITY_STRATEGY=strategy,
@@ -218,18 +219,18 @@ def make_keystore(root, domain, enclaves):
 
 
 @pytest.fixture(scope='module')
-def keystore(tmp_path_factory):
+def keystore(tmp_path_factory, ros_domain):
     """Return a keystore with the ENCLAVES, made with openssl (skip without openssl)."""
     if shutil.which('openssl') is None:
         pytest.skip('openssl is not installed: no keystore can be made here')
-    return make_keystore(tmp_path_factory.mktemp('sros2') / 'keystore', DOMAIN, ENCLAVES)
+    return make_keystore(tmp_path_factory.mktemp('sros2') / 'keystore', ros_domain, ENCLAVES)
 
 
 @pytest.fixture(scope='module')
-def security_support(keystore):
+def security_support(keystore, ros_domain):
     """Return ``(supported, reason)``: whether this middleware creates a node in an enclave."""
     code, stdout, stderr = run(PROBE, ['--ros-args', '--enclave', '/edob/probe'],
-                               environment(keystore))
+                               environment(ros_domain, keystore))
     if code == 0 and 'SECURE_NODE_CREATED' in stdout:
         return True, 'the middleware created a node in an enclave'
     if NO_SECURITY_LIBRARIES in stderr:
@@ -255,42 +256,43 @@ def assert_refused(code, stdout, stderr, *culprits):
     assert 'ready (' not in stderr and 'waiting for' not in stderr  # it never ran
 
 
-def test_enforce_with_a_keystore_the_middleware_cannot_use(keystore, security_support):
+def test_enforce_with_a_keystore_the_middleware_cannot_use(keystore, security_support,
+                                                           ros_domain):
     supported, reason = security_support
     if supported:
         pytest.skip(f'{reason}: test_secured_nodes_talk_only_with_enclaves checks it instead')
     assert_refused(*run(NODE, ['--ros-args', '--enclave', '/edob/plant_sim'],
-                        environment(keystore)), NO_SECURITY_LIBRARIES)
+                        environment(ros_domain, keystore)), NO_SECURITY_LIBRARIES)
 
 
-def test_enforce_with_the_default_enclave(keystore, security_support):
+def test_enforce_with_the_default_enclave(keystore, security_support, ros_domain):
     """No --enclave: rcl takes the keystore's enclaves directory itself."""
     if security_support[0]:
         pytest.skip(f'{security_support[1]}: test_secured_nodes_talk_only_with_enclaves '
                     'checks it instead')
-    assert_refused(*run(NODE, [], environment(keystore)))
+    assert_refused(*run(NODE, [], environment(ros_domain, keystore)))
 
 
-def test_enforce_with_an_empty_keystore(tmp_path):
+def test_enforce_with_an_empty_keystore(tmp_path, ros_domain):
     """An empty keystore has no enclave: refused whether the middleware has security or not."""
     (tmp_path / 'keystore').mkdir()
     assert_refused(*run(NODE, ['--ros-args', '--enclave', '/edob/plant_sim'],
-                        environment(tmp_path / 'keystore')), 'does not exist')
+                        environment(ros_domain, tmp_path / 'keystore')), 'does not exist')
 
 
-def test_enforce_without_a_keystore(tmp_path):
+def test_enforce_without_a_keystore(tmp_path, ros_domain):
     for keystore, culprit in ((tmp_path / 'absent', 'is not a directory'),
                               ('', 'ROS_SECURITY_KEYSTORE is not set')):
-        assert_refused(*run(NODE, [], environment(keystore)), culprit)
+        assert_refused(*run(NODE, [], environment(ros_domain, keystore)), culprit)
 
 
-def test_secured_nodes_talk_only_with_enclaves(keystore, security_support):
+def test_secured_nodes_talk_only_with_enclaves(keystore, security_support, ros_domain):
     """A secured listener hears a secured talker, and nothing from a talker without keys."""
     supported, reason = security_support
     if not supported:
         pytest.skip(reason)
-    secured = environment(keystore)
-    plain = environment()
+    secured = environment(ros_domain, keystore)
+    plain = environment(ros_domain)
     cases = (  # (talker env, talker enclave, listener env, listener enclave, heard)
         (secured, '/edob/cascade_controller', secured, '/edob/plant_sim', True),
         (plain, None, secured, '/edob/plant_sim', False),

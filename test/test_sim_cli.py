@@ -92,6 +92,7 @@ def reproduced(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_reproduce_writes_summary_report_and_runs(reproduced):
     summary = read_json(os.path.join(reproduced, 'summary.json'))
     expected = {f'{case.name}_{controller}' for case in matrix.cases()
@@ -121,6 +122,7 @@ def test_reproduce_writes_summary_report_and_runs(reproduced):
                                                  for claim in summary['claims'])
 
 
+@pytest.mark.slow
 def test_reproduce_writes_the_robustness_section(reproduced):
     summary = read_json(os.path.join(reproduced, 'summary.json'))
     robust = summary['robustness']
@@ -137,6 +139,7 @@ def test_reproduce_writes_the_robustness_section(reproduced):
         assert os.path.isfile(os.path.join(reproduced, 'robustness', profile, 'REPORT.md'))
 
 
+@pytest.mark.slow
 def test_reproduce_writes_the_disturbance_bounds_section(reproduced):
     """Assumption 2 per configuration and the bounds' sensitivity, in REPORT.md (issue 13)."""
     bounds = read_json(os.path.join(reproduced, 'summary.json'))['disturbance_bounds']
@@ -155,6 +158,7 @@ def test_reproduce_writes_the_disturbance_bounds_section(reproduced):
     assert section.count('\n| 35.0 | ') == 1
 
 
+@pytest.mark.slow
 def test_reproduce_evaluates_the_fig22_claims(reproduced):
     """ARC and OBCC run in on_slow, so the Fig. 22 claims are decided (whichever way)."""
     summary = read_json(os.path.join(reproduced, 'summary.json'))
@@ -193,6 +197,7 @@ def test_extra_comparisons_only_name_runs_that_exist():
         assert {variants.controller_of(name) for name in controllers} <= set(laws.CONTROLLERS)
 
 
+@pytest.mark.slow
 def test_reproduce_reports_the_saturated_scenario(reproduced):
     summary = read_json(os.path.join(reproduced, 'summary.json'))
     retract = summary['capacity']['on_fast']['retract']
@@ -202,6 +207,7 @@ def test_reproduce_reports_the_saturated_scenario(reproduced):
     assert 'NOT FEASIBLE' in report
 
 
+@pytest.mark.slow
 def test_reproduce_subset_of_scenarios(tmp_path, capsys):
     out = str(tmp_path / 'subset')
     status, _, _ = run_cli(capsys, 'reproduce', '--scenario', 'on_slow', '--duration', '1.0',
@@ -215,6 +221,7 @@ def test_reproduce_subset_of_scenarios(tmp_path, capsys):
     assert held[claims.CLAIMS[0].text] is None  # needs off_slow: not evaluated
 
 
+@pytest.mark.slow
 def test_reproduce_without_on_slow_leaves_fig22_unevaluated(tmp_path, capsys):
     out = str(tmp_path / 'off')
     status, _, _ = run_cli(capsys, 'reproduce', '--scenario', 'off_slow', '--duration', '1.0',
@@ -428,6 +435,7 @@ def test_run_into_an_existing_directory_with_nan_keeps_it(tmp_path, capsys, monk
     assert tmp_path.is_dir() and not (tmp_path / 'metrics.json').exists()
 
 
+@pytest.mark.slow
 def test_reproduce_with_metrics_that_are_not_finite_exits_1(tmp_path, capsys, monkeypatch):
     nan_simulation(monkeypatch)
     out = tmp_path / 'nan'

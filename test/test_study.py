@@ -319,6 +319,7 @@ def test_resume_skips_finished_runs_and_a_torn_line(tmp_path):
     assert COMPUTED == [] and outcome.done_before == TINY_RUNS
 
 
+@pytest.mark.slow
 def test_local_pool_and_dask_cluster_give_identical_rows(tmp_path):
     distributed = pytest.importorskip('distributed', reason='distributed is not installed')
     loaded = study.load_study(write(tmp_path, TINY))
@@ -360,6 +361,7 @@ def test_best_run_respects_the_constraint():
                           rows)['run_id'] == 'b'
 
 
+@pytest.mark.slow
 def test_cli_sweep_writes_the_report(tmp_path, capsys):
     path = write(tmp_path, TINY)
     out = str(tmp_path / 'out')

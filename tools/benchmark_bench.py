@@ -27,6 +27,10 @@ import sys
 import tempfile
 
 BIN = os.path.dirname(sys.executable)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                'test'))   # the tests' domain leases
+from domains import lease_or_given  # noqa: E402
+
 CONFIGURATIONS = (('composed', ['--composed'], 'edob_container'),
                   ('separate processes', [], 'hardware_bridge'))
 BRIDGE = re.compile(r'measurement in to out p50 ([\d.]+) ms, p99 ([\d.]+) ms; '
@@ -70,7 +74,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0].strip())
     parser.add_argument('--duration', type=float, default=20.0, help='run time [s]')
     parser.add_argument('--controller', default='edobnc')
-    parser.add_argument('--domain-id', type=int, default=215)
+    parser.add_argument('--domain-id', type=int,
+                        help='ROS_DOMAIN_ID (default: one leased as the tests lease theirs)')
     arguments = parser.parse_args(argv)
     with open('/proc/loadavg', encoding='ascii') as stream:
         print(f'load average at the start: {stream.read().split()[0]}')
@@ -78,10 +83,11 @@ def main(argv=None):
               'bridge: command to packet p50 / p99 [ms]', 'deadline misses (target)',
               'round trip p50 / p99 [ms]']
     rows = []
-    with tempfile.TemporaryDirectory(prefix='benchmark_bench_') as scratch:
+    with lease_or_given(arguments.domain_id) as domain, \
+            tempfile.TemporaryDirectory(prefix='benchmark_bench_') as scratch:
         for name, extra, container in CONFIGURATIONS:
             rows.append(run(name, extra, container, arguments.duration, arguments.controller,
-                            scratch, arguments.domain_id))
+                            scratch, domain))
     print('| ' + ' | '.join(header) + ' |')
     print('|' + '---|' * len(header))
     for row in rows:

@@ -36,6 +36,9 @@ import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, 'test'))   # the tests' domain leases
+from domains import lease_or_given  # noqa: E402
+
 BIN = os.path.dirname(sys.executable)
 CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
 OLD_REV = 'c27ab4b'   # issue 8's structure, before the runtime work of issue 9
@@ -155,8 +158,14 @@ def main():
     parser.add_argument('--realtime-duration', type=float, default=20.0)
     parser.add_argument('--old-rev', default=OLD_REV)
     parser.add_argument('--only', nargs='+', choices=sorted(CONFIGURATIONS))
-    parser.add_argument('--domain-id', type=int, default=200 + os.getpid() % 30)
+    parser.add_argument('--domain-id', type=int,
+                        help='ROS_DOMAIN_ID (default: one leased as the tests lease theirs)')
     arguments = parser.parse_args()
+    with lease_or_given(arguments.domain_id) as arguments.domain_id:
+        _benchmark(arguments)
+
+
+def _benchmark(arguments):
     names = arguments.only or list(CONFIGURATIONS)
     with open('/proc/loadavg', encoding='ascii') as stream:
         print(f'load average at the start: {stream.read().split()[0]}, {os.cpu_count()} cores')

@@ -21,7 +21,9 @@ import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.join(ROOT, 'test'))   # the tests' domain leases
 
+from domains import lease_or_given  # noqa: E402
 from edob_hydraulics import fault_drill, node_runs  # noqa: E402
 
 
@@ -37,12 +39,14 @@ def main(argv=None):
     parser.add_argument('--only', nargs='+', choices=names, metavar='FAULT',
                         help='faults to run (default: all): ' + ', '.join(names))
     parser.add_argument('--out', help='keep the logs here (default: a temporary directory)')
-    parser.add_argument('--domain-id', type=int, default=210 + os.getpid() % 20)
+    parser.add_argument('--domain-id', type=int,
+                        help='ROS_DOMAIN_ID (default: one leased as the tests lease theirs)')
     arguments = parser.parse_args(argv)
     with open('/proc/loadavg', encoding='ascii') as stream:
         print(f'load average: {stream.read().split()[0]}')
-    env = node_runs.environment(arguments.domain_id)
-    with tempfile.TemporaryDirectory(prefix='fault_drill_') as scratch:
+    with lease_or_given(arguments.domain_id) as domain, \
+            tempfile.TemporaryDirectory(prefix='fault_drill_') as scratch:
+        env = node_runs.environment(domain)
         out = arguments.out or scratch
         print(f'{"fault":22} {"ended by":30} {"after":>9} {"driving again":>14}  note')
         for fault in fault_drill.FAULTS:
