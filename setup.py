@@ -8,24 +8,13 @@ from setuptools import find_packages, setup
 
 PACKAGE = 'edob_hydraulics'
 HERE = os.path.dirname(os.path.abspath(__file__))
-# The controller table, read without importing the package (it may not be installed yet).
+# The controller table and the commands, read without importing the package (it may not be
+# installed yet). Every command starts under console.py's Ctrl-C guard.
 TABLE = runpy.run_path(os.path.join(HERE, PACKAGE, 'core', 'laws', 'table.py'))
-
-NODES = {
-    'plant_sim': 'edob_hydraulics.nodes.plant_sim:main',
-    'edob_observer': 'edob_hydraulics.nodes.edob_observer:main',
-    'bag_recorder': 'edob_hydraulics.nodes.bag_recorder:main',
-    'edob_container': 'edob_hydraulics.nodes.container:main',
-    'hardware_bridge': 'edob_hydraulics.nodes.hardware_bridge:main',
-}
-NODES.update({node: f'edob_hydraulics.nodes.controller:main_{node}'
-              for node in TABLE['nodes']()})
-TOOLS = {
-    'edob-sim': 'edob_hydraulics.cli.sim:main',
-    'edob-evaluate': 'edob_hydraulics.cli.evaluate:main',
-    'edob-run': 'edob_hydraulics.cli.run:main',
-    'bench_emulator': 'edob_hydraulics.cli.bench_emulator:main',
-}
+CONSOLE = runpy.run_path(os.path.join(HERE, PACKAGE, 'console.py'))
+SCRIPTS = ([CONSOLE['entry_point'](command) for command in {**CONSOLE['NODES'],
+                                                             **CONSOLE['TOOLS']}]
+           + [CONSOLE['entry_point'](node, controller=True) for node in TABLE['nodes']()])
 
 setup(
     name=PACKAGE,
@@ -48,6 +37,6 @@ setup(
     description='EDOB-based cascade control of an electro-hydraulic single-rod cylinder',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [f'{name} = {target}' for name, target in {**NODES, **TOOLS}.items()],
+        'console_scripts': SCRIPTS,
     },
 )

@@ -19,12 +19,14 @@ are then stopped with SIGINT to their process group (SIGKILL to the group if one
 end in time: ``ros2 run`` and wrappers do not pass signals on), so no node outlives a run.
 """
 
+import contextlib
 import os
 import shutil
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 from edob_hydraulics.bag import run_info
@@ -226,22 +228,46 @@ def run_controller(values, controller, duration, clock_mode, storage, directory,
     started = []
     try:
         if entry.far_end:   # first: the plant's link needs it up
-            emulator = NodeProcess(entry.far_end, [], logs, env,
-                                   emulator_arguments(values, ports), ros=False)
-            started.append(emulator)
-            emulator.wait_for_line(entry.far_end + READY, START_BUDGET)
+            with interrupts_deferred():   # a Ctrl-C never falls between start and record
+                started.append(NodeProcess(entry.far_end, [], logs, env,
+                                           emulator_arguments(values, ports), ros=False))
+            started[-1].wait_for_line(entry.far_end + READY, START_BUDGET)
         for name, extra in others:
-            started.append(NodeProcess(name, params_files, logs, env, extra))
-        plant = NodeProcess(last, params_files, logs, env, arguments)
-        started.append(plant)
-        _wait_for_plant(plant, started[:-1], duration, clock_mode, logs)
+            with interrupts_deferred():
+                started.append(NodeProcess(name, params_files, logs, env, extra))
+        with interrupts_deferred():
+            started.append(NodeProcess(last, params_files, logs, env, arguments))
+        _wait_for_plant(started[-1], started[:-1], duration, clock_mode, logs)
     finally:
-        codes = {process.name: process.stop() for process in reversed(started)}
+        with interrupts_deferred():   # a second Ctrl-C must not cut the stop short
+            codes = {process.name: process.stop() for process in reversed(started)}
     if codes.get(last) != 0:
         raise RunError(f'{last} failed (exit code {codes.get(last)}); see {logs}/{last}.log')
     if not os.path.isfile(os.path.join(bag, 'metadata.yaml')):
         raise RunError(f'the recorder wrote no complete bag; see {logs}/bag_recorder.log')
     return bag
+
+
+@contextlib.contextmanager
+def interrupts_deferred():
+    """
+    Hold Ctrl-C (SIGINT) for the block and raise it as KeyboardInterrupt at its end.
+
+    So that a process started is always one this run ends, and a second Ctrl-C (a user
+    pressing it twice) never leaves a node running or a bag open: the stop goes to its end.
+    Off the main thread, where no signal handler can be set, it does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda number, frame: caught.append(number))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def _wait_for_plant(plant, others, duration, clock_mode, logs):

@@ -10,7 +10,6 @@ command line is installed, that ``ros2 pkg`` and ``ros2 run`` find the package a
 offline tools, as the README says.
 """
 
-import ast
 import os
 import runpy
 import subprocess
@@ -27,18 +26,10 @@ TOOLS = ('edob-sim', 'edob-evaluate', 'edob-run')
 
 
 def setup_nodes():
-    """Return the node executables setup.py installs: its NODES and the table's nodes."""
-    with open(os.path.join(ROOT, 'setup.py'), encoding='utf-8') as stream:
-        tree = ast.parse(stream.read())
-    for statement in tree.body:
-        if isinstance(statement, ast.Assign) and \
-                getattr(statement.targets[0], 'id', None) == 'NODES':
-            fixed = ast.literal_eval(statement.value)
-            break
-    else:
-        raise AssertionError('setup.py has no NODES')
+    """Return the node executables setup.py installs: console.py's NODES, the table's nodes."""
+    console = runpy.run_path(os.path.join(ROOT, PACKAGE, 'console.py'))
     table = runpy.run_path(os.path.join(ROOT, PACKAGE, 'core', 'laws', 'table.py'))
-    return sorted(set(fixed) | set(table['nodes']()))
+    return sorted(set(console['NODES']) | set(table['nodes']()))
 
 
 def test_colcon_sees_an_ament_python_package(tmp_path):

@@ -58,10 +58,11 @@ def test_entries_that_share_a_node_share_its_law():
 def test_setup_py_installs_a_node_per_table_node():
     scripts = console_scripts()
     for node in laws.nodes():
-        assert scripts[node].value == f'edob_hydraulics.nodes.controller:main_{node}'
-        assert callable(scripts[node].load())
+        assert scripts[node].value == f'edob_hydraulics.console:main_{node}'
+        entry = scripts[node].load()   # console.run of the controller module's main_<node>
+        assert entry.args == (node, f'edob_hydraulics.nodes.controller:main_{node}')
     controller_scripts = {name for name, entry in scripts.items()
-                          if entry.value.startswith('edob_hydraulics.nodes.controller:')}
+                          if entry.value.startswith('edob_hydraulics.console:main_')}
     assert controller_scripts == set(laws.nodes())
     assert set(OTHER_NODES) <= set(scripts)
 
