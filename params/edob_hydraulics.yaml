@@ -44,6 +44,7 @@
       move_start_time: 0.5
       move_duration: 2.0
       csv_file: ''                    # csv: columns time, position[, velocity, acceleration, jerk]
+      stroke_margin: 0.01             # a reference beyond [10 mm, stroke - 10 mm] is refused
     topics:
       measurement: /cylinder/measurement
       joint_states: /cylinder/joint_states

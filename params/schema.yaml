@@ -43,7 +43,7 @@ cylinder.annulus_area:
    used_by: [plant_sim, edob_observer, model_controllers, hardware_bridge], description: Rod-side annulus area A2 (Table 1)}
 cylinder.stroke:
   {type: double, unit: m, range: [0.01, 10.0], read_only: true, section: shared,
-   used_by: [plant_sim, model_controllers, hardware_bridge], description: Stroke; end stops at 0 and stroke}
+   used_by: [plant_sim, controllers, hardware_bridge], description: Stroke; end stops at 0 and stroke}
 cylinder.dead_volume_piston:
   {type: double, unit: m^3, range: [1.0e-7, 1.0], read_only: true, section: shared,
    used_by: [plant_sim, model_controllers], description: Piston-side volume V01 at x = 0 (eq. 2)}
@@ -114,6 +114,10 @@ trajectory.move_duration:
   {type: double, unit: s, range: [0.01, 1.0e6], read_only: false, section: shared,
    used_by: [controllers],
    description: Duration of the point-to-point move (7th-order polynomial, zero jerk at both ends)}
+trajectory.stroke_margin:
+  {type: double, unit: m, range: [0.0, 1.0], read_only: false, section: shared,
+   used_by: [controllers],
+   description: 'A reference must keep this far from each end stop (0 and cylinder.stroke), all along'}
 trajectory.csv_file:
   {type: string, read_only: false, section: shared, used_by: [controllers],
    description: 'CSV with header time,position[,velocity,acceleration,jerk] (SI units)'}

@@ -268,6 +268,12 @@ def test_atomic_change_with_one_invalid_value_applies_none(ros):
      "controller.acceleration_source: 'bogus' is not one of desired, observer"),
     ('controller.acceleration_source', Parameter.Type.DOUBLE, 1.0,
      "Wrong parameter type, expected 'Type.STRING' got 'Type.DOUBLE'"),
+    # A reference beyond the 0.7 m stroke (what ros2 param set ... trajectory.offset 5.0 does).
+    ('trajectory.offset', Parameter.Type.DOUBLE, 5.0,
+     'trajectory.offset and trajectory.amplitude: the reference spans [4.875, 5.125] m, '
+     'beyond [0.01, 0.69] m'),
+    ('trajectory.amplitude', Parameter.Type.DOUBLE, 0.17,
+     'trajectory.offset and trajectory.amplitude: the reference spans [0.005, 0.345] m'),
 ])
 def test_invalid_value_is_refused_with_its_reason(ros, name, kind, value, reason):
     controller = ros.nodes[CONTROLLER]

@@ -4,6 +4,8 @@ import os
 import threading
 
 from edob_hydraulics.core import config, trajectory
+from edob_hydraulics.core.errors import TrajectoryError
+from edob_hydraulics.core.trajectory import trajectory_from_parameters
 import numpy as np
 import pytest
 
@@ -227,3 +229,41 @@ def test_csv_kind_needs_a_file(values):
 def test_unknown_kind(values):
     with pytest.raises(trajectory.TrajectoryError, match='zigzag'):
         build(values, 'zigzag')
+
+
+@pytest.mark.parametrize('overrides, culprit', [
+    ({'trajectory.offset': 5.0}, 'trajectory.offset and trajectory.amplitude'),
+    ({'trajectory.amplitude': 0.2}, 'trajectory.offset and trajectory.amplitude'),
+    ({'trajectory.kind': 'point_to_point', 'trajectory.goal_position': 0.695},
+     'trajectory.start_position and trajectory.goal_position'),
+    ({'trajectory.kind': 'point_to_point', 'trajectory.start_position': 0.0},
+     'trajectory.start_position and trajectory.goal_position'),
+])
+def test_a_reference_beyond_the_stroke_is_refused_naming_what_places_it(overrides, culprit):
+    values = config.load_parameters(overrides=[f'{key}={value}'
+                                               for key, value in overrides.items()])
+    with pytest.raises(TrajectoryError, match=culprit) as refused:
+        trajectory_from_parameters(values)
+    assert 'beyond [0.01, 0.69] m' in str(refused.value)
+
+
+def test_a_csv_reference_beyond_the_stroke_is_refused(tmp_path):
+    path = tmp_path / 'reference.csv'
+    path.write_text('time,position\n0.0,0.05\n1.0,0.2\n2.0,0.75\n')
+    values = config.load_parameters(overrides=['trajectory.kind=csv',
+                                               f'trajectory.csv_file={path}'])
+    with pytest.raises(TrajectoryError, match='trajectory.csv_file: the reference spans '
+                                              r'\[0.05, 0.75\] m'):
+        trajectory_from_parameters(values)
+
+
+def test_a_reference_at_the_margins_is_taken():
+    values = config.load_parameters(overrides=['trajectory.offset=0.35',
+                                               'trajectory.amplitude=0.34'])
+    assert trajectory_from_parameters(values).position_range() == pytest.approx((0.01, 0.69))
+
+
+def test_without_the_stroke_the_reference_is_not_judged():
+    values = config.load_parameters(overrides=['trajectory.offset=5.0'])
+    del values['cylinder.stroke']
+    assert trajectory_from_parameters(values).position_range() == (4.875, 5.125)

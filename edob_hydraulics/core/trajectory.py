@@ -62,6 +62,15 @@ class Trajectory:
                                 self.move_start_time, self.move_duration)
         return _interpolate_table(times, self.table)
 
+    def position_range(self):
+        """Return ``(lowest, highest)`` position [m] the reference takes, at any time."""
+        if self.kind in ('slow', 'fast'):
+            return self.offset - abs(self.amplitude), self.offset + abs(self.amplitude)
+        if self.kind == 'point_to_point':   # the septic move is monotonic
+            return (min(self.start_position, self.goal_position),
+                    max(self.start_position, self.goal_position))
+        return float(np.min(self.table[:, 1])), float(np.max(self.table[:, 1]))
+
 
 def _sinusoid(times, offset, amplitude, omega, phase):
     angle = omega * times + phase
@@ -183,8 +192,42 @@ def read_csv_table(path):
     return table
 
 
+ROUNDING = 1e-9   # [m] a reference exactly at a margin, given in decimal text, is taken
+# The parameters that place each kind of reference (what a refusal names).
+PLACED_BY = {'slow': 'trajectory.offset and trajectory.amplitude',
+             'fast': 'trajectory.offset and trajectory.amplitude',
+             'point_to_point': 'trajectory.start_position and trajectory.goal_position',
+             'csv': 'trajectory.csv_file'}
+
+
 def trajectory_from_parameters(values):
-    """Build the Trajectory that the flat parameters describe."""
+    """
+    Build the Trajectory that the flat parameters describe.
+
+    Where ``values`` hold the stroke (``cylinder.stroke``, ``trajectory.stroke_margin``),
+    a reference that leaves [margin, stroke - margin] anywhere along it is refused: the rod
+    would be driven into a soft limit or an end stop.
+
+    Raises
+    ------
+    TrajectoryError
+        An unknown kind, an unreadable CSV, or a reference beyond the stroke (naming the
+        parameters that place it).
+
+    """
+    built = _build(values)
+    if 'cylinder.stroke' in values and 'trajectory.stroke_margin' in values:
+        stroke, margin = values['cylinder.stroke'], values['trajectory.stroke_margin']
+        lowest, highest = built.position_range()
+        if lowest < margin - ROUNDING or highest > stroke - margin + ROUNDING:
+            raise TrajectoryError(
+                f'{PLACED_BY[built.kind]}: the reference spans [{lowest:g}, {highest:g}] m, '
+                f'beyond [{margin:g}, {stroke - margin:g}] m (cylinder.stroke {stroke:g} m '
+                f'less trajectory.stroke_margin {margin:g} m at each end)')
+    return built
+
+
+def _build(values):
     kind = values['trajectory.kind']
     common = {'offset': values['trajectory.offset'], 'amplitude': values['trajectory.amplitude'],
               'phase': values['trajectory.phase']}
