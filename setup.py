@@ -12,8 +12,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 # installed yet). Every command starts under console.py's Ctrl-C guard.
 TABLE = runpy.run_path(os.path.join(HERE, PACKAGE, 'core', 'laws', 'table.py'))
 CONSOLE = runpy.run_path(os.path.join(HERE, PACKAGE, 'console.py'))
-SCRIPTS = ([CONSOLE['entry_point'](command) for command in {**CONSOLE['NODES'],
-                                                             **CONSOLE['TOOLS']}]
+COMMANDS = [*CONSOLE['NODES'], *CONSOLE['TOOLS']]
+SCRIPTS = ([CONSOLE['entry_point'](command) for command in COMMANDS]
            + [CONSOLE['entry_point'](node, controller=True) for node in TABLE['nodes']()])
 
 setup(
