@@ -37,6 +37,8 @@ UNDECODABLE = 'undecodable'
 TOO_LARGE = 'too_large'
 # The largest valve command read: a few valves' names and a sample label fit many times.
 VALVE_COMMAND_LIMIT = 4096
+# A valve command without the sample label: it answers no sample of the loop.
+NO_SAMPLE = 'no_sample'
 
 
 class _Writer:
@@ -289,6 +291,25 @@ class ValveCommandWire:
                             int(match.group(2)) * NANOSECONDS + int(match.group(3)),
                             np.array(commands))
         return codec.decode_valve_command(parse_array(raw, self.limit), self.valve_names)
+
+    def decode_sampled(self, raw):
+        """
+        Return ``(sample, stamp_ns, commands)`` of a valve command that names its sample.
+
+        What a loop node takes: a plain command (no layout, or no sample label, as ``ros2
+        topic pub`` sends it) answers no sample, and the loop cannot use it.
+
+        Raises
+        ------
+        MessageError
+            ``decode``'s reasons, or NO_SAMPLE for a command without the sample label.
+
+        """
+        decoded = self.decode(raw)
+        if decoded[0] is None:
+            raise MessageError(NO_SAMPLE, 'valve command without the sample label '
+                                          '(sample=K;stamp=S.N): it answers no sample')
+        return decoded
 
 
 def encode_valve_command(valve_names, commands, sample, stamp_ns):

@@ -203,3 +203,66 @@ def test_a_run_starts_at_k_0_on_activate_and_the_velocity_stays_a_difference():
     second = bridge_core.take(packet(22, with_position(1022)), NOW + 22 * NS)
     assert (second.sample, second.stamp_ns) == (1, NOW + 21 * NS + NS)
     assert bridge_core.lost == 1 and bridge_core.gaps == 1
+
+
+# -- the newest measurement only: a queue drained at once ----------------------------------
+
+
+def test_a_queue_of_measurements_is_taken_in_order_and_only_the_newest_answered():
+    bridge_core = core()
+    bridge_core.take(packet(99), NOW)
+    batch = bridge_core.take_queued([packet(sequence) for sequence in range(100, 110)], NOW)
+    assert [sample.sequence for sample in batch.samples] == list(range(100, 110))
+    assert [sample.sample for sample in batch.samples] == list(range(1, 11))   # all published
+    assert batch.newest.sequence == 109 and batch.skipped == 9
+    assert bridge_core.skipped == 9
+    command = protocol.decode_command(bridge_core.command_packet(0.0, False))
+    assert command.measurement_echo == 109                # the answer echoes the newest
+    alone = bridge_core.take_queued([packet(110)], NOW)   # one at a time: nothing skipped
+    assert alone.skipped == 0 and bridge_core.skipped == 9
+
+
+def test_a_drained_queue_keeps_the_velocity_a_difference_over_each_sample():
+    one_by_one, drained = core(), core()
+    datagrams = [packet(sequence, with_position(1000 + 3 * sequence)) for sequence in range(8)]
+    expected = [one_by_one.take(datagram, NOW).measurement for datagram in datagrams]
+    batch = drained.take_queued(datagrams, NOW)
+    for sample, measurement in zip(batch.samples, expected):
+        assert list(sample.measurement) == list(measurement)
+    assert batch.samples[-1].measurement[1] == pytest.approx(3 * 0.7 / 65535 / TS)
+
+
+def test_bad_datagrams_in_a_queue_are_dropped_and_only_valid_ones_skipped():
+    bridge_core = core()
+    queue = [packet(1), packet(2)[:20], packet(2), b'XXXX' + packet(3)[4:], packet(1), packet(3)]
+    batch = bridge_core.take_queued(queue, NOW)
+    assert [sample.sequence for sample in batch.samples] == [1, 2, 3]
+    assert [error.reason for error in batch.errors] == [
+        protocol.WRONG_SIZE, protocol.WRONG_MAGIC, protocol.REPLAYED]
+    assert bridge_core.drops == {protocol.WRONG_SIZE: 1, protocol.WRONG_MAGIC: 1,
+                                 protocol.REPLAYED: 1}
+    assert batch.skipped == 2 and batch.newest.sequence == 3
+    empty = bridge_core.take_queued([b'junk'], NOW)
+    assert empty.newest is None and empty.skipped == 0 and bridge_core.skipped == 2
+
+
+def test_the_responder_answers_the_newest_and_says_when_the_held_command_must_go():
+    bridge_core = core()
+    responder = bridge.Responder()
+    first = bridge_core.take_queued([packet(1)], NOW).newest
+    assert not responder.arrived(first)                   # waits for its command
+    assert responder.commanded(first.sample) is first
+    assert responder.commanded(first.sample) is None       # answered once
+    second = bridge_core.take_queued([packet(2)], NOW).newest
+    assert not responder.arrived(second)
+    burst = bridge_core.take_queued([packet(3), packet(4), packet(5)], NOW)
+    assert responder.arrived(burst.newest)                # the second was not answered: late
+    assert responder.late == 1 and responder.pending is burst.newest
+    assert responder.commanded(second.sample) is None      # a command for the past: held only
+    assert responder.commanded(burst.samples[0].sample) is None
+    assert responder.commanded(burst.newest.sample) is burst.newest
+    sixth = bridge_core.take_queued([packet(6)], NOW).newest
+    assert not responder.arrived(sixth)
+    assert responder.commanded(-1) is sixth               # a watchdog command answers it
+    responder.arrived(bridge_core.take_queued([packet(7)], NOW).newest)
+    assert responder.clear().sequence == 7 and responder.pending is None

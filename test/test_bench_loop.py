@@ -121,17 +121,23 @@ def test_killed_controller_then_killed_bridge_end_with_the_valve_at_0_volts(
         _wait_for(bridge, 'active: the run starts at sample 0')
         _wait_for(emulator, 'valve armed at sample')
         time.sleep(0.5)   # the loop runs a while
-        bridge_mark = _lines(bridge)
         os.killpg(controller.process.pid, signal.SIGKILL)
-        line, _ = _wait_for(bridge, 'trip command_timeout:', bridge_mark)
+        killed_mark = _lines(bridge)
+        # On a loaded machine a late command may have tripped the timeout already (it clears
+        # with the next command): then the last trip line is before the kill.
+        with open(bridge.log_path, encoding='utf-8') as stream:
+            before = [text for text in stream.read().splitlines()[:killed_mark]
+                      if 'trip command_timeout' in text]
+        if before and 'trip command_timeout:' in before[-1]:
+            line = before[-1]
+        else:
+            line, _ = _wait_for(bridge, 'trip command_timeout:', killed_mark)
         assert 'valve at its safe value 0 V' in line
         time.sleep(0.5)
         # No command can come any more: the trip stays, the valve stays at its safe value.
         with open(bridge.log_path, encoding='utf-8') as stream:
-            after = stream.read().splitlines()[bridge_mark:]
-        last_trip = max(index for index, text in enumerate(after)
-                        if 'trip command_timeout:' in text)
-        assert not any('trip command_timeout cleared' in text for text in after[last_trip:])
+            after = stream.read().splitlines()[killed_mark:]
+        assert not any('trip command_timeout cleared' in text for text in after)
         os.killpg(bridge.process.pid, signal.SIGKILL)
         assert bridge.process.wait(WAIT) == -signal.SIGKILL
         time.sleep(0.5)   # far beyond the target's watchdog time

@@ -160,3 +160,17 @@ def test_the_defaults_do_not_bind_on_the_papers_slow_trajectory():
         assert decision.trips == (), (k, decision.trips)
         applied[k] = decision.voltage
     np.testing.assert_array_equal(applied, commands)
+
+
+def test_a_sample_answered_twice_ramps_once_from_the_sample_before():
+    sup = make(slew_rate=1000.0)            # 1 V per 1 ms sample
+    sup.command(3.0, 0)
+    assert sup.step(1, MIDDLE).voltage == pytest.approx(1.0)
+    held = sup.step(2, MIDDLE)              # the held command, when the next sample came
+    sup.command(-3.0, 2)
+    fresh = sup.step(2, MIDDLE)             # then the controller's own command for it
+    assert held.voltage == pytest.approx(2.0)
+    assert fresh.voltage == pytest.approx(0.0)   # one 1 V step from sample 1's 1 V, not two
+    assert sup.step(3, MIDDLE).voltage == pytest.approx(-1.0)
+    sup.safe()                              # going safe restarts the ramp in the same sample
+    assert sup.step(3, MIDDLE).voltage == pytest.approx(-1.0)

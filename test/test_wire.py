@@ -206,3 +206,13 @@ def test_fast_command_decoding_equals_the_message_objects(sample, stamp_ns):
     decoded = commands.decode(raw)
     assert decoded[:2] == expected[:2]
     np.testing.assert_array_equal(decoded[2], expected[2])
+
+
+def test_a_loop_node_drops_a_command_without_the_sample_label():
+    commands = wire.ValveCommandWire(VALVES)
+    plain = serialize_message(Float64MultiArray(data=[10.0]))
+    with pytest.raises(msg_adapters.MessageError) as raised:
+        commands.decode_sampled(plain)
+    assert raised.value.reason == wire.NO_SAMPLE
+    sampled = commands.encode([1.5], 7, 7_000_000)
+    assert commands.decode_sampled(sampled)[:2] == (7, 7_000_000)

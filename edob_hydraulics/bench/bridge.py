@@ -25,6 +25,13 @@ packet:
 - every datagram that is not a valid measurement is dropped and counted by its
   ProtocolError reason (``drops``), never raised.
 
+The bridge answers only the newest measurement (docs/BENCH_PROTOCOL.md, "Timing"): each
+time it wakes it drains what the transport has queued and hands the datagrams to
+``take_queued`` at once. Every valid one becomes a Sample, in order (the loop publishes them
+all, so that the observer and the controller step through the backlog with their fixed
+sample time), but only the newest is answered; the older ones are counted as ``skipped``.
+``Responder`` says which Sample a command packet answers while the bridge is active.
+
 Command packets echo the sequence of the newest measurement taken, count their own
 sequence, and carry the enable flag (False: the target holds the valve at 0 V).
 """
@@ -105,6 +112,32 @@ class Sample:
     restarted: bool = False
 
 
+@dataclasses.dataclass(frozen=True)
+class Batch:
+    """
+    What one wake-up of the bridge took: the datagrams queued, in order.
+
+    Attributes
+    ----------
+    samples : tuple of Sample
+        Every valid measurement, in order: each is published.
+    errors : tuple of protocol.ProtocolError
+        One per datagram dropped (its reason), in order.
+    skipped : int
+        Samples not answered, because a newer one was queued behind them.
+
+    """
+
+    samples: tuple = ()
+    errors: tuple = ()
+    skipped: int = 0
+
+    @property
+    def newest(self):
+        """Return the Sample to answer (the newest taken), or None when none was valid."""
+        return self.samples[-1] if self.samples else None
+
+
 def scale_of(offset, span, bits=16, signed=False):
     """Return the ChannelScale of a converter: ``offset`` at its lowest count, ``span`` all."""
     return protocol.full_scale(offset, offset + span, bits, signed)
@@ -121,6 +154,7 @@ class BridgeCore:
         self.drops = collections.Counter()
         self.restarts = 0
         self.samples = 0
+        self.skipped = 0          # samples taken but not answered: a newer one was queued
         self.command_sequence = 0
         self.last_error = None    # the ProtocolError of the datagram last dropped
         self.tracker = protocol.SequenceTracker()
@@ -207,6 +241,26 @@ class BridgeCore:
             self._candidate = None
         return self._sample(packet, lost, restarted, now_ns)
 
+    def take_queued(self, datagrams, now_ns):
+        """
+        Return the Batch of the datagrams queued at one wake-up, oldest first.
+
+        Each datagram is taken as ``take`` takes it (the sequence tracking, the velocity's
+        difference and the drops see every one); of the valid samples only the newest is
+        to be answered, the others are counted in ``skipped``.
+        """
+        samples = []
+        errors = []
+        for datagram in datagrams:
+            sample = self.take(datagram, now_ns)
+            if sample is None:
+                errors.append(self.last_error)
+            else:
+                samples.append(sample)
+        skipped = max(len(samples) - 1, 0)
+        self.skipped += skipped
+        return Batch(tuple(samples), tuple(errors), skipped)
+
     def _restart_confirmed(self, sequence):
         """Return whether ``sequence`` (behind the newest) confirms a target restart."""
         candidate = self._candidate
@@ -283,3 +337,47 @@ class BridgeCore:
             return protocol.encode_command(self.command_sequence, echo, voltage, enable)
         except protocol.ProtocolError:
             return protocol.encode_command(self.command_sequence, echo, 0.0, False)
+
+
+class Responder:
+    """
+    Which Sample each command packet of an active bridge answers: always the newest taken.
+
+    The newest Sample of each Batch waits (``pending``) for the controller's command that
+    answers it (``commanded``). When the next Batch comes first, the command held meanwhile
+    must go out at once (``arrived`` returns True; ``late`` counts it), answering the new
+    newest Sample, which then waits for its own command in turn: so every packet echoes the
+    newest sequence received, and a late controller costs it one sample, never a packet
+    that answers the past.
+    """
+
+    def __init__(self):
+        self.pending = None   # the newest Sample, while no command of its own answered it
+        self.late = 0         # Batches that came before the previous one was answered
+
+    def arrived(self, newest):
+        """Take the newest Sample of a Batch; return whether the held command goes out now."""
+        late = self.pending is not None
+        if late:
+            self.late += 1
+        self.pending = newest
+        return late
+
+    def commanded(self, sample):
+        """
+        Return the Sample a controller's command for ``sample`` answers, or None.
+
+        ``sample`` < 0 is a controller's watchdog command: it answers the pending Sample,
+        whichever it is. Any other command answers only the pending one of its number; a
+        command for an older sample is only held (None).
+        """
+        pending = self.pending
+        if pending is not None and (sample < 0 or sample == pending.sample):
+            self.pending = None
+            return pending
+        return None
+
+    def clear(self):
+        """Forget the pending Sample (the bridge leaves active); return it, or None."""
+        pending, self.pending = self.pending, None
+        return pending

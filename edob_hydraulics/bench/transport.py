@@ -2,7 +2,8 @@
 How packets travel between the bridge and the rig: a small interface and its UDP transport.
 
 The bridge (and the bench emulator) see only a Transport: ``open``, ``send`` of one packet,
-``receive`` of one packet with a timeout, ``close``. What a packet holds is the protocol's
+``receive`` of one packet with a timeout, ``close`` (and ``drain``, the packets queued now,
+which every transport has through ``receive``). What a packet holds is the protocol's
 business (protocol.py); a CAN transport (python-can, one frame per channel group) or an
 EtherCAT one (pysoem, process data) would implement the same four calls and leave the node
 untouched. UDP uses the standard library's socket: one datagram per packet, no connection,
@@ -39,6 +40,16 @@ class Transport(abc.ABC):
     @abc.abstractmethod
     def close(self):
         """Close the stream; closing twice is harmless."""
+
+    def drain(self, limit):
+        """Return the ``(packet, sender)`` pairs queued now, oldest first, at most ``limit``."""
+        queued = []
+        while len(queued) < limit:
+            got = self.receive(0.0)
+            if got is None:
+                break
+            queued.append(got)
+        return queued
 
     def __enter__(self):
         """Open on entry."""

@@ -12,12 +12,14 @@ and publishes.
 import collections
 import threading
 import time
+import traceback
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from edob_hydraulics.core import config
 from edob_hydraulics.nodes.parameters import descriptor, SnapshotSwap
 from msg_adapters import MessageError
 from rcl_interfaces.msg import SetParametersResult
+import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -60,6 +62,16 @@ LEVEL_NAMES = {DiagnosticStatus.OK: 'OK', DiagnosticStatus.WARN: 'WARN',
 def wall_time():
     """Return a monotonic wall-clock time [s] for latency and timeout figures."""
     return time.monotonic()
+
+
+def failure_text(error):
+    """Return ``Type: message (at file:line in function)`` of an exception, on one line."""
+    text = f'{type(error).__name__}: ' + ' '.join(str(error).split())
+    frames = traceback.extract_tb(error.__traceback__)
+    if frames:
+        frame = frames[-1]
+        text += f' (at {frame.filename}:{frame.lineno} in {frame.name})'
+    return text
 
 
 def key_values(figures):
@@ -219,6 +231,41 @@ class EdobNode(Node):
                 self._conditions.pop(key, None)
             else:
                 self._conditions[key] = (level, message)
+
+    def fatal(self, key, message):
+        """
+        End the node and its process: ERROR ``message`` on the log and /diagnostics, exit 1.
+
+        The condition ``key`` holds the message; the context is shut down, so the runner's
+        spin ends and the process exits with ``exit_code`` 1 (plant_sim's non-finite state,
+        a worker thread that raised). A node with outputs to make safe does that first.
+        """
+        self.condition(key, DiagnosticStatus.ERROR, message)
+        self.get_logger().error(message)
+        self.publish_diagnostics()
+        self.exit_code = 1
+        rclpy.try_shutdown(context=self.context)
+
+    def start_worker(self, target, name, *args):
+        """
+        Start a daemon thread ``name`` that runs ``target(*args)``; return the Thread.
+
+        No worker dies silently: one that raises calls ``worker_failed`` with its name and
+        the exception (in that thread).
+        """
+        def run():
+            try:
+                target(*args)
+            except Exception as error:  # noqa: B902 - every failure ends the node clearly
+                self.worker_failed(name, error)
+        thread = threading.Thread(target=run, name=name, daemon=True)
+        thread.start()
+        return thread
+
+    def worker_failed(self, name, error):
+        """End the node for a worker thread that raised (subclasses go safe first)."""
+        self.fatal(f'thread {name}', f'thread {name} failed: {failure_text(error)}; the node '
+                                     'stops')
 
     def has_condition(self, key):
         """Return whether condition ``key`` is set."""

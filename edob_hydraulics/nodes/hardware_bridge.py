@@ -14,14 +14,24 @@ Lifecycle (``ros2 lifecycle set|get|list /hardware_bridge``):
   measurement packet of protocol version 1 (sending safe command packets meanwhile, so a
   target that waits for its peer starts); fails, with one line saying why, otherwise.
 - inactive: every measurement packet is published (``/cylinder/measurement``, the
-  JointState when someone subscribes, the safety record) and answered with the safe value
-  (0 V, enable 0).
+  JointState when someone subscribes) and the newest is answered with the safe value (0 V,
+  enable 0; its safety record too).
 - activate (refused while the target reports a fault: it re-arms with the enable-0
   answers of the inactive state, then a target reports clean): the run starts at sample 0
   (its reference from the beginning; the observer and the controller start over, as for a
-  restarted plant), and from then on each measurement is answered with the controller's
-  newest valve command through the supervisor (stroke, pressure, slew, timeout, e-stop),
-  as soon as the command answering it arrives, or with the next measurement when none did.
+  restarted plant), and from then on the newest measurement is answered with the
+  controller's newest valve command through the supervisor (stroke, pressure, slew,
+  timeout, e-stop), as soon as the command answering it arrives; when the next measurement
+  comes first, the command held meanwhile answers that one at once, and it waits for its
+  own command in turn (``bench.bridge.Responder``).
+- The bridge answers only the newest measurement: each time the receive thread wakes it
+  drains the socket, publishes every measurement it found queued, in order (the observer
+  and the controller step through a backlog sample by sample), and answers the newest only,
+  so every command packet echoes the newest sequence received and the supervisor judges
+  the present. The measurements left unanswered are counted (``measurements_skipped`` on
+  /diagnostics and in the summary when it stops), as are the late answers
+  (``late_answers``: the held command went out because the controller's did not come
+  before the next measurement).
 - deactivate: the safe value at once, then inactive again. cleanup, shutdown and error: the
   safe value, then the transport is closed.
 
@@ -36,6 +46,14 @@ of the run and exits 0, as plant_sim does (edob-run). It reports the latency it 
 /diagnostics and when it stops.
 Realtime only: ``clock_mode: lockstep`` is refused (a rig cannot wait for a command).
 SIGINT/SIGTERM: the safe value is sent, the transport closed, exit 0.
+
+A valve command without the sample label (a plain ``ros2 topic pub``) answers no sample:
+it is dropped and counted (``dropped valve_command: no_sample``), as any malformed one.
+No worker thread dies silently: one that raises (the receive thread ``bridge_receive``,
+``bridge_finish``) sends the safe value (0 V, enable 0) to the target at once, reports the
+cause as an ERROR on the log and /diagnostics, and the node goes through ErrorProcessing
+(shutting down fails with ERROR, the error callback closes the transport) to finalized; the
+process exits 1.
 """
 
 import threading
@@ -63,6 +81,9 @@ NODE_NAME = 'hardware_bridge'
 UDP = 'udp'
 SAFETY = msg_adapters.StampedLayout('bridge_safety', bridge.SAFETY_FIELDS)
 RECEIVE_PERIOD = 0.05    # [s] the receive thread looks at its stop request this often
+DRAIN_LIMIT = 4096       # datagrams taken at one wake-up at most (4 s at 1 kHz)
+FAILURE_WATCH_PERIOD = 0.05   # [s] the executor looks for a worker thread's failure this often
+FAILURE_GRACE = 2.0      # [s] then the failed thread shuts the process down by itself
 WAKE_PERIOD = 0.01       # [s] configure sends a safe command this often while it waits
 AUTOSTART_PERIOD = 0.1   # [s] autostart tries to configure and activate this often
 LATENCY_LIMIT = 3_600_000   # latencies kept per path: an hour at 1 kHz
@@ -72,13 +93,19 @@ FAILURE = TransitionCallbackReturn.FAILURE
 ERROR = TransitionCallbackReturn.ERROR
 
 
+class CylinderAreas(typing.NamedTuple):
+    """The cylinder's areas [m^2], as ``actuator.force`` takes them (a compiled function)."""
+
+    piston_area: float
+    annulus_area: float
+
+
 class BridgeSnapshot(typing.NamedTuple):
     """The bridge's parameters as its sample path reads them."""
 
     core: bridge.BridgeSettings
     supervisor: safety.SupervisorSettings
-    piston_area: float
-    annulus_area: float
+    areas: CylinderAreas
 
 
 def bridge_snapshot(values):
@@ -104,8 +131,8 @@ def bridge_snapshot(values):
     except ValueError as error:
         raise ParameterError(f'supervisor.stroke_margin, supervisor.approach_margin: {error}') \
             from None
-    return BridgeSnapshot(core, limits, values['cylinder.piston_area'],
-                          values['cylinder.annulus_area'])
+    return BridgeSnapshot(core, limits, CylinderAreas(float(values['cylinder.piston_area']),
+                                                      float(values['cylinder.annulus_area'])))
 
 
 def _transition(name):
@@ -146,7 +173,7 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         self.lock = threading.RLock()     # the receive thread against the executor's callbacks
         self.transport = None
         self.active = False
-        self.pending = None               # the Sample waiting for its controller's command
+        self.responder = bridge.Responder()   # which Sample the controller's command answers
         self.answered = 0
         self.device_status = 0
         self.last_packet_at = None
@@ -174,6 +201,11 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         self.start_gate = StartGate(self.value('bridge.start_subscribers'),
                                     self.value('bridge.start_delay'))
         self.finished = False
+        self.failure = None               # why a worker thread failed: the node stops
+        self._failure_handled = threading.Event()
+        self.create_timer(FAILURE_WATCH_PERIOD, self.watch_failure, clock=self.wall_clock)
+        # The JointState's effort is compiled for the areas' type at its first call: now.
+        actuator.force(0.0, 0.0, snapshot.areas)
         # [ns] the latency the bridge adds: datagram in to measurement published, valve
         # command in to its packet sent.
         self.latency_ns = {'measurement': [], 'command': []}
@@ -217,16 +249,15 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
             return FAILURE
         with self.lock:
             self.core.reset()
-            self.pending = None
+            self.responder.clear()
             self.active = False
             self.transport = transport
             self._foreign = 0
             self.last_packet_at = base.wall_time()
         self.condition('device_silent', None)
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self.receive_loop, args=(transport, self._stop),
-                                        name='bridge_receive', daemon=True)
-        self._thread.start()
+        self._thread = self.start_worker(self.receive_loop, 'bridge_receive', transport,
+                                         self._stop)
         local = transport.address
         self.get_logger().info(f'configured: target {self.where()} answers (protocol version '
                                f'{protocol.VERSION}), receiving on {local[0]}:{local[1]}; '
@@ -289,7 +320,7 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
                                         f'{silent:.3f} s')
                 return FAILURE
             self.core.start_run()
-            self.pending = None
+            self.responder.clear()
             self.supervisor.arm(0)
             self.active = True
         self.get_logger().info('active: the run starts at sample 0; valve commands are '
@@ -311,21 +342,30 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
 
     @_transition('shutdown')
     def on_shutdown(self, state):
-        """Send the safe value, close the transport."""
+        """Send the safe value, close the transport (ERROR after a worker's failure)."""
         self.close('shutdown')
+        if self.failure is not None:
+            self.get_logger().error('shutdown: a worker thread failed (above); errorprocessing')
+            return ERROR
         return SUCCESS
 
     def on_error(self, state):
-        """Send the safe value, close the transport; unconfigured again."""
+        """Send the safe value, close the transport; unconfigured again (finalized: failed)."""
         try:
             self.close('error')
         except Exception as error:  # noqa: B902 - the transport is gone either way
             self.get_logger().error(f'error: {runner.one_line(error)}')
+        if self.failure is not None:
+            self.get_logger().error('error: a worker thread failed; finalized, the process '
+                                    'exits 1')
+            return FAILURE
         return SUCCESS
 
     def autostart(self):
         """Configure and activate (``bridge.autostart``); try again until both succeed."""
         state = self._state_machine.current_state[1]
+        if self.failure is not None:
+            return
         if not self.start_gate.ready(base.wall_time(),
                                      self.pub_measurement.get_subscription_count()):
             return
@@ -338,14 +378,16 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         self._autostart_timer.cancel()   # active, or a person took over
 
     def go_safe(self):
-        """Leave active: answer the pending sample (or the newest) with the safe value now."""
+        """Leave active: answer the newest sample with the safe value now; return if sent."""
         with self.lock:
             self.active = False
-            answers, self.pending = self.pending or self.core.last, None
-            if self.transport is not None:
+            answers = self.responder.clear() or self.core.last
+            sent = self.transport is not None
+            if sent:
                 self.transport.send(self.core.command_packet(self.supervisor.safe(), False,
                                                              answers))
             self.clear_trips()
+            return sent
 
     def close(self, why):
         """Stop the receive thread, send the safe value, close the transport."""
@@ -366,26 +408,26 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
     # -- packets ------------------------------------------------------------------------------
 
     def receive_loop(self, transport, stop):
-        """Take the target's packets until ``stop`` (a thread of its own)."""
+        """Take the target's packets until ``stop`` (a thread of its own), all queued at once."""
         silence = self.value('bridge.device_timeout')
         while not stop.is_set():
             try:
                 got = transport.receive(min(RECEIVE_PERIOD, silence))
-            except (TransportError, AttributeError) as error:   # closed meanwhile
-                if not stop.is_set():
-                    self.condition('transport', DiagnosticStatus.ERROR,
-                                   f'transport: {runner.one_line(error)}')
-                return
+                queued = [] if got is None else [got] + transport.drain(DRAIN_LIMIT - 1)
+            except (TransportError, AttributeError):
+                if stop.is_set():
+                    return       # closed meanwhile
+                raise            # the node cannot hear the target: it stops (worker_failed)
             arrived = time.monotonic_ns()
             self.count_foreign(transport)
-            if got is None:
+            if not queued:
                 self.check_silence(silence)
                 continue
             with self.lock:
                 if stop.is_set():
                     return
                 try:
-                    if self.take(got[0]):
+                    if self.take_batch([datagram for datagram, _ in queued]):
                         self._keep('measurement', time.monotonic_ns() - arrived)
                 except TransportError as error:
                     self.condition('transport', DiagnosticStatus.ERROR,
@@ -412,33 +454,44 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
             self.condition('device_silent', DiagnosticStatus.WARN, message)
             self.get_logger().warning(message)
 
-    def take(self, datagram):
-        """Take one datagram: publish its sample, answer it; return whether it was taken."""
+    def take_batch(self, datagrams):
+        """
+        Take the datagrams queued at one wake-up: publish every sample, answer the newest.
+
+        Return whether a sample was published. The answer goes out before the backlog is
+        published: the safe value while inactive, the held command while active when the
+        controller's command for the previous newest sample did not come (Responder).
+        """
         if self.finished:
             return False
-        sample = self.core.take(datagram, self.get_clock().now().nanoseconds)
-        if sample is None:
-            error = self.core.last_error
+        batch = self.core.take_queued(datagrams, self.get_clock().now().nanoseconds)
+        for error in batch.errors:
             self.drop('device', msg_adapters.MessageError(error.reason, str(error)))
+        newest = batch.newest
+        if newest is None:
             return False
         self.last_packet_at = base.wall_time()
         if self.has_condition('device_silent'):
             self.condition('device_silent', None)
             self.get_logger().info(f'measurements from {self.where()} resumed')
-        if sample.restarted:
-            self.on_restart(sample)
-        if sample.status != self.device_status:
-            self.on_device_status(sample.status)
-        if self.pending is not None:
-            self.answer(self.pending)   # its command did not come in time: the held one
-        if self.active and 0 < self.run_samples <= sample.sample:
+        for sample in batch.samples:
+            if sample.restarted:
+                self.on_restart(sample)
+            if sample.status != self.device_status:
+                self.on_device_status(sample.status)
+        if self.active and 0 < self.run_samples <= newest.sample:
+            for sample in batch.samples:
+                if sample.sample >= self.run_samples:
+                    break
+                self.publish_sample(sample)
             self.finish()
             return False
-        self.publish_sample(sample)
-        if self.active:
-            self.pending = sample
-        else:
-            self.send_safe(sample)
+        if not self.active:
+            self.send_safe(newest)
+        elif self.responder.arrived(newest):
+            self.answer(newest)   # its controller's command did not come in time: the held one
+        for sample in batch.samples:
+            self.publish_sample(sample)
         return True
 
     def finish(self):
@@ -446,13 +499,19 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         self.finished = True
         self.go_safe()
         self.get_logger().info(f'run_duration reached after {self.run_samples} samples: '
-                               'valve at 0 V, enable 0')
+                               f'valve at 0 V, enable 0; {self.stream_text()}')
         self.publish_diagnostics()
-        threading.Thread(target=self._end, name='bridge_finish', daemon=True).start()
+        self.start_worker(self._end, 'bridge_finish')
 
     def _end(self):
         self.wait_for_acks()   # the last samples reach the recorder before the context ends
         rclpy.try_shutdown(context=self.context)
+
+    def stream_text(self):
+        """Return the measurements taken, skipped and answered late, as one phrase."""
+        return (f'{self.core.samples} measurements taken, {self.core.skipped} skipped (a newer '
+                f'one was queued behind them), {self.responder.late} answered late with the '
+                'held command')
 
     def _keep(self, path, nanoseconds):
         kept = self.latency_ns[path]
@@ -502,7 +561,7 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
             position, velocity, piston_pressure, rod_pressure, _ = sample.measurement
             self.send(self.pub_joint, msg_adapters.encode_joint_state(
                 self.joint_name, sample.stamp_ns, position, velocity,
-                actuator.force(piston_pressure, rod_pressure, self.snapshot)))
+                actuator.force(piston_pressure, rod_pressure, self.snapshot.areas)))
 
     def send_safe(self, sample):
         """Answer ``sample`` with the safe value, enable 0 (inactive)."""
@@ -512,7 +571,6 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
 
     def answer(self, sample):
         """Answer ``sample`` with the supervised command (active)."""
-        self.pending = None
         decision = self.supervisor.step(sample.sample, sample.measurement)
         self.transport.send(self.core.command_packet(decision.voltage, True, sample))
         self.answered += 1
@@ -554,7 +612,7 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
     def on_command(self, message):
         """Take the valve command; answer the pending sample when it answers that one."""
         arrived = time.monotonic_ns()
-        decoded = self.decode('valve_command', self.command_wire.decode, message)
+        decoded = self.decode('valve_command', self.command_wire.decode_sampled, message)
         if decoded is None:
             return
         sample, _, commands = decoded
@@ -563,18 +621,20 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
                 self.supervisor.watchdog_command()
             elif not self.supervisor.command(float(commands[0]), self.core.sample or 0):
                 return
-            pending = self.pending
-            if pending is not None and self.active and self.transport is not None and (
-                    sample < 0 or sample == pending.sample):
-                self.answer(pending)
+            if not self.active or self.transport is None:
+                return
+            answers = self.responder.commanded(sample)
+            if answers is not None:
+                self.answer(answers)
                 self._keep('command', time.monotonic_ns() - arrived)
 
     def on_estop(self, request, response):
         """Latch the e-stop: 0 V until ~/reset."""
         with self.lock:
             latched = self.supervisor.estop(f'{self.get_name()}/estop service')
-            if self.pending is not None and self.active and self.transport is not None:
-                self.answer(self.pending)
+            pending = self.responder.clear()
+            if pending is not None and self.active and self.transport is not None:
+                self.answer(pending)
         if latched:
             self.condition(f'trip {safety.ESTOP}', DiagnosticStatus.ERROR,
                            f'{safety.ESTOP}: e-stop latched by the estop service; call the '
@@ -608,6 +668,8 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
                   'samples': self.core.samples, 'packets_lost': self.core.lost,
                   'sequence_gaps': self.core.gaps, 'device_restarts': self.core.restarts,
                   'commands_sent_active': self.answered,
+                  'measurements_skipped': self.core.skipped,
+                  'late_answers': self.responder.late,
                   'valve_commands_received': self.supervisor.commands,
                   'watchdog_commands': self.supervisor.watchdog_commands,
                   'device_status': ', '.join(protocol.status_names(self.device_status)) or
@@ -627,14 +689,59 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
             self._thread.join(5.0)
         with self.lock:
             self.active = False
-            answers, self.pending = self.pending or self.core.last, None
+            answers = self.responder.clear() or self.core.last
             self.transport.send(self.core.command_packet(self.supervisor.safe(), False,
                                                          answers))
             self.transport.close()
             self.transport = None
         latency = self.latency_text()
         return [f'stopped: safe value (0 V, enable 0) sent to {self.where()}, transport closed'
-                + (f'; added latency: {latency}' if latency else '')]
+                f'; {self.stream_text()}' + (f'; added latency: {latency}' if latency else '')]
+
+    # -- a worker thread that failed ----------------------------------------------------------
+
+    def worker_failed(self, name, error):
+        """
+        End the node for a worker thread that raised (in that thread): the valve safe first.
+
+        The safe value (enable 0) goes to the target at once, then the ERROR with the cause
+        on the log and /diagnostics; the executor's failure watch takes the lifecycle
+        through ErrorProcessing and shuts the process down (exit 1), or, should the executor
+        not do so within FAILURE_GRACE, a timer thread shuts it down.
+        """
+        try:
+            sent = self.go_safe()
+            safe = (f'safe value (0 V, enable 0) sent to {self.where()}' if sent else
+                    'no transport open, nothing sent (the target holds its valve by its own '
+                    'watchdog)')
+        except Exception as send_error:  # noqa: B902 - the report must go out regardless
+            safe = (f'the safe value could not be sent ({base.failure_text(send_error)}); the '
+                    'target holds its valve by its own watchdog')
+        message = (f'thread {name} failed: {base.failure_text(error)}; {safe}; the node '
+                   'stops (errorprocessing, exit 1)')
+        self.condition(f'thread {name}', DiagnosticStatus.ERROR, message)
+        self.get_logger().error(message)
+        self.publish_diagnostics()
+        self.failure = message   # after the report: the watch may end the context at once
+        fallback = threading.Timer(FAILURE_GRACE, self._end_failed)
+        fallback.daemon = True
+        fallback.start()
+
+    def watch_failure(self):
+        """Take a worker's failure through ErrorProcessing and end the process (a timer)."""
+        if self.failure is None or self._failure_handled.is_set():
+            return
+        self._failure_handled.set()
+        if self._state_machine.current_state[1] in ('unconfigured', 'inactive', 'active'):
+            self.trigger_shutdown()   # on_shutdown returns ERROR: errorprocessing, finalized
+        self.exit_code = 1
+        rclpy.try_shutdown(context=self.context)
+
+    def _end_failed(self):
+        if not self._failure_handled.is_set():
+            self._failure_handled.set()
+            self.exit_code = 1
+            rclpy.try_shutdown(context=self.context)
 
 
 def main(args=None):

@@ -10,7 +10,9 @@ holds the newest command and sends the valve to 0 V when no fresh command came f
 ``command_timeout_samples`` sample times, or at once on a controller's watchdog command.
 
 A state that is no longer finite (the integration failed) stops the plant: it says so in one
-line on the log and /diagnostics and exits with code 1; nothing non-finite is published.
+line on the log and /diagnostics and exits with code 1; nothing non-finite is published. A
+valve command without the sample label (a plain ``ros2 topic pub``) answers no sample: it is
+dropped and counted (``dropped valve_command: no_sample``), as any malformed one.
 """
 
 from builtin_interfaces.msg import Time
@@ -149,7 +151,7 @@ class PlantSim(base.EdobNode):
 
     def on_command(self, message):
         """Take the valve command; in lockstep, advance when it answers the current sample."""
-        decoded = self.decode('valve_command', self.command_wire.decode, message)
+        decoded = self.decode('valve_command', self.command_wire.decode_sampled, message)
         if decoded is None:
             return
         sample, _, commands = decoded
@@ -178,14 +180,9 @@ class PlantSim(base.EdobNode):
             self.pressure_clamp_samples += 1
         if np.all(np.isfinite(self.state)):
             return True
-        message = (f'plant state not finite after sample {self.sequence.sample - 1} '
-                   f'(command {command:g} V): the simulation stops')
-        self.condition('non_finite_state', DiagnosticStatus.ERROR, message)
-        self.get_logger().error(message)
-        self.publish_diagnostics()
-        self.exit_code = 1
         self.sequence.finished = True
-        rclpy.try_shutdown(context=self.context)
+        self.fatal('non_finite_state', f'plant state not finite after sample '
+                   f'{self.sequence.sample - 1} (command {command:g} V): the simulation stops')
         return False
 
     def report_timeout(self):

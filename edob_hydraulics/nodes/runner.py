@@ -252,7 +252,7 @@ def main_for(name, factories, args=None, node_names=None):
         spin(executor, stop)
         code = max([code] + [node.exit_code for node in nodes])   # a node that failed
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        code = max([code] + [node.exit_code for node in nodes])   # one that shut it down
     except BAD_PARAMETER_ERRORS as error:
         print(f'{name}: error: {one_line(error)}', file=sys.stderr)
         code = EXIT_BAD_PARAMETER

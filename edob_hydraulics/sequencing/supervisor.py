@@ -17,7 +17,9 @@ milliseconds. Its checks, each a *trip* with a name, a level and a cause in word
   (counted in the rig's samples, so a lost packet counts as the time it stands for): safe
   value, as plant_sim's realtime command timeout does.
 - ``slew_limit`` (WARN): the command changes faster than ``slew_rate`` [V/s]: it is ramped.
-  Going to the safe value is never ramped.
+  Going to the safe value is never ramped. The ramp is per rig sample: a sample answered
+  twice (the held command when the next measurement came, then the controller's own) ramps
+  both answers from the output of the sample before, so it cannot take two steps.
 
 The safe value is 0 V: the centred spool of the servo valve, which holds the rod (the
 paper's rig, Guo et al. 2015, Section 5: a +-10 V valve through a 16-bit D/A). A positive
@@ -162,6 +164,8 @@ class SafetySupervisor:
         self._fresh_sample = sample
         self._last_output = self.settings.safe_command
         self._last_sample = sample
+        self._ramp_from = self.settings.safe_command   # the output before this sample
+        self._ramp_samples = 1                          # the samples this one's ramp spans
 
     # -- inputs ---------------------------------------------------------------------------
 
@@ -202,7 +206,8 @@ class SafetySupervisor:
         """
         Return what goes to the valve at rig sample ``sample`` (``measurement``: x1 .. Ps).
 
-        ``onsets`` counts each trip that was not active in the previous step.
+        ``onsets`` counts each trip that was not active in the previous step. A second step
+        of the same ``sample`` (answered again) ramps from where the first one did.
         """
         settings = self.settings
         trips = []
@@ -228,8 +233,10 @@ class SafetySupervisor:
                               f'(command_timeout_samples {settings.command_timeout_samples}): '
                               f'valve at its safe value {settings.safe_command:g} V'))
         requested = self._held
-        elapsed = max(sample - self._last_sample, 1)
-        self._last_sample = sample
+        if sample != self._last_sample:
+            self._ramp_from = self._last_output
+            self._ramp_samples = max(sample - self._last_sample, 1)
+            self._last_sample = sample
         if trips:
             return self._decide(settings.safe_command, requested, trips)
         value = min(max(requested, -settings.max_command), settings.max_command)
@@ -244,10 +251,10 @@ class SafetySupervisor:
                                   f'{settings.approach_margin:g} m of the soft limit {upper:g} m'
                                   f': command {value:.3g} V (extending) refused'))
                 value = 0.0
-        step = settings.slew_rate * settings.sample_time * elapsed
-        change = value - self._last_output
+        step = settings.slew_rate * settings.sample_time * self._ramp_samples
+        change = value - self._ramp_from
         if abs(change) > step:
-            limited = self._last_output + math.copysign(step, change)
+            limited = self._ramp_from + math.copysign(step, change)
             trips.append(Trip(SLEW_LIMIT, WARN, f'command {value:.3g} V ramped to '
                               f'{limited:.3g} V (slew_rate {settings.slew_rate:g} V/s)'))
             value = limited
@@ -263,7 +270,7 @@ class SafetySupervisor:
 
     def safe(self):
         """Return the safe value and note it as applied (the ramp restarts from it)."""
-        self._last_output = self.settings.safe_command
+        self._last_output = self._ramp_from = self.settings.safe_command
         return self.settings.safe_command
 
     @property
