@@ -39,6 +39,10 @@ TOO_LARGE = 'too_large'
 VALVE_COMMAND_LIMIT = 4096
 # A valve command without the sample label: it answers no sample of the loop.
 NO_SAMPLE = 'no_sample'
+# A valve command beyond the valve's +-max_command: the schema's limit, not a value to clamp.
+OUT_OF_RANGE = 'out_of_range'
+# A valve command labelled older than the command timeout or ahead of the present sample.
+STALE_LABEL = 'stale_label'
 
 
 class _Writer:
@@ -237,8 +241,9 @@ class ValveCommandWire:
 
     _LABEL = re.compile(rb'sample=(-?\d+);stamp=(\d+)\.(\d{9})')
 
-    def __init__(self, valve_names):
+    def __init__(self, valve_names, max_command=None):
         self.valve_names = tuple(valve_names)
+        self.max_command = max_command   # decode_sampled's bound [V]; None: none
         count = len(self.valve_names)
         self.limit = VALVE_COMMAND_LIMIT + 8 * count
         writer = _Writer()
@@ -302,13 +307,20 @@ class ValveCommandWire:
         Raises
         ------
         MessageError
-            ``decode``'s reasons, or NO_SAMPLE for a command without the sample label.
+            ``decode``'s reasons, NO_SAMPLE for a command without the sample label, or
+            OUT_OF_RANGE for one beyond +-``max_command`` (a malformed command, dropped:
+            clamping 1e308 to the limit would drive the valve fully open).
 
         """
         decoded = self.decode(raw)
         if decoded[0] is None:
             raise MessageError(NO_SAMPLE, 'valve command without the sample label '
                                           '(sample=K;stamp=S.N): it answers no sample')
+        if self.max_command is not None:
+            beyond = [value for value in decoded[2] if abs(value) > self.max_command]
+            if beyond:
+                raise MessageError(OUT_OF_RANGE, f'valve command {beyond[0]:.6g} V is beyond '
+                                                 f'+-{self.max_command:g} V')
         return decoded
 
 

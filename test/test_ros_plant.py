@@ -85,9 +85,10 @@ def realtime(ros_domain):
         # No command since the start: the first timeout; then the one command.
         assert wait_for(lambda: sequence.figures()['command_timeouts'] == 1)
         ros.logs_before = len(ros.logs)
-        sample = measured(ros)[-1][0]
         ros.after_command = len(ros.measurements)
-        command(ros, sample, OPEN_COMMAND)
+        # Labelled with the plant's present sample, as a controller answers it: a label
+        # older than the command timeout would be dropped as stale.
+        command(ros, sequence.sample, OPEN_COMMAND)
         assert wait_for(lambda: sequence.figures()['command_timeouts'] == 2)
     except BaseException:
         ros.close()
@@ -128,14 +129,27 @@ def test_a_watchdog_command_closes_the_valve_at_once(realtime):
     node = realtime.nodes[PLANT]
     figures = node.sequence.figures
     timeouts = figures()['command_timeouts']
-    sample = measured(realtime)[-1][0]
-    command(realtime, sample, OPEN_COMMAND)    # moving again, timeout cleared
+    command(realtime, node.sequence.sample, OPEN_COMMAND)    # moving again, timeout cleared
     command(realtime, msg_adapters.STALE_SAMPLE, 3.0)   # its value does not matter
     assert wait_for(lambda: figures()['watchdog_commands'] == 1)
     assert figures()['commands_received'] == 2
     # Held at the safe value at once; not a fresh command: the timeout still runs out.
     assert node.sequence.held == 0.0
     assert wait_for(lambda: figures()['command_timeouts'] == timeouts + 1)
+
+
+def test_a_command_beyond_the_valve_or_stale_is_dropped_and_counted(realtime):
+    """1e308 V is malformed, not clamped to 10 V; sample 5 replayed now answers nothing."""
+    node = realtime.nodes[PLANT]
+    held = node.sequence.held
+    received = node.sequence.figures()['commands_received']
+    sample = measured(realtime)[-1][0]
+    command(realtime, sample, 1e308)
+    assert wait_for(lambda: node.dropped['valve_command: out_of_range'] == 1)
+    command(realtime, 5, 2.0)
+    assert wait_for(lambda: node.dropped['valve_command: stale_label'] == 1)
+    assert node.sequence.held == held
+    assert node.sequence.figures()['commands_received'] == received
 
 
 def test_an_unanswered_lockstep_sample_is_reported_as_stalled(lease_domain):

@@ -420,6 +420,27 @@ def test_realtime_plant_closes_the_valve_on_a_watchdog_command():
     assert plant.timed_out
 
 
+@pytest.mark.parametrize('label', [5, 39_994, 40_001, 10**12])
+def test_a_command_labelled_beyond_the_timeout_or_ahead_is_not_taken(label):
+    """A replayed sample 5 at sample 40 000 (ros2 bag play), or one from the future."""
+    plant = RealtimePlant(RealtimeSettings(sample_time=0.001, command_timeout=0.005))
+    plant.tick(0.0)
+    plant.on_command(0, 1.0, 0.0005)
+    plant.sample = 40_000
+    assert plant.on_command(label, 9.0, 40.0) == plant_sequencing.STALE_COMMAND
+    assert plant.held == 1.0 and plant.stale_commands == 1
+    assert plant.figures()['commands_received'] == 1   # not taken as a fresh command
+
+
+@pytest.mark.parametrize('label', [39_995, 39_999, 40_000])
+def test_a_command_labelled_within_the_timeout_is_taken(label):
+    plant = RealtimePlant(RealtimeSettings(sample_time=0.001, command_timeout=0.005))
+    plant.tick(0.0)
+    plant.sample = 40_000
+    assert plant.on_command(label, 2.0, 40.0) == plant_sequencing.ADVANCE
+    assert plant.held == 2.0
+
+
 # -- CommandWatchdog ------------------------------------------------------------------------
 
 SAMPLE_TIME = 0.001

@@ -216,3 +216,20 @@ def test_a_loop_node_drops_a_command_without_the_sample_label():
     assert raised.value.reason == wire.NO_SAMPLE
     sampled = commands.encode([1.5], 7, 7_000_000)
     assert commands.decode_sampled(sampled)[:2] == (7, 7_000_000)
+
+
+@pytest.mark.parametrize('value', [1e308, -10.5, float(10 + 1e-9)])
+def test_a_command_beyond_the_valve_is_out_of_range(value):
+    names = ('servo_valve',)
+    sender = wire.ValveCommandWire(names)
+    raw = sender.encode([value], 7, 7_000_000)
+    with pytest.raises(msg_adapters.MessageError) as refused:
+        wire.ValveCommandWire(names, max_command=10.0).decode_sampled(raw)
+    assert refused.value.reason == wire.OUT_OF_RANGE
+
+
+def test_a_command_at_the_limit_is_taken():
+    names = ('servo_valve',)
+    raw = wire.ValveCommandWire(names).encode([-10.0], 7, 7_000_000)
+    sample, _, commands = wire.ValveCommandWire(names, max_command=10.0).decode_sampled(raw)
+    assert sample == 7 and list(commands) == [-10.0]

@@ -66,6 +66,7 @@ from edob_hydraulics.bench.transport import TransportError, UdpTransport
 from edob_hydraulics.core import actuator
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.nodes import base, runner
+from edob_hydraulics.sequencing import gate
 from edob_hydraulics.sequencing import supervisor as safety
 from edob_hydraulics.sequencing.plant import StartGate
 import msg_adapters
@@ -183,7 +184,8 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         self._trips = frozenset()
         self.target = (self.value('bridge.target_address'), self.value('bridge.target_port'))
         self.valve_names = self.value('valve_names')
-        self.command_wire = wire.ValveCommandWire(self.valve_names)
+        self.command_wire = wire.ValveCommandWire(self.valve_names,
+                                                  self.snapshot.supervisor.max_command)
         self.measurement_wire = wire.StampedWire(msg_adapters.MEASUREMENT)
         self.safety_wire = wire.StampedWire(SAFETY)
         self.joint_name = self.value('joint_name')
@@ -617,6 +619,14 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
             return
         sample, _, commands = decoded
         with self.lock:
+            present = self.core.sample or 0
+            if sample >= 0 and not gate.command_label_fresh(
+                    sample, present, self.snapshot.supervisor.command_timeout_samples):
+                self.drop('valve_command', msg_adapters.MessageError(
+                    wire.STALE_LABEL, f'valve command of sample {sample} at sample {present}: '
+                                       'older than the command timeout or ahead of the present '
+                                       'sample'))
+                return
             if sample < 0:
                 self.supervisor.watchdog_command()
             elif not self.supervisor.command(float(commands[0]), self.core.sample or 0):

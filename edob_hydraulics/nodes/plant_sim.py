@@ -50,7 +50,8 @@ class PlantSim(base.EdobNode):
         plant.seed_noise(self.value('sensors.noise_seed'))   # after the warm-up's draws
         self.last_sent = None
         self.valve_names = self.value('valve_names')
-        self.command_wire = wire.ValveCommandWire(self.valve_names)
+        self.command_wire = wire.ValveCommandWire(self.valve_names,
+                                                  self.value('valve.max_command'))
         self.joint_name = self.value('joint_name')
         self.pub_measurement = self.data_publisher(Float64MultiArray,
                                                    self.value('topics.measurement'))
@@ -157,7 +158,12 @@ class PlantSim(base.EdobNode):
         sample, _, commands = decoded
         now = base.wall_time()
         if not self.lockstep:
-            self.sequence.on_command(sample, float(commands[0]), now)
+            if self.sequence.on_command(sample, float(commands[0]), now) == \
+                    sequencing.STALE_COMMAND:
+                self.drop('valve_command', msg_adapters.MessageError(
+                    wire.STALE_LABEL, f'valve command of sample {sample} at sample '
+                                  f'{self.sequence.sample}: older than the command timeout '
+                                  'or ahead of the present sample'))
             return
         if self.sequence.on_command(sample, now) != sequencing.ADVANCE:
             return

@@ -171,3 +171,14 @@ class GatedSequence:
 
     def start_over(self, sample):
         """Forget what belongs to the old run; ``sample`` starts the new one."""
+
+
+def command_label_fresh(sample, present, window):
+    """
+    Return whether a command labelled ``sample`` may be taken at sample ``present``.
+
+    Not ahead of the present sample, and not more than ``window`` samples (the command
+    timeout) behind it: a replayed or delayed command (``ros2 bag play`` of sample 5 during
+    a run at sample 40 000) answers nothing that is still going on.
+    """
+    return present - window <= sample <= present

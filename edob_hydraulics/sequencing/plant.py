@@ -19,6 +19,7 @@ Times are seconds of a monotonic clock, passed in by the caller.
 import collections
 import dataclasses
 
+from edob_hydraulics.sequencing.gate import command_label_fresh
 import numpy as np
 
 START = 'start'
@@ -29,6 +30,7 @@ NOT_STARTED = 'not_started'
 FINISHED = 'finished'
 NOT_THIS_SAMPLE = 'not_this_sample'
 WATCHDOG_COMMAND = 'watchdog_command'
+STALE_COMMAND = 'stale_command'   # labelled older than the command timeout, or ahead
 
 
 class StartGate:
@@ -196,6 +198,8 @@ class RealtimePlant:
         self.timed_out = False
         self.timeouts = 0
         self.watchdog_commands = 0
+        self.stale_commands = 0
+        self._stale_window = int(np.ceil(settings.command_timeout / settings.sample_time))
         self.latencies = collections.deque(maxlen=settings.latency_window)
         self.latency_max = 0.0
         self.answered = 0
@@ -239,12 +243,18 @@ class RealtimePlant:
         Take a valve command (``sample`` None: one without a sample, held as well).
 
         A controller's watchdog command (sample < 0) sends the valve to its safe value at
-        once, whatever value it carries, but is no fresh command: the timeout runs on.
+        once, whatever value it carries, but is no fresh command: the timeout runs on. One
+        labelled older than the command timeout or ahead of the present sample is not taken
+        (STALE_COMMAND): the timeout runs on too.
         """
         if sample is not None and sample < 0:
             self._command = self.settings.safe_command
             self.watchdog_commands += 1
             return WATCHDOG_COMMAND
+        if sample is not None and not command_label_fresh(sample, self.sample,
+                                                          self._stale_window):
+            self.stale_commands += 1
+            return STALE_COMMAND
         self.commands += 1
         self._command = value
         self._command_at = now
