@@ -343,3 +343,30 @@ def test_configure_without_a_target_fails_saying_why(tmp_path):
         assert 'unconfigured' in lifecycle('get', NODE)
     finally:
         bridge.kill()
+
+
+def test_ctrl_c_during_configure_ends_the_bridge_at_once(tmp_path):
+    """The handshake gives up on Ctrl-C: no waiting out bridge.configure_timeout (60 s)."""
+    need_ros2()   # ros2 lifecycle
+    bridge = Process([BRIDGE, '--ros-args', '-p', 'clock_mode:=realtime',
+                      '-p', 'bridge.target_port:=9', '-p', 'bridge.local_port:=0',
+                      '-p', 'bridge.configure_timeout:=60.0'], environment(),
+                     tmp_path / 'bridge.log')
+    configure = None
+    try:
+        assert bridge.wait_for_output('ready'), bridge.output()
+        assert wait_for(lambda: 'unconfigured' in lifecycle('get', NODE), timeout=60.0)
+        configure = Process([need_ros2(), 'lifecycle', 'set', NODE, 'configure'],
+                            environment(), tmp_path / 'configure.log')
+        assert bridge.wait_for_output('configure: waiting up to 60 s'), bridge.output()
+        bridge.signal(signal.SIGINT, group=True)
+        code, _ = bridge.wait()
+        output = bridge.output()
+        assert code == 0, output
+        assert 'configure: interrupted (Ctrl-C or SIGTERM)' in output, output
+        assert 'within 60 s' not in output   # it did not wait the timeout out
+        assert not traces(output), output
+    finally:
+        bridge.kill()
+        if configure is not None:
+            configure.kill()

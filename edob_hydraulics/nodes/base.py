@@ -95,6 +95,9 @@ class EdobNode(Node):
 
     def __init__(self, node_name, **kwargs):
         super().__init__(node_name, **kwargs)
+        # Set by Ctrl-C or SIGTERM (runner.main_for shares its own): a callback that waits
+        # (the bridge's handshake) gives up when it is set.
+        self.stop_requested = threading.Event()
         specs = config.node_parameters(config.load_schema(), node_name)
         defaults = config.parse_params_file(config.default_params_file())
         for name, spec in sorted(specs.items()):

@@ -269,6 +269,8 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
     def handshake(self, transport):
         """Return None once a valid measurement packet came, else why not (one line)."""
         timeout = self.value('bridge.configure_timeout')
+        self.get_logger().info(f'configure: waiting up to {timeout:g} s for the target at '
+                               f'{self.where()}, sending 0 V, enable 0')
         deadline = base.wall_time() + timeout
         refused = {}
         version = None
@@ -276,6 +278,8 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
             left = deadline - base.wall_time()
             if left <= 0.0:
                 break
+            if self.stop_requested.is_set():   # Ctrl-C: no waiting out configure_timeout
+                return 'interrupted (Ctrl-C or SIGTERM): the node stops'
             transport.send(self.core.command_packet(0.0, False))
             got = transport.receive(min(WAKE_PERIOD, left))
             if got is None:

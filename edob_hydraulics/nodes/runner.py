@@ -230,6 +230,8 @@ def main_for(name, factories, args=None, node_names=None):
                     signal.signal(number, lambda *_: stop.set())
                 for factory in factories:
                     nodes.append(factory())
+                    if hasattr(nodes[-1], 'stop_requested'):
+                        nodes[-1].stop_requested = stop   # a waiting callback gives up
         except BAD_PARAMETER_ERRORS:
             raise
         except RCL_ERRORS as error:
