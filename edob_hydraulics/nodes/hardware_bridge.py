@@ -627,9 +627,9 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
             if sample >= 0 and not gate.command_label_fresh(
                     sample, present, self.snapshot.supervisor.command_timeout_samples):
                 self.drop('valve_command', msg_adapters.MessageError(
-                    wire.STALE_LABEL, f'valve command of sample {sample} at sample {present}: '
-                                       'older than the command timeout or ahead of the present '
-                                       'sample'))
+                    wire.STALE_LABEL,
+                    f'valve command of sample {sample} at sample {present}: older than the '
+                    'command timeout or ahead of the present sample'))
                 return
             if sample < 0:
                 self.supervisor.watchdog_command()

@@ -161,9 +161,9 @@ class PlantSim(base.EdobNode):
             if self.sequence.on_command(sample, float(commands[0]), now) == \
                     sequencing.STALE_COMMAND:
                 self.drop('valve_command', msg_adapters.MessageError(
-                    wire.STALE_LABEL, f'valve command of sample {sample} at sample '
-                                  f'{self.sequence.sample}: older than the command timeout '
-                                  'or ahead of the present sample'))
+                    wire.STALE_LABEL,
+                    f'valve command of sample {sample} at sample {self.sequence.sample}: '
+                    'older than the command timeout or ahead of the present sample'))
             return
         if self.sequence.on_command(sample, now) != sequencing.ADVANCE:
             return
