@@ -246,7 +246,9 @@ def main_for(name, factories, args=None, node_names=None):
         done = scheduling.apply(nodes[0].value('realtime_priority'),
                                 [node.SCHEDULING_ROLE for node in nodes])
         if done:
-            nodes[0].get_logger().info(f'realtime_priority: {done}')
+            text, granted = done
+            log = nodes[0].get_logger()
+            (log.info if granted else log.warning)(f'realtime_priority: {text}')
         for node in nodes:
             executor.add_node(node)
             mode = node.parameters.values.get('clock_mode')

@@ -5,9 +5,9 @@ On a shared machine a 1 ms loop across processes misses deadlines whenever a nod
 path waits for a core. With ``realtime_priority`` above 0, the processes on the command's
 path (the plant or bridge, the controller; a composed process holds them all) run every
 thread, the middleware's included, with SCHED_FIFO at that priority; the others (observer,
-recorder) stay at normal priority, at a lower niceness. That needs root or CAP_SYS_NICE; a
-process that may not gets a warning and runs on unchanged. 0 (the default) leaves all
-scheduling alone.
+recorder) stay at normal priority, at a lower niceness. That needs root, CAP_SYS_NICE or
+an rtprio limit; a process that may not gets one warning that says how to allow it, and
+runs on unchanged. 0 (the default) leaves all scheduling alone.
 """
 
 import os
@@ -15,6 +15,9 @@ import os
 CRITICAL = 'critical'       # on the command's path: the plant (or bridge), the controller
 BACKGROUND = 'background'   # the observer (realtime uses its newest estimates), the recorder
 BACKGROUND_NICENESS = 10
+# What to do where the OS refuses SCHED_FIFO (the warning's second half).
+HOW_TO_ALLOW = ('allow it with a line "<user> - rtprio 99" in /etc/security/limits.conf '
+                '(then log in again), CAP_SYS_NICE, or run as root')
 
 
 def _threads():
@@ -37,8 +40,9 @@ def apply(priority, roles):
 
     Returns
     -------
-    str or None
-        What was done, or why it could not be (for the log); None when nothing was asked.
+    tuple of (str, bool) or None
+        What was done, or why it could not be and how to allow it (for the log), and
+        whether it was granted; None when nothing was asked.
 
     """
     if priority <= 0:
@@ -48,9 +52,10 @@ def apply(priority, roles):
             parameters = os.sched_param(priority)
             for tid in _threads():
                 os.sched_setscheduler(tid, os.SCHED_FIFO, parameters)
-            return f'SCHED_FIFO priority {priority} on every thread'
+            return f'SCHED_FIFO priority {priority} on every thread', True
         for tid in _threads():
             os.setpriority(os.PRIO_PROCESS, tid, BACKGROUND_NICENESS)
-        return f'niceness {BACKGROUND_NICENESS} on every thread'
+        return f'niceness {BACKGROUND_NICENESS} on every thread', True
     except (OSError, AttributeError) as error:   # no permission, or not Linux
-        return f'could not change the scheduling ({error.strerror or error}); runs unchanged'
+        return (f'SCHED_FIFO priority {priority} refused ({error.strerror or error}), runs '
+                f'unchanged: {HOW_TO_ALLOW}'), False
