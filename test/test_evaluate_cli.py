@@ -15,6 +15,7 @@ import sys
 import bag_factory as bf
 from edob_hydraulics.bag import TOPIC_KEYS, writer
 from edob_hydraulics.cli import evaluate as evaluate_cli
+from edob_hydraulics.evaluation import output
 import msg_adapters
 import numpy as np
 import pytest
@@ -59,7 +60,7 @@ def test_one_bag_writes_metrics_and_figures(tmp_path, capsys):
     out = tmp_path / 'out'
     assert evaluate_cli.main([str(tmp_path / 'bag'), '--out', str(out)]) == 0
     assert capsys.readouterr().out.startswith('EDOBNC: 201 samples')
-    assert set(os.listdir(out)) == BAG_FIGURES | {'metrics.json'}
+    assert set(os.listdir(out)) == BAG_FIGURES | {'metrics.json', evaluate_cli.MANIFEST}
     metrics = json.loads((out / 'metrics.json').read_text())
     assert abs(metrics['max_abs_error_m'] - 0.01) < TOLERANCE
     assert abs(metrics['last_cycle_rms_error_m'] - 0.002 / math.sqrt(2.0)) < TOLERANCE
@@ -138,15 +139,120 @@ def test_same_bag_name_twice_gets_two_directories(tmp_path):
     assert {'run', 'run-2'} <= set(os.listdir(out))
 
 
+def tree(directory):
+    """Return ``{relative path: bytes}`` of every file below ``directory``."""
+    found = {}
+    for parent, _, files in os.walk(directory):
+        for name in files:
+            path = os.path.join(parent, name)
+            with open(path, 'rb') as stream:
+                found[os.path.relpath(path, directory)] = stream.read()
+    return found
+
+
+def manifest(out):
+    with open(os.path.join(out, evaluate_cli.MANIFEST), encoding='utf-8') as stream:
+        return json.load(stream)
+
+
 def test_force_writes_into_a_non_empty_directory(tmp_path, capsys):
+    # This test asserted that --force wrote into a directory holding a user's keep.txt: it
+    # no longer does. --force replaces only what edob-evaluate wrote (issue 18, item 1).
     write_run(tmp_path / 'bag', (0.01,))
     out = tmp_path / 'out'
     out.mkdir()
     (out / 'keep.txt').write_text('mine')
     line = refused(capsys, [tmp_path / 'bag', '--out', out])
     assert 'not empty' in line
+    line = refused(capsys, [tmp_path / 'bag', '--out', out, '--force'])
+    assert line.startswith(f'edob-evaluate: error: --out {out}: ')
+    assert f'no {evaluate_cli.MANIFEST}' in line and 'did not write' in line
+    assert 'mine' not in line
+    assert tree(out) == {'keep.txt': b'mine'}
+    assert not [name for name in os.listdir(tmp_path)
+                if name.startswith(evaluate_cli.PARTIAL_PREFIX)]
+
+
+def blank_figures(run, directory):
+    """Write an empty file for each figure of a bag (plotting.run_figures, without drawing)."""
+    for name in sorted(BAG_FIGURES):
+        open(os.path.join(directory, name), 'wb').close()
+    return sorted(BAG_FIGURES)
+
+
+def test_force_replaces_only_its_own_output(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(output.plotting, 'run_figures', blank_figures)
+    write_run(tmp_path / 'bag', (0.01,))
+    out = tmp_path / 'out'
+    assert evaluate_cli.main([str(tmp_path / 'bag'), '--out', str(out), '--csv']) == 0
+    written = manifest(out)
+    assert written['tool'] == 'edob-evaluate'
+    assert set(written['files']) == BAG_FIGURES | {'metrics.json', 'samples.csv'}
+    assert set(os.listdir(out)) == set(written['files']) | {evaluate_cli.MANIFEST}
+    # Its own output is replaced: samples.csv, not written this time, goes too.
     assert evaluate_cli.main([str(tmp_path / 'bag'), '--out', str(out), '--force']) == 0
-    assert (out / 'keep.txt').read_text() == 'mine' and (out / 'metrics.json').is_file()
+    assert set(manifest(out)['files']) == BAG_FIGURES | {'metrics.json'}
+    assert set(os.listdir(out)) == BAG_FIGURES | {'metrics.json', evaluate_cli.MANIFEST}
+    capsys.readouterr()
+    # A file it did not write, beside its own, stops it: nothing is replaced.
+    (out / 'notes.md').write_text('secret notes')
+    before = tree(out)
+    line = refused(capsys, [tmp_path / 'bag', '--out', out, '--force'])
+    assert line == (f"edob-evaluate: error: --out {out}: holds 'notes.md', which edob-evaluate "
+                    'did not write (--force replaces only its own output)')
+    assert tree(out) == before
+    (out / 'notes.md').unlink()
+    os.symlink(tmp_path / 'bag', out / 'link')
+    assert "holds 'link', which" in refused(capsys, [tmp_path / 'bag', '--out', out, '--force'])
+    assert os.path.isdir(tmp_path / 'bag')
+
+
+@pytest.mark.parametrize('content', [
+    'not json secret', '{"tool": "other", "files": []}', '[1, 2]',
+    '{"tool": "edob-evaluate", "files": ["../secret"]}',
+    '{"tool": "edob-evaluate", "files": ["/etc/secret"]}',
+    '{"tool": "edob-evaluate", "files": [7]}'])
+def test_force_refuses_a_manifest_it_did_not_write(tmp_path, capsys, content):
+    write_run(tmp_path / 'bag', (0.01,))
+    out = tmp_path / 'out'
+    out.mkdir()
+    (out / evaluate_cli.MANIFEST).write_text(content)
+    line = refused(capsys, [tmp_path / 'bag', '--out', out, '--force'])
+    assert line == (f'edob-evaluate: error: --out {out}: {evaluate_cli.MANIFEST} is not '
+                    'one edob-evaluate wrote (--force replaces only its own output)')
+    assert tree(out) == {evaluate_cli.MANIFEST: content.encode()}
+
+
+@pytest.mark.parametrize('where', ['the parent', 'a bag', 'inside a bag', 'a bag file'])
+@pytest.mark.parametrize('force', [False, True], ids=['', 'force'])
+def test_out_never_is_contains_or_lies_inside_an_input(tmp_path, capsys, where, force):
+    # edob-evaluate P/b1 P/b2 --out P --force deleted both bags.
+    parent = tmp_path / 'P'
+    write_run(parent / 'b1', (0.01,))
+    write_run(parent / 'b2', (0.02,), storage='sqlite3')
+    storage = next((parent / 'b1').glob('*.mcap'))
+    bags = [parent / 'b1', parent / 'b2']
+    out, why = {'the parent': (parent, f'contains the input {parent / "b1"}'),
+                'a bag': (parent / 'b2', f'is the input {parent / "b2"}'),
+                'inside a bag': (parent / 'b1' / 'eval', f'lies inside the input {parent / "b1"}'),
+                'a bag file': (parent, f'contains the input {storage}')}[where]
+    if where == 'a bag file':
+        bags = [storage]
+    before = tree(tmp_path)
+    argv = bags + ['--out', out] + (['--force'] if force else [])
+    line = refused(capsys, argv)
+    assert line == f'edob-evaluate: error: --out {out}: {why}'
+    assert tree(tmp_path) == before
+    assert not os.path.exists(parent / 'b1' / 'eval')
+
+
+def test_out_through_a_symbolic_link_is_still_the_input(tmp_path, capsys):
+    write_run(tmp_path / 'bag', (0.01,))
+    os.symlink(tmp_path, tmp_path / 'here')
+    before = tree(tmp_path / 'bag')
+    line = refused(capsys, [tmp_path / 'bag', '--out', tmp_path / 'here' / 'bag', '--force'])
+    assert 'is the input' in line
+    assert tree(tmp_path / 'bag') == before
 
 
 # Bad input: one line, status 2, nothing written.
@@ -242,7 +348,7 @@ def test_a_bag_its_recorder_never_closed_is_recovered_and_says_so(tmp_path, caps
     assert evaluate_cli.main([str(killed), '--out', str(out)]) == 0
     line = capsys.readouterr().out.splitlines()[0]
     assert line.startswith('EDOBNC: ') and '; RECOVERED, never closed: ' in line
-    assert set(os.listdir(out)) == BAG_FIGURES | {'metrics.json'}
+    assert set(os.listdir(out)) == BAG_FIGURES | {'metrics.json', evaluate_cli.MANIFEST}
     metrics = json.loads((out / 'metrics.json').read_text())
     recovered = metrics['recovered']
     assert recovered['storage'] == 'mcap' and recovered['sidecar'] and recovered['chunks'] > 0

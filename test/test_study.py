@@ -52,7 +52,8 @@ def rows_of(directory):
 GOOD = {'base': {'duration': SHORT}, 'controllers': ['arc']}
 
 BAD_STUDIES = [
-    ('controlers: [arc]\n', "controlers: unknown key (did you mean 'controllers'?"),
+    ('controlers: [arc]\n',   # a key of what is not (yet) a study is not named
+     "not a study: a top-level key is not a study key (did you mean 'controllers'?"),
     ('base: {duration: 1.0}\n', 'controllers: missing'),
     ('controllers: [arc]\nbase: {durration: 1.0}\n', 'base.durration: unknown key'),
     ('controllers: [arc]\nbase: {duration: 0.0}\n', 'base.duration: 0 must be above 0'),
@@ -250,7 +251,8 @@ def test_failing_runs_are_recorded_and_the_study_goes_on(tmp_path, monkeypatch):
         return result
 
     monkeypatch.setattr(execute.metrics, 'summary', summary_with_nan)
-    outcome, runs, rows = study.run_study(loaded, str(tmp_path), workers=0, progress=False)
+    outcome, runs, rows = study.run_study(loaded, str(tmp_path / 'out'), workers=0,
+                                          progress=False)
     assert outcome.planned == outcome.computed == TINY_RUNS
     assert outcome.ok + outcome.failed == TINY_RUNS
     failed = [row for row in rows.values() if row['status'] == 'failed']
@@ -277,7 +279,8 @@ def test_a_raising_simulation_is_recorded(tmp_path, monkeypatch):
         raise FloatingPointError('diverged')
 
     monkeypatch.setattr(execute.simulation, 'simulate', broken)
-    outcome, _, rows = study.run_study(loaded, str(tmp_path), workers=0, progress=False)
+    outcome, _, rows = study.run_study(loaded, str(tmp_path / 'out'), workers=0,
+                                       progress=False)
     assert outcome.failed == 1
     assert list(rows.values())[0]['reason'] == 'FloatingPointError: diverged'
 
@@ -421,3 +424,258 @@ def test_cli_sweep_unreachable_scheduler(tmp_path, capsys, monkeypatch):
     assert status == 2
     assert err.startswith('edob-sim: error: --scheduler tcp://127.0.0.1:9: cannot connect')
     assert err.count('\n') == 1
+
+
+# --- the output directory: a sweep writes only into its own (issue 18) ------------------------
+
+ONE_RUN = 'controllers: [obcc]\nbase: {duration: 0.1}\n'
+SIX_RUNS = ('name: six\nbase: {duration: 0.1}\n'
+            'controllers: {arc: {grid: {arc.k1: [100.0, 200.0, 300.0, 400.0, 500.0, 600.0]}}}\n'
+            'metrics: [rms_error_m, max_abs_error_m]\nbest: {minimise: rms_error_m}\n')
+USER_FILES = {'REPORT.md': b'# my report\n', 'study.json': b'{"mine": true}\n',
+              'runs.jsonl': b'{"run_id": "mine", "status": "ok"}\n{"run_id": "half'}
+
+
+def fake_runner(run):
+    """Return an ok row of ``run`` without simulating (metrics from its index)."""
+    return execute.result_row(run, 'ok', {name: 0.001 * (run.index + 1) for name in run.metrics})
+
+
+def snapshot(directory):
+    """Return ``{relative path: bytes}`` of every file below ``directory``."""
+    found = {}
+    for parent, _, files in os.walk(directory):
+        for name in files:
+            path = os.path.join(parent, name)
+            with open(path, 'rb') as stream:
+                found[os.path.relpath(path, directory)] = stream.read()
+    return found
+
+
+def sweep_refused(capsys, argv):
+    """Run ``edob-sim sweep`` expecting a refusal; return its one line."""
+    assert sim.main(['sweep'] + [str(arg) for arg in argv] + ['--workers', '0',
+                                                              '--no-progress']) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count('\n') == 1 and 'Traceback' not in captured.err, captured.err
+    assert captured.out == ''
+    return captured.err.rstrip('\n')
+
+
+@pytest.mark.parametrize('files', ['a report, a study and a torn log', 'a notes file'])
+def test_sweep_refuses_a_directory_it_did_not_make(tmp_path, capsys, files):
+    path = write(tmp_path, ONE_RUN)
+    out = tmp_path / 'out'
+    out.mkdir()
+    mine = USER_FILES if files.startswith('a report') else {'notes.txt': b'secret\n'}
+    for name, content in mine.items():
+        (out / name).write_bytes(content)
+    line = sweep_refused(capsys, [path, '--out', out])
+    assert line == (f'edob-sim: error: --out {out}: not empty and holds no '
+                    f'{execute.MANIFEST_FILE}: not the output of a sweep (give a new or empty '
+                    'directory)')
+    assert 'secret' not in line and 'mine' not in line
+    assert snapshot(out) == mine
+
+
+def test_sweep_never_writes_into_the_root(tmp_path):
+    loaded = study.load_study(write(tmp_path, ONE_RUN))
+    with pytest.raises(study.DirectoryError, match=r'^/: not empty and holds no '):
+        execute.check_output(loaded, '/')
+
+
+def test_sweep_resumes_only_its_own_study(tmp_path, capsys):
+    path = write(tmp_path, SIX_RUNS)
+    loaded = study.load_study(path)
+    out = str(tmp_path / 'out')
+    _, runs, rows = study.run_study(loaded, out, workers=0, progress=False, runner=fake_runner)
+    study.write_report(loaded, runs, rows, out)
+    with open(os.path.join(out, execute.MANIFEST_FILE), encoding='utf-8') as stream:
+        manifest = json.load(stream)
+    assert manifest['tool'] == 'edob-sim sweep'
+    assert manifest['study_sha256'] == execute.study_sha256(loaded)
+    found = snapshot(out)
+    assert set(manifest['files']) == set(found) - {execute.MANIFEST_FILE} | {'figures'}
+    assert {'REPORT.md', 'runs.jsonl', 'study.json'} < set(manifest['files'])
+    assert any(name.startswith('figures' + os.sep) for name in manifest['files'])
+    # The same study, from another file of the same content, resumes: nothing computed.
+    again = study.load_study(write(tmp_path, SIX_RUNS, 'copy.yaml'))
+    COMPUTED.clear()
+    outcome, _, _ = study.run_study(again, out, workers=0, progress=False,
+                                    runner=counting_runner)
+    assert COMPUTED == [] and outcome.done_before == 6
+    # Another study (another grid value) does not; nor does the command line.
+    other = write(tmp_path, SIX_RUNS.replace('600.0', '700.0'), 'other.yaml')
+    before = snapshot(out)
+    with pytest.raises(study.DirectoryError, match='of another study'):
+        study.run_study(study.load_study(other), out, workers=0, progress=False,
+                        runner=fake_runner)
+    line = sweep_refused(capsys, [other, '--out', out])
+    assert line == (f'edob-sim: error: --out {out}: holds the output of another study (its '
+                    'content hash differs; give a new or empty directory)')
+    # Nor a directory of its own that holds something it did not write.
+    (tmp_path / 'out' / 'figures' / 'mine.png').write_bytes(b'mine')
+    line = sweep_refused(capsys, [path, '--out', out])
+    assert line == (f"edob-sim: error: --out {out}: holds 'figures/mine.png', which edob-sim "
+                    'sweep did not write')
+    assert snapshot(out) == dict(before, **{os.path.join('figures', 'mine.png'): b'mine'})
+
+
+@pytest.mark.parametrize('content', ['not json', '{"tool": "edob-sim sweep"}', '[]',
+                                     '{"tool": "edob-sim sweep", "study_sha256": "x", '
+                                     '"files": ["../runs.jsonl"]}'])
+def test_sweep_refuses_a_manifest_it_did_not_write(tmp_path, capsys, content):
+    path = write(tmp_path, ONE_RUN)
+    out = tmp_path / 'out'
+    out.mkdir()
+    (out / execute.MANIFEST_FILE).write_text(content)
+    line = sweep_refused(capsys, [path, '--out', out])
+    assert line == (f'edob-sim: error: --out {out}: {execute.MANIFEST_FILE} is not one edob-sim '
+                    'sweep wrote')
+    assert snapshot(out) == {execute.MANIFEST_FILE: content.encode()}
+
+
+def test_results_file_keeps_a_last_line_it_did_not_write(tmp_path):
+    path = tmp_path / 'runs.jsonl'
+    path.write_bytes(USER_FILES['runs.jsonl'])
+    row = {'run_id': 'new', 'status': 'ok'}
+    with execute.ResultsFile(str(path)) as results:
+        assert results.finished() == {'mine'}
+        results.append(row)
+    assert path.read_bytes() == USER_FILES['runs.jsonl'] + b'\n' + json.dumps(row).encode() \
+        + b'\n'
+    # Only a directory of its own drops a torn line of its own (a kill during a write).
+    path.write_bytes(USER_FILES['runs.jsonl'])
+    with execute.ResultsFile(str(path), drop_torn=True) as results:
+        results.append(row)
+    assert path.read_bytes() == b'{"run_id": "mine", "status": "ok"}\n' + json.dumps(
+        row).encode() + b'\n'
+
+
+# --- rows: a row that is not finite, or beyond what a run produces, is failed ------------------
+
+def _rewrite_rows(out, change):
+    """Rewrite the results file of ``out`` with ``change(row) -> text of the row``."""
+    path = os.path.join(out, execute.RESULTS_FILE)
+    rows, _ = execute.read_rows(path)
+    with open(path, 'w', encoding='utf-8') as stream:
+        for row in rows:
+            stream.write(change(row) + '\n')
+
+
+def test_resume_counts_rows_that_are_not_finite_as_failed(tmp_path):
+    loaded = study.load_study(write(tmp_path, SIX_RUNS))
+    out = str(tmp_path / 'out')
+    _, runs, _ = study.run_study(loaded, out, workers=0, progress=False, runner=fake_runner)
+    ok = runs[:4]
+    bad = {ok[0].run_id: ('rms_error_m', 'NaN'), ok[1].run_id: ('rms_error_m', '-1e308'),
+           ok[2].run_id: ('max_abs_error_m', '1e309'), ok[3].run_id: ('rms_error_m', '1e301')}
+
+    def change(row):
+        text = json.dumps(row)
+        if row['run_id'] in bad:
+            name, value = bad[row['run_id']]
+            text = text.replace(f'"{name}": {json.dumps(row["metrics"][name])}',
+                                f'"{name}": {value}')
+        return text
+
+    _rewrite_rows(out, change)
+    COMPUTED.clear()
+    outcome, runs, rows = study.run_study(loaded, out, workers=0, progress=False,
+                                          runner=counting_runner)
+    assert COMPUTED == []   # recorded: not computed again, but not ok
+    assert (outcome.ok, outcome.failed) == (2, 4)
+    reasons = {run_id: rows[run_id]['reason'] for run_id in bad}
+    assert reasons == {
+        ok[0].run_id: 'metric rms_error_m is not finite (nan)',
+        ok[1].run_id: f'metric rms_error_m is -1e+308, outside [0, {execute.METRIC_BOUND:g}]',
+        ok[2].run_id: 'metric max_abs_error_m is not finite (inf)',
+        ok[3].run_id: f'metric rms_error_m is 1e+301, outside [0, {execute.METRIC_BOUND:g}]'}
+    assert all(rows[run_id]['status'] == 'failed' for run_id in bad)
+    best = study.best_run(loaded, rows.values())
+    assert best['run_id'] not in bad
+    with open(study.write_report(loaded, runs, rows, out), encoding='utf-8') as stream:
+        report = stream.read()
+    shown = report.split('## Failed runs')[0]   # the failed runs' reasons say 'not finite (inf)'
+    assert 'inf' not in shown and 'nan' not in shown
+    assert 'outside [0, 1e+12]' in report.split('## Failed runs')[1]
+    assert f'`{best["run_id"]}`' in report.split('## Best run')[1].split('\n\n')[1]
+    # The results file is as it was: a resume never rewrites a row.
+    with open(os.path.join(out, execute.RESULTS_FILE), encoding='utf-8') as stream:
+        assert 'NaN' in stream.read()
+
+
+def test_best_run_of_rows_as_read_skips_those_not_finite():
+    best = spec.Best('rms_error_m', True, ())
+    loaded = spec.Study(path='s.yaml', name='s', description='', duration=1.0,
+                        params_file=None, params_file_sha256=None, overrides=(),
+                        controllers=(spec.ControllerSpec('arc'),), grid=(),
+                        monte_carlo=None, metrics=('rms_error_m',), best=best)
+    rows = [{'run_id': name, 'index': index, 'controller': 'arc', 'status': 'ok',
+             'parameters': {}, 'metrics': {'rms_error_m': value}}
+            for index, (name, value) in enumerate((('nan', math.nan), ('low', -1.0e308),
+                                                   ('text', 'x'), ('ok', 2.0e-6),
+                                                   ('huge', -10 ** 400), ('none', None)))]
+    assert study.best_run(loaded, rows)['run_id'] == 'ok'
+    assert execute.metric_problems({'rms_error_m': 10 ** 400}, ('rms_error_m',)) == [
+        'metric rms_error_m is not finite (inf)']
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('rms_error_m', 1.0e301, 'metric rms_error_m is 1e+301, outside [0, 1e+12]'),
+    ('max_abs_error_m', -1.0, 'metric max_abs_error_m is -1, outside [0, 1e+12]'),
+    ('valve_saturated_fraction', 1.5, 'metric valve_saturated_fraction is 1.5, outside [0, 1]'),
+    ('min_pressure_pa', -2.0e12, 'metric min_pressure_pa is -2e+12, outside [-1e+12, 1e+12]'),
+])
+def test_a_run_beyond_what_a_run_can_produce_fails(tmp_path, monkeypatch, name, value, reason):
+    loaded = study.load_study(write(tmp_path, ONE_RUN + f'metrics: [{", ".join(spec.METRICS)}]\n'))
+    summary = dict.fromkeys(spec.METRICS, 0.001)
+    summary.update({name: value, 'finite': True})
+    monkeypatch.setattr(execute.simulation, 'simulate', lambda *args: None)
+    monkeypatch.setattr(execute.metrics, 'summary', lambda run: dict(summary))
+    row = execute.run_one(study.plan_runs(loaded)[0])
+    assert (row['status'], row['reason']) == ('failed', reason)
+
+
+# --- spec: the grid's duplicate check is linear ------------------------------------------------
+
+class CountedText(str):
+    """A string that counts the comparisons made with it."""
+
+    comparisons = 0
+
+    def __eq__(self, other):
+        CountedText.comparisons += 1
+        return str.__eq__(self, other)
+
+    __hash__ = str.__hash__
+
+
+def test_grid_duplicate_check_is_linear(tmp_path):
+    check = spec._Checker(write(tmp_path, ONE_RUN))
+    values = [CountedText(f'file_{index}.csv') for index in range(2000)]
+    CountedText.comparisons = 0
+    grid = check.grid('vary.grid', {'trajectory.csv_file': values})
+    assert grid == (('trajectory.csv_file', tuple(values)),)
+    assert CountedText.comparisons <= len(values)   # the quadratic check made 2 million
+
+
+@pytest.mark.parametrize('values, index', [([1.0, 2.0, 1.0, 2.0], 2), ([1, 2.0, 3, 1.0], 3),
+                                           ([5.0, 5], 1), ([0.0, -0.0], 1)])
+def test_grid_duplicate_names_the_first_repeat(tmp_path, values, index):
+    path = write(tmp_path, f'controllers: {{arc: {{grid: {{arc.k1: {values}}}}}}}\n')
+    with pytest.raises(study.StudyError) as caught:
+        study.load_study(path)
+    assert str(caught.value) == (f'{path}: controllers.arc.grid.arc.k1[{index}]: repeats an '
+                                 'earlier value')
+
+
+@pytest.mark.slow
+def test_a_grid_of_100000_values_loads(tmp_path):
+    values = [float(index) for index in range(100_000)]
+    text = 'controllers: {arc: {grid: {arc.k1: [' + ', '.join(map(repr, values)) + ']}}}\n'
+    loaded = study.load_study(write(tmp_path, 'base: {duration: 0.1}\n' + text))
+    assert loaded.controllers[0].grid == (('arc.k1', tuple(values)),)
+    repeated = write(tmp_path, text.replace(']}}}', ', 99998.0]}}}'), 'repeated.yaml')
+    with pytest.raises(study.StudyError, match=r'arc\.k1\[100000\]: repeats an earlier value'):
+        study.load_study(repeated)

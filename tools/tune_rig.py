@@ -95,9 +95,12 @@ def main(argv=None):
         parser.error(f'--workers: {args.workers} is negative')
     os.chdir(ROOT)   # the saved report names the repository's files relative to it
     loaded = study.load_study(STUDY_FILE)
-    os.makedirs(args.out, exist_ok=True)
-    outcome, runs, rows = study.run_study(loaded, args.out, workers=args.workers)
-    study.write_report(loaded, runs, rows, args.out)
+    try:   # only a new or empty --out, or one this study's sweep made (its manifest)
+        outcome, runs, rows = study.run_study(loaded, args.out, workers=args.workers)
+        study.write_report(loaded, runs, rows, args.out)
+    except study.DirectoryError as error:
+        print(f'tune_rig: error: --out {error}', file=sys.stderr)
+        return 2
     os.makedirs(SAVED_DIR, exist_ok=True)
     for name in SAVED:
         shutil.copyfile(os.path.join(args.out, name), os.path.join(SAVED_DIR, name))

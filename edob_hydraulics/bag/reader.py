@@ -193,7 +193,70 @@ def _bag_metadata(path):
     custom = info.get('custom_data')
     if custom is not None and not isinstance(custom, dict):
         raise BagError(f'{path}: corrupt bag: custom_data in {METADATA_FILE} is not a mapping')
+    problem = _metadata_problem(path, info)
+    if problem:
+        raise BagError(f'{path}: corrupt bag: {METADATA_FILE} {problem}')
     return info.get('version'), info.get('storage_identifier')
+
+
+MAX_METADATA_VERSION = 9    # the newest rosbags reads (Jazzy writes 9)
+METADATA_STORAGES = ('mcap', 'sqlite3')
+COMPRESSION_MODES = ('', 'none', 'file', 'message')
+
+
+def _is_integer(value):
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_topic(entry):
+    """Return whether ``entry`` of topics_with_message_count has what rosbags reads."""
+    topic = entry.get('topic_metadata') if isinstance(entry, dict) else None
+    return (isinstance(topic, dict) and _is_integer(entry.get('message_count'))
+            and all(isinstance(topic.get(key), str)
+                    for key in ('name', 'type', 'serialization_format'))
+            and isinstance(topic.get('offered_qos_profiles', []), (str, list))
+            and isinstance(topic.get('type_description_hash', ''), str))
+
+
+def _metadata_problem(path, info):
+    """
+    Return what is wrong with the ``rosbag2_bagfile_information`` of a bag, or None.
+
+    Every field rosbags' Reader takes from it is checked here first: rosbags' own messages
+    quote the values it refuses (a storage identifier, the files' names), and the file might
+    be any file a user put there. So each problem is named by the field only.
+    """
+    version = info.get('version')
+    if not (_is_integer(version) and 1 <= version <= MAX_METADATA_VERSION):
+        return f'has no metadata version from 1 to {MAX_METADATA_VERSION}'
+    if info.get('storage_identifier') not in METADATA_STORAGES:
+        return f'names no storage this reader knows ({", ".join(METADATA_STORAGES)})'
+    files = info.get('relative_file_paths')
+    if not (isinstance(files, list) and files
+            and all(isinstance(name, str) and name for name in files)):
+        return 'has no list of storage files (relative_file_paths)'
+    missing = sum(not os.path.isfile(os.path.join(path, os.path.basename(name)))
+                  for name in files)
+    if missing:
+        return f'lists {len(files)} storage files, {missing} of them missing from the bag'
+    topics = info.get('topics_with_message_count')
+    if not (isinstance(topics, list) and all(_is_topic(entry) for entry in topics)):
+        return 'has no valid list of topics (topics_with_message_count)'
+    if any(entry['topic_metadata']['serialization_format'] != 'cdr' for entry in topics):
+        return 'has a topic whose serialization format is not cdr'
+    mode = info.get('compression_mode') or ''
+    compression = info.get('compression_format') or ''
+    if not (isinstance(mode, str) and isinstance(compression, str)
+            and mode.lower() in COMPRESSION_MODES):
+        return 'has no valid compression_mode and compression_format'
+    if mode.lower() not in ('', 'none') and compression != 'zstd':
+        return 'names a compression this reader does not read (zstd only)'
+    duration, start = info.get('duration'), info.get('starting_time')
+    if not (isinstance(duration, dict) and _is_integer(duration.get('nanoseconds'))
+            and isinstance(start, dict) and _is_integer(start.get('nanoseconds_since_epoch'))
+            and _is_integer(info.get('message_count'))):
+        return 'has no valid duration, starting_time and message_count'
+    return None
 
 
 @contextlib.contextmanager

@@ -32,6 +32,7 @@ import os
 import time
 
 from edob_hydraulics.bag.errors import BagError
+from edob_hydraulics.core import config
 from rosbags.rosbag2 import StoragePlugin, Writer
 import yaml
 
@@ -42,32 +43,43 @@ SIDECAR_ROOT = 'edob_hydraulics_recording'
 SIDECAR_FORMAT = 1
 ROS_DISTRO = 'rosbags'          # what rosbags writes into metadata.yaml
 SIDECAR_TOPIC_KEYS = ('name', 'type', 'serialization_format', 'type_description_hash')
+MAX_YAML_SIZE = 1024 * 1024    # [bytes] of a bag's metadata.yaml or sidecar; real ones: kB
 
 
 def load_bag_yaml(directory, file_name):
     """
     Return the YAML content of ``file_name`` in the bag ``directory`` (metadata, sidecar).
 
+    Read as every YAML file of the package is (``config.read_yaml_file``): a regular file
+    of at most MAX_YAML_SIZE bytes, refused by its size before a byte is read, without
+    anchors or aliases.
+
     Raises
     ------
     BagError
-        Unreadable, not UTF-8 or not YAML: one line naming the file and where, never its
-        content.
+        Unreadable, too large, not UTF-8 or not YAML: one line naming the file and where,
+        never its content.
 
     """
     name = os.path.join(directory, file_name)
     try:
-        with open(name, encoding='utf-8') as stream:
-            return yaml.safe_load(stream)
-    except yaml.YAMLError as error:
-        mark = getattr(error, 'problem_mark', None)
-        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
-        raise BagError(f'{directory}: corrupt bag: {file_name} is not valid YAML{where}') \
+        return config.read_yaml_file(name, limit=MAX_YAML_SIZE)
+    except config.YamlFileError as error:
+        if error.limit is not None:
+            raise BagError(f'{directory}: {file_name} is {error.reason}: refused unread '
+                           '(real ones are a few kilobytes)') from None
+        if not error.read:
+            raise BagError(f'{directory}: cannot read {file_name}: {error.reason}') from None
+        where = (f' (line {error.line}, column {error.column})' if error.line is not None
+                 else '')
+        if error.reason == config.NOT_UTF8:
+            raise BagError(f'{directory}: corrupt bag: {file_name} is not UTF-8 text') \
+                from None
+        if error.reason == config.NOT_YAML:
+            raise BagError(f'{directory}: corrupt bag: {file_name} is not valid YAML{where}') \
+                from None
+        raise BagError(f'{directory}: corrupt bag: {file_name}{where}: {error.reason}') \
             from None
-    except UnicodeDecodeError:
-        raise BagError(f'{directory}: corrupt bag: {file_name} is not UTF-8 text') from None
-    except OSError as error:
-        raise BagError(f'{directory}: cannot read {file_name}: {error.strerror}') from None
 
 
 def _takes_no_arguments(function):

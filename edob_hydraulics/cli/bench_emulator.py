@@ -16,14 +16,16 @@ line ``bench_emulator: error: <reason>`` on stderr and status 2. A plant that fa
 """
 
 import argparse
-import math
+import contextlib
 import os
 import signal
 import socket
 import sys
+import tempfile
 
 from edob_hydraulics.bench import emulator as rig
 from edob_hydraulics.bench import target, transport
+from edob_hydraulics.cli import parsing
 from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config
 from edob_hydraulics.core.errors import ParameterError
@@ -47,17 +49,6 @@ def address(text):
     return host, int(port)
 
 
-def _duration(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
-    if not math.isfinite(value) or value < 0.0:
-        raise argparse.ArgumentTypeError(f'must be a finite number of seconds >= 0, '
-                                         f'got {text!r}')
-    return value
-
-
 def build_parser():
     """Return the argument parser of bench_emulator."""
     parser = OneLineParser(prog=PROG, description="Emulate the test rig's realtime target: "
@@ -75,8 +66,9 @@ def build_parser():
     parser.add_argument('--bridge', type=address, default=DEFAULT_BRIDGE, metavar='HOST:PORT',
                         help='where measurements go, and the only sender taken '
                              f'(default {DEFAULT_BRIDGE})')
-    parser.add_argument('--duration', type=_duration, default=0.0, metavar='S',
-                        help='wall-clock seconds to run (default 0: until SIGINT or SIGTERM)')
+    parser.add_argument('--duration', type=parsing.duration(zero_allowed=True), default=0.0,
+                        metavar='S', help='wall-clock seconds to run (default 0: until SIGINT '
+                                          f'or SIGTERM; at most {parsing.MAX_DURATION:g})')
     parser.add_argument('--ready-file', metavar='PATH',
                         help='once listening, write HOST:PORT of the bound address here')
     return parser
@@ -92,13 +84,26 @@ def _bridge_sender(bridge):
 
 
 def _write_ready_file(path, text):
-    """Write ``text`` into ``path`` at once (a reader never sees half of it)."""
-    partial = f'{path}.partial'
+    """
+    Write ``text`` into ``path`` at once (a reader never sees half of it).
+
+    Through a partial file of a name no one else has (``tempfile.mkstemp`` beside
+    ``path``), removed again when ``path`` cannot take it (a directory, a read-only place):
+    a refusal leaves nothing behind.
+    """
+    directory, name = os.path.split(os.path.abspath(path))
     try:
-        with open(partial, 'w', encoding='utf-8') as stream:
+        descriptor, partial = tempfile.mkstemp(prefix=f'.{name}.', suffix='.partial',
+                                               dir=directory)
+    except OSError as error:
+        raise UsageError(f'--ready-file {path}: {error.strerror}') from None
+    try:
+        with open(descriptor, 'w', encoding='utf-8') as stream:
             stream.write(text + '\n')
         os.replace(partial, path)
     except OSError as error:
+        with contextlib.suppress(OSError):
+            os.unlink(partial)
         raise UsageError(f'--ready-file {path}: {error.strerror}') from None
 
 

@@ -9,8 +9,10 @@ Usage::
 One bag: ``DIR/metrics.json`` and the PNG figures (``DIR/samples.csv`` with ``--csv``).
 Several bags: the same in ``DIR/<bag name>/`` for each, plus ``DIR/comparison.json``,
 ``DIR/REPORT.md`` and the overlaid error plots (:mod:`edob_hydraulics.evaluation.output`
-writes them all or nothing). Bad input prints one line ``edob-evaluate: error: <reason>``
-on stderr and exits with status 2.
+writes them all or nothing), and ``DIR/.edob-evaluate.json``, the manifest of the files it
+wrote. ``--force`` replaces only such an output (a directory holding anything else is
+refused), and ``--out`` may never be, contain or lie inside a BAG. Bad input prints one line
+``edob-evaluate: error: <reason>`` on stderr and exits with status 2.
 """
 
 import argparse
@@ -26,6 +28,7 @@ EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 PARTIAL_PREFIX = output.PARTIAL_PREFIX
+MANIFEST = output.MANIFEST
 
 
 class UsageError(Exception):
@@ -65,7 +68,8 @@ def build_parser():
     parser.add_argument('bags', nargs='+', metavar='BAG',
                         help='rosbag2 bag directory (mcap or sqlite3), or a bare .mcap/.db3')
     parser.add_argument('--out', required=True, metavar='DIR',
-                        help='output directory (created; must be empty unless --force)')
+                        help='output directory (created; must be empty unless --force; '
+                        'never a BAG, inside one or holding one)')
     parser.add_argument('--label', action='append', metavar='LABEL',
                         help='label of a bag, once per bag in order (default: the controller '
                         'the bag records, or its controller-state law)')
@@ -80,7 +84,8 @@ def build_parser():
                         help='reference period [s] for the per-cycle figures, 0 for none '
                         '(overrides the bag)')
     parser.add_argument('--force', action='store_true',
-                        help='write into a non-empty --out, replacing entries of the same name')
+                        help='replace the output of an earlier edob-evaluate in --out (a '
+                        'directory holding anything it did not write is refused)')
     return parser
 
 

@@ -1,8 +1,12 @@
 """An argument parser for the command lines whose every error is one line and exit code 2."""
 
 import argparse
+import math
 
 EXIT_USAGE = 2
+# [s] the longest --duration of any command (30 million years): beyond any run, and far
+# from where a duration's nanoseconds stop being a finite float (1e300 s once overflowed).
+MAX_DURATION = 1.0e15
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -13,3 +17,26 @@ class OneLineParser(argparse.ArgumentParser):
         program = self.prog.split()[0]   # a subcommand's prog is 'program subcommand'
         self.exit(EXIT_USAGE, f'{program}: error: {" ".join(message.split())} '
                               f'(see {self.prog} --help)\n')
+
+
+def duration(zero_allowed=False):
+    """
+    Return the argparse type of a ``--duration`` in seconds: every command's one bound.
+
+    A number, finite, positive (or 0 where ``zero_allowed``: until stopped), at most
+    MAX_DURATION. edob-sim then also bounds the memory its results take
+    (``cli.sim.check_duration``).
+    """
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'not a number: {text[:80]!r}') from None
+        low_ok = value >= 0.0 if zero_allowed else value > 0.0
+        if not (math.isfinite(value) and low_ok and value <= MAX_DURATION):
+            wanted = 'finite number of seconds >= 0' if zero_allowed else \
+                'finite, positive number of seconds'
+            raise argparse.ArgumentTypeError(f'must be a {wanted}, at most {MAX_DURATION:g}, '
+                                             f'got {text[:80]!r}')
+        return value
+    return parse

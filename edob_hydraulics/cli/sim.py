@@ -15,10 +15,13 @@ Invalid input (parameter file, unknown profile, --set, scenario, duration, traje
 --out, a study file, an unreachable --scheduler) ends with one line
 ``edob-sim: error: <reason>`` on stderr and exit status 2, before anything is simulated:
 
-- ``--duration`` must be finite and positive, at least one sample, and its result arrays
-  (samples x signals x 8 bytes, for the runs held at once) must fit in MAX_RESULT_BYTES;
+- ``--duration`` must be finite and positive, at most ``parsing.MAX_DURATION`` (the bound
+  of every command's ``--duration``, bench_emulator's too), at least one sample, and its
+  result arrays (samples x signals x 8 bytes, for the runs held at once) must fit in
+  MAX_RESULT_BYTES;
 - ``--out`` must be a directory that can be created and written into (not ``/dev/null``, not
-  a regular file, not a read-only place).
+  a regular file, not a read-only place); ``sweep``'s must also be new, empty or the output
+  of a sweep of the same study (``study.check_output``: its manifest, nothing else there).
 
 A run whose metrics (``core.metrics.summary``) are not all finite ends with one line naming
 the first one and exit status 1; ``edob-sim run`` then writes nothing. Nothing here imports
@@ -32,6 +35,7 @@ import sys
 import tempfile
 
 from edob_hydraulics import display, plotting, study
+from edob_hydraulics.cli import parsing
 from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config, laws, metrics, observer, simulation
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
@@ -52,17 +56,6 @@ class UsageError(Exception):
 
 class NotFiniteError(Exception):
     """A run's metrics are not all finite; the message names the first one."""
-
-
-def _duration(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
-    if not math.isfinite(value) or value <= 0.0:
-        raise argparse.ArgumentTypeError(f'must be a finite, positive number of seconds, '
-                                         f'got {text!r}')
-    return value
 
 
 def _workers(text):
@@ -277,7 +270,12 @@ def command_reproduce(args):
 
 
 def command_sweep(args):
-    """Run a study file (``edob-sim sweep``); return the exit status."""
+    """
+    Run a study file (``edob-sim sweep``); return the exit status.
+
+    ``--out`` must be new, empty, or the output of a sweep of the same study (its manifest,
+    ``study.check_output``), checked before anything is created or written.
+    """
     if args.scheduler and args.workers is not None:
         raise UsageError("--workers is for the local pool; with --scheduler the cluster's "
                          'workers run the study')
@@ -286,18 +284,22 @@ def command_sweep(args):
     check_duration(loaded.duration, base, [max(
         (entry.name for entry in loaded.controllers),
         key=lambda name: result_bytes(1, name))])
-    check_out_directory(args.out)
     try:
-        outcome, runs_planned, rows = study.run_study(
-            loaded, args.out, workers=args.workers, scheduler=args.scheduler,
-            progress=False if args.no_progress else None)
-    except KeyboardInterrupt:
-        recorded, _ = study.read_rows(os.path.join(args.out, study.RESULTS_FILE))
-        print(f'{PROG}: interrupted; {len(recorded)} runs recorded in '
-              f'{os.path.join(args.out, study.RESULTS_FILE)}; the same command resumes',
-              file=sys.stderr)
-        return EXIT_INTERRUPTED
-    path = study.write_report(loaded, runs_planned, rows, args.out)
+        study.check_output(loaded, args.out)
+        check_out_directory(args.out)
+        try:
+            outcome, runs_planned, rows = study.run_study(
+                loaded, args.out, workers=args.workers, scheduler=args.scheduler,
+                progress=False if args.no_progress else None)
+        except KeyboardInterrupt:
+            recorded, _ = study.read_rows(os.path.join(args.out, study.RESULTS_FILE))
+            print(f'{PROG}: interrupted; {len(recorded)} runs recorded in '
+                  f'{os.path.join(args.out, study.RESULTS_FILE)}; the same command resumes',
+                  file=sys.stderr)
+            return EXIT_INTERRUPTED
+        path = study.write_report(loaded, runs_planned, rows, args.out)
+    except study.DirectoryError as error:
+        raise UsageError(f'--out {error}') from None
     print(f'{PROG}: study {loaded.name}: {outcome.planned} runs ({outcome.done_before} done '
           f'before, {outcome.computed} now): {outcome.ok} ok, {outcome.failed} failed; wrote '
           f'{path}')
@@ -324,7 +326,7 @@ def build_parser():
 
     def common(sub):
         sub.add_argument('--out', required=True, help='output directory')
-        sub.add_argument('--duration', type=_duration, default=DEFAULT_DURATION,
+        sub.add_argument('--duration', type=parsing.duration(), default=DEFAULT_DURATION,
                          help=f'simulated time per run [s] (default {DEFAULT_DURATION:g}: '
                               'four slow cycles)')
         profile(sub)
@@ -370,7 +372,9 @@ def build_parser():
                     'ends, so that the same command resumes an interrupted study. Then write '
                     'DIR/REPORT.md and DIR/figures/.')
     sweep.add_argument('study', metavar='STUDY.yaml', help='the study file')
-    sweep.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    sweep.add_argument('--out', required=True, metavar='DIR',
+                       help='output directory: new, empty, or one a sweep of the same study '
+                            'wrote (resumed); anything else is refused')
     profile(sweep)
     sweep.add_argument('--workers', type=_workers, metavar='N',
                        help='local worker processes (default: every core, '

@@ -30,12 +30,47 @@ PARAMS_DIR_ENV = 'EDOB_HYDRAULICS_PARAMS_DIR'
 TYPES = ('double', 'integer', 'bool', 'string', 'string_array')
 
 
+MAX_YAML_DEPTH = 64   # [levels] of nested mappings and lists a YAML file may have
+
+
+class _Refused(yaml.YAMLError):
+    """What the loader refuses before composing a node: ``problem``, at ``problem_mark``."""
+
+    def __init__(self, problem, mark):
+        super().__init__(problem)
+        self.problem = problem
+        self.problem_mark = mark
+
+
 class _Yaml12Loader(yaml.SafeLoader):
     """
-    SafeLoader that reads floats as YAML 1.2 does (``4.0e10``, ``1e9``).
+    SafeLoader that reads floats as YAML 1.2 does (``4.0e10``, ``1e9``), without aliases.
 
     rcl's parser reads those as doubles; PyYAML's YAML 1.1 rules would read them as strings.
+    An anchor or an alias is refused before its node is composed: rcl's params parser does
+    not expand them either, and a few of them nested (``a1: &d1 {p: *d0, q: *d0}``...) make
+    a structure that every walk over it (flattening, a message's repr) expands
+    exponentially. So is nesting deeper than MAX_YAML_DEPTH, which PyYAML's recursive
+    composer would end in a RecursionError.
     """
+
+    def compose_node(self, parent, index):
+        """Refuse an alias, an anchor or one level too deep; compose the node otherwise."""
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent) or getattr(event, 'anchor', None) is not None:
+            raise _Refused(ANCHORS_REFUSED, event.start_mark)
+        self._depth = getattr(self, '_depth', 0) + 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise _Refused(f'nested deeper than {MAX_YAML_DEPTH} levels', event.start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+ANCHORS_REFUSED = 'YAML anchors and aliases (&name, *name) are not accepted'
+NOT_YAML = 'not valid YAML'
+NOT_UTF8 = 'not valid YAML (not UTF-8 text)'
 
 
 _YAML12_FLOAT = re.compile('|'.join((
@@ -149,35 +184,107 @@ def tuned_file(name):
     return path
 
 
-MAX_PARAMS_FILE_SIZE = 16 * 1024 * 1024   # [bytes] a parameter file larger than this is refused
+MAX_PARAMS_FILE_SIZE = 1024 * 1024   # [bytes] a params or study file larger is refused unread
+MAX_NAME_LENGTH = 80       # [characters] of a name a file gives (section, key, study name)
+MAX_STRING_LENGTH = 4096   # [characters] of a string value a file gives (a path: PATH_MAX)
+
+
+def size_text(size):
+    """Return a size in bytes as a message says it: ``1048576 bytes (1 MiB)``."""
+    mib = size / (1024 * 1024)
+    return f'{size} bytes' + (f' ({mib:g} MiB)' if size >= 1024 * 1024 else '')
+
+
+class YamlFileError(ParameterError):
+    """
+    A YAML file refused before or while it is parsed; no attribute quotes the file.
+
+    ``reason`` is what is wrong (``it is a directory``, NOT_YAML, ...), ``line`` and
+    ``column`` where (1-based, or None), ``read`` False when it was not read at all
+    (missing, unreadable, not a regular file, too large), ``limit`` the bound in bytes when
+    it was refused by its size.
+    """
+
+    def __init__(self, path, reason, line=None, column=None, read=True, limit=None):
+        self.path, self.reason, self.line, self.column = path, reason, line, column
+        self.read, self.limit = read, limit
+        if not read:
+            super().__init__(f'cannot read {path}: {reason}')
+        else:
+            super().__init__(f'{path}' + (f' line {line}' if line else '') + f': {reason}')
+
+
+def _too_large(path, size, limit):
+    shown_size = size_text(size) if size is not None else f'more than {limit} bytes'
+    return YamlFileError(path, f'{shown_size}, larger than the bound of {size_text(limit)}',
+                         read=False, limit=limit)
+
+
+def load_yaml_text(text, path='<text>'):
+    """
+    Return the YAML ``text`` parsed with the loader of the params files (no aliases).
+
+    Raises
+    ------
+    YamlFileError
+        Not YAML, an anchor or alias, nested too deeply; the message names ``path`` and the
+        line, never the text.
+
+    """
+    try:
+        return yaml.load(text, Loader=_Yaml12Loader)  # noqa: S506 - SafeLoader subclass
+    except _Refused as error:
+        mark = error.problem_mark
+        raise YamlFileError(path, error.problem, line=mark.line + 1,
+                            column=mark.column + 1) from None
+    except yaml.YAMLError as error:
+        mark = getattr(error, 'problem_mark', None)
+        raise YamlFileError(path, NOT_YAML, line=mark.line + 1 if mark else None,
+                            column=mark.column + 1 if mark else None) from None
+    except RecursionError:   # a structure the depth bound does not see (it should not be)
+        raise YamlFileError(path, 'not valid YAML: nested too deeply') from None
+
+
+def read_yaml_file(path, limit=None):
+    """
+    Return the content of the YAML file ``path``; raise YamlFileError naming it otherwise.
+
+    Only a regular file of at most ``limit`` bytes (MAX_PARAMS_FILE_SIZE by default) is
+    read: a larger one is refused by its size before a byte is read, and ``/dev/zero`` or a
+    FIFO would never end. Anchors and aliases are refused (``_Yaml12Loader``). A message
+    names the file and what is wrong, never its contents. Every YAML file of the package's
+    users goes through here: params files, studies, a bag's metadata.yaml and sidecar.
+    """
+    limit = MAX_PARAMS_FILE_SIZE if limit is None else limit
+    try:
+        status = os.stat(path)
+    except OSError as error:
+        raise YamlFileError(path, error.strerror or type(error).__name__, read=False) from None
+    except ValueError:   # a NUL character in the name
+        raise YamlFileError(path, 'not a file name', read=False) from None
+    if stat.S_ISDIR(status.st_mode):
+        raise YamlFileError(path, 'it is a directory', read=False)
+    if not stat.S_ISREG(status.st_mode):
+        raise YamlFileError(path, 'not a regular file', read=False)
+    if status.st_size > limit:
+        raise _too_large(path, status.st_size, limit)
+    try:
+        with open(path, 'rb') as stream:
+            raw = stream.read(limit + 1)   # /proc files say they are empty: read a bound
+    except OSError as error:
+        raise YamlFileError(path, error.strerror or type(error).__name__, read=False) from None
+    if len(raw) > limit:
+        raise _too_large(path, None, limit)
+    try:
+        text = raw.decode('utf-8')
+    except UnicodeDecodeError:
+        raise YamlFileError(path, NOT_UTF8) from None
+    return load_yaml_text(text, path)
 
 
 def _read_yaml(path):
-    """
-    Return the content of the YAML file ``path``; raise ParameterError naming it otherwise.
-
-    Only a regular file of at most MAX_PARAMS_FILE_SIZE bytes is read (``/dev/zero`` or a
-    FIFO would never end). A message names the file and what is wrong, never its contents.
-    """
-    try:
-        status = os.stat(path)
-        if stat.S_ISDIR(status.st_mode):
-            raise ParameterError(f'cannot read {path}: it is a directory')
-        if not stat.S_ISREG(status.st_mode):
-            raise ParameterError(f'cannot read {path}: not a regular file')
-        if status.st_size > MAX_PARAMS_FILE_SIZE:
-            raise ParameterError(f'cannot read {path}: larger than '
-                                 f'{MAX_PARAMS_FILE_SIZE // (1024 * 1024)} MiB')
-        with open(path, encoding='utf-8') as stream:
-            return yaml.load(stream, Loader=_Yaml12Loader)  # noqa: S506 - SafeLoader subclass
-    except OSError as error:
-        raise ParameterError(f'cannot read {path}: {error.strerror}') from None
-    except UnicodeDecodeError:
-        raise ParameterError(f'{path}: not valid YAML (not UTF-8 text)') from None
-    except yaml.YAMLError as error:
-        mark = getattr(error, 'problem_mark', None)
-        where = f' line {mark.line + 1}' if mark is not None else ''
-        raise ParameterError(f'{path}{where}: not valid YAML') from None
+    """Return the content of the YAML file ``path`` (``read_yaml_file``, the default bound)."""
+    return read_yaml_file(path)
 
 
 _SCHEMA_CACHE = {}
@@ -247,17 +354,21 @@ def _flatten(tree, prefix=''):
     return flat
 
 
-def check_value(spec, value, strict=True):
+def check_value(spec, value, strict=True, quote=True):
     """
     Return ``value`` checked against ``spec``; raise ParameterError naming it otherwise.
 
     With ``strict`` (parameter files, ROS) the type must match as ROS requires: a double
     parameter takes a float literal. Without it (command line) an integer is taken as double.
+    A string (or each of a string array's) is at most MAX_STRING_LENGTH characters. The
+    message shows the value as ``described(value, quote)`` does: pass ``quote=False`` for a
+    value read from a file, so that no string of it is quoted.
     """
     kind = spec.type
+    shown_value = described(value, quote)
     if kind == 'double':
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f'{spec.name}: expected a double, got {value!r}')
+            raise ParameterError(f'{spec.name}: expected a double, got {shown_value}')
         if strict and isinstance(value, int):
             raise ParameterError(f'{spec.name}: expected a double, got the integer {value!r} '
                                  f'(write {value}.0)')
@@ -266,25 +377,35 @@ def check_value(spec, value, strict=True):
             raise ParameterError(f'{spec.name}: must be finite, got {value!r}')
     elif kind == 'integer':
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(f'{spec.name}: expected an integer, got {value!r}')
+            raise ParameterError(f'{spec.name}: expected an integer, got {shown_value}')
     elif kind == 'bool':
         if not isinstance(value, bool):
-            raise ParameterError(f'{spec.name}: expected true or false, got {value!r}')
+            raise ParameterError(f'{spec.name}: expected true or false, got {shown_value}')
     elif kind == 'string':
         if not isinstance(value, str):
-            raise ParameterError(f'{spec.name}: expected a string, got {value!r}')
+            raise ParameterError(f'{spec.name}: expected a string, got {shown_value}')
+        _check_length(spec.name, value)
     elif kind == 'string_array':
         if not isinstance(value, (list, tuple)) or not value or not all(
                 isinstance(item, str) for item in value):
             raise ParameterError(f'{spec.name}: expected a non-empty list of strings, '
-                                 f'got {value!r}')
+                                 f'got {shown_value}')
+        for index, item in enumerate(value):
+            _check_length(f'{spec.name}[{index}]', item)
         value = tuple(value)
     if spec.range and not spec.range[0] <= value <= spec.range[1]:
         raise ParameterError(f'{spec.name}: {value!r} is outside '
                              f'[{spec.range[0]:g}, {spec.range[1]:g}]{_unit(spec)}')
     if spec.choices and value not in spec.choices:
-        raise ParameterError(f'{spec.name}: {value!r} is not one of ' + ', '.join(spec.choices))
+        what = shown_value if quote else 'the value given'
+        raise ParameterError(f'{spec.name}: {what} is not one of ' + ', '.join(spec.choices))
     return value
+
+
+def _check_length(name, text):
+    if len(text) > MAX_STRING_LENGTH:
+        raise ParameterError(f'{name}: a string of {len(text)} characters, longer than the '
+                             f'bound of {MAX_STRING_LENGTH}')
 
 
 def _unit(spec):
@@ -292,13 +413,37 @@ def _unit(spec):
 
 
 ROS_PARAMETERS = 'ros__parameters'
-_SHOWN_NAME = 80   # [characters] of a name from a file shown in a message
+_SHOWN_NAME = MAX_NAME_LENGTH   # [characters] of a name from a file shown in a message
 
 
 def shown(name):
-    """Return ``name`` quoted for a message, cut to _SHOWN_NAME characters."""
+    """Return ``name`` quoted for a message; a longer one than _SHOWN_NAME by its length."""
     name = str(name)
-    return repr(name if len(name) <= _SHOWN_NAME else name[:_SHOWN_NAME] + '...')
+    return repr(name) if len(name) <= _SHOWN_NAME else f'<a name of {len(name)} characters>'
+
+
+def described(value, quote=True):
+    """
+    Return ``value`` as a message shows it.
+
+    Numbers and booleans as they are; a string or list quoted (``repr``) when ``quote`` and
+    short, otherwise by its kind and length (``a string of 5000 characters``): a value from
+    a file is never quoted (``quote=False``), one typed on a command line only when short.
+    """
+    if value is None or isinstance(value, (bool, int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        if quote and len(value) <= _SHOWN_NAME:
+            return repr(value)
+        return f'a string of {len(value)} characters'
+    if isinstance(value, (list, tuple)):
+        text = repr(list(value)) if quote and len(value) <= 8 else ''
+        if text and len(text) <= _SHOWN_NAME:
+            return text
+        return f'a list of {len(value)} items'
+    if isinstance(value, dict):
+        return f'a mapping of {len(value)} keys'
+    return f'a value of type {type(value).__name__}'
 
 
 def did_you_mean(name, known):
@@ -320,7 +465,9 @@ def read_params_file(path):
     ParameterError
         The file is missing, unreadable, not a regular file, not YAML, not a mapping of node
         sections, or a section holds anything beside ``ros__parameters`` (as rcl refuses it).
-        The message names the file and the section, never the file's contents.
+        The message names the file and what is wrong, never the file's contents: until the
+        whole file has the shape of a params file, not even a key of it (a line of
+        ``/etc/shadow`` reads as a key), only its place (``top-level key 2``).
 
     """
     raw = _read_yaml(path)
@@ -329,8 +476,9 @@ def read_params_file(path):
     if not isinstance(raw, dict):
         raise ParameterError(f'{path}: expected node sections with {ROS_PARAMETERS}, '
                              f'not a {_yaml_kind(raw)}')
+    _check_sections(path, raw, ())
     sections = {}
-    _collect_sections(path, raw, '', sections)
+    _collect_sections(raw, '', sections)
     return sections
 
 
@@ -338,26 +486,40 @@ def _yaml_kind(value):
     return 'list' if isinstance(value, list) else 'single value'
 
 
-def _collect_sections(path, tree, prefix, sections):
-    if prefix and not all(isinstance(body, dict) and body for body in tree.values()):
-        # A namespace holds node sections only: name it, not the value found in it.
-        raise ParameterError(f'{path}: section {shown(prefix)} must hold {ROS_PARAMETERS}')
-    for key, body in tree.items():
-        section = f'{prefix}/{key}' if prefix else str(key)
+def _place(places):
+    """Return where a key is, by position only: ``top-level key 2``, ``key 2.1``."""
+    if len(places) == 1:
+        return f'top-level key {places[0]}'
+    return 'key ' + '.'.join(str(place) for place in places)
+
+
+def _check_sections(path, tree, places):
+    """Refuse a tree that is not node sections (or namespaces of them), naming no key."""
+    for number, body in enumerate(tree.values(), start=1):
+        here = places + (number,)
+        prefix = f'{path}: not a ROS params file: {_place(here)}'
         if not isinstance(body, dict) or not body:
-            raise ParameterError(f'{path}: section {shown(section)} must hold '
-                                 f'{ROS_PARAMETERS}')
+            raise ParameterError(f'{prefix} must hold {ROS_PARAMETERS} (a node section) or '
+                                 'node sections (a namespace)')
         if ROS_PARAMETERS not in body:
-            _collect_sections(path, body, section, sections)  # a namespace of nodes
+            _check_sections(path, body, here)  # a namespace of nodes
             continue
         if set(body) != {ROS_PARAMETERS}:
-            raise ParameterError(f'{path}: section {shown(section)} must hold only '
-                                 f'{ROS_PARAMETERS}')
+            raise ParameterError(f'{prefix} must hold only {ROS_PARAMETERS}')
         parameters = body[ROS_PARAMETERS]
         if parameters is not None and not isinstance(parameters, dict):
-            raise ParameterError(f'{path}: {ROS_PARAMETERS} of section {shown(section)} must '
-                                 f'be a mapping of parameter names')
-        sections.setdefault(section, {}).update(_flatten(parameters or {}))
+            raise ParameterError(f'{prefix}: its {ROS_PARAMETERS} must be a mapping of '
+                                 'parameter names')
+
+
+def _collect_sections(tree, prefix, sections):
+    """Collect the node sections of a tree ``_check_sections`` took."""
+    for key, body in tree.items():
+        section = f'{prefix}/{key}' if prefix else str(key)
+        if ROS_PARAMETERS not in body:
+            _collect_sections(body, section, sections)  # a namespace of nodes
+            continue
+        sections.setdefault(section, {}).update(_flatten(body[ROS_PARAMETERS] or {}))
 
 
 def parse_params_file(path, schema=None):
@@ -380,32 +542,40 @@ def parse_params_file(path, schema=None):
             spec = schema.get(name)
             if spec is None:
                 raise ParameterError(f'{path}: unknown parameter {shown(name)} in '
-                                     f'{section!r}' + did_you_mean(name, schema))
+                                     f'{shown(section)}' + did_you_mean(name, schema))
             if spec.section != expected:
                 where = SHARED_SECTION if spec.section == 'shared' else spec.section
                 raise ParameterError(f'{path}: {name} belongs in section {where!r}, '
-                                     f'not {section!r}')
+                                     f'not {shown(section)}')
             try:
-                values[name] = check_value(spec, value)
+                values[name] = check_value(spec, value, quote=False)
             except ParameterError as error:
                 raise ParameterError(f'{path}: {error}') from None
     return values
 
 
 def parse_assignment(text, schema):
-    """Parse a command-line ``name=value`` against the schema; return ``(name, value)``."""
+    """
+    Parse a command-line ``name=value`` against the schema; return ``(name, value)``.
+
+    The value is read as YAML by the params files' loader (no anchors or aliases); a long
+    argument is shown by its length only.
+    """
     if '=' not in text:
-        raise ParameterError(f'--set {text!r}: expected name=value')
+        raise ParameterError(f'--set {shown(text)}: expected name=value')
     name, _, literal = (part.strip() for part in text.partition('='))
     spec = schema.get(name)
     if spec is None:
         close = [known for known in schema if known.endswith('.' + name) or known == name]
         hint = f' (did you mean {close[0]}?)' if close else ''
-        raise ParameterError(f'--set: unknown parameter {name!r}{hint}')
+        raise ParameterError(f'--set: unknown parameter {shown(name)}{hint}')
     if spec.type == 'string':
         value = literal
     else:
-        value = yaml.load(literal, Loader=_Yaml12Loader)  # noqa: S506 - SafeLoader subclass
+        try:
+            value = load_yaml_text(literal)
+        except YamlFileError as error:
+            raise ParameterError(f'--set {name}: not a valid value ({error.reason})') from None
         if spec.type == 'bool' and isinstance(value, str):
             value = {'true': True, 'false': False}.get(value.lower(), value)
     return name, check_value(spec, value, strict=False)
@@ -443,7 +613,7 @@ def load_parameters(path=None, overrides=(), schema=None):
     if isinstance(overrides, dict):
         for name, value in overrides.items():
             if name not in schema:
-                raise ParameterError(f'unknown parameter {name!r}')
+                raise ParameterError(f'unknown parameter {shown(name)}')
             values[name] = check_value(schema[name], value, strict=False)
     else:
         for text in overrides:

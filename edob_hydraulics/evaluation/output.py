@@ -7,8 +7,15 @@ error plots.
 
 Everything is written to a temporary directory beside ``--out`` and moved into place only
 when complete, so a failure or an interrupt leaves no half-written report and no temporary
-directory. With ``force`` a non-empty ``--out`` is written into: entries of the same name
-are replaced, the reports (json, md) last.
+directory.
+
+``--out`` gets a manifest, ``.edob-evaluate.json``, naming the tool and every file it wrote.
+``force`` replaces only such an output: ``--out`` must be empty, or hold that manifest and
+nothing but the files it names (no symbolic link, nothing else); the files of the earlier
+evaluation are removed, the new ones moved in (the reports, json and md, last) and the
+manifest written anew. Whether or not ``force``, ``--out`` may not be, contain or lie inside
+an input bag (symbolic links resolved). Every refusal is an OutputError naming ``--out`` and
+why, quoting no file.
 """
 
 import dataclasses
@@ -16,6 +23,7 @@ import json
 import os
 import re
 import shutil
+import stat
 import tempfile
 
 from edob_hydraulics import plotting
@@ -25,6 +33,10 @@ from edob_hydraulics.evaluation import report
 from edob_hydraulics.evaluation.evaluate import comparison, evaluate
 
 PARTIAL_PREFIX = '.edob-evaluate-partial-'
+TOOL = 'edob-evaluate'
+MANIFEST = '.edob-evaluate.json'
+MANIFEST_FORMAT = 1
+MAX_MANIFEST_BYTES = 1024 * 1024   # ours name a few dozen files
 METRICS = 'metrics.json'
 SAMPLES = 'samples.csv'
 COMPARISON = 'comparison.json'
@@ -39,6 +51,98 @@ class OutputError(Exception):
     """The output directory cannot be used; the message is one line."""
 
 
+def _shown(name):
+    name = str(name)
+    return repr(name if len(name) <= 80 else name[:80] + '...')
+
+
+def _inside(path, directory):
+    """Return whether ``path`` is ``directory`` or below it (both real, absolute)."""
+    return os.path.commonpath([path, directory]) == directory
+
+
+def check_inputs(out, inputs):
+    """Refuse an ``out`` that is, contains or lies inside one of ``inputs`` (bag paths)."""
+    real = os.path.realpath(out)
+    for bag in inputs:
+        bag_real = os.path.realpath(os.fspath(bag))
+        if real == bag_real:
+            why = 'is'
+        elif _inside(real, bag_real):
+            why = 'lies inside'
+        elif _inside(bag_real, real):
+            why = 'contains'
+        else:
+            continue
+        raise OutputError(f'--out {out}: {why} the input {os.fspath(bag)}')
+
+
+def _listed(entry):
+    """Return whether ``entry`` of a manifest is a plain relative path below the directory."""
+    return (isinstance(entry, str) and entry and not os.path.isabs(entry)
+            and os.path.normpath(entry) == entry and entry.split(os.sep)[0] != os.pardir
+            and entry != MANIFEST)
+
+
+def read_manifest(out, name=None):
+    """
+    Return the files the manifest of ``out`` names; raise OutputError if it is not ours.
+
+    ``name`` is how ``out`` is shown (default ``out``).
+    """
+    shown = out if name is None else name
+    refusal = OutputError(f'--out {shown}: {MANIFEST} is not one {TOOL} wrote (--force '
+                          'replaces only its own output)')
+    path = os.path.join(out, MANIFEST)
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode) or os.path.getsize(path) > \
+                MAX_MANIFEST_BYTES:
+            raise refusal
+        with open(path, 'rb') as stream:
+            content = json.loads(stream.read(MAX_MANIFEST_BYTES + 1))
+    except (OSError, ValueError):
+        raise refusal from None
+    if not (isinstance(content, dict) and content.get('tool') == TOOL
+            and isinstance(content.get('files'), list)
+            and all(_listed(entry) for entry in content['files'])):
+        raise refusal
+    return set(content['files'])
+
+
+def _stray(out, files):
+    """Return the first entry below ``out`` that is not a file of ``files`` (None: none)."""
+    parents = set()
+    for entry in files:
+        head = os.path.dirname(entry)
+        while head:
+            parents.add(head)
+            head = os.path.dirname(head)
+    for parent, directories, names in os.walk(out):
+        for name in sorted(directories) + sorted(names):
+            path = os.path.join(parent, name)
+            relative = os.path.relpath(path, out)
+            mode = os.lstat(path).st_mode
+            if relative == MANIFEST:
+                continue
+            if stat.S_ISDIR(mode) and relative in parents:
+                continue
+            if stat.S_ISREG(mode) and relative in files:
+                continue
+            return relative
+    return None
+
+
+def write_manifest(directory, files):
+    """Write the manifest of ``directory``: the tool and ``files`` (atomically)."""
+    path = os.path.join(directory, MANIFEST)
+    temporary = path + '.tmp'
+    with open(temporary, 'w', encoding='utf-8') as stream:
+        json.dump({'tool': TOOL, 'format': MANIFEST_FORMAT, 'files': sorted(files)}, stream,
+                  indent=1)
+        stream.write('\n')
+    os.replace(temporary, path)
+
+
 class StagedOutput:
     """
     A temporary directory beside ``out`` that replaces it (or goes into it) when complete.
@@ -51,24 +155,42 @@ class StagedOutput:
     out : str
         The output directory; created, and it must be empty unless ``force``.
     force : bool
-        Write into a non-empty ``out``.
+        Replace the output of an earlier evaluation in ``out`` (and nothing else).
+    inputs : sequence of str
+        The input bags: ``out`` may not be, contain or lie inside one.
 
     Raises
     ------
     OutputError
-        ``out`` is a file, is not empty without ``force``, or its parent cannot be written.
+        ``out`` is a file, is or holds an input, is not empty without ``force``, holds
+        something edob-evaluate did not write, or its parent cannot be written.
 
     """
 
-    def __init__(self, out, force=False):
+    def __init__(self, out, force=False, inputs=()):
         self.name = out
         self.out = os.path.abspath(out)
-        if os.path.exists(self.out) and not os.path.isdir(self.out):
+        check_inputs(out, inputs)
+        if os.path.lexists(self.out) and not os.path.isdir(self.out):
             raise OutputError(f'--out {out}: exists and is not a directory')
-        if os.path.isdir(self.out) and os.listdir(self.out) and not force:
-            raise OutputError(f'--out {out}: directory is not empty (use --force to write '
-                              'into it)')
+        self.earlier = set()
+        if os.path.isdir(self.out) and os.listdir(self.out):
+            if not force:
+                raise OutputError(f'--out {out}: directory is not empty (use --force to '
+                                  'replace what edob-evaluate wrote there)')
+            if not os.path.lexists(os.path.join(self.out, MANIFEST)):
+                raise OutputError(f'--out {out}: not empty and no {MANIFEST}: holds files '
+                                  f'{TOOL} did not write (--force replaces only its own '
+                                  'output)')
+            self.earlier = read_manifest(self.out, out)
+            self._check_stray()
         self.staging = None
+
+    def _check_stray(self):
+        stray = _stray(self.out, self.earlier)
+        if stray is not None:
+            raise OutputError(f'--out {self.name}: holds {_shown(stray)}, which {TOOL} did not '
+                              'write (--force replaces only its own output)')
 
     def __enter__(self):
         """Create the staging directory; return self."""
@@ -92,21 +214,43 @@ class StagedOutput:
             shutil.rmtree(self.staging, ignore_errors=True)
         return False
 
+    def _staged_files(self):
+        found = []
+        for parent, _, names in os.walk(self.staging):
+            found += [os.path.relpath(os.path.join(parent, name), self.staging)
+                      for name in names]
+        return found
+
     def _install(self):
-        if not os.path.exists(self.out):
+        files = self._staged_files()
+        if not os.path.isdir(self.out) or not os.listdir(self.out):
+            write_manifest(self.staging, files)
+            if os.path.isdir(self.out):
+                os.rmdir(self.out)
             os.rename(self.staging, self.out)
             return
-        if not os.listdir(self.out):
-            os.rmdir(self.out)
-            os.rename(self.staging, self.out)
-            return
-        entries = sorted(os.listdir(self.staging), key=lambda name: name.endswith(REPORTS))
-        for name in entries:
-            target = os.path.join(self.out, name)
-            if os.path.isdir(target) and not os.path.islink(target):
-                shutil.rmtree(target)
-            os.replace(os.path.join(self.staging, name), target)
-        os.rmdir(self.staging)
+        # Checked again: the evaluation took a while, and only our own files are replaced.
+        self.earlier = read_manifest(self.out, self.name)
+        self._check_stray()
+        # A kill from here on leaves a directory its manifest still describes.
+        write_manifest(self.out, self.earlier | set(files))
+        for entry in sorted(self.earlier, key=lambda name: -name.count(os.sep)):
+            path = os.path.join(self.out, entry)
+            if os.path.isfile(path) and not os.path.islink(path):
+                os.remove(path)
+            head = os.path.dirname(entry)
+            while head:
+                try:
+                    os.rmdir(os.path.join(self.out, head))   # only an empty one
+                except OSError:
+                    break
+                head = os.path.dirname(head)
+        for entry in sorted(files, key=lambda name: name.endswith(REPORTS)):
+            target = os.path.join(self.out, entry)
+            os.makedirs(os.path.dirname(target), exist_ok=True)
+            os.replace(os.path.join(self.staging, entry), target)
+        write_manifest(self.out, files)
+        shutil.rmtree(self.staging)
 
 
 def directory_names(bags):
@@ -234,7 +378,7 @@ def write_evaluations(bags, out, options, labels=None, csv=False, force=False):
     several = len(bags) > 1
     names = directory_names(bags)
     runs, found = [], []
-    with StagedOutput(out, force) as staged:
+    with StagedOutput(out, force, bags) as staged:
         for index, bag in enumerate(bags):
             bag_options = dataclasses.replace(options, label=labels[index]) if labels \
                 else options

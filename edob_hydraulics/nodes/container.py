@@ -27,9 +27,8 @@ import sys
 
 from edob_hydraulics.core import laws, observer
 from edob_hydraulics.core.laws import loop
-from edob_hydraulics.nodes import runner
+from edob_hydraulics.nodes import runner, startup
 from rclpy.parameter import Parameter
-from rclpy.utilities import remove_ros_args
 
 NAME = 'edob_container'
 EXIT_USAGE = 2
@@ -90,7 +89,9 @@ def main(args=None):
     """Run the composed loop; return the exit code (2 on a bad argument, one line)."""
     argv = list(sys.argv if args is None else args)
     try:
-        own = _parser().parse_args(remove_ros_args(argv)[1:])
+        # Not rclpy's remove_ros_args: it parses the params files, before runner.main_for's
+        # checks, and its error would quote the file.
+        own = _parser().parse_args(startup.without_ros_arguments(argv)[1:])
     except _UsageError as error:
         print(f'{NAME}: error: {error}', file=sys.stderr)
         return EXIT_USAGE

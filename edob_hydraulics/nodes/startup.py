@@ -149,6 +149,25 @@ def ros_arguments(argv):
                         tuple(log_levels))
 
 
+def without_ros_arguments(argv):
+    """
+    Return ``argv`` without its ``--ros-args`` sections, as rclpy's ``remove_ros_args`` does.
+
+    In plain Python: rcl's own would parse every params file to do it, and end in an
+    RCLError whose message quotes what it could not parse, before the checks here ran.
+    """
+    kept = []
+    inside = False
+    for item in argv:
+        if item == ROS_ARGS:
+            inside = True
+        elif inside and item == END_OF_ROS_ARGS:
+            inside = False
+        elif not inside:
+            kept.append(item)
+    return kept
+
+
 def node_fqn(node_name, arguments, namespace=''):
     """
     Return the fully qualified name of the node ``node_name`` after the remaps.
@@ -261,14 +280,15 @@ def check_parameters(node_names, arguments, schema=None):
                 if name not in schema:
                     raise ParameterError(
                         f'{source.where}: unknown parameter {config.shown(name)} in section '
-                        f'{source.section!r}: not a parameter of any {config.PACKAGE_NAME} node'
+                        f'{config.shown(source.section)}: not a parameter of any '
+                        f'{config.PACKAGE_NAME} node'
                         + config.did_you_mean(name, schema))
                 continue
             for fqn in applies:
                 if name not in nodes[fqn]:
                     raise ParameterError(
                         f'{source.where}: unknown parameter {config.shown(name)} in section '
-                        f'{source.section!r}: node {fqn} has no such parameter'
+                        f'{config.shown(source.section)}: node {fqn} has no such parameter'
                         + config.did_you_mean(name, nodes[fqn]))
 
 

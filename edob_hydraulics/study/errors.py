@@ -10,5 +10,9 @@ class StudyError(ValueError):
     """A study file, or the plan it asks for, is invalid; the message names the key."""
 
 
+class DirectoryError(ValueError):
+    """The output directory is not a sweep's own, of this study; the message names it, why."""
+
+
 class SchedulerError(RuntimeError):
     """The Dask scheduler of ``--scheduler`` cannot be reached; the message names it."""

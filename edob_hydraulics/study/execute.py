@@ -4,13 +4,23 @@ Executing a study: each run, on a local process pool or a Dask cluster, recorded
 ``run_one`` simulates one run and returns its row: the run's id, controller, varied
 parameters and Monte Carlo sample, ``status`` (``ok`` or ``failed``), the collected metrics
 (None where not finite) and, for a failed run, the reason (an exception, or a metric that is
-not finite). It never raises for a bad run: the study goes on.
+not finite or beyond what a run can produce: ``metric_problems``). It never raises for a bad
+run: the study goes on.
 
 ``run_study`` appends each row to ``runs.jsonl`` (JSON lines) as its run finishes, flushing
 every line and calling fsync at least every FSYNC_PERIOD: a kill loses at most the line
 being written, a power cut about the last second. On a new start in the same directory the
 rows already there (ok or failed) are skipped, so an interrupted study resumes where it
-stopped and a finished run is never computed again; a torn last line is dropped.
+stopped and a finished run is never computed again; a torn last line is dropped. A row read
+back is checked as ``run_one`` checks a run: an ok row whose metric is not finite, or beyond
+what a run can produce, counts as failed with the reason (the file is not rewritten).
+
+The output directory is the sweep's own: ``.edob-sweep.json`` (``MANIFEST_FILE``) names
+the tool, the study's content hash (``study_sha256``) and every file the sweep and its
+report write there, each before it is written. A sweep writes only into a new or empty
+directory, or into one whose manifest is its own, of the same study, holding nothing the
+manifest does not name (``check_output``); anything else is a DirectoryError, and nothing
+is written. The results file is only ever appended to, but for a torn last line of its own.
 
 Schedulers:
 
@@ -29,18 +39,20 @@ import collections
 import concurrent.futures
 import dataclasses
 import functools
+import hashlib
 import itertools
 import json
 import math
 import multiprocessing
 import os
 import signal
+import stat
 import sys
 import time
 
 from edob_hydraulics.core import config, metrics, simulation
 from edob_hydraulics.study import plan
-from edob_hydraulics.study.errors import SchedulerError
+from edob_hydraulics.study.errors import DirectoryError, SchedulerError
 
 RESULTS_FILE = 'runs.jsonl'
 STUDY_FILE = 'study.json'
@@ -50,6 +62,71 @@ RUNS_PER_WORKER = 4       # runs submitted ahead per worker: keeps workers busy,
 MAX_ATTEMPTS = 2          # worker deaths a run may be in flight at before it counts as failed
 MAX_REASON = 300          # [characters] of a failure's reason
 CONNECT_TIMEOUT = 10.0    # [s] to reach a Dask scheduler
+MANIFEST_FILE = '.edob-sweep.json'
+TOOL = 'edob-sim sweep'
+MANIFEST_FORMAT = 1
+MAX_MANIFEST_BYTES = 4 * 1024 * 1024   # [bytes] ours name the report and its figures
+TEMPORARY_SUFFIX = '.tmp'              # of a file written then renamed into place
+_STUDY_PATHS = ('study_file', 'params_file')   # where the study came from: not its content
+_SHOWN_NAME = 80          # [characters] of a file name shown in a message
+
+# The values a run can produce, per metric (SI units). The schema bounds every input of a
+# run: the rod stays within the stroke (at most 10 m) and the reference within a few metres,
+# the valve command within max_command (at most 100 V), the pressures within [Pt, Ps] (Ps at
+# most 1e8 Pa) plus the sensors' noise. METRIC_BOUND is four orders of magnitude above every
+# one of these: it refuses no run the plant can produce, and it keeps every value, its
+# display (mm, %, MPa) and the report's medians far from overflow (a row of -1e308 m was
+# shown as -inf mm). Fractions of samples lie in [0, 1]; magnitudes (abs, RMS) are not
+# negative.
+METRIC_BOUND = 1.0e12
+
+
+def metric_range(name):
+    """Return ``(low, high)``: the values a run can produce for the metric ``name``."""
+    if name.endswith('_fraction'):
+        return 0.0, 1.0
+    if 'abs' in name or 'rms' in name:
+        return 0.0, METRIC_BOUND
+    return -METRIC_BOUND, METRIC_BOUND
+
+
+def metric_problems(collected, names):
+    """
+    Return why the metrics ``collected`` are not those of an ok run: one text per metric.
+
+    Each of ``names`` must be in ``collected``, a finite number, within ``metric_range``.
+    An empty list: they are.
+    """
+    problems = []
+    for name in names:
+        if not isinstance(collected, dict) or name not in collected:
+            problems.append(f'metric {name} is missing')
+            continue
+        value = collected[name]
+        if value is None:
+            problems.append(f'metric {name} is not finite (None)')
+        elif isinstance(value, bool) or not isinstance(value, (int, float)):
+            problems.append(f'metric {name} is not a number')
+        elif not math.isfinite(_as_float(value)):
+            problems.append(f'metric {name} is not finite ({_as_float(value)})')
+        else:
+            low, high = metric_range(name)
+            if not low <= value <= high:
+                problems.append(f'metric {name} is {value:g}, outside [{low:g}, {high:g}]')
+    return problems
+
+
+def _as_float(value):
+    """Return ``value`` as a float: an integer too large for one (JSON allows it) is inf."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
+def _first_problem(problems):
+    more = f' (and {len(problems) - 1} more)' if len(problems) > 1 else ''
+    return problems[0] + more
 
 
 @functools.lru_cache(maxsize=16)
@@ -81,17 +158,22 @@ def result_row(run, status, collected=None, reason=None):
             'reason': reason}
 
 
-def _reason(error):
-    text = ' '.join(f'{type(error).__name__}: {error}'.split())
+def _short(text):
+    text = ' '.join(text.split())
     return text if len(text) <= MAX_REASON else text[:MAX_REASON] + '...'
+
+
+def _reason(error):
+    return _short(f'{type(error).__name__}: {error}')
 
 
 def run_one(run):
     """
     Simulate ``run`` and return its row (status ``ok`` or ``failed``, never an exception).
 
-    A run fails when its parameters are invalid together, the simulation raises, or a
-    collected metric (or the tracking error, valve command or pressures) is not finite.
+    A run fails when its parameters are invalid together, the simulation raises, a
+    collected metric is not finite or beyond what a run can produce (``metric_problems``),
+    or the tracking error, valve command or pressures are not finite.
     """
     try:
         values = run_parameters(run)
@@ -99,13 +181,10 @@ def run_one(run):
     except Exception as error:  # noqa: B902 - any failure of one run is recorded, not raised
         return result_row(run, 'failed', reason=_reason(error))
     collected = {name: summary[name] for name in run.metrics}
-    bad = [name for name, value in collected.items()
-           if value is None or not math.isfinite(value)]
+    problems = metric_problems(collected, run.metrics)
     shown = metrics.json_ready(collected)
-    if bad:
-        more = f' (and {len(bad) - 1} more)' if len(bad) > 1 else ''
-        return result_row(run, 'failed', shown,
-                          f'metric {bad[0]} is not finite ({collected[bad[0]]}){more}')
+    if problems:
+        return result_row(run, 'failed', shown, _first_problem(problems))
     if summary['finite'] is False:
         return result_row(run, 'failed', shown, 'the tracking error, valve command or '
                                                 'pressures are not finite')
@@ -131,21 +210,50 @@ def _failed_future(run, error):
     return result_row(run, 'failed', reason=_reason(error))
 
 
+def checked_row(run, row):
+    """
+    Return the row of the planned ``run`` as ``row`` (as read back) records it, checked.
+
+    The run's fields come from the plan; from ``row`` only its status, the metrics of the
+    run (a value that is not a metric a run can produce kept as None) and a failed run's
+    reason. An ok row whose metrics are not those of an ok run (``metric_problems``)
+    counts as failed, with the reason.
+    """
+    recorded = row.get('metrics')
+    recorded = recorded if isinstance(recorded, dict) else {}
+    kept = {name: (None if metric_problems(recorded, (name,)) else float(recorded[name]))
+            for name in run.metrics if name in recorded}
+    if row.get('status') == 'ok':
+        problems = metric_problems(recorded, run.metrics)
+        if not problems:
+            return result_row(run, 'ok', kept)
+        return result_row(run, 'failed', kept, _first_problem(problems))
+    reason = row.get('reason')
+    return result_row(run, 'failed', kept,
+                      _short(reason) if isinstance(reason, str) else 'no reason recorded')
+
+
 class ResultsFile:
     """
     The rows of a study, one JSON line per run, appended as runs finish.
 
-    Opening it reads the rows already there and cuts off a torn last line (a kill during a
-    write), so that the next row starts on a line of its own.
+    Opening it reads the rows already there. A last line without its newline is ended with
+    one, so that the next row starts on a line of its own: the file is only appended to.
+    With ``drop_torn`` (the file is the sweep's own, so that line is its own row torn by a
+    kill during a write) that line is cut off instead.
     """
 
-    def __init__(self, path):
+    def __init__(self, path, drop_torn=False):
         self.path = path
         self.rows, whole = read_rows(path)
         self._stream = open(path, 'ab')
         if self._stream.tell() > whole:
-            self._stream.truncate(whole)
-            self._stream.seek(whole)
+            if drop_torn:
+                self._stream.truncate(whole)
+                self._stream.seek(whole)
+            else:
+                self._stream.write(b'\n')
+                self._stream.flush()
         self._synced = time.monotonic()
 
     def finished(self):
@@ -373,11 +481,157 @@ def _progress(total, initial, enabled):
                 file=sys.stderr)
 
 
+def study_sha256(study):
+    """Return the hash of the study's content: as loaded and normalised, not where from."""
+    body = study.to_json()
+    for key in _STUDY_PATHS:
+        body.pop(key, None)
+    text = json.dumps(body, sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _shown(name):
+    return repr(name if len(name) <= _SHOWN_NAME else name[:_SHOWN_NAME] + '...')
+
+
+def _listed(entry):
+    """Return whether ``entry`` of a manifest is a plain relative path below its directory."""
+    return (isinstance(entry, str) and bool(entry) and not os.path.isabs(entry)
+            and os.path.normpath(entry) == entry and os.pardir not in entry.split(os.sep)
+            and entry != MANIFEST_FILE)
+
+
+def _read_manifest(out):
+    """Return the manifest of ``out`` as a dict; raise DirectoryError if it is not ours."""
+    refusal = DirectoryError(f'{out}: {MANIFEST_FILE} is not one {TOOL} wrote')
+    path = os.path.join(out, MANIFEST_FILE)
+    try:
+        status = os.lstat(path)
+        if not stat.S_ISREG(status.st_mode) or status.st_size > MAX_MANIFEST_BYTES:
+            raise refusal
+        with open(path, 'rb') as stream:
+            content = json.loads(stream.read(MAX_MANIFEST_BYTES + 1))
+    except (OSError, ValueError):
+        raise refusal from None
+    if not (isinstance(content, dict) and content.get('tool') == TOOL
+            and isinstance(content.get('study_sha256'), str)
+            and isinstance(content.get('files'), list)
+            and all(_listed(entry) for entry in content['files'])):
+        raise refusal
+    return content
+
+
+def _stray(out, files):
+    """
+    Return the first entry below ``out`` that is not one of ``files`` (None: none).
+
+    A file of ``files`` is a regular file; a directory one of ``files`` or holding one.
+    """
+    parents = set()
+    for entry in files:
+        head = os.path.dirname(entry)
+        while head:
+            parents.add(head)
+            head = os.path.dirname(head)
+    ours = set(files) | {MANIFEST_FILE, MANIFEST_FILE + TEMPORARY_SUFFIX,
+                         STUDY_FILE + TEMPORARY_SUFFIX}
+    for parent, directories, names in os.walk(out):
+        for name in sorted(directories) + sorted(names):
+            path = os.path.join(parent, name)
+            relative = os.path.relpath(path, out)
+            mode = os.lstat(path).st_mode
+            if stat.S_ISDIR(mode) and (relative in parents or relative in files):
+                continue
+            if stat.S_ISREG(mode) and relative in ours:
+                continue
+            return relative   # a symbolic link, a special file, anything not named
+    return None
+
+
+def check_output(study, out):
+    """
+    Refuse ``out`` unless a sweep of ``study`` may write there; change nothing.
+
+    ``out`` may be new, an empty directory, or a directory whose manifest is the sweep's
+    own, of a study of the same content (``study_sha256``), holding nothing the manifest
+    does not name.
+
+    Returns
+    -------
+    set of str or None
+        The files the manifest names; None for a new or empty directory.
+
+    Raises
+    ------
+    DirectoryError
+        Anything else; the message names ``out`` and why, quoting no file.
+
+    """
+    if not os.path.lexists(out):
+        return None
+    if not os.path.isdir(out):
+        raise DirectoryError(f'{out}: exists and is not a directory')
+    try:
+        entries = os.listdir(out)
+    except OSError as error:
+        raise DirectoryError(f'{out}: cannot read the directory: {error.strerror}') from None
+    if not entries:
+        return None
+    if MANIFEST_FILE not in entries:
+        raise DirectoryError(f'{out}: not empty and holds no {MANIFEST_FILE}: not the output '
+                             'of a sweep (give a new or empty directory)')
+    manifest = _read_manifest(out)
+    if manifest['study_sha256'] != study_sha256(study):
+        raise DirectoryError(f'{out}: holds the output of another study (its content hash '
+                             'differs; give a new or empty directory)')
+    files = set(manifest['files'])
+    stray = _stray(out, files)
+    if stray is not None:
+        raise DirectoryError(f'{out}: holds {_shown(stray)}, which {TOOL} did not write')
+    return files
+
+
+class Output:
+    """
+    The output directory of a sweep of ``study``, checked (``check_output``) and created.
+
+    ``add`` names files in the manifest before they are written, so that a kill at any
+    moment leaves a directory the manifest describes.
+    """
+
+    def __init__(self, study, out):
+        self.out = out
+        self.digest = study_sha256(study)
+        files = check_output(study, out)
+        self.files = set() if files is None else files
+        try:
+            os.makedirs(out, exist_ok=True)
+        except OSError as error:
+            raise DirectoryError(f'{out}: cannot create the directory: '
+                                 f'{error.strerror}') from None
+        self._written = files is not None
+
+    def add(self, *names):
+        """Name ``names`` (paths relative to the directory) in the manifest."""
+        new = set(names) - self.files
+        if not new and self._written:
+            return
+        self.files |= new
+        path = os.path.join(self.out, MANIFEST_FILE)
+        temporary = path + TEMPORARY_SUFFIX
+        with open(temporary, 'w', encoding='utf-8') as stream:
+            json.dump({'tool': TOOL, 'format': MANIFEST_FORMAT, 'study_sha256': self.digest,
+                       'files': sorted(self.files)}, stream, indent=1)
+            stream.write('\n')
+        os.replace(temporary, path)
+        self._written = True
+
+
 def write_study_file(study, runs, out):
     """Write ``study.json``: the validated study and the number of runs of its plan."""
     body = dict(study.to_json(), planned_runs=len(runs))
     path = os.path.join(out, STUDY_FILE)
-    temporary = path + '.tmp'
+    temporary = path + TEMPORARY_SUFFIX
     with open(temporary, 'w', encoding='utf-8') as stream:
         json.dump(body, stream, indent=2, allow_nan=False)
         stream.write('\n')
@@ -405,7 +659,8 @@ def run_study(study, out, workers=None, scheduler=None, progress=None, runner=ru
     study : Study
         From ``spec.load_study``.
     out : str
-        An existing, writable directory.
+        The output directory: new, empty, or one a sweep of this study made
+        (``check_output``); created if need be.
     workers : int, optional
         Local worker processes (default os.cpu_count(); 0: in this process).
     scheduler : str, optional
@@ -421,12 +676,19 @@ def run_study(study, out, workers=None, scheduler=None, progress=None, runner=ru
     -------
     tuple
         ``(Outcome, runs, rows)``: the counts, the plan, and ``{run_id: row}`` of every run
-        of the plan that is recorded.
+        of the plan that is recorded (``checked_row``).
+
+    Raises
+    ------
+    DirectoryError
+        ``out`` is not for this sweep (``check_output``); nothing is written.
 
     """
     runs = plan.plan_runs(study)
+    output = Output(study, out)
+    output.add(STUDY_FILE, RESULTS_FILE)
     write_study_file(study, runs, out)
-    with ResultsFile(os.path.join(out, RESULTS_FILE)) as results:
+    with ResultsFile(os.path.join(out, RESULTS_FILE), drop_torn=True) as results:
         finished = results.finished()
         pending = [run for run in runs if run.run_id not in finished]
         bar = _progress(len(runs), len(runs) - len(pending), progress)
@@ -442,9 +704,9 @@ def run_study(study, out, workers=None, scheduler=None, progress=None, runner=ru
         finally:
             if bar is not None:
                 bar.close()
-        planned = {run.run_id for run in runs}
-        rows = {run_id: row for run_id, row in latest_rows(results.rows).items()
-                if run_id in planned}
+        planned = {run.run_id: run for run in runs}
+        rows = {run_id: checked_row(planned[run_id], row)
+                for run_id, row in latest_rows(results.rows).items() if run_id in planned}
     statuses = collections.Counter(row['status'] for row in rows.values())
     outcome = Outcome(planned=len(runs), done_before=len(runs) - len(pending),
                       computed=len(pending), ok=statuses['ok'], failed=statuses['failed'])

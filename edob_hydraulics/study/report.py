@@ -11,7 +11,9 @@ failed runs with their reasons. Figures (``figures/``, matplotlib's Agg backend)
 - ``heatmap_<controller>_<metric>.png``: for a controller whose grid has two parameters, the
   median of the metric over the other dimensions (Monte Carlo samples) on that grid.
 
-Metrics are shown in mm, % and MPa (``display``); the rows keep SI units.
+Metrics are shown in mm, % and MPa (``display``); the rows keep SI units. Each file is
+named in the sweep's manifest before it is written (``execute.Output``): the report goes
+only into a sweep's own output of the same study.
 """
 
 import math
@@ -19,6 +21,7 @@ import os
 
 from edob_hydraulics import display, plotting
 from edob_hydraulics.core import config, laws
+from edob_hydraulics.study import execute
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 import numpy as np
@@ -86,11 +89,19 @@ def _ok(rows, controller=None):
 
 
 def best_run(study, rows, controller=None):
-    """Return the best ok row under the study's ``best`` criterion, or None."""
+    """
+    Return the best ok row under the study's ``best`` criterion, or None.
+
+    A row whose metrics of the criterion are not those of an ok run (not finite, beyond
+    what a run can produce: ``execute.metric_problems``) is none: ``rows`` may be as read
+    from a results file.
+    """
     if study.best is None:
         return None
-    candidates = [row for row in _ok(rows, controller) if study.best.admits(row['metrics'])
-                  and row['metrics'].get(study.best.metric) is not None]
+    needed = (study.best.metric,) + tuple(name for name, _, _ in study.best.constraints)
+    candidates = [row for row in _ok(rows, controller)
+                  if not execute.metric_problems(row.get('metrics'), needed)
+                  and study.best.admits(row['metrics'])]
     if not candidates:
         return None
     sign = 1.0 if study.best.minimise else -1.0
@@ -193,8 +204,17 @@ def _safe(name):
                    for character in name)
 
 
-def metric_figures(study, rows, directory, schema):
-    """Write each metric against each varied parameter; return the file names."""
+def _register(register, name):
+    if register is not None:
+        register(f'{FIGURES_DIR}/{name}')
+
+
+def metric_figures(study, rows, directory, schema, register=None):
+    """
+    Write each metric against each varied parameter; return the file names.
+
+    ``register`` (optional) is called with ``figures/<name>`` before each is written.
+    """
     written = []
     for parameter in study.varied():
         for name in study.metrics:
@@ -229,13 +249,14 @@ def metric_figures(study, rows, directory, schema):
             axis.set_title(f'{study.name}: {name} against {parameter}')
             figure.tight_layout()
             file_name = f'{_safe(name)}_vs_{_safe(parameter)}.png'
+            _register(register, file_name)
             figure.savefig(os.path.join(directory, file_name), dpi=plotting.DPI)
             written.append(file_name)
     return written
 
 
-def heatmaps(study, rows, directory, schema):
-    """Write a heatmap per metric for each controller with a two-parameter grid."""
+def heatmaps(study, rows, directory, schema, register=None):
+    """Write a heatmap per metric for each controller with a two-parameter grid (as above)."""
     written = []
     for entry in study.controllers:
         grid = study.grid + entry.grid
@@ -271,6 +292,7 @@ def heatmaps(study, rows, directory, schema):
             axis.set_title(f'{laws.label(entry.name)}: {name}')
             figure.tight_layout()
             file_name = f'heatmap_{_safe(entry.name)}_{_safe(name)}.png'
+            _register(register, file_name)
             figure.savefig(os.path.join(directory, file_name), dpi=plotting.DPI)
             written.append(file_name)
     return written
@@ -280,14 +302,18 @@ def write_report(study, runs, rows, out):
     """
     Write REPORT.md and the figures of a study into ``out``; return the report's path.
 
-    ``rows`` is ``{run_id: row}`` of the recorded runs of the plan ``runs``.
+    ``rows`` is ``{run_id: row}`` of the recorded runs of the plan ``runs``. ``out`` must
+    be new, empty or a sweep's own output of ``study`` (else DirectoryError, nothing
+    written); the manifest names each file before it is written.
     """
+    output = execute.Output(study, out)
     schema = config.load_schema()
     ordered = sorted(rows.values(), key=lambda row: row['index'])
     figures_dir = os.path.join(out, FIGURES_DIR)
+    output.add(FIGURES_DIR)
     os.makedirs(figures_dir, exist_ok=True)
-    figures = metric_figures(study, ordered, figures_dir, schema) + heatmaps(
-        study, ordered, figures_dir, schema)
+    figures = metric_figures(study, ordered, figures_dir, schema, output.add) + heatmaps(
+        study, ordered, figures_dir, schema, output.add)
     ok = len(_ok(ordered))
     lines = [f'# Study {study.name}', '']
     if study.description:
@@ -316,6 +342,7 @@ def write_report(study, runs, rows, out):
     lines += ['', 'Every run, its parameters and metrics (SI units): `runs.jsonl`; the study '
                   'as read: `study.json`.', '']
     path = os.path.join(out, REPORT_FILE)
+    output.add(REPORT_FILE)
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines))
     return path

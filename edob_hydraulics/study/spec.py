@@ -196,8 +196,11 @@ class _Checker:
             self.fail(key, f'expected a mapping, not {_kind(value)}')
         for name in value:
             if not isinstance(name, str) or name not in known:
-                where = f'{key}.{name}' if key else str(name)
-                self.fail(_cut(where), 'unknown key' + config.did_you_mean(name, known)
+                if not key:   # not a study file (yet): name none of its keys
+                    self.fail('', 'not a study: a top-level key is not a study key'
+                              + config.did_you_mean(name, known)
+                              + f' (known: {", ".join(known)})')
+                self.fail(_cut(f'{key}.{name}'), 'unknown key' + config.did_you_mean(name, known)
                           + f' (known: {", ".join(known)})')
         for name in required:
             if name not in value:
@@ -239,7 +242,7 @@ class _Checker:
         if isinstance(value, (dict, list, tuple)) and spec.type != 'string_array':
             self.fail(key, f'expected one value, not {_kind(value)}')
         try:
-            return config.check_value(spec, value, strict=False)
+            return config.check_value(spec, value, strict=False, quote=False)
         except ParameterError as error:
             message = str(error)
             if message.startswith(name + ': '):
@@ -271,9 +274,14 @@ class _Checker:
                 self.fail(where, f'expected a non-empty list of values, not {_kind(values)}')
             checked = [self.parameter(f'{where}[{index}]', name, item)
                        for index, item in enumerate(values)]
+            # One pass over a set: a checked value is a number, a bool, a string or a tuple
+            # of strings, all hashable, and equal values hash alike (1 == 1.0, 0.0 == -0.0),
+            # so the first repeat is the one the comparison with every earlier value finds.
+            seen = set()
             for index, item in enumerate(checked):
-                if item in checked[:index]:
+                if item in seen:
                     self.fail(f'{where}[{index}]', 'repeats an earlier value')
+                seen.add(item)
             grid.append((name, tuple(checked)))
         return tuple(grid)
 
@@ -313,7 +321,13 @@ def _kind(value):
 
 
 def _cut(text):
-    return text if len(text) <= _SHOWN_STRING else text[:_SHOWN_STRING] + '...'
+    return text if len(text) <= _SHOWN_STRING else f'<a key of {len(text)} characters>'
+
+
+def _check_text(check, key, text, limit):
+    """Refuse a string of the file longer than ``limit`` characters, by its length only."""
+    if len(text) > limit:
+        check.fail(key, f'a string of {len(text)} characters, longer than the bound of {limit}')
 
 
 def _distribution(check, key, name, value):
@@ -481,9 +495,12 @@ def load_study(path):
     check.mapping('', raw, _TOP_KEYS, required=('controllers',))
     name = raw.get('name', os.path.splitext(os.path.basename(path))[0])
     description = raw.get('description', '')
-    for key, text in (('name', name), ('description', description)):
+    for key, text, limit in (('name', name, config.MAX_NAME_LENGTH),
+                             ('description', description, config.MAX_STRING_LENGTH)):
         if not isinstance(text, str):
             check.fail(key, f'expected a string, not {_kind(text)}')
+        if key in raw:
+            _check_text(check, key, text, limit)
     base = check.mapping('base', raw.get('base') or {}, _BASE_KEYS)
     duration = check.number('base.duration', base.get('duration', DEFAULT_DURATION),
                             above=0.0)
@@ -492,6 +509,9 @@ def load_study(path):
     if params_file is not None:
         if not isinstance(params_file, str) or not params_file:
             check.fail('base.params_file', f'expected a file name, not {_kind(params_file)}')
+        _check_text(check, 'base.params_file', params_file, config.MAX_STRING_LENGTH)
+        if '\0' in params_file:
+            check.fail('base.params_file', 'not a file name (a NUL character)')
         params_file = os.path.join(os.path.dirname(os.path.abspath(path)), params_file)
         try:
             config.parse_params_file(params_file, check.schema)
