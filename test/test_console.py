@@ -48,11 +48,12 @@ def test_ctrl_c_while_importing_ends_at_once_with_one_line(tmp_path, capsys, mon
     monkeypatch.setattr(sys, 'argv', ['/some/bin/edob-sim'])
     ended = []
     monkeypatch.setattr(console.os, '_exit', lambda code: ended.append(code) or sys.exit(code))
+    before = signal.getsignal(signal.SIGINT)   # Python's, or the test runner's own
     with pytest.raises(SystemExit):
         console.run('edob-sim', 'slow_to_import:main')
     assert ended == [console.EXIT_INTERRUPTED]
     assert capsys.readouterr().err == 'edob-sim: interrupted\n'
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # restored
+    assert signal.getsignal(signal.SIGINT) is before   # restored
 
 
 def test_an_interrupted_main_is_one_line_and_130(tmp_path, monkeypatch, capsys):
@@ -64,10 +65,12 @@ def test_an_interrupted_main_is_one_line_and_130(tmp_path, monkeypatch, capsys):
 
 
 def test_main_gets_python_s_ctrl_c_back(tmp_path, monkeypatch):
+    """Main runs with the handler the process had (Python's KeyboardInterrupt, in a command)."""
     (tmp_path / 'handler.py').write_text(
         'import signal\ndef main():\n    return signal.getsignal(signal.SIGINT)\n')
     monkeypatch.syspath_prepend(str(tmp_path))
-    assert console.run('x', 'handler:main') is signal.default_int_handler
+    before = signal.getsignal(signal.SIGINT)
+    assert console.run('x', 'handler:main') is before
 
 
 def test_a_main_that_returns_gives_its_status(tmp_path, monkeypatch):

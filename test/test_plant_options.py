@@ -271,9 +271,13 @@ def test_no_pressure_clamp_in_the_slow_ideal_scenario():
 
 def test_the_clamp_is_counted_where_the_pressures_saturate():
     # PI drives the rod into its end stop (the reference passes the 0.7 m stroke) and a stiff
-    # oil (10 x beta_e) lets RK4 step past Ps and Pt: the clamp acts, and is counted.
-    run = _run('pi', ['trajectory.offset=0.6', 'mismatch.bulk_modulus_factor=10.0'],
-               duration=6.0)
+    # oil (10 x beta_e) lets RK4 step past Ps and Pt: the clamp acts, and is counted. Such a
+    # reference is refused as a parameter (trajectory.stroke_margin); the plant's physics is
+    # tested here, so the values are given to the core without that rule.
+    values = config.load_parameters(overrides=['trajectory.offset=0.6',
+                                               'mismatch.bulk_modulus_factor=10.0'])
+    del values['trajectory.stroke_margin']
+    run = simulation.simulate(values, 'pi', 6.0)
     summary = metrics.summary(run)
     assert summary['pressure_clamp_fraction'] > 0.01
     assert set(np.unique(run['pressure_clamp_active'])) <= {0.0, 1.0}
