@@ -10,6 +10,8 @@ Markers (setup.cfg):
 - ``colcon``: the test builds the package with colcon (the ros2 command line runs on the
   result); also ``slow``, and held to the same domain rules as ``ros``.
 - ``slow``: left out of the fast loop, ``bash tools/run_tests -m "not slow"``.
+- ``ros_any_worker``: a ``ros`` test that depends on no timing (a node refusing its
+  arguments, a start and a stop): under xdist it may run beside the others.
 
 The fast loop over the whole suite also measures coverage of the package, module by module,
 against the floors of ``coverage_floors.json`` (and the count of tests against its counts),
@@ -45,8 +47,10 @@ def pytest_collection_modifyitems(config, items):
         if _starts_ros(item):
             item.add_marker(pytest.mark.slow)
             # Under xdist --dist loadgroup: one worker runs them one at a time (a 2-core
-            # machine), while the others run everything else.
-            item.add_marker(pytest.mark.xdist_group(ROS_GROUP))
+            # machine), while the others run everything else; those that time nothing
+            # (refusals, start and stop: ros_any_worker) go to any worker.
+            if item.get_closest_marker('ros_any_worker') is None:
+                item.add_marker(pytest.mark.xdist_group(ROS_GROUP))
     fast_loop.collected(config, items)
 
 

@@ -324,8 +324,9 @@ class TestAnActiveBridgeUnderEveryEcho:
         assert stream_goes_on(rig, active, True, CONTROLLER_VOLTAGE), rig.process.output()
         assert stream_goes_on(rig, configured, True, CONTROLLER_VOLTAGE)
         assert rig.process.process.poll() is None
+        assert wait_for(lambda: status_of(rig.diagnostics) is not None)
         status = status_of(rig.diagnostics)
-        assert status is not None and status.level < DiagnosticStatus.ERROR, status
+        assert status.level < DiagnosticStatus.ERROR, status
         assert not any(key.startswith('condition thread') for key in figures(status))
         assert not traces(rig.process.output())
 
@@ -342,10 +343,11 @@ class TestAnActiveBridgeUnderEveryEcho:
         rig.command_publisher.publish(Float64MultiArray(data=[PLAIN_VOLTAGE]))
         assert wait_for(lambda: dropped() == 1, timeout=30.0), \
             figures(status_of(rig.diagnostics))
-        result = ros2_cli('topic', 'pub', '--once', COMMANDS, 'std_msgs/msg/Float64MultiArray',
-                          PLAIN_COMMAND, env=environment(rig.domain), timeout=120)
+        result = ros2_cli('topic', 'pub', '--times', '5', '--rate', '20', COMMANDS,
+                          'std_msgs/msg/Float64MultiArray', PLAIN_COMMAND,
+                          env=environment(rig.domain), timeout=120)   # see the plant's case
         assert result.returncode == 0, result.stdout + result.stderr
-        assert wait_for(lambda: dropped() == 2, timeout=30.0), figures(status_of(rig.diagnostics))
+        assert wait_for(lambda: dropped() >= 2, timeout=30.0), figures(status_of(rig.diagnostics))
         rig.voltage = CONTROLLER_VOLTAGE
         following = len(rig.target.commands)
         assert wait_for(lambda: sum(1 for command in rig.target.commands_from(following)
@@ -588,10 +590,13 @@ def test_plant_sim_drops_a_plain_command_and_the_loop_goes_on(lease_domain):
         assert wait_for(lambda: len(measurements) >= WINDOW)
         publisher.publish(Float64MultiArray(data=[PLAIN_VOLTAGE]))
         assert wait_for(lambda: node.dropped[f'valve_command: {wire.NO_SAMPLE}'] == 1)
-        result = ros2_cli('topic', 'pub', '--once', COMMANDS, 'std_msgs/msg/Float64MultiArray',
-                          PLAIN_COMMAND, env=environment(domain), timeout=120)
+        # A few times: discovery may match ros2's publisher before plant_sim's side matches
+        # it, and the first message is then lost.
+        result = ros2_cli('topic', 'pub', '--times', '5', '--rate', '20', COMMANDS,
+                          'std_msgs/msg/Float64MultiArray', PLAIN_COMMAND,
+                          env=environment(domain), timeout=120)
         assert result.returncode == 0, result.stdout + result.stderr
-        assert wait_for(lambda: node.dropped[f'valve_command: {wire.NO_SAMPLE}'] == 2)
+        assert wait_for(lambda: node.dropped[f'valve_command: {wire.NO_SAMPLE}'] >= 2)
         assert node.sequence.held != PLAIN_VOLTAGE and node.sequence.commands == 0
         seen = len(measurements)
         assert wait_for(lambda: len(measurements) >= seen + WINDOW)   # the loop goes on

@@ -87,6 +87,7 @@ def _commands():
 
 
 @pytest.mark.ros
+@pytest.mark.ros_any_worker   # a start and a stop: nothing is timed
 @pytest.mark.parametrize('delay', DELAYS)
 @pytest.mark.parametrize('command', sorted(_commands()))
 def test_ctrl_c_while_a_command_starts(tmp_path, lease_domain, command, delay):

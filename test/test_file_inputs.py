@@ -163,6 +163,7 @@ def test_a_tool_quotes_nothing_of_a_file_it_refuses(tmp_path, entry):
 
 
 @pytest.mark.ros
+@pytest.mark.ros_any_worker   # refusals before or in rclpy.init: nothing is timed
 @pytest.mark.parametrize('entry', NODES, ids=entry_ids(NODES))
 def test_a_node_quotes_nothing_of_a_file_it_refuses(tmp_path, entry, ros_domain):
     each_shape(entry, tmp_path, shapes(entry.kind), ros_domain, _leak_check(entry))
@@ -240,6 +241,7 @@ def test_a_tool_refuses_a_file_too_large_aliased_or_too_deep(tmp_path, entry):
 
 
 @pytest.mark.ros
+@pytest.mark.ros_any_worker   # refusals before or in rclpy.init: nothing is timed
 @pytest.mark.parametrize('entry', NODES, ids=entry_ids(NODES))
 def test_a_node_refuses_a_file_too_large_aliased_or_too_deep(tmp_path, entry, ros_domain):
     each_size_case(entry, tmp_path, ros_domain)

@@ -21,7 +21,7 @@ import threading
 from edob_hydraulics.core import config
 import pytest
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.ros_any_worker]   # refusals: nothing timed
 
 TIMEOUT = 60.0   # [s] generous: only so that a node that does not exit cannot hang the suite
 MAINS = {

@@ -56,8 +56,12 @@ SECRET = 'hunter2-secret'
 @pytest.fixture(scope='module')
 def ros(ros_domain):
     """Run both nodes and a probe with parameter clients and a valve-command subscription."""
+    # No start blend (trajectory.blend_time 0): the probe's samples are not where the
+    # reference starts, and these tests compare the law's output with the raw reference.
     harness = Harness(ros_domain, {
-        CONTROLLER: functools.partial(ControllerNode, CONTROLLER), OBSERVER: EdobObserver})
+        CONTROLLER: functools.partial(ControllerNode, CONTROLLER, parameter_overrides=[
+            Parameter('trajectory.blend_time', value=0.0)]),
+        OBSERVER: EdobObserver})
     try:
         probe = harness.probe
         harness.clients = {
