@@ -45,6 +45,7 @@
       move_duration: 2.0
       csv_file: ''                    # csv: columns time, position[, velocity, acceleration, jerk]
       stroke_margin: 0.01             # a reference beyond [10 mm, stroke - 10 mm] is refused
+      blend_time: 2.0                 # [s] restart from the measured position, blend into the reference
     topics:
       measurement: /cylinder/measurement
       joint_states: /cylinder/joint_states

@@ -118,6 +118,10 @@ trajectory.stroke_margin:
   {type: double, unit: m, range: [0.0, 1.0], read_only: false, section: shared,
    used_by: [controllers],
    description: 'A reference must keep this far from each end stop (0 and cylinder.stroke), all along'}
+trajectory.blend_time:
+  {type: double, unit: s, range: [0.0, 60.0], read_only: false, section: shared,
+   used_by: [controllers],
+   description: 'After a hold (first activate away from the reference, e-stop reset, re-arm, trip cleared) the reference blends from the measured position into the trajectory over this time (0: at once)'}
 trajectory.csv_file:
   {type: string, read_only: false, section: shared, used_by: [controllers],
    description: 'CSV with header time,position[,velocity,acceleration,jerk] (SI units)'}
@@ -569,7 +573,8 @@ supervisor.command_timeout_samples:
   {type: integer, unit: samples, range: [2, 1000], read_only: true, section: hardware_bridge,
    description: 'Active: no fresh valve command for this many of the target''s samples holds the valve at 0 V (command_timeout, WARN)'}
 topics.bridge_safety:
-  {type: string, read_only: true, section: shared, used_by: [hardware_bridge, bag_recorder],
+  {type: string, read_only: true, section: shared,
+   used_by: [hardware_bridge, bag_recorder, controllers],
    description: 'Float64MultiArray per sample of the hardware bridge: applied and requested command, enable, trip mask, target status, packets lost (for the recording)'}
 
 # bench_emulator: the rig's realtime target played by a plain process (no ROS, issue 11)

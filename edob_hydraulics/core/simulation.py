@@ -12,6 +12,12 @@ The data flow of sample k is the one the ROS nodes follow in lockstep:
    one-sample computation delay (``plant.hold_command``, as plant_sim does); the samples
    whose step clamped a pressure are recorded (``pressure_clamp_active``).
 
+A run whose first measured position is farther from the reference's start than
+``trajectory.START_TOLERANCE`` begins with the blend the controller node makes
+(sequencing/bumpless.py, ``trajectory.blend_time``): the reference leaves the measured
+position at rest and joins the trajectory. A run that starts on its reference is not
+changed.
+
 A controller without an observer (``Controller.observer`` None: PI, ARC, OBCC) skips steps 2
 and 4; whatever it estimates is part of its own law state.
 
@@ -148,6 +154,29 @@ def run_info(values, controller, law=None, source='simulation'):
                    estimates=tuple(estimates), source=source)
 
 
+def start_blend(references, times, plant_state, sensor_state, plant_p, values):
+    """
+    Return ``references`` with the controller's start blend, when the rod starts off them.
+
+    The blend starts from the first measurement (taken on copies of the states; the noise
+    generator is seeded again, so the run draws the same noise), as the node's BumplessStart
+    does: the same function, sample by sample, from time 0.
+    """
+    first = np.empty(plant.MEASUREMENT_SIZE)
+    plant.measure(plant_state.copy(), sensor_state.copy(), plant_p, first)
+    plant.seed_noise(values['sensors.noise_seed'])
+    blend_time = values['trajectory.blend_time']
+    if abs(first[0] - references[0, 0]) <= trajectory.START_TOLERANCE:
+        return references
+    gaps = trajectory.blend_gaps(references[0], first[0], first[1])
+    blended = references.copy()
+    for k in range(times.size):
+        if times[k] >= blend_time:
+            break
+        blended[k] = trajectory.blend_reference(references[k], gaps, times[k], blend_time)
+    return blended
+
+
 def simulate(values, controller, duration):
     """
     Run ``controller`` against the simulated plant for ``duration`` seconds.
@@ -189,6 +218,7 @@ def simulate(values, controller, duration):
     plant_state = plant.initial_state(plant_p, values['initial_position'])
     sensor_state = plant.initial_sensor_state(plant_state)
     plant.seed_noise(values['sensors.noise_seed'])
+    references = start_blend(references, times, plant_state, sensor_state, plant_p, values)
     law_p = law.build_params(values)
     law_state = law.initial_state(values, plant_state[plant.ROD_VELOCITY])
     estimate_fields = observer.ESTIMATE_FIELDS if entry.observer is not None else ()

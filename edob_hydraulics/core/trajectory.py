@@ -11,6 +11,17 @@ the jerk in a3', eq. 29):
 - ``csv``: a table with header ``time,position[,velocity,acceleration,jerk]``; missing
   derivatives come from central differences of the next lower column, values in between
   from linear interpolation, and the ends are held at rest.
+
+``blend_reference`` starts a reference over from the rod's measured state (position x0 and
+velocity v0 at t0: a first activate, a release of the e-stop, a re-arm)::
+
+    r(t) = xd(t) + w(tau) (g0 + g1 (t - t0)),   g0 = x0 - xd(t0),   g1 = v0 - xd'(t0)
+
+with ``tau = (t - t0) / blend_time`` and ``w = 1 - septic(tau)``, the septic of the
+point-to-point move. w and its first three derivatives are 1, 0, 0, 0 at tau = 0 and
+0, 0, 0, 0 at tau = 1: the reference leaves x0 with the rod's velocity v0 (a rod held at
+rest: at rest), and joins xd with all four columns continuous. A rod that kept on its
+reference (a hold of a few samples) gives g0, g1 near 0: the blend hardly departs from xd.
 """
 
 import csv
@@ -26,6 +37,8 @@ import numpy as np
 REFERENCE_FIELDS = ('position', 'velocity', 'acceleration', 'jerk')
 REFERENCE_SIZE = 4
 CSV_COLUMNS = ('time',) + REFERENCE_FIELDS
+# [m] a run whose first measured position is this near its reference starts on it, unblended.
+START_TOLERANCE = 1.0e-4
 CSV_LIMIT = 4 * 1024 * 1024   # [bytes] about 100 000 rows: far more than any reference needs
 
 
@@ -97,6 +110,76 @@ def _septic_move(times, start, goal, start_time, duration):
     out[:, 1] = np.where(moving, height * speed / duration, 0.0)
     out[:, 2] = np.where(moving, height * accel / duration ** 2, 0.0)
     out[:, 3] = np.where(moving, height * jerk / duration ** 3, 0.0)
+    return out
+
+
+def blend_weight(tau):
+    """
+    Return ``(w, dw/dtau, d2w/dtau2, d3w/dtau3)`` of the blend weight at ``tau``.
+
+    ``w = 1 - tau^4 (35 - 84 tau + 70 tau^2 - 20 tau^3)``: 1 at 0, 0 at 1, its first three
+    derivatives 0 at both ends (held: 1 before 0, 0 after 1).
+    """
+    if tau <= 0.0:
+        return 1.0, 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 0.0, 0.0, 0.0, 0.0
+    shape = tau ** 4 * (35.0 - 84.0 * tau + 70.0 * tau ** 2 - 20.0 * tau ** 3)
+    speed = tau ** 3 * (140.0 - 420.0 * tau + 420.0 * tau ** 2 - 140.0 * tau ** 3)
+    accel = tau ** 2 * (420.0 - 1680.0 * tau + 2100.0 * tau ** 2 - 840.0 * tau ** 3)
+    jerk = tau * (840.0 - 5040.0 * tau + 8400.0 * tau ** 2 - 4200.0 * tau ** 3)
+    return 1.0 - shape, -speed, -accel, -jerk
+
+
+def blend_gaps(reference, position, velocity):
+    """Return ``(g0, g1)``: the rod's position and velocity less the reference row's."""
+    return float(position) - float(reference[0]), float(velocity) - float(reference[1])
+
+
+def blend_reference(reference, gaps, elapsed, blend_time):
+    """
+    Return the reference row ``reference`` blended from the rod's state (module docstring).
+
+    ``r = xd + w G`` with ``G = g0 + g1 (t - t0)``, and its derivatives by the product rule
+    (``G' = g1``, ``G'' = 0``): ``r' = xd' + w' G + w g1``, ``r'' = xd'' + w'' G + 2 w' g1``,
+    ``r''' = xd''' + w''' G + 3 w'' g1``; the time derivatives of w are
+    ``d^n w / dtau^n / blend_time^n``.
+
+    Parameters
+    ----------
+    reference : ndarray
+        The trajectory's four columns (REFERENCE_FIELDS) at this time.
+    gaps : tuple
+        ``(g0, g1)`` of the start (``blend_gaps``) [m, m/s].
+    elapsed : float
+        [s] since the blend started.
+    blend_time : float
+        [s] the blend takes; 0 gives the trajectory at once.
+
+    Raises
+    ------
+    TrajectoryError
+        A negative or non-finite ``blend_time`` or ``elapsed``, non-finite gaps.
+
+    """
+    if not (math.isfinite(blend_time) and blend_time >= 0.0):
+        raise TrajectoryError(f'trajectory.blend_time: {blend_time!r} s is not a finite '
+                              'time >= 0')
+    gap, velocity_gap = gaps
+    if not (math.isfinite(elapsed) and elapsed >= 0.0 and math.isfinite(gap)
+            and math.isfinite(velocity_gap)):
+        raise TrajectoryError(f'a blend with gaps {gap!r} m, {velocity_gap!r} m/s, '
+                              f'{elapsed!r} s ago: not finite gaps and a finite time >= 0')
+    out = np.array(reference, dtype=float)
+    if blend_time == 0.0 or elapsed >= blend_time:
+        return out
+    w0, w1, w2, w3 = blend_weight(elapsed / blend_time)
+    w1, w2, w3 = w1 / blend_time, w2 / blend_time ** 2, w3 / blend_time ** 3
+    offset = gap + velocity_gap * elapsed
+    out[0] += w0 * offset
+    out[1] += w1 * offset + w0 * velocity_gap
+    out[2] += w2 * offset + 2.0 * w1 * velocity_gap
+    out[3] += w3 * offset + 3.0 * w2 * velocity_gap
     return out
 
 

@@ -9,6 +9,15 @@ the observer's estimates for a law that runs with the observer; ControllerSequen
 them), and publishes the command, the reference, the controller state and, for a law with a
 sliding variable, s_k for the observer (eq. 26).
 
+Bumpless start and re-arm (sequencing/bumpless.py): the node subscribes to the bridge's
+per-sample safety record (``topics.bridge_safety``). While it says the valve is held (bridge
+inactive, e-stop, a trip that sends the safe value, the target disarmed), each sample
+anchors the reference at the measured position and starts the law state over, so nothing
+winds up; once the valve follows the controller again, the reference blends from there into
+the trajectory over ``trajectory.blend_time``. The first sample of a run blends too when the
+rod is away from the reference's start. Without a bridge (plant_sim) no record comes, and a
+run that starts on its reference is the offline simulator's, bit for bit.
+
 Safety: a non-finite command is never published (the core returns 0 for it and the encoder
 refuses NaN). The watchdog (sequencing/watchdog.py) runs in a thread of its own, so that a
 slow callback cannot starve it: in realtime, no command for ``state_timeout_samples`` sample
@@ -21,9 +30,10 @@ import functools
 import threading
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from edob_hydraulics.bench import bridge
 from edob_hydraulics.core import laws, observer, trajectory
 from edob_hydraulics.nodes import base, measuring, runner
-from edob_hydraulics.sequencing import ControllerSequencer, gate, watchdog
+from edob_hydraulics.sequencing import bumpless, ControllerSequencer, gate, watchdog
 import msg_adapters
 from msg_adapters import wire
 import numpy as np
@@ -37,6 +47,7 @@ class ControllerSnapshot:
     sample_time: float
     params: tuple
     trajectory: trajectory.Trajectory
+    blend_time: float
 
 
 class ControllerNode(measuring.MeasuringNode):
@@ -53,7 +64,9 @@ class ControllerNode(measuring.MeasuringNode):
         self.reference_wire = wire.StampedWire(msg_adapters.REFERENCE)
         self.sliding_wire = wire.StampedWire(msg_adapters.SLIDING_VARIABLE)
         self.estimates_wire = wire.StampedWire(msg_adapters.ESTIMATES)
+        self.safety_wire = wire.StampedWire(SAFETY)
         super().__init__(node_name, **kwargs)
+        self.bumpless = bumpless.BumplessStart(self.snapshot.blend_time)
         self.sequence = ControllerSequencer(
             self.gate_settings(), self.needs_estimates,
             self.value('estimate_age') if self.needs_estimates else 0)
@@ -81,13 +94,16 @@ class ControllerNode(measuring.MeasuringNode):
         if self.needs_estimates:
             self.data_subscription(
                 Float64MultiArray, self.value('topics.estimates'), self.on_estimates, raw=True)
+        self.data_subscription(Float64MultiArray, self.value('topics.bridge_safety'),
+                               self.on_safety, raw=True)
         self.watchdog_thread = WatchdogThread(self)
         self.watchdog_thread.start()
 
     def build_snapshot(self, values):
         """Return the law's parameters and the trajectory of a sample."""
         return ControllerSnapshot(values['sample_time'], self.law.build_params(values),
-                                  trajectory.trajectory_from_parameters(values))
+                                  trajectory.trajectory_from_parameters(values),
+                                  bumpless.check_blend_time(values['trajectory.blend_time']))
 
     def initial_law_state(self):
         """Return the law's initial state (at rest)."""
@@ -116,6 +132,18 @@ class ControllerNode(measuring.MeasuringNode):
         if decoded is not None and self.sequence.on_estimates(*decoded):
             self.process()
 
+    def on_safety(self, raw):
+        """Take the bridge's safety record of a sample: whether the valve was held (bumpless)."""
+        decoded = self.decode('bridge_safety', self.safety_wire.decode, raw)
+        if decoded is None:
+            return
+        sample, _, values = decoded
+        try:
+            self.bumpless.on_safety(sample, values[SAFETY_ENABLED], values[SAFETY_MASK],
+                                    values[SAFETY_STATUS], self.sequence.last_computed)
+        except ValueError as error:
+            self.drop('bridge_safety', error)
+
     def take(self, sample, stamp_ns, measurement):
         """Judge a complete measurement; answer a repeat with the same messages."""
         verdict = self.sequence.on_measurement(sample, stamp_ns, measurement, self.now_ns())
@@ -129,6 +157,7 @@ class ControllerNode(measuring.MeasuringNode):
             return
         if verdict in gate.STARTS_OVER:
             self.law_state = self.initial_law_state()
+            self.bumpless.start_over()
             self.last_messages = ()
             self.get_logger().warning(f'plant {verdict} at sample {sample}: the law starts '
                                       'over from its initial state')
@@ -149,9 +178,25 @@ class ControllerNode(measuring.MeasuringNode):
         if age:   # realtime: an earlier sample's estimates, the load force at this velocity
             observer.reevaluate(estimates, measurement, self.fresh_estimates)
             estimates = self.fresh_estimates
-        reference = snapshot.trajectory.reference(sample * snapshot.sample_time)[0]
+        time = sample * snapshot.sample_time
+        self.bumpless.set_blend_time(snapshot.blend_time)
+        rearms = self.bumpless.rearms
+        step = self.bumpless.step(time, measurement[0], measurement[1],
+                                  snapshot.trajectory.reference(time)[0])
+        reference = step.reference
+        law_state = self.law_state
+        if step.held:   # anti-windup: nothing advances behind a held valve
+            if self.law.WHILE_HELD == laws.HOLD_FREEZE:
+                law_state = self.law_state.copy()
+            else:
+                law_state = self.law_state = self.initial_law_state()
+        if self.bumpless.rearms != rearms:
+            blend = ('' if self.bumpless.anchor is None else
+                     f'; the reference blends into the trajectory over {snapshot.blend_time:g} s')
+            self.get_logger().info(f'sample {sample}: the valve follows the controller '
+                                   f'again{blend}')
         command = self.law.control(measurement, estimates if estimates is not None else
-                                   _NO_ESTIMATES, reference, self.law_state, snapshot.params,
+                                   _NO_ESTIMATES, reference, law_state, snapshot.params,
                                    self.internals)
         try:
             messages = [(self.pub_command, self.command_wire.encode([command], sample,
@@ -261,6 +306,12 @@ class WatchdogThread(threading.Thread):
         if self.is_alive() and threading.current_thread() is not self:
             self.join(timeout=2.0)
 
+
+# The bridge's safety record (hardware_bridge.SAFETY): what reached the valve, per sample.
+SAFETY = msg_adapters.StampedLayout('bridge_safety', bridge.SAFETY_FIELDS)
+SAFETY_ENABLED = bridge.SAFETY_FIELDS.index('enabled')
+SAFETY_MASK = bridge.SAFETY_FIELDS.index('trip_mask')
+SAFETY_STATUS = bridge.SAFETY_FIELDS.index('device_status')
 
 _LEVELS = {watchdog.OK: DiagnosticStatus.OK, watchdog.WARN: DiagnosticStatus.WARN}
 

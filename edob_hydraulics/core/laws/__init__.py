@@ -19,14 +19,20 @@ and, where it differs from the default:
 - ``NOMINAL_MODEL``: whether its parameters carry the nominal model (model.NOMINAL_MODEL),
   so that its node declares those parameters (default False);
 - ``initial_state(values, initial_velocity)``: its state array (default: empty);
+- ``WHILE_HELD``: what its state does while the valve is held and does not follow the law
+  (e-stop, trip, bridge inactive; sequencing/bumpless.py): ``'restart'`` from
+  ``initial_state`` every sample (default), or ``'freeze'`` at its value when the hold
+  began (an integrator: anti-windup);
 - ``estimates(values)``: ``{metric name: (field, (low, high) or None)}`` of the estimates it
   adapts itself, for the metrics' boundedness check (default: none; an observer's come from
   the observer).
 """
 
 from edob_hydraulics.core.laws.table import (BUILTIN, Controller, controller, CONTROLLERS,
-                                             label, Law, law_module, names, node_entry, nodes,
+                                             HOLD_FREEZE, HOLD_RESTART, label, Law,
+                                             law_module, names, node_entry, nodes,
                                              OBSERVER_CONFIGURATIONS, register, unregister)
 
-__all__ = ['BUILTIN', 'Controller', 'controller', 'CONTROLLERS', 'label', 'Law', 'law_module',
-           'names', 'node_entry', 'nodes', 'OBSERVER_CONFIGURATIONS', 'register', 'unregister']
+__all__ = ['BUILTIN', 'Controller', 'controller', 'CONTROLLERS', 'HOLD_FREEZE', 'HOLD_RESTART',
+           'label', 'Law', 'law_module', 'names', 'node_entry', 'nodes',
+           'OBSERVER_CONFIGURATIONS', 'register', 'unregister']

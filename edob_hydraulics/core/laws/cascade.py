@@ -32,6 +32,11 @@ rounding, the projected rates of its update from k-1 to k: the observer's rates 
 26), one sample old. The law state keeps the previous estimates (STATE_* indices). At the
 first sample, and after a restart from ``initial_state``, there are none, and the rates are
 0. docs/MODEL_CHOICES.md measures both forms.
+
+While the valve is held (sequencing/bumpless.py) the law restarts from ``initial_state``
+every sample (``WHILE_HELD``, the default): the estimates of before the hold give no rate
+over the hold, and the first sample after the release has the previous estimates of the
+sample before it.
 """
 
 import math

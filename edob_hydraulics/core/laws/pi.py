@@ -3,6 +3,10 @@ PI controller with velocity feed-forward, the industrial baseline of eq. 35.
 
 ``u = kp (xd - x1) + ki int (xd - x1) dt + kv xd'``, saturated at the valve limit. The
 integral is a forward rectangle over the sample.
+
+Anti-windup behind a held valve (``WHILE_HELD``): while the valve does not follow the
+command (e-stop, trip; sequencing/bumpless.py) the node runs the law on a copy of the state,
+so the integral stays where the hold found it and does not wind up.
 """
 
 import math
@@ -14,6 +18,7 @@ import numpy as np
 
 FIELDS = ('valve_command', 'tracking_error', 'error_integral')
 UNITS = {'valve_command': 'V', 'tracking_error': 'm', 'error_integral': 'm s'}
+WHILE_HELD = 'freeze'
 
 
 class PIParams(NamedTuple):

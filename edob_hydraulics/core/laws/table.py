@@ -155,8 +155,13 @@ def _no_estimates(values):
     return {}
 
 
+# WHILE_HELD: what the law state does while the valve does not follow the law
+# (sequencing/bumpless.py): start over from initial_state each sample, or stay frozen.
+HOLD_RESTART = 'restart'
+HOLD_FREEZE = 'freeze'
 OPTIONAL_ATTRIBUTES = {'SLIDING_VARIABLE': None, 'NOMINAL_MODEL': False,
-                       'initial_state': _no_state, 'estimates': _no_estimates}
+                       'initial_state': _no_state, 'estimates': _no_estimates,
+                       'WHILE_HELD': HOLD_RESTART}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,6 +178,7 @@ class Law:
     initial_state: object
     control: object
     estimates: object
+    WHILE_HELD: str
 
 
 _LOADED = {}
@@ -205,6 +211,9 @@ def law_module(entry):
         interface.update({name: getattr(module, name, default)
                           for name, default in OPTIONAL_ATTRIBUTES.items()})
         interface['FIELDS'] = tuple(interface['FIELDS'])
+        if interface['WHILE_HELD'] not in (HOLD_RESTART, HOLD_FREEZE):
+            raise ValueError(f'law {entry.law}: WHILE_HELD must be {HOLD_RESTART!r} or '
+                             f'{HOLD_FREEZE!r}, not {interface["WHILE_HELD"]!r}')
         _LOADED[entry.law] = Law(name=entry.law.rsplit('.', 1)[-1], module=module, **interface)
     law = _LOADED[entry.law]
     if entry.observer is not None and law.SLIDING_VARIABLE is None:
