@@ -60,9 +60,16 @@ def _worker(config):
     return hasattr(config, 'workerinput')
 
 
+def _sources():
+    # By directory, not by package name: a module that runpy runs first (setup.py's way of
+    # reading console.py and the controller table, which tests copy) would otherwise be
+    # judged by its '<run_path>' name and left out for the rest of the run.
+    return [os.path.join(ROOT, package) for package in PACKAGES]
+
+
 def _start(data_file):
     import coverage
-    measured = coverage.Coverage(source_pkgs=list(PACKAGES), data_file=data_file,
+    measured = coverage.Coverage(source=_sources(), data_file=data_file,
                                  data_suffix=data_file is not None, config_file=False)
     measured.start()
     return measured
@@ -125,8 +132,8 @@ def _combined():
     """Return the workers' measurements as one (and their counts), then drop the folder."""
     import coverage
     folder = _state['folder']
-    measured = coverage.Coverage(source_pkgs=list(PACKAGES),
-                                 data_file=os.path.join(folder, 'coverage'), config_file=False)
+    measured = coverage.Coverage(source=_sources(), data_file=os.path.join(folder, 'coverage'),
+                                 config_file=False)
     measured.combine([folder])
     for name in glob.glob(os.path.join(folder, 'counts.*.json')):
         with open(name, encoding='utf-8') as stream:
