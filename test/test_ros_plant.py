@@ -18,6 +18,7 @@ import msg_adapters
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Log
+import rclpy
 from rclpy.parameter import Parameter
 from ros_harness import Harness, wait_for
 from std_msgs.msg import Float64MultiArray
@@ -188,3 +189,19 @@ def test_a_non_finite_state_stops_the_plant_with_one_line(monkeypatch, lease_dom
             assert np.all(np.isfinite(message.data))
     finally:
         ros.close()
+
+
+def test_a_timer_due_after_the_run_ended_does_nothing(lease_domain):
+    """finish() shuts the context down; a watch or tick already due must not raise then."""
+    for clock_mode in ('lockstep', 'realtime'):
+        ros = plant_harness(lease_domain(), clock_mode=clock_mode, start_delay=0.0)
+        try:
+            node = ros.nodes[PLANT]
+            node.sequence.finished = True
+            rclpy.try_shutdown(context=ros.context)
+            if clock_mode == 'lockstep':
+                node.lockstep_watch()   # raised RCLError: the publisher's context is invalid
+            else:
+                node.realtime_tick()
+        finally:
+            ros.close()

@@ -134,6 +134,8 @@ class PlantSim(base.EdobNode):
 
     def lockstep_watch(self):
         """Start once subscribed; resend a state nobody answered; report a stall."""
+        if self.sequence.finished or not self.context.ok():
+            return   # finish() shut the context down: a timer already due may still run
         now = base.wall_time()
         action = self.sequence.poll(now, self.pub_measurement.get_subscription_count())
         if action == sequencing.START:
@@ -220,7 +222,7 @@ class PlantSim(base.EdobNode):
 
     def realtime_tick(self):
         """Sample on the wall clock: hold the newest command (or 0 V after the timeout)."""
-        if self.sequence.finished:
+        if self.sequence.finished or not self.context.ok():
             return
         now = base.wall_time()
         tick = self.sequence.tick(now, self.pub_measurement.get_subscription_count())
