@@ -247,10 +247,12 @@ def test_the_estop_latches_until_reset(active):
     rig.voltage = 1.5
     assert command_seen(rig, lambda command: command.enable and command.voltage == 1.5)
     assert rig.call(rig.estop, Trigger.Request()).success
-    assert command_seen(rig, lambda command: command.voltage == 0.0)
+    # The service answered once the e-stop was latched and the pending sample answered with
+    # it: from then on every packet at the target is 0 V and enable 0 (disarmed).
     start = len(rig.target.commands)
     assert wait_for(lambda: len(rig.target.commands) >= start + 100)
-    assert all(command.voltage == 0.0 for command in commands_after(rig, start))
+    assert all(command.voltage == 0.0 and not command.enable
+               for command in commands_after(rig, start))
     assert status_with(rig, 'e-stop latched')
     response = rig.call(rig.reset, Trigger.Request())
     assert response.success and 'released' in response.message

@@ -576,11 +576,17 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         self.record(sample, voltage, voltage, False, 0)
 
     def answer(self, sample):
-        """Answer ``sample`` with the supervised command (active)."""
+        """
+        Answer ``sample`` with the supervised command (active).
+
+        A latched e-stop disarms the valve too (enable 0, as inactive): the target holds its
+        safe value whatever the voltage, and re-arms only when reset lets enable 1 through.
+        """
         decision = self.supervisor.step(sample.sample, sample.measurement)
-        self.transport.send(self.core.command_packet(decision.voltage, True, sample))
+        enabled = self.supervisor.latched_cause is None
+        self.transport.send(self.core.command_packet(decision.voltage, enabled, sample))
         self.answered += 1
-        self.record(sample, decision.voltage, decision.requested, True, decision.mask)
+        self.record(sample, decision.voltage, decision.requested, enabled, decision.mask)
         self.report_trips(decision.trips)
 
     def record(self, sample, applied, requested, enabled, mask):
