@@ -46,12 +46,13 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSPresetProfiles, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from ros_harness import Harness, wait_for
-from ros_install import need_ros2, Process, ros2_cli, traces
-from rosidl_runtime_py.utilities import get_message
+from ros_install import import_tool, need_ros2, Process, ros2_cli, traces
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
+# ros2 topic echo's own type lookup; it comes with the ROS command line (../shared's here).
+get_message = import_tool('rosidl_runtime_py.utilities').get_message
 
 NODE = 'hardware_bridge'
 VALVES = ('servo_valve',)
