@@ -22,6 +22,7 @@ import shutil
 import tempfile
 
 import pytest
+from ros_install import ros2
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -164,6 +165,12 @@ def finish(session):
         _state['lines'].append(f'fast loop: wrote {os.path.relpath(FLOORS_FILE, ROOT)} '
                                f'({len(percent)} modules, {_state["total"]} tests, '
                                f'{_state["fast"]} fast)')
+        return
+    if ros2() is None:
+        # The floors and counts were measured with the ROS command line and launch installed
+        # (as .ci/run and a Jazzy install have them); without them whole modules skip.
+        _state['lines'].append('fast loop: coverage floors not judged: the ROS command line '
+                               'is not installed, so the modules that need it are skipped')
         return
     problems = _problems(percent, _read_floors())
     lowest = min(percent, key=percent.get)
