@@ -8,6 +8,7 @@ Usage (after ``colcon build`` and ``source install/setup.bash``)::
     ros2 launch edob_hydraulics edob_sim.launch.py record:=true bag:=bags/run1 storage:=mcap
     ros2 launch edob_hydraulics edob_sim.launch.py params_file:=my_gains.yaml
     ros2 launch edob_hydraulics edob_sim.launch.py plant:=bench emulator:=true autostart:=true
+    ros2 launch edob_hydraulics edob_sim.launch.py plant:=bench emulator:=true loop:=direct
 
 Launch arguments:
 
@@ -29,6 +30,9 @@ Launch arguments:
   configure``, then ``activate``: on a rig a person does it).
 - ``composed``: true runs the nodes (the recorder too) in one process and one executor,
   edob_container (manual composition: the same nodes, names, parameters and topics).
+- ``loop``: topics (default, every message through ROS) or direct: edob_container's direct
+  loop (one thread per sample from measurement to valve command, the topics published off
+  the critical path; realtime only, so it implies composed).
 
 The launch arguments reach the nodes as a parameter dictionary after the files. Each node
 has an explicit name and namespace, so launch_ros writes that dictionary under the node's
@@ -91,8 +95,11 @@ def loop_nodes(context):
                  '--params', PathJoinSubstitution([FindPackageShare(PACKAGE), 'params',
                                                    PARAMS_FILE])],
             name=plant.far_end, output='screen'))
-    if flag(context, 'composed'):
+    direct = LaunchConfiguration('loop').perform(context) == 'direct'
+    if flag(context, 'composed') or direct:
         arguments = ['--controller', entry.name, '--plant', plant.name]
+        if direct:
+            arguments += ['--loop', 'direct']
         if record:
             arguments += ['--recorder', '--bag', LaunchConfiguration('bag'), '--storage',
                           LaunchConfiguration('storage')]
@@ -139,6 +146,10 @@ def generate_launch_description():
         DeclareLaunchArgument(
             'composed', default_value='false', choices=['true', 'false'],
             description='true: every node in one process and executor (edob_container)'),
+        DeclareLaunchArgument(
+            'loop', default_value='topics', choices=['topics', 'direct'],
+            description='topics: every message through ROS; direct: one thread per sample in '
+                        'edob_container (realtime only)'),
         DeclareLaunchArgument(
             'plant', default_value=loop.DEFAULT_PLANT, choices=list(loop.plant_names()),
             description=f"the plant (the others in plant_sim's place): {loop.summary()}"),

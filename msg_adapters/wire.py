@@ -198,14 +198,17 @@ class StampedWire:
             ``values`` has the wrong length or a non-finite entry (never published).
 
         """
-        values = np.asarray(values, dtype=float)
-        if values.size != len(self.layout.fields):
+        # A list of floats and math.isfinite: a few us, where numpy's checks of a handful of
+        # values cost ten times that (the direct loop encodes ~8 messages per sample).
+        values = values.tolist() if isinstance(values, np.ndarray) else [
+            float(value) for value in values]
+        if len(values) != len(self.layout.fields):
             raise MessageError('wrong_length',
                                f'{self.layout.name} needs {len(self.layout.fields)} values')
-        if not np.all(np.isfinite(values)):
+        if not all(map(math.isfinite, values)):
             raise MessageError('non_finite', f'{self.layout.name} holds a non-finite value')
         sec, nanosec = split_ns(stamp_ns)
-        return self.prefix + self._doubles.pack(sample, sec, nanosec, *values.tolist())
+        return self.prefix + self._doubles.pack(sample, sec, nanosec, *values)
 
     def decode(self, raw):
         """Return ``(sample, stamp_ns, values)`` of a message's bytes, or raise MessageError."""

@@ -65,6 +65,8 @@
     estimate_age: 3                   # realtime: estimates up to 3 samples old serve a command
     joint_name: rod
     valve_names: [servo_valve]
+    verdict:
+      deadline_miss_bound: 0.05       # edob-run, bench: a loop with more than 5 % deadline misses is not valid
 
 plant_sim:
   ros__parameters:
@@ -273,6 +275,9 @@ hardware_bridge:
       pressure_max: 2.7e7             # 270 bar: above Ps (250 bar) and its noise, below the target's 280
       slew_rate: 1.0e4                # V/s: 10 V per 1 ms sample, only a full reversal is ramped
       command_timeout_samples: 5      # as plant_sim: 5 ms without a command -> 0 V (target: 10 ms)
+    valve:
+      safe_command: 0.0               # [V] the valve's null: sent with enable 0 whenever the valve
+                                      # must not follow (0 V holds the rod only without null bias)
 
 # bench_emulator: section owned by the emulator, read by the bench_emulator process (issue 11)
 # Not a ROS node: the bench_emulator process (edob_hydraulics/bench/emulator.py) reads it; the

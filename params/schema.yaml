@@ -31,6 +31,9 @@ clock_mode:
   {type: string, choices: [lockstep, realtime], read_only: true, section: shared,
    used_by: [plant_sim, edob_observer, controllers, hardware_bridge],
    description: 'lockstep: plant waits for each command and publishes /clock; realtime: 1 kHz wall clock'}
+verdict.deadline_miss_bound:
+  {type: double, unit: '1', range: [0.0, 1.0], read_only: true, section: shared, used_by: [],
+   description: 'edob-run on a plant with a far end (the bench): the loop is valid only with deadline misses (armed samples whose measurement the target saw unanswered before its next sample) in at most this fraction of the armed samples, no target watchdog trip while armed, and the emulator itself late in at most 0.1 % of them'}
 
 cylinder.mass:
   {type: double, unit: kg, range: [1.0, 1.0e5], read_only: true, section: shared,
@@ -566,6 +569,9 @@ supervisor.approach_margin:
 supervisor.pressure_max:
   {type: double, unit: Pa, range: [1.0e5, 1.0e9], read_only: true, section: hardware_bridge,
    description: 'P1, P2 or Ps above this holds the valve at 0 V (pressure_limit, ERROR)'}
+valve.safe_command:
+  {type: double, unit: V, range: [-10.0, 10.0], read_only: true, section: hardware_bridge,
+   description: 'The safe value: the valve command that centres the spool (its null). The bridge sends it, with enable 0, whenever the valve must not follow the controller (inactive, e-stop, trips, timeouts). 0 V holds the rod only on a valve without null bias: set the null measured on the rig. Within +-valve.max_command'}
 supervisor.slew_rate:
   {type: double, unit: V/s, range: [1.0, 1.0e9], read_only: true, section: hardware_bridge,
    description: 'Fastest change of the valve command; faster ones are ramped (slew_limit, WARN). Going to 0 V is never ramped'}

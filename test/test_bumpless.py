@@ -10,7 +10,8 @@ release the rod must follow the blend path within 1 mm.
 from edob_hydraulics.bench import protocol
 from edob_hydraulics.core import config, laws, observer, plant, simulation, trajectory
 from edob_hydraulics.core.errors import TrajectoryError
-from edob_hydraulics.sequencing import bumpless, supervisor
+from edob_hydraulics.bench import supervisor
+from edob_hydraulics.sequencing import bumpless
 import numpy as np
 import pytest
 

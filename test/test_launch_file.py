@@ -178,3 +178,16 @@ def test_composed_bench_runs_the_bridge_in_the_container(module, arguments):
         context, utilities.normalize_to_list_of_substitutions(argument))
         for argument in actions_[0]._Node__arguments]
     assert words[:4] == ['--controller', 'edobnc', '--plant', 'bench']
+
+
+@pytest.mark.parametrize('composed', ['false', 'true'])
+def test_the_direct_loop_runs_the_container_in_direct_mode(module, arguments, composed):
+    assert arguments['loop'].choices == ['topics', 'direct'] and default(arguments['loop']) == \
+        'topics'
+    actions_, context = nodes_for(module, arguments, 'edobnc', composed=composed,
+                                  plant='bench', loop='direct')
+    assert [executable(context, action) for action in actions_] == ['edob_container']
+    words = [utilities.perform_substitutions(
+        context, utilities.normalize_to_list_of_substitutions(argument))
+        for argument in actions_[0]._Node__arguments]
+    assert words[:6] == ['--controller', 'edobnc', '--plant', 'bench', '--loop', 'direct']

@@ -154,6 +154,14 @@ def test_the_composed_process_checks_every_node(tmp_path):
         path), path, "'bag.outptu'", '/bag_recorder')
 
 
+def test_the_direct_loop_refuses_lockstep_and_an_unknown_loop_in_one_line():
+    assert_one_line('edob_container', *run_node(
+        'edob_container', '--controller', 'pi', '--loop', 'direct'),
+        'clock_mode: lockstep', '--loop direct')
+    assert_one_line('edob_container', *run_node(
+        'edob_container', '--loop', 'fast'), "--loop: invalid choice: 'fast'")
+
+
 BAD_FILES = {
     'not_yaml': (lambda tmp: write(tmp, f'/**:\n  ros__parameters:\n    a: [{SECRET}\n'),
                  'not valid YAML'),

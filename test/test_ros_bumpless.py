@@ -13,7 +13,7 @@ import functools
 from edob_hydraulics.core import config, trajectory
 from edob_hydraulics.nodes import base
 from edob_hydraulics.nodes.controller import ControllerNode, SAFETY
-from edob_hydraulics.sequencing import supervisor
+from edob_hydraulics.bench import supervisor
 import msg_adapters
 import pytest
 from ros_harness import Harness, wait_for

@@ -1,5 +1,5 @@
 """
-The safety supervisor (sequencing/supervisor.py), without ROS: each limit, its trip and cause.
+The safety supervisor (bench/supervisor.py), without ROS: each limit, its trip and cause.
 
 Stroke limits with margins (refuse commands driving further out near an end, 0 V beyond),
 pressure limits, the slew limit, the command timeout in samples, the latched e-stop and its
@@ -9,7 +9,7 @@ trajectory (edob-sim, EDOBNC, solenoid on), so a bench run behaves as a plant_si
 
 from edob_hydraulics.core import config, simulation
 from edob_hydraulics.nodes.hardware_bridge import bridge_snapshot
-from edob_hydraulics.sequencing import supervisor as safety
+from edob_hydraulics.bench import supervisor as safety
 import numpy as np
 import pytest
 

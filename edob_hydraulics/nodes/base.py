@@ -16,6 +16,7 @@ import traceback
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from edob_hydraulics.core import config
+from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.nodes.parameters import descriptor, SnapshotSwap
 from msg_adapters import MessageError
 from rcl_interfaces.msg import SetParametersResult
@@ -74,6 +75,15 @@ def failure_text(error):
     return text
 
 
+def publish_quietly(publisher, message):
+    """Publish ``message``; let a publish that the shutdown overtook go (EdobNode.send)."""
+    try:
+        publisher.publish(message)
+    except rclpy_implementation.RCLError:
+        if rclpy.ok():
+            raise
+
+
 def key_values(figures):
     """Return diagnostic KeyValue pairs of a ``{name: value}`` mapping."""
     return [KeyValue(key=str(key), value=f'{value:.6g}' if isinstance(value, float)
@@ -93,8 +103,11 @@ class EdobNode(Node):
     SCHEDULING_ROLE = 'background'   # scheduling.CRITICAL for the nodes on the command's path
     exit_code = 0                    # what the process exits with once the node stopped it
 
-    def __init__(self, node_name, **kwargs):
+    def __init__(self, node_name, router=None, **kwargs):
         super().__init__(node_name, **kwargs)
+        # The direct loop (sequencing/direct.py): the loop's topics are delivered in-process
+        # and published off the critical path; None: every topic goes through ROS.
+        self.router = router
         # Set by Ctrl-C or SIGTERM (runner.main_for shares its own): a callback that waits
         # (the bridge's handshake) gives up when it is set.
         self.stop_requested = threading.Event()
@@ -109,6 +122,12 @@ class EdobNode(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.lockstep = values.get('clock_mode', LOCKSTEP) == LOCKSTEP
+        if router is not None and self.lockstep:
+            Node.destroy_node(self)   # a subclass's teardown would find nothing of its own
+            raise ParameterError('clock_mode: lockstep: the direct loop (--loop direct) runs '
+                                 'in realtime only (in lockstep the plant waits for each '
+                                 'command, which the direct loop would answer inside its own '
+                                 'publish); set clock_mode: realtime')
         self.wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self.dropped = collections.Counter()      # 'topic: reason' -> count
         self._conditions = {}                     # key -> (level, message)
@@ -163,9 +182,29 @@ class EdobNode(Node):
         Without rclpy's default QoS-event handlers: each is one more waitable that the
         executor rebuilds its wait set with on every callback, which bounds lockstep speed.
         """
-        return self.create_publisher(
+        publisher = self.create_publisher(
             message_type, topic, DATA_QOS,
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        if self.router is not None:
+            self.router.publisher(topic, publisher)
+        return publisher
+
+    def clock_ns(self):
+        """
+        Return the node's ROS clock [ns]: its sim time when ``use_sim_time``, else the system
+        time, as rcl's ROS clock is then (without the Time objects: the sample path's clock).
+        """
+        clock = self.get_clock()
+        if clock.ros_time_is_active:
+            return clock.now().nanoseconds
+        return time.time_ns()
+
+    def subscriber_count(self, publisher):
+        """Return the subscribers of ``publisher``: through ROS, and in-process (direct)."""
+        count = publisher.get_subscription_count()
+        if self.router is not None:
+            count += self.router.consumers(publisher)
+        return count
 
     def wait_for_acks(self, timeout=ACK_TIMEOUT):
         """
@@ -185,7 +224,15 @@ class EdobNode(Node):
         return acked
 
     def data_subscription(self, message_type, topic, callback, qos=None, raw=False):
-        """Return a subscription to a package topic (LOOP_QOS, or REALTIME_QOS in realtime)."""
+        """
+        Return a subscription to a package topic (LOOP_QOS, or REALTIME_QOS in realtime).
+
+        In the direct loop the router delivers the topic in-process instead (None: no ROS
+        subscription, so nothing from outside the process reaches the loop).
+        """
+        if self.router is not None:
+            self.router.subscribe(topic, callback)
+            return None
         if qos is None:
             qos = LOOP_QOS if self.lockstep else REALTIME_QOS
         return self.create_subscription(
@@ -197,8 +244,16 @@ class EdobNode(Node):
         Publish ``message``; a publish the shutdown has overtaken is let go quietly.
 
         After Ctrl-C the executor may still run a callback whose context is already shut
-        down; its publish then fails, and there is nothing left to tell.
+        down; its publish then fails, and there is nothing left to tell. In the direct loop
+        the router hands it to the in-process subscribers and queues its publish.
         """
+        if self.router is not None:
+            self.router.send(publisher, message)
+            return
+        self.publish_now(publisher, message)
+
+    def publish_now(self, publisher, message):
+        """Publish ``message`` now (``send`` without the router)."""
         try:
             publisher.publish(message)
         except rclpy_implementation.RCLError:
@@ -314,7 +369,12 @@ class EdobNode(Node):
         """Publish this node's status (and its extra statuses) on /diagnostics."""
         array = DiagnosticArray(status=[self.status()] + list(self.extra_statuses()))
         array.header.stamp = self.get_clock().now().to_msg()
-        self.send(self._diagnostics, array)
+        self.publish_now(self._diagnostics, array)
+
+    def flush_direct(self):
+        """Publish what the direct loop queued (the thread that drives it, per sample)."""
+        if self.router is not None:
+            self.router.flush()
 
     def last_words(self):
         """

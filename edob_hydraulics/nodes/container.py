@@ -7,11 +7,18 @@ as ever, with their own names, parameters and topics, but they share one process
 executor, so a sample's messages never leave the process. Usage (one command line)::
 
     ros2 run edob_hydraulics edob_container --controller edobnc [--recorder]
-        [--plant sim|bench] --ros-args --params-file <params>
+        [--plant sim|bench] [--loop topics|direct] --ros-args --params-file <params>
 
 ``--plant`` is a plant of the loop description (core/laws/loop.py): ``bench`` puts
 hardware_bridge in plant_sim's place (realtime, a rig's target or bench_emulator on the
 other end of the UDP link).
+
+``--loop direct`` (realtime only) runs each sample from measurement to valve command in
+the thread that received it, with no topic hop between the loop's nodes (as ros2_control's
+controller_manager runs read, update and write): sequencing/direct.py. The nodes, their
+parameters, services and topics stay; the topics are published off the critical path, and
+the count of what that queue dropped is the process's last line. ``--loop topics`` (the
+default) is the design card's shape: every message through ROS.
 
 ``--recorder`` adds bag_recorder to the process. It costs the loop little there: its
 subscriptions are drained by a timer, not called per message, and a publish that only
@@ -27,11 +34,18 @@ import sys
 
 from edob_hydraulics.core import laws, observer
 from edob_hydraulics.core.laws import loop
-from edob_hydraulics.nodes import runner, startup
+from edob_hydraulics.nodes import base, runner, startup
+from edob_hydraulics.sequencing import direct
 from rclpy.parameter import Parameter
 
 NAME = 'edob_container'
 EXIT_USAGE = 2
+TOPICS = 'topics'
+DIRECT = 'direct'
+LOOPS = (TOPICS, DIRECT)
+# [s] the interpreter's thread switch interval in the direct loop: the sample thread gets
+# the GIL back this soon from the executor's thread (Python's default: 5 ms, five samples).
+DIRECT_SWITCH_INTERVAL = 2e-4
 
 
 class _UsageError(Exception):
@@ -55,6 +69,10 @@ def _parser():
                         help="the recorder's bag.storage")
     parser.add_argument('--plant', default=loop.DEFAULT_PLANT, choices=loop.plant_names(),
                         help=f'{loop.summary()} (default %(default)s)')
+    parser.add_argument('--loop', default=TOPICS, choices=LOOPS,
+                        help='topics: every message through ROS (default); direct: one thread '
+                             'per sample, the topics published off the critical path '
+                             '(realtime only)')
     return parser
 
 
@@ -64,8 +82,15 @@ def node_class(path):
     return getattr(importlib.import_module(module), name)
 
 
-def factories(controller, recorder=False, bag=None, storage=None, plant=loop.DEFAULT_PLANT):
-    """Return the node factories of the composed loop of ``controller`` (loop.loop)."""
+def factories(controller, recorder=False, bag=None, storage=None, plant=loop.DEFAULT_PLANT,
+              loop_mode=TOPICS):
+    """
+    Return the node factories of the composed loop of ``controller`` (loop.loop).
+
+    ``loop_mode`` DIRECT gives the plant, the observer and the controller one DirectRouter
+    (the recorder records through ROS as ever).
+    """
+    router = direct.DirectRouter(base.publish_quietly) if loop_mode == DIRECT else None
     *others, plant_node = loop.loop(laws.controller(controller), plant, recorder)
     # The plant first: runner.main_for takes the process's executor and scheduling from the
     # first node. The recorder last.
@@ -79,6 +104,8 @@ def factories(controller, recorder=False, bag=None, storage=None, plant=loop.DEF
             given = {'bag.output': bag, 'bag.storage': storage}
             overrides = [Parameter(name, value=value) for name, value in given.items() if value]
         keywords = {'parameter_overrides': overrides} if overrides else {}
+        if router is not None and node.role != 'recorder':
+            keywords['router'] = router
         made_by = node_class(node.node_class)
         made.append(functools.partial(made_by, *node.arguments, **keywords)
                     if node.arguments or keywords else made_by)
@@ -95,8 +122,10 @@ def main(args=None):
     except _UsageError as error:
         print(f'{NAME}: error: {error}', file=sys.stderr)
         return EXIT_USAGE
+    if own.loop == DIRECT:
+        sys.setswitchinterval(DIRECT_SWITCH_INTERVAL)
     return runner.main_for(NAME, factories(own.controller, own.recorder, own.bag, own.storage,
-                                           own.plant), argv)
+                                           own.plant, own.loop), argv)
 
 
 if __name__ == '__main__':

@@ -61,17 +61,15 @@ import time
 import typing
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from edob_hydraulics.bench import bridge, protocol
+from edob_hydraulics.bench import bridge, protocol, session
+from edob_hydraulics.bench import supervisor as safety
 from edob_hydraulics.bench.transport import TransportError, UdpTransport
 from edob_hydraulics.core import actuator
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.nodes import base, runner
-from edob_hydraulics.sequencing import gate
-from edob_hydraulics.sequencing import supervisor as safety
 from edob_hydraulics.sequencing.plant import StartGate
 import msg_adapters
 from msg_adapters import wire
-import numpy as np
 import rclpy
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
@@ -85,9 +83,7 @@ RECEIVE_PERIOD = 0.05    # [s] the receive thread looks at its stop request this
 DRAIN_LIMIT = 4096       # datagrams taken at one wake-up at most (4 s at 1 kHz)
 FAILURE_WATCH_PERIOD = 0.05   # [s] the executor looks for a worker thread's failure this often
 FAILURE_GRACE = 2.0      # [s] then the failed thread shuts the process down by itself
-WAKE_PERIOD = 0.01       # [s] configure sends a safe command this often while it waits
 AUTOSTART_PERIOD = 0.1   # [s] autostart tries to configure and activate this often
-LATENCY_LIMIT = 3_600_000   # latencies kept per path: an hour at 1 kHz
 LEVELS = {safety.WARN: DiagnosticStatus.WARN, safety.ERROR: DiagnosticStatus.ERROR}
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
@@ -126,7 +122,11 @@ def bridge_snapshot(values):
         pressure_max=values['supervisor.pressure_max'],
         slew_rate=values['supervisor.slew_rate'],
         command_timeout_samples=values['supervisor.command_timeout_samples'],
-        max_command=min(values['valve.max_command'], protocol.MAX_VOLTAGE))
+        max_command=min(values['valve.max_command'], protocol.MAX_VOLTAGE),
+        safe_command=values['valve.safe_command'])
+    if abs(limits.safe_command) > limits.max_command:
+        raise ParameterError(f'valve.safe_command: {limits.safe_command:g} V is beyond the '
+                             f'valve command range +-{limits.max_command:g} V')
     try:
         limits.check()
     except ValueError as error:
@@ -151,8 +151,8 @@ def _transition(name):
     return wrap
 
 
-class HardwareBridge(base.EdobNode, LifecycleNode):
-    """The rig behind plant_sim's topics (module docstring)."""
+class HardwareBridge(base.EdobNode, LifecycleNode, session.SessionListener):
+    """The rig behind plant_sim's topics (module docstring); the plumbing of a BridgeSession."""
 
     SCHEDULING_ROLE = 'critical'
 
@@ -169,19 +169,13 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
             self.destroy_node()
             raise ParameterError(refusal)
         snapshot = self.snapshot
-        self.core = bridge.BridgeCore(snapshot.core)
-        self.supervisor = safety.SafetySupervisor(snapshot.supervisor)
-        self.lock = threading.RLock()     # the receive thread against the executor's callbacks
-        self.transport = None
-        self.active = False
-        self.responder = bridge.Responder()   # which Sample the controller's command answers
-        self.answered = 0
-        self.device_status = 0
-        self.last_packet_at = None
+        run_samples = int(round(self.value('bridge.run_duration') / self.value('sample_time')))
+        self.session = session.BridgeSession(snapshot.core, snapshot.supervisor, self,
+                                             run_samples, clock=base.wall_time)
+        self.lifecycle_state = 'unconfigured'
         self._foreign = 0
         self._thread = None
         self._stop = threading.Event()
-        self._trips = frozenset()
         self.target = (self.value('bridge.target_address'), self.value('bridge.target_port'))
         self.valve_names = self.value('valve_names')
         self.command_wire = wire.ValveCommandWire(self.valve_names,
@@ -198,19 +192,13 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
                                self.on_command, raw=True)
         self.create_service(Trigger, '~/estop', self.on_estop)
         self.create_service(Trigger, '~/reset', self.on_reset)
-        self.run_samples = int(round(self.value('bridge.run_duration')
-                                     / self.value('sample_time')))
         self.start_gate = StartGate(self.value('bridge.start_subscribers'),
                                     self.value('bridge.start_delay'))
-        self.finished = False
         self.failure = None               # why a worker thread failed: the node stops
         self._failure_handled = threading.Event()
         self.create_timer(FAILURE_WATCH_PERIOD, self.watch_failure, clock=self.wall_clock)
         # The JointState's effort is compiled for the areas' type at its first call: now.
         actuator.force(0.0, 0.0, snapshot.areas)
-        # [ns] the latency the bridge adds: datagram in to measurement published, valve
-        # command in to its packet sent.
-        self.latency_ns = {'measurement': [], 'command': []}
         self._autostart_timer = None
         if self.value('bridge.autostart'):
             self._autostart_timer = self.create_timer(AUTOSTART_PERIOD, self.autostart,
@@ -228,6 +216,10 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         """Return ``host:port`` of the target."""
         return f'{self.target[0]}:{self.target[1]}'
 
+    def safe_text(self):
+        """Return the safe value as the log says it."""
+        return f'{self.session.safe_command:g} V, enable 0'
+
     # -- lifecycle ----------------------------------------------------------------------------
 
     def make_transport(self):
@@ -244,91 +236,35 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         except TransportError as error:
             self.get_logger().error(f'configure: {runner.one_line(error)}')
             return FAILURE
-        reason = self.handshake(transport)
+        timeout = self.value('bridge.configure_timeout')
+        self.get_logger().info(f'configure: waiting up to {timeout:g} s for the target at '
+                               f'{self.where()}, sending {self.safe_text()}')
+        reason = self.session.handshake(transport, timeout, self.stop_requested, self.where())
         if reason is not None:
             transport.close()
             self.get_logger().error(f'configure: {reason}')
             return FAILURE
-        with self.lock:
-            self.core.reset()
-            self.responder.clear()
-            self.active = False
-            self.transport = transport
-            self._foreign = 0
-            self.last_packet_at = base.wall_time()
+        self.session.start(transport)
+        self._foreign = 0
         self.condition('device_silent', None)
         self._stop = threading.Event()
         self._thread = self.start_worker(self.receive_loop, 'bridge_receive', transport,
                                          self._stop)
         local = transport.address
+        self.lifecycle_state = 'inactive'
         self.get_logger().info(f'configured: target {self.where()} answers (protocol version '
                                f'{protocol.VERSION}), receiving on {local[0]}:{local[1]}; '
-                               'inactive: valve at 0 V, enable 0')
+                               f'inactive: valve at {self.safe_text()}')
         return SUCCESS
-
-    def handshake(self, transport):
-        """Return None once a valid measurement packet came, else why not (one line)."""
-        timeout = self.value('bridge.configure_timeout')
-        self.get_logger().info(f'configure: waiting up to {timeout:g} s for the target at '
-                               f'{self.where()}, sending 0 V, enable 0')
-        deadline = base.wall_time() + timeout
-        refused = {}
-        version = None
-        while True:
-            left = deadline - base.wall_time()
-            if left <= 0.0:
-                break
-            if self.stop_requested.is_set():   # Ctrl-C: no waiting out configure_timeout
-                return 'interrupted (Ctrl-C or SIGTERM): the node stops'
-            transport.send(self.core.command_packet(0.0, False))
-            got = transport.receive(min(WAKE_PERIOD, left))
-            if got is None:
-                continue
-            try:
-                packet = self.core.decode(got[0])
-            except protocol.ProtocolError as error:
-                refused[error.reason] = refused.get(error.reason, 0) + 1
-                if error.reason == protocol.WRONG_VERSION and len(got[0]) >= 6:
-                    version = int.from_bytes(bytes(got[0][4:6]), 'little')
-                continue
-            # Activate judges the target's flags: those of this first packet until more come.
-            self.on_device_status(packet.status)
-            return None
-        if version is not None:
-            return (f'protocol version {version} from {self.where()}, expected '
-                    f'{protocol.VERSION}')
-        if refused:
-            reasons = ', '.join(f'{reason} {count}' for reason, count in sorted(refused.items()))
-            return (f'no valid measurement from {self.where()} within {timeout:g} s '
-                    f'({reasons})')
-        foreign = f' ({transport.foreign} from other hosts)' if transport.foreign else ''
-        return f'no answer from {self.where()} within {timeout:g} s{foreign}'
 
     @_transition('activate')
     def on_activate(self, state):
         """Forward the controller's valve commands through the supervisor."""
-        with self.lock:
-            if self.supervisor.latched_cause is not None:
-                self.get_logger().error('activate: the e-stop is latched '
-                                        f'({self.supervisor.latched_cause}); call '
-                                        f'{self.get_name()}/reset first')
-                return FAILURE
-            faults = protocol.status_names(self.device_status & protocol.FAULTS)
-            if faults:
-                # Inactive, the bridge answers with enable 0, which acknowledges a tripped
-                # watchdog: the target reports clean a sample later, then activate succeeds.
-                self.get_logger().error('activate: the target reports '
-                                        f'{", ".join(faults)}; not armed')
-                return FAILURE
-            silent = base.wall_time() - (self.last_packet_at or 0.0)
-            if silent > self.value('bridge.device_timeout'):
-                self.get_logger().error(f'activate: no measurement from {self.where()} for '
-                                        f'{silent:.3f} s')
-                return FAILURE
-            self.core.start_run()
-            self.responder.clear()
-            self.supervisor.arm(0)
-            self.active = True
+        refusal = self.session.arm(self.value('bridge.device_timeout'))
+        if refusal is not None:
+            self.get_logger().error(f'activate: {refusal}')
+            return FAILURE
+        self.lifecycle_state = 'active'
         self.get_logger().info('active: the run starts at sample 0; valve commands are '
                                'forwarded through the supervisor')
         return SUCCESS
@@ -336,14 +272,16 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
     @_transition('deactivate')
     def on_deactivate(self, state):
         """Send the safe value at once; inactive again."""
-        self.go_safe()
-        self.get_logger().info('inactive: valve at 0 V, enable 0')
+        self.session.disarm()
+        self.lifecycle_state = 'inactive'
+        self.get_logger().info(f'inactive: valve at {self.safe_text()}')
         return SUCCESS
 
     @_transition('cleanup')
     def on_cleanup(self, state):
         """Send the safe value, close the transport."""
         self.close('cleanup')
+        self.lifecycle_state = 'unconfigured'
         return SUCCESS
 
     @_transition('shutdown')
@@ -353,6 +291,7 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         if self.failure is not None:
             self.get_logger().error('shutdown: a worker thread failed (above); errorprocessing')
             return ERROR
+        self.lifecycle_state = 'finalized'
         return SUCCESS
 
     def on_error(self, state):
@@ -364,36 +303,24 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         if self.failure is not None:
             self.get_logger().error('error: a worker thread failed; finalized, the process '
                                     'exits 1')
+            self.lifecycle_state = 'finalized'
             return FAILURE
+        self.lifecycle_state = 'unconfigured'
         return SUCCESS
 
     def autostart(self):
         """Configure and activate (``bridge.autostart``); try again until both succeed."""
-        state = self._state_machine.current_state[1]
         if self.failure is not None:
             return
         if not self.start_gate.ready(base.wall_time(),
-                                     self.pub_measurement.get_subscription_count()):
+                                     self.subscriber_count(self.pub_measurement)):
             return
-        if state == 'unconfigured':
+        if self.lifecycle_state == 'unconfigured':
             if self.trigger_configure() != SUCCESS:
                 return
-            state = 'inactive'
-        if state == 'inactive' and self.trigger_activate() != SUCCESS:
+        if self.lifecycle_state == 'inactive' and self.trigger_activate() != SUCCESS:
             return
         self._autostart_timer.cancel()   # active, or a person took over
-
-    def go_safe(self):
-        """Leave active: answer the newest sample with the safe value now; return if sent."""
-        with self.lock:
-            self.active = False
-            answers = self.responder.clear() or self.core.last
-            sent = self.transport is not None
-            if sent:
-                self.transport.send(self.core.command_packet(self.supervisor.safe(), False,
-                                                             answers))
-            self.clear_trips()
-            return sent
 
     def close(self, why):
         """Stop the receive thread, send the safe value, close the transport."""
@@ -401,15 +328,11 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(5.0)
         self._thread = None
-        self.go_safe()
-        with self.lock:
-            transport, self.transport = self.transport, None
-        if transport is None:
-            return False
-        transport.close()
-        self.get_logger().info(f'{why}: safe value (0 V, enable 0) sent to {self.where()}, '
-                               'transport closed')
-        return True
+        if self.session.close():
+            self.get_logger().info(f'{why}: safe value ({self.safe_text()}) sent to '
+                                   f'{self.where()}, transport closed')
+            return True
+        return False
 
     # -- packets ------------------------------------------------------------------------------
 
@@ -429,15 +352,20 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
             if not queued:
                 self.check_silence(silence)
                 continue
-            with self.lock:
-                if stop.is_set():
-                    return
-                try:
-                    if self.take_batch([datagram for datagram, _ in queued]):
-                        self._keep('measurement', time.monotonic_ns() - arrived)
-                except TransportError as error:
-                    self.condition('transport', DiagnosticStatus.ERROR,
-                                   f'transport: {runner.one_line(error)}')
+            if stop.is_set():
+                return
+            self.resumed()
+            try:
+                outcome = self.session.take_batch([datagram for datagram, _ in queued],
+                                                  self.clock_ns(), arrived)
+            except TransportError as error:
+                self.condition('transport', DiagnosticStatus.ERROR,
+                               f'transport: {runner.one_line(error)}')
+                continue
+            self.flush_direct()   # the direct loop's messages, once the command is out
+            if outcome == session.FINISHED:
+                self.finish()
+                return
 
     def count_foreign(self, transport):
         """Count the datagrams the transport skipped as foreign (not from the target)."""
@@ -450,62 +378,27 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
 
     def check_silence(self, silence):
         """Report a silent target once it has been silent for ``bridge.device_timeout``."""
-        since = self.last_packet_at
-        if since is None or self.has_condition('device_silent'):
+        silent = self.session.silent_for()
+        if silent is None or self.has_condition('device_silent'):
             return
-        if base.wall_time() - since > silence:
+        if silent > silence:
             message = (f'no measurement from {self.where()} for {silence:g} s '
                        '(bridge.device_timeout): no commands go out; the target holds its '
                        'valve by its own watchdog')
             self.condition('device_silent', DiagnosticStatus.WARN, message)
             self.get_logger().warning(message)
 
-    def take_batch(self, datagrams):
-        """
-        Take the datagrams queued at one wake-up: publish every sample, answer the newest.
-
-        Return whether a sample was published. The answer goes out before the backlog is
-        published: the safe value while inactive, the held command while active when the
-        controller's command for the previous newest sample did not come (Responder).
-        """
-        if self.finished:
-            return False
-        batch = self.core.take_queued(datagrams, self.get_clock().now().nanoseconds)
-        for error in batch.errors:
-            self.drop('device', msg_adapters.MessageError(error.reason, str(error)))
-        newest = batch.newest
-        if newest is None:
-            return False
-        self.last_packet_at = base.wall_time()
+    def resumed(self):
+        """Clear the silence once measurements come again."""
         if self.has_condition('device_silent'):
             self.condition('device_silent', None)
             self.get_logger().info(f'measurements from {self.where()} resumed')
-        for sample in batch.samples:
-            if sample.restarted:
-                self.on_restart(sample)
-            if sample.status != self.device_status:
-                self.on_device_status(sample.status)
-        if self.active and 0 < self.run_samples <= newest.sample:
-            for sample in batch.samples:
-                if sample.sample >= self.run_samples:
-                    break
-                self.publish_sample(sample)
-            self.finish()
-            return False
-        if not self.active:
-            self.send_safe(newest)
-        elif self.responder.arrived(newest):
-            self.answer(newest)   # its controller's command did not come in time: the held one
-        for sample in batch.samples:
-            self.publish_sample(sample)
-        return True
 
     def finish(self):
         """Stop at bridge.run_duration: safe value, report, shut down so the process exits."""
-        self.finished = True
-        self.go_safe()
-        self.get_logger().info(f'run_duration reached after {self.run_samples} samples: '
-                               f'valve at 0 V, enable 0; {self.stream_text()}')
+        self.get_logger().info(f'run_duration reached after {self.session.run_samples} '
+                               f'samples: valve at {self.safe_text()}; '
+                               f'{self.session.stream_text()}')
         self.publish_diagnostics()
         self.start_worker(self._end, 'bridge_finish')
 
@@ -513,51 +406,7 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         self.wait_for_acks()   # the last samples reach the recorder before the context ends
         rclpy.try_shutdown(context=self.context)
 
-    def stream_text(self):
-        """Return the measurements taken, skipped and answered late, as one phrase."""
-        return (f'{self.core.samples} measurements taken, {self.core.skipped} skipped (a newer '
-                f'one was queued behind them), {self.responder.late} answered late with the '
-                'held command')
-
-    def _keep(self, path, nanoseconds):
-        kept = self.latency_ns[path]
-        if len(kept) < LATENCY_LIMIT:
-            kept.append(nanoseconds)
-
-    def latency_text(self):
-        """Return the added latencies as ``path p50/p99 [ms]`` text (empty before any)."""
-        parts = []
-        for path, kept in self.latency_ns.items():
-            if kept:
-                p50, p99 = np.percentile(np.asarray(kept) / 1e6, [50, 99])
-                parts.append(f'{path} in to out p50 {p50:.3f} ms, p99 {p99:.3f} ms')
-        return '; '.join(parts)
-
-    def on_restart(self, sample):
-        """Say that the target restarted and the bridge re-synced."""
-        replayed = self.core.drops.get(protocol.REPLAYED, 0)
-        if replayed:
-            self.dropped[f'device: {protocol.REPLAYED}'] = replayed
-        else:
-            self.dropped.pop(f'device: {protocol.REPLAYED}', None)
-        message = (f'the target restarted (sequence {sample.sequence}): re-synced, the loop '
-                   f'goes on at sample {sample.sample} ({self.core.restarts} restarts)')
-        self.condition('device_restart', DiagnosticStatus.WARN, message)
-        self.get_logger().warning(message)
-
-    def on_device_status(self, status):
-        """Report the target's fault flags as a condition, once when they change."""
-        self.device_status = status
-        faults = protocol.status_names(status & protocol.FAULTS)
-        if faults:
-            message = 'target reports: ' + ', '.join(faults)
-            if status & protocol.STATUS_WATCHDOG_TRIPPED:
-                message += ' (deactivate and activate to re-arm)'
-            self.condition('device_status', DiagnosticStatus.ERROR, message)
-            self.get_logger().warning(message)
-        elif self.has_condition('device_status'):
-            self.condition('device_status', None)
-            self.get_logger().info('target reports no fault')
+    # -- SessionListener: what the session says -------------------------------------------------
 
     def publish_sample(self, sample):
         """Publish a sample as plant_sim does: the loop's message first."""
@@ -569,55 +418,53 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
                 self.joint_name, sample.stamp_ns, position, velocity,
                 actuator.force(piston_pressure, rod_pressure, self.snapshot.areas)))
 
-    def send_safe(self, sample):
-        """Answer ``sample`` with the safe value, enable 0 (inactive)."""
-        voltage = self.supervisor.safe()
-        self.transport.send(self.core.command_packet(voltage, False, sample))
-        self.record(sample, voltage, voltage, False, 0)
-
-    def answer(self, sample):
-        """
-        Answer ``sample`` with the supervised command (active).
-
-        A latched e-stop disarms the valve too (enable 0, as inactive): the target holds its
-        safe value whatever the voltage, and re-arms only when reset lets enable 1 through.
-        """
-        decision = self.supervisor.step(sample.sample, sample.measurement)
-        enabled = self.supervisor.latched_cause is None
-        self.transport.send(self.core.command_packet(decision.voltage, enabled, sample))
-        self.answered += 1
-        self.record(sample, decision.voltage, decision.requested, enabled, decision.mask)
-        self.report_trips(decision.trips)
-
-    def record(self, sample, applied, requested, enabled, mask):
-        """Publish the safety record of ``sample`` (for the recording)."""
+    def publish_record(self, sample, applied, requested, enabled, mask):
+        """Publish the safety record of ``sample`` (for the recording and bumpless re-arm)."""
         self.send(self.pub_safety, self.safety_wire.encode(
             sample.sample, sample.stamp_ns,
             [applied, requested, 1.0 if enabled else 0.0, float(mask), float(sample.status),
              float(sample.lost)]))
 
-    def report_trips(self, trips):
+    def trips_changed(self, trips, started, cleared):
         """Keep a condition per active trip; log and report at once when they change."""
-        names = frozenset(trip.name for trip in trips)
         for trip in trips:
             self.condition(f'trip {trip.name}', LEVELS[trip.level], f'{trip.name}: {trip.cause}')
-        if names == self._trips:
-            return
         for trip in trips:
-            if trip.name not in self._trips:
+            if trip.name in started:
                 self.get_logger().warning(f'trip {trip.name}: {trip.cause}')
-        for name in self._trips - names:
+        for name in cleared:
             self.condition(f'trip {name}', None)
             self.get_logger().info(f'trip {name} cleared')
-        self._trips = names
-        self.publish_diagnostics()
+        if started or cleared:
+            self.publish_diagnostics()
 
-    def clear_trips(self):
-        """Clear the trip conditions (inactive), but the latched e-stop's."""
-        for name in self._trips:
-            if name != safety.ESTOP:
-                self.condition(f'trip {name}', None)
-        self._trips = frozenset(name for name in self._trips if name == safety.ESTOP)
+    def device_status_changed(self, status):
+        """Report the target's fault flags as a condition, once when they change."""
+        faults = protocol.status_names(status & protocol.FAULTS)
+        if faults:
+            message = 'target reports: ' + ', '.join(faults)
+            if status & protocol.STATUS_WATCHDOG_TRIPPED:
+                message += ' (deactivate and activate to re-arm)'
+            self.condition('device_status', DiagnosticStatus.ERROR, message)
+            self.get_logger().warning(message)
+        elif self.has_condition('device_status'):
+            self.condition('device_status', None)
+            self.get_logger().info('target reports no fault')
+
+    def target_restarted(self, sample, replayed):
+        """Say that the target restarted and the bridge re-synced."""
+        if replayed:
+            self.dropped[f'device: {protocol.REPLAYED}'] = replayed
+        else:
+            self.dropped.pop(f'device: {protocol.REPLAYED}', None)
+        message = (f'the target restarted (sequence {sample.sequence}): re-synced, the loop '
+                   f'goes on at sample {sample.sample} ({self.session.core.restarts} restarts)')
+        self.condition('device_restart', DiagnosticStatus.WARN, message)
+        self.get_logger().warning(message)
+
+    def datagram_dropped(self, reason, text):
+        """Count a datagram that was no valid measurement."""
+        self.drop('device', msg_adapters.MessageError(reason, text))
 
     # -- the controller's commands, services ------------------------------------------------------
 
@@ -628,51 +475,30 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         if decoded is None:
             return
         sample, _, commands = decoded
-        with self.lock:
-            present = self.core.sample or 0
-            if sample >= 0 and not gate.command_label_fresh(
-                    sample, present, self.snapshot.supervisor.command_timeout_samples):
-                self.drop('valve_command', msg_adapters.MessageError(
-                    wire.STALE_LABEL,
-                    f'valve command of sample {sample} at sample {present}: older than the '
-                    'command timeout or ahead of the present sample'))
-                return
-            if sample < 0:
-                self.supervisor.watchdog_command()
-            elif not self.supervisor.command(float(commands[0]), self.core.sample or 0):
-                return
-            if not self.active or self.transport is None:
-                return
-            answers = self.responder.commanded(sample)
-            if answers is not None:
-                self.answer(answers)
-                self._keep('command', time.monotonic_ns() - arrived)
+        refused = self.session.command(sample, float(commands[0]), arrived)
+        if refused is not None:
+            self.drop('valve_command', msg_adapters.MessageError(*refused))
 
     def on_estop(self, request, response):
-        """Latch the e-stop: 0 V until ~/reset."""
-        with self.lock:
-            latched = self.supervisor.estop(f'{self.get_name()}/estop service')
-            pending = self.responder.clear()
-            if pending is not None and self.active and self.transport is not None:
-                self.answer(pending)
+        """Latch the e-stop: the safe value until ~/reset."""
+        latched = self.session.estop(f'{self.get_name()}/estop service')
         if latched:
             self.condition(f'trip {safety.ESTOP}', DiagnosticStatus.ERROR,
                            f'{safety.ESTOP}: e-stop latched by the estop service; call the '
                            'reset service to release it')
-            self.get_logger().warning('e-stop latched: valve at 0 V until reset')
+            self.get_logger().warning(f'e-stop latched: valve at {self.safe_text()} until '
+                                      'reset')
             self.publish_diagnostics()
         response.success = True
-        response.message = ('e-stop latched: valve at 0 V until reset' if latched
-                            else 'e-stop was latched already')
+        response.message = (f'e-stop latched: valve at {self.session.safe_command:g} V until '
+                            'reset' if latched else 'e-stop was latched already')
         return response
 
     def on_reset(self, request, response):
-        """Release the e-stop latch; the command ramps up from 0 V."""
-        with self.lock:
-            released = self.supervisor.reset()
+        """Release the e-stop latch; the command ramps up from the safe value."""
+        released = self.session.reset()
         if released:
             self.condition(f'trip {safety.ESTOP}', None)
-            self._trips = self._trips - {safety.ESTOP}
             self.get_logger().info('e-stop released')
             self.publish_diagnostics()
         response.success = True
@@ -683,40 +509,22 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
 
     def diagnostic_values(self):
         """Report the lifecycle state, the stream and the supervisor's figures."""
-        values = {'lifecycle_state': self._state_machine.current_state[1],
-                  'target': self.where(), 'sample': self.core.sample,
-                  'samples': self.core.samples, 'packets_lost': self.core.lost,
-                  'sequence_gaps': self.core.gaps, 'device_restarts': self.core.restarts,
-                  'commands_sent_active': self.answered,
-                  'measurements_skipped': self.core.skipped,
-                  'late_answers': self.responder.late,
-                  'valve_commands_received': self.supervisor.commands,
-                  'watchdog_commands': self.supervisor.watchdog_commands,
-                  'device_status': ', '.join(protocol.status_names(self.device_status)) or
-                  'none'}
-        values.update({f'trips {name}': count
-                       for name, count in sorted(self.supervisor.onsets.items())})
-        if self.latency_text():
-            values['added latency'] = self.latency_text()
+        values = {'lifecycle_state': self.lifecycle_state, 'target': self.where()}
+        values.update(self.session.figures())
         return values
 
     def last_words(self):
         """Send the safe value and close the transport (Ctrl-C, SIGTERM)."""
-        if self.transport is None:
+        if self.session.transport is None:
             return []
         self._stop.set()
         if self._thread is not None:
             self._thread.join(5.0)
-        with self.lock:
-            self.active = False
-            answers = self.responder.clear() or self.core.last
-            self.transport.send(self.core.command_packet(self.supervisor.safe(), False,
-                                                         answers))
-            self.transport.close()
-            self.transport = None
-        latency = self.latency_text()
-        return [f'stopped: safe value (0 V, enable 0) sent to {self.where()}, transport closed'
-                f'; {self.stream_text()}' + (f'; added latency: {latency}' if latency else '')]
+        self.session.close()
+        latency = self.session.latency_text()
+        return [f'stopped: safe value ({self.safe_text()}) sent to {self.where()}, transport '
+                f'closed; {self.session.stream_text()}'
+                + (f'; added latency: {latency}' if latency else '')]
 
     # -- a worker thread that failed ----------------------------------------------------------
 
@@ -730,8 +538,8 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         not do so within FAILURE_GRACE, a timer thread shuts it down.
         """
         try:
-            sent = self.go_safe()
-            safe = (f'safe value (0 V, enable 0) sent to {self.where()}' if sent else
+            sent = self.session.disarm()
+            safe = (f'safe value ({self.safe_text()}) sent to {self.where()}' if sent else
                     'no transport open, nothing sent (the target holds its valve by its own '
                     'watchdog)')
         except Exception as send_error:  # noqa: B902 - the report must go out regardless
@@ -752,7 +560,7 @@ class HardwareBridge(base.EdobNode, LifecycleNode):
         if self.failure is None or self._failure_handled.is_set():
             return
         self._failure_handled.set()
-        if self._state_machine.current_state[1] in ('unconfigured', 'inactive', 'active'):
+        if self.lifecycle_state in ('unconfigured', 'inactive', 'active'):
             self.trigger_shutdown()   # on_shutdown returns ERROR: errorprocessing, finalized
         self.exit_code = 1
         rclpy.try_shutdown(context=self.context)

@@ -35,7 +35,7 @@ class MeasuringNode(base.EdobNode):
 
     def now_ns(self):
         """Return the node's clock [ns] in realtime (for the future-stamp check), else None."""
-        return None if self.lockstep else self.get_clock().now().nanoseconds
+        return None if self.lockstep else self.clock_ns()
 
     def on_measurement(self, raw):
         """Take one measurement sample."""

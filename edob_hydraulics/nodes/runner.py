@@ -265,11 +265,17 @@ def main_for(name, factories, args=None, node_names=None):
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if executor is not None:
             executor.shutdown()
+        routers = {id(node.router): node.router for node in nodes
+                   if getattr(node, 'router', None) is not None}
+        for router in routers.values():
+            router.flush()   # the direct loop's last messages, for the recorder
         for node in nodes:
             node.wait_for_acks()
         for node in nodes:
             for line in node.last_words():
                 print(f'[{node.get_name()}] {line}', file=sys.stderr)
+        for router in routers.values():
+            print(f'[{name}] {router.summary()}', file=sys.stderr)
         # What the nodes hold is closed; what is left is rcl's and the middleware's teardown,
         # which once hung (a bag_recorder in CI, SIGTERM ignored here, so launch had to
         # SIGKILL it). Bounded: past TEARDOWN_TIMEOUT every thread's stack goes to stderr and

@@ -31,7 +31,7 @@ import dataclasses
 import math
 
 from edob_hydraulics.core import trajectory
-from edob_hydraulics.sequencing import supervisor
+from edob_hydraulics.bench import supervisor
 
 # The supervisor's trips that send the safe value instead of the controller's command.
 HELD_TRIPS = (supervisor.ESTOP, supervisor.STROKE_LIMIT, supervisor.PRESSURE_LIMIT,

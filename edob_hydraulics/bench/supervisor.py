@@ -10,8 +10,8 @@ milliseconds. Its checks, each a *trip* with a name, a level and a cause in word
 - ``stroke_limit`` (ERROR): the rod is beyond a soft stroke limit (``stroke_margin`` inside
   each end stop, 0 and ``stroke``): the valve goes to its safe value.
 - ``stroke_approach`` (WARN): the rod is within ``approach_margin`` of a soft limit and the
-  command drives it further out: that command is refused (held at 0 V); a command back
-  inwards passes.
+  command drives it further out: that command is refused (held at the safe value); a
+  command back inwards passes.
 - ``pressure_limit`` (ERROR): P1, P2 or Ps above ``pressure_max``: safe value.
 - ``command_timeout`` (WARN): no fresh command for ``command_timeout_samples`` samples
   (counted in the rig's samples, so a lost packet counts as the time it stands for): safe
@@ -21,8 +21,10 @@ milliseconds. Its checks, each a *trip* with a name, a level and a cause in word
   twice (the held command when the next measurement came, then the controller's own) ramps
   both answers from the output of the sample before, so it cannot take two steps.
 
-The safe value is 0 V: the centred spool of the servo valve, which holds the rod (the
-paper's rig, Guo et al. 2015, Section 5: a +-10 V valve through a 16-bit D/A). A positive
+The safe value (``safe_command``, the parameter ``valve.safe_command``, 0 V by default) is
+the valve's null: the centred spool of the servo valve, which holds the rod (the paper's
+rig, Guo et al. 2015, Section 5: a +-10 V valve through a 16-bit D/A). 0 V is the null only
+of a valve without null bias. A positive
 command extends the rod (it opens P1 to supply, eq. 6), a negative one retracts it.
 
 The defaults (params/edob_hydraulics.yaml, section hardware_bridge) do not bind in the
@@ -245,12 +247,12 @@ class SafetySupervisor:
                 trips.append(Trip(STROKE_APPROACH, WARN, f'rod at {position:.4f} m, within '
                                   f'{settings.approach_margin:g} m of the soft limit {lower:g} m'
                                   f': command {value:.3g} V (retracting) refused'))
-                value = 0.0
+                value = settings.safe_command
             elif position > upper - settings.approach_margin and value > 0.0:
                 trips.append(Trip(STROKE_APPROACH, WARN, f'rod at {position:.4f} m, within '
                                   f'{settings.approach_margin:g} m of the soft limit {upper:g} m'
                                   f': command {value:.3g} V (extending) refused'))
-                value = 0.0
+                value = settings.safe_command
         step = settings.slew_rate * settings.sample_time * self._ramp_samples
         change = value - self._ramp_from
         if abs(change) > step:

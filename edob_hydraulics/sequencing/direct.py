@@ -1,0 +1,125 @@
+"""
+The direct loop: the loop's nodes in one thread per sample, no topic hop (``--loop direct``).
+
+As ros2_control's controller_manager runs read, update and write in one thread, the direct
+loop runs a sample from measurement to valve command in the thread that received it (the
+bridge's receive thread, or plant_sim's sample callback): the plant publishes the sample,
+and DirectRouter hands the message to the observer and the controller at once, in the order
+they subscribed; their estimates, sliding variable and command are handed on the same way,
+so the command goes out before the thread returns to its socket. The nodes are the same
+nodes, with their names, parameters (a ``ros2 param set`` takes effect at the next sample,
+the snapshot swap), services and topics: only the delivery between them changes.
+
+Every message still goes to its ROS topic, for the recorder, ``ros2 topic echo`` and the
+rest, but off the critical path: ``send`` only queues it (Outbox, bounded), and the thread
+that drives the loop publishes the queue with ``flush`` once the sample's command is out.
+Should the queue grow beyond its capacity (a publish that stalls), the oldest messages are
+dropped and counted, so the loop never waits for the middleware. ``summary`` is the line a
+run reports at its end.
+
+In direct mode a node subscribes in-process only: a message published from outside the
+process on a loop topic (``ros2 topic pub`` of a valve command) does not reach the loop.
+No rclpy here: publishers and callbacks are opaque objects.
+"""
+
+import collections
+
+QUEUE_CAPACITY = 20_000   # messages, ~2.5 s of the loop's ~8 per sample at 1 kHz
+
+
+class Outbox:
+    """
+    Messages waiting for their ROS publish: bounded, never blocking, dropping the oldest.
+
+    Parameters
+    ----------
+    publish : callable
+        ``publish(publisher, message)``: the ROS publish of one message.
+    capacity : int
+        Messages held at most; beyond, the oldest are dropped (``dropped``).
+
+    """
+
+    def __init__(self, publish, capacity=QUEUE_CAPACITY):
+        if capacity < 1:
+            raise ValueError('the outbox capacity must be at least 1')
+        self.publish = publish
+        self.capacity = capacity
+        self.queued = 0
+        self.dropped = 0
+        self.published = 0
+        self._messages = collections.deque()
+
+    def put(self, publisher, message):
+        """Queue ``message`` for ``publisher``; drop the oldest when full."""
+        self.queued += 1
+        if len(self._messages) >= self.capacity:
+            self._messages.popleft()
+            self.dropped += 1
+        self._messages.append((publisher, message))
+
+    def flush(self):
+        """Publish every queued message, oldest first; return how many."""
+        messages, count = self._messages, 0
+        while messages:
+            publisher, message = messages.popleft()
+            self.publish(publisher, message)
+            count += 1
+        self.published += count
+        return count
+
+    def __len__(self):
+        return len(self._messages)
+
+
+class DirectRouter:
+    """
+    In-process delivery between the loop's nodes, with their ROS publishes deferred.
+
+    Parameters
+    ----------
+    publish : callable
+        ``publish(publisher, message)``: the ROS publish of one message (the Outbox's).
+    capacity : int
+        The Outbox's capacity.
+
+    """
+
+    def __init__(self, publish, capacity=QUEUE_CAPACITY):
+        self.outbox = Outbox(publish, capacity)
+        self._consumers = collections.defaultdict(list)   # topic -> callbacks, in order
+        self._topics = {}                                   # id(publisher) -> topic
+
+    def publisher(self, topic, publisher):
+        """Register ``publisher`` of ``topic``: what it sends is delivered in-process too."""
+        self._topics[id(publisher)] = topic
+        return publisher
+
+    def subscribe(self, topic, callback):
+        """Deliver every message sent on ``topic`` to ``callback``, after earlier ones."""
+        self._consumers[topic].append(callback)
+
+    def consumers(self, publisher):
+        """Return how many in-process subscribers get what ``publisher`` sends."""
+        return len(self._consumers.get(self._topics.get(id(publisher)), ()))
+
+    def topics(self):
+        """Return the topics delivered in-process."""
+        return sorted(self._consumers)
+
+    def send(self, publisher, message):
+        """Queue the ROS publish of ``message``, then hand it to the topic's consumers."""
+        self.outbox.put(publisher, message)
+        for callback in self._consumers.get(self._topics.get(id(publisher)), ()):
+            callback(message)
+
+    def flush(self):
+        """Publish what the samples queued (the driving thread, once a command is out)."""
+        return self.outbox.flush()
+
+    def summary(self):
+        """Return the line a run reports at its end (edob-run reads it)."""
+        outbox = self.outbox
+        return (f'direct loop: {outbox.queued} messages queued for publishing, '
+                f'{outbox.dropped} dropped (queue full, capacity {outbox.capacity}), '
+                f'{len(outbox)} unpublished at the end')
