@@ -17,10 +17,19 @@ ports): the bridge configures and activates by itself once the loop subscribes
 plant_sim (or the bridge) stops by itself after the duration; the others (the emulator last)
 are then stopped with SIGINT to their process group (SIGKILL to the group if one does not
 end in time: ``ros2 run`` and wrappers do not pass signals on), so no node outlives a run.
+
+A run returns a RunResult: the bag, and what the verdicts of ``edob-run`` rest on (``judge``):
+the far end's figures (bench_emulator's ``--summary-file``: armed samples, deadline misses,
+watchdog trips while armed, its own lateness) for *loop valid*, and the samples a bag should
+hold with the messages the plant process's bounded publishing queue dropped (the line
+``PUBLISHING_QUEUE`` matches in its log; no such line: no queue, nothing dropped) for
+*recording complete*.
 """
 
 import contextlib
+import json
 import os
+import re
 import shutil
 import signal
 import socket
@@ -28,6 +37,7 @@ import subprocess
 import sys
 import threading
 import time
+from typing import NamedTuple
 
 from edob_hydraulics.bag import run_info
 from edob_hydraulics.core import config, laws, simulation
@@ -38,10 +48,18 @@ STOP_GRACE = 10.0             # [s] wall time a node gets to exit after SIGINT
 LOCKSTEP_WALL_PER_SIM = 30.0  # plant_sim wall-time budget per simulated second (lockstep)
 START_BUDGET = 60.0           # [s] plus this for start-up and discovery
 POLL_PERIOD = 0.2             # [s]
+TOPICS = 'topics'    # edob_container's --loop: every message through ROS ...
+DIRECT = 'direct'    # ... or one thread per sample (sequencing/direct.py)
 EMULATOR = 'bench_emulator'   # the bench's far end (loop.Plant.far_end)
 READY = ': listening on'      # a far end's line once it listens, after its name
 EMULATOR_READY = EMULATOR + READY
 LOCALHOST = '127.0.0.1'
+# The plant process's last word on its bounded publishing queue (the direct loop).
+PUBLISHING_QUEUE = re.compile(r'direct loop: (\d+) messages queued for publishing, '
+                              r'(\d+) dropped')
+LOOP_VALID = 'loop valid'
+RECORDING_COMPLETE = 'recording complete'
+MAX_SUMMARY_BYTES = 1 << 20   # [bytes] a far end's summary file larger than this is not one
 
 
 class RunError(Exception):
@@ -62,11 +80,16 @@ def node_names(controller, plant=loop.DEFAULT_PLANT):
     return [node.node for node in loop.loop(laws.controller(controller), plant, recorder=True)]
 
 
-def processes(controller, composed=False, plant=loop.DEFAULT_PLANT):
-    """Return ``[(executable, arguments)]`` to start for a run, the plant's process last."""
-    if composed:   # the recorder too: drained by a timer, it adds no callback per message
+def processes(controller, composed=False, plant=loop.DEFAULT_PLANT, loop_mode=TOPICS):
+    """
+    Return ``[(executable, arguments)]`` to start for a run, the plant's process last.
+
+    ``loop_mode`` DIRECT is edob_container's direct loop (so composed too).
+    """
+    if composed or loop_mode == DIRECT:   # the recorder too: drained by a timer
         return [('edob_container', ['--controller', controller, '--recorder',
-                                    '--plant', plant])]
+                                    '--plant', plant]
+                 + (['--loop', DIRECT] if loop_mode == DIRECT else []))]
     return [(name, []) for name in node_names(controller, plant)]
 
 
@@ -113,6 +136,31 @@ def overlay(values, controller, duration, bag, storage, plant=loop.DEFAULT_PLANT
         'bag.output': bag, 'bag.storage': storage,
         'bag.custom_data': [f'{key}={text}' for key, text in custom.items()]})
     return {section: {'ros__parameters': body} for section, body in sections.items()}
+
+
+def write_overlay(path, sections):
+    """Write an ``overlay`` as a params file, its keys nested (``nested``)."""
+    with open(path, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump({section: {'ros__parameters': nested(body['ros__parameters'])}
+                        for section, body in sections.items()}, stream, sort_keys=True)
+
+
+def nested(flat):
+    """
+    Return ``{'a.b': v}`` as ``{'a': {'b': v}}``, the form params files write.
+
+    rcl's parser lets a dotted key of a later file lose to the nested form of the same
+    parameter in an earlier one (``bridge.target_port`` against params/rig.yaml's
+    ``bridge: {target_port: ...}``): the run's own values must be written nested to win.
+    """
+    result = {}
+    for name, value in flat.items():
+        *groups, leaf = name.split('.')
+        level = result
+        for group in groups:
+            level = level.setdefault(group, {})
+        level[leaf] = value
+    return result
 
 
 def environment(domain_id=None):
@@ -179,12 +227,19 @@ def _signal_group(pgid, number):
         pass
 
 
-def emulator_arguments(values, ports):
-    """Return bench_emulator's arguments: the run's changed parameters, the two ports."""
+def emulator_arguments(values, ports, profile=None, summary_file=None):
+    """
+    Return bench_emulator's arguments: the run's changed parameters, the two ports.
+
+    ``profile``: the plant profile it plays (``--profile``); ``summary_file``: where it
+    writes its figures (``--summary-file``).
+    """
     defaults = config.load_parameters()
     settings = [f'{name}={_set_text(value)}' for name, value in sorted(values.items())
                 if value != defaults[name]]
     arguments = ['--listen', f'{LOCALHOST}:{ports[0]}', '--bridge', f'{LOCALHOST}:{ports[1]}']
+    arguments += ['--profile', profile] if profile else []
+    arguments += ['--summary-file', summary_file] if summary_file else []
     for setting in settings:
         arguments += ['--set', setting]
     return arguments
@@ -198,13 +253,43 @@ def _set_text(value):
     return str(value)
 
 
-def run_controller(values, controller, duration, clock_mode, storage, directory, env,
-                   params=None, composed=False, plant=loop.DEFAULT_PLANT):
+class RunResult(NamedTuple):
     """
-    Run one controller through the nodes; return the bag path.
+    What one run left: its bag and the figures its verdicts rest on (``judge``).
+
+    Attributes
+    ----------
+    bag : str
+        The bag's directory.
+    plant_log : str
+        The log of the plant's process (plant_sim, hardware_bridge or edob_container).
+    far_end : dict or None
+        The far end's figures (bench_emulator's summary file), None for a plant without one.
+    expected_samples : int
+        The samples the run should have recorded: its duration over the sample time.
+    queue : tuple of int or None
+        ``(queued, dropped)`` of the plant process's bounded publishing queue, None
+        without one.
+
+    """
+
+    bag: str
+    plant_log: str
+    far_end: dict
+    expected_samples: int
+    queue: tuple
+
+
+def run_controller(values, controller, duration, clock_mode, storage, directory, env,
+                   params=None, composed=False, plant=loop.DEFAULT_PLANT, profile=None,
+                   loop_mode=TOPICS):
+    """
+    Run one controller through the nodes; return its RunResult.
 
     ``plant``: a plant of the loop description: 'sim' (plant_sim) or 'bench'
-    (hardware_bridge against a bench_emulator, its far end).
+    (hardware_bridge against a bench_emulator, its far end). ``profile``: the plant profile
+    ``values`` were loaded with, for the far end to play too (bench_emulator ``--profile``);
+    the nodes get its values through the run's params file.
 
     Raises
     ------
@@ -220,17 +305,17 @@ def run_controller(values, controller, duration, clock_mode, storage, directory,
     run_params = os.path.join(directory, 'run_params.yaml')
     entry = loop.plant(plant)
     ports = free_udp_ports(len(entry.port_parameters)) if entry.far_end else None
-    with open(run_params, 'w', encoding='utf-8') as stream:
-        yaml.safe_dump(overlay(values, controller, duration, bag, storage, plant, ports), stream,
-                       sort_keys=True)
+    write_overlay(run_params, overlay(values, controller, duration, bag, storage, plant, ports))
     params_files = [config.default_params_file()] + ([params] if params else []) + [run_params]
-    *others, (last, arguments) = processes(controller, composed, plant)
+    *others, (last, arguments) = processes(controller, composed, plant, loop_mode)
+    summary = os.path.join(logs, f'{entry.far_end}.json') if entry.far_end else None
     started = []
     try:
         if entry.far_end:   # first: the plant's link needs it up
             with interrupts_deferred():   # a Ctrl-C never falls between start and record
-                started.append(NodeProcess(entry.far_end, [], logs, env,
-                                           emulator_arguments(values, ports), ros=False))
+                started.append(NodeProcess(
+                    entry.far_end, [], logs, env,
+                    emulator_arguments(values, ports, profile, summary), ros=False))
             started[-1].wait_for_line(entry.far_end + READY, START_BUDGET)
         for name, extra in others:
             with interrupts_deferred():
@@ -245,7 +330,142 @@ def run_controller(values, controller, duration, clock_mode, storage, directory,
         raise RunError(f'{last} failed (exit code {codes.get(last)}); see {logs}/{last}.log')
     if not os.path.isfile(os.path.join(bag, 'metadata.yaml')):
         raise RunError(f'the recorder wrote no complete bag; see {logs}/bag_recorder.log')
-    return bag
+    plant_log = os.path.join(logs, f'{last}.log')
+    return RunResult(bag=bag, plant_log=plant_log,
+                     far_end=far_end_figures(summary, entry.far_end) if summary else None,
+                     expected_samples=int(round(duration / values['sample_time'])),
+                     queue=publishing_queue(plant_log))
+
+
+def far_end_figures(path, name=EMULATOR):
+    """
+    Return the figures a far end wrote into ``path`` (JSON), or why there are none.
+
+    A missing, oversized or unreadable file, or one that is not a JSON object, gives
+    ``{'finished': False, 'valid': False, 'why': ...}``, never quoting the file.
+    """
+    def missing(why):
+        return {'finished': False, 'valid': False, 'why': f'{name} {why} ({path})'}
+    try:
+        if os.path.getsize(path) > MAX_SUMMARY_BYTES:
+            return missing('wrote a summary file too large to be its own')
+        with open(path, encoding='utf-8') as stream:
+            figures = json.load(stream)
+    except FileNotFoundError:
+        return missing('wrote no summary file')
+    except (OSError, UnicodeDecodeError, ValueError):
+        return missing('wrote a summary file that cannot be read as JSON')
+    return figures if isinstance(figures, dict) else missing('wrote a summary that is no '
+                                                             'JSON object')
+
+
+def publishing_queue(log_path):
+    """
+    Return ``(queued, dropped)`` of the last PUBLISHING_QUEUE line in a log, or None.
+
+    None: no such line (a loop without a publishing queue drops nothing), or no log.
+    """
+    found = None
+    try:
+        with open(log_path, encoding='utf-8', errors='replace') as stream:
+            for line in stream:
+                match = PUBLISHING_QUEUE.search(line)
+                found = (int(match[1]), int(match[2])) if match else found
+    except OSError:
+        return None
+    return found
+
+
+class Verdict(NamedTuple):
+    """
+    One verdict of a run: its name, whether it holds, and the figure it rests on.
+
+    ``passed`` is None where the verdict is not judged (a loop without a far end).
+    """
+
+    name: str
+    passed: bool
+    figure: str
+
+    def text(self):
+        """Return ``NAME: yes|NO|not judged: FIGURE`` (the line edob-run prints)."""
+        word = 'not judged' if self.passed is None else 'yes' if self.passed else 'NO'
+        return f'{self.name}: {word}: {self.figure}'
+
+
+def _count(figures, key):
+    """Return ``figures[key]`` as a count (0 where absent or not a whole number)."""
+    value = figures.get(key)
+    return value if isinstance(value, int) and not isinstance(value, bool) else 0
+
+
+def _percent(part, whole):
+    return f'{part / whole * 100:.3f} %' if whole else 'no samples'
+
+
+def loop_verdict(figures, bound):
+    """
+    Return the *loop valid* Verdict of a far end's figures (None: no far end, not judged).
+
+    Valid: the far end finished and says its own timing was valid (the emulator late
+    itself in at most 0.1 % of its armed samples), the valve was armed, no watchdog trip
+    while armed, and the deadline misses at most ``bound`` (a fraction) of the armed
+    samples. The figure names each failure, or the figures when it holds.
+    """
+    if figures is None:
+        return Verdict(LOOP_VALID, None, 'no far end to judge it (plant_sim keeps its own '
+                                         'clock; its deadline misses are in its log)')
+    if figures.get('finished') is not True:
+        return Verdict(LOOP_VALID, False, str(figures.get('why') or 'the far end did not '
+                                              'finish'))
+    armed = _count(figures, 'armed_samples')
+    misses = _count(figures, 'deadline_misses')
+    trips = _count(figures, 'watchdog_trips_armed')
+    misses_text = (f'deadline misses {misses} of {armed} armed samples '
+                   f'({_percent(misses, armed)}, bound {bound * 100:g} %)')
+    failures = []
+    if not armed:
+        failures.append('the valve was never armed')
+    if trips:
+        failures.append(f'{trips} watchdog trip{"s" if trips > 1 else ""} while armed')
+    if armed and misses > bound * armed:
+        failures.append(misses_text)
+    if figures.get('valid') is not True:
+        failures.append(str(figures.get('why') or 'the far end says the run is not valid'))
+    if failures:
+        return Verdict(LOOP_VALID, False, '; '.join(failures))
+    return Verdict(LOOP_VALID, True, f'{misses_text}, no watchdog trip while armed, '
+                                     f'{figures.get("why")}')
+
+
+def recording_verdict(expected, recorded, queue):
+    """
+    Return the *recording complete* Verdict.
+
+    ``expected``: the samples of the run's duration; ``recorded``: the samples in the bag
+    (the evaluation's count); ``queue``: ``(queued, dropped)`` of the plant process's
+    publishing queue, None without one. Complete: none missing, none dropped.
+    """
+    missing = max(0, expected - recorded)
+    queued, dropped = queue if queue is not None else (None, 0)
+    queue_text = (f'{dropped} of {queued} messages dropped by the publishing queue'
+                  if queue is not None else 'no publishing queue (nothing dropped)')
+    return Verdict(RECORDING_COMPLETE, missing == 0 and dropped == 0,
+                   f'{missing} of {expected} samples missing from the bag, {queue_text}')
+
+
+def judge(result, recorded, bound):
+    """
+    Return the ``(loop valid, recording complete)`` Verdicts of a RunResult.
+
+    ``recorded``: the samples in its bag (None: not read, the recording not judged);
+    ``bound``: the largest fraction of deadline misses of a valid loop
+    (``verdict.deadline_miss_bound``).
+    """
+    loop_valid = loop_verdict(result.far_end, bound)
+    if recorded is None:
+        return loop_valid, Verdict(RECORDING_COMPLETE, None, 'the bag was not evaluated')
+    return loop_valid, recording_verdict(result.expected_samples, recorded, result.queue)
 
 
 @contextlib.contextmanager

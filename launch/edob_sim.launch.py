@@ -95,7 +95,7 @@ def loop_nodes(context):
                  '--params', PathJoinSubstitution([FindPackageShare(PACKAGE), 'params',
                                                    PARAMS_FILE])],
             name=plant.far_end, output='screen'))
-    direct = LaunchConfiguration('loop').perform(context) == 'direct'
+    direct = LaunchConfiguration('loop', default='topics').perform(context) == 'direct'
     if flag(context, 'composed') or direct:
         arguments = ['--controller', entry.name, '--plant', plant.name]
         if direct:

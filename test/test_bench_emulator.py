@@ -548,8 +548,172 @@ def test_an_armed_sample_unanswered_before_the_next_is_a_deadline_miss():
     assert 'deadline misses 2 of' in bench.rig.summary()
 
 
+def test_the_age_of_the_measurement_each_armed_command_answers_is_counted():
+    bench = Bench()
+    bench.arm()
+    bench.rig.answered_ages.clear()
+    bench.step(0.5)                      # answers the newest: age 0
+    answering = bench.last
+    bench.tick()
+    bench.tick()
+    bench.last = answering               # a command answering a measurement two samples old
+    bench.step(0.5)
+    assert bench.rig.answered_ages == [0, 2]
+    figures = bench.rig.figures()
+    assert (figures['answered_age_p50'], figures['answered_age_max']) == (1.0, 2.0)
+
+
 def test_disarmed_samples_are_no_deadline_misses():
     bench = Bench()
     for _ in range(5):
         bench.tick()
     assert bench.rig.counters['deadline_misses'] == 0 and not bench.rig.round_trips_ns
+
+
+def test_a_watchdog_trip_while_armed_is_counted_apart_from_the_power_up_one():
+    bench = Bench()
+    for _ in range(12):   # no bridge yet: the watchdog trips from power-up, disarmed
+        bench.tick()
+    assert bench.rig.counters['watchdog_trips'] == 1
+    bench.arm()
+    for _ in range(12):   # armed, then the bridge goes silent
+        bench.tick()
+    counters = bench.rig.counters
+    assert (counters['watchdog_trips'], counters['watchdog_trips_armed']) == (2, 1)
+    assert 'watchdog trips 2 (1 while armed)' in bench.rig.summary()
+
+
+# -- the emulator's own deadlines -------------------------------------------------------------
+
+def test_own_lateness_counts_late_and_skipped_samples_armed_apart():
+    timing = rig.OwnTiming(tolerance_ns=MS // 2)
+    assert not timing.note(MS // 2, 0, armed=False)     # at the tolerance: on time
+    assert timing.note(MS // 2 + 1, 0, armed=False)     # beyond it: late
+    assert not timing.note(100_000, 2, armed=True)      # on time, after 2 skipped samples
+    assert timing.note(700_000, 0, armed=True)
+    assert (timing.samples, timing.late) == (6, 4)
+    assert (timing.armed_samples, timing.armed_late) == (4, 3)
+    assert timing.overruns == 1 and timing.max_lateness_ns == 700_000
+    assert timing.judged() == (3, 4, True)
+
+
+@pytest.mark.parametrize('late, valid', [(0, True), (1, True), (2, False)])
+def test_late_itself_in_more_than_a_tenth_of_a_percent_is_not_valid(late, valid):
+    timing = rig.OwnTiming(tolerance_ns=MS // 2)
+    for k in range(1000):
+        timing.note(MS if k < late else 0, 0, armed=True)
+    ok, why = timing.validity()
+    assert ok is valid
+    assert f'{late} of 1000 armed samples' in why
+    assert ('more than 0.1 %' in why) is not valid
+
+
+def test_without_armed_samples_every_sample_is_judged():
+    timing = rig.OwnTiming(tolerance_ns=MS // 2)
+    for k in range(100):
+        timing.note(MS if k == 0 else 0, 0, armed=False)
+    ok, why = timing.validity()
+    assert not ok and '1 of 100 samples, none armed' in why
+
+
+class FakeClock:
+    """A monotonic clock in nanoseconds that only the fake link moves."""
+
+    def __init__(self):
+        self.now = 0
+
+    def __call__(self):
+        return self.now
+
+
+class FakeLink:
+    """
+    A transport on a fake clock with a bridge behind it.
+
+    Sending a measurement costs ``send_ns[sequence]`` (50 us by default): how late it goes
+    out. The bridge answers each ``ANSWER`` after it went out (enable 0 first, then 1), and
+    waiting moves the clock to the end of the wait or to the answer's arrival.
+    """
+
+    ANSWER = 400_000
+    foreign = 0
+
+    def __init__(self, clock, send_ns):
+        self.clock = clock
+        self.send_ns = send_ns
+        self.pending = []
+        self.sequence = 0
+
+    def send(self, packet):
+        measurement = protocol.decode_measurement(packet)
+        self.clock.now += self.send_ns.get(measurement.sequence, 50_000)
+        self.sequence += 1
+        self.pending.append((self.clock.now + self.ANSWER, protocol.encode_command(
+            self.sequence, measurement.sequence, 0.0, self.sequence > 1)))
+
+    def receive(self, timeout):
+        limit = self.clock.now + round(timeout * 1e9)
+        if self.pending and self.pending[0][0] <= limit:
+            arrival, packet = self.pending.pop(0)
+            self.clock.now = max(self.clock.now, arrival)
+            return packet, ('127.0.0.1', 1)
+        self.clock.now = limit
+        return None
+
+
+def _fake_run(send_ns, duration):
+    from edob_hydraulics.bench import target
+    emulator = rig.RigEmulator.from_values(values_with())
+    clock = FakeClock()
+    loop = target.TargetLoop(emulator, FakeLink(clock, send_ns), MS, clock=clock)
+    loop.run(duration)
+    return emulator, loop
+
+
+def test_the_loop_counts_the_emulators_own_late_samples_on_a_fake_clock():
+    # Sample 100 goes out 0.7 ms late: its answer comes after the next sample (a miss, the
+    # emulator's). Sample 200 takes 2.3 ms: late, sample 201 skipped, 202 on its own time.
+    emulator, loop = _fake_run({100: 700_000, 200: 2_300_000}, 1.0)
+    timing = emulator.timing
+    assert (timing.samples, timing.late) == (1000, 3)
+    assert (timing.armed_samples, timing.armed_late) == (998, 3)   # armed from sample 2
+    assert timing.overruns == loop.figures.overruns == 1
+    counters = emulator.counters
+    assert (counters['deadline_misses'], counters['deadline_misses_own_late']) == (2, 2)
+    assert counters['answered'] + counters['deadline_misses'] == 997
+    # Each round trip counts from when its measurement went out: the bridge's 0.4 ms.
+    assert set(emulator.round_trips_ns) == {FakeLink.ANSWER}
+    valid, why = emulator.validity()
+    assert not valid and '3 of 998 armed samples' in why
+    assert 'late itself 3 of 998 armed samples' in emulator.summary()
+    figures = emulator.figures()
+    assert (figures['own_late_samples'], figures['own_late_of']) == (3, 998)
+    assert figures['valid'] is False and figures['why'] == why
+    assert figures['round_trip_max_s'] == pytest.approx(FakeLink.ANSWER * 1e-9)
+
+
+def test_one_late_sample_in_two_thousand_leaves_the_run_valid():
+    emulator, _ = _fake_run({500: 700_000}, 2.0)
+    assert emulator.timing.armed_late == 1
+    assert emulator.validity()[0] and emulator.figures()['valid'] is True
+
+
+# -- plant profiles ---------------------------------------------------------------------------
+
+def test_a_profiles_computation_delay_holds_the_command_one_sample():
+    bench = Bench(computation_delay_samples=1)
+    bench.arm()
+    bench.step(3.0)
+    assert bench.rig.applied_voltage == 0.0   # the command of the sample before (enable 1, 0 V)
+    bench.step(-2.0)
+    assert bench.rig.applied_voltage == pytest.approx(3.0, abs=1e-3)
+    bench.send(0.0, enable=False)             # disarmed: the safe value at once, not delayed
+    bench.tick()
+    assert bench.rig.applied_voltage == 0.0
+
+
+def test_a_profiles_valve_replaces_the_emulators_own():
+    values = config.load_parameters(config.profile_file('ideal'))
+    assert values['emulator.valve_dynamics'] and not values['valve_dynamics.enabled']
+    assert rig.rig_plant_params(values).valve_dynamics
+    assert not rig.rig_plant_params(values, profile_valve=True).valve_dynamics

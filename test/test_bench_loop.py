@@ -55,8 +55,16 @@ def test_the_paper_scenario_runs_through_the_bridge_against_the_emulator(tmp_pat
         [os.path.join(BIN, 'edob-run'), '--plant', 'bench', '--composed', '--duration',
          str(RUN_DURATION), '--out', str(out), '--domain-id', str(ros_domain)],
         WAIT * 3, ros_domain)
-    assert code == 0, errors
     assert 'Traceback' not in errors
+    # The verdicts: a loop on this loaded 2-core machine may miss more than the bound; then
+    # edob-run says so in one line and exits 1, after the evaluation.
+    verdict = next(line for line in printed.splitlines() if ': loop valid: ' in line)
+    assert any(': recording complete: ' in line for line in printed.splitlines())
+    assert code == (1 if ': loop valid: NO: ' in verdict else 0), errors
+    if code == 1:
+        assert errors.strip().splitlines()[-1].startswith('edob-run: loop not valid: edobnc:')
+    target = json.loads((out / 'edobnc' / 'logs' / 'bench_emulator.json').read_text())
+    assert target['finished'] and target['armed_samples'] > 0
     metrics = json.loads((out / 'evaluation' / 'metrics.json').read_text())
     assert metrics['label'] == 'edobnc'
     assert 0 < metrics['samples'] <= int(round(RUN_DURATION / 0.001))

@@ -199,6 +199,9 @@ def test_node_runs_starts_the_loops_nodes(controller, plant):
     composed = node_runs.processes(controller, composed=True, plant=plant)
     assert composed == [('edob_container', ['--controller', controller, '--recorder',
                                             '--plant', plant])]
+    direct = node_runs.processes(controller, plant=plant, loop_mode=node_runs.DIRECT)
+    assert direct == [('edob_container', ['--controller', controller, '--recorder',
+                                          '--plant', plant, '--loop', 'direct'])]
 
 
 @pytest.mark.parametrize('plant', loop.plant_names())

@@ -37,6 +37,17 @@ Sample k (``sample(now_ns)``): the voltage of the newest command, through the sa
 controller and the D/A, is held over the interval ending now (the zero-order hold of the
 paper's loop, as plant_sim's realtime mode holds it), the plant advances by one sample,
 the transducers are read and the packet of sample k goes out. Sample 0 is the initial state.
+With ``computation_delay_samples`` 1 (a plant profile's, ``rig``) the command newest at the
+previous sample acts instead (``plant.hold_command``, as plant_sim applies it): a target
+whose D/A is written at the sample instants.
+
+Its own deadlines (``OwnTiming``): the caller's loop says when each measurement went out
+(``note_sent``). A measurement sent more than ``LATE_FRACTION`` of a sample after its
+deadline, and every whole sample skipped by an overrun, is a sample at which the emulator
+itself was late: the bridge lost that part of its time through no fault of its own. They
+are counted apart from the deadline misses (the bridge's, as the target sees them), and a
+run where the emulator was late itself in more than ``OWN_LATE_BOUND`` (0.1 %) of its armed
+samples is not valid (``validity``): its figures judge the host, not the loop.
 """
 
 import dataclasses
@@ -53,6 +64,10 @@ DROP_REASONS = (protocol.WRONG_SIZE, protocol.WRONG_MAGIC, protocol.WRONG_VERSIO
                 protocol.BAD_CRC, protocol.BAD_VOLTAGE, protocol.REPLAYED, 'foreign')
 _NS = 1_000_000_000
 ROUND_TRIP_LIMIT = 3_600_000   # round trips kept: an hour at 1 kHz
+# A measurement sent more than half a sample after its deadline left the bridge less than
+# half its sample to answer: the emulator's lateness, not the bridge's.
+LATE_FRACTION = 0.5
+OWN_LATE_BOUND = 0.001   # late itself in more than 0.1 % of the armed samples: not valid
 
 
 class EmulatorError(RuntimeError):
@@ -151,17 +166,96 @@ def emulator_settings(values):
         initial_position=values['initial_position'])
 
 
-def rig_plant_params(values):
+def rig_plant_params(values, profile_valve=False):
     """
     Return the core's PlantParams for the bench: plant_sim's physics, the bench's valve.
 
     The core's own sensor models and D/A are off: the emulator reads the true state through
     its own transducers and A/D (counts, not SI values) and drives the valve through its own
-    D/A, so nothing is quantised twice.
+    D/A, so nothing is quantised twice. The valve dynamics are ``emulator.valve_dynamics``'s;
+    with ``profile_valve`` (a plant profile played, ``bench_emulator --profile``) those of
+    the profile's plant (``valve_dynamics.enabled``), so that the bench and
+    ``edob-sim run --profile`` have the same valve.
     """
+    valve = values['valve_dynamics.enabled' if profile_valve else 'emulator.valve_dynamics']
     return plant.plant_params(values)._replace(
-        valve_dynamics=values['emulator.valve_dynamics'], quantisation=False, noise=False,
-        velocity_from_difference=False, dac_quantisation=False)
+        valve_dynamics=valve, quantisation=False, noise=False, velocity_from_difference=False,
+        dac_quantisation=False)
+
+
+@dataclasses.dataclass
+class OwnTiming:
+    """
+    The target's own deadlines: the samples at which the emulator itself was late.
+
+    A sample is late when its measurement went out more than ``tolerance_ns`` after its
+    deadline; each whole sample an overrun skipped is late as well (it never went out), and
+    the sample taken after them is judged on its own deadline.
+    Counted over every sample due, and over those due while the valve was armed (the run
+    the loop is judged on).
+
+    Attributes
+    ----------
+    tolerance_ns : int
+        [ns] after its deadline a measurement still counts as on time.
+    samples, late : int
+        Samples due (sent and skipped) and, of them, late.
+    armed_samples, armed_late : int
+        The same while the valve was armed.
+    overruns : int
+        Samples taken a whole period or more late (each skipped some).
+    max_lateness_ns : int
+        [ns] the latest a measurement went out after its deadline.
+
+    """
+
+    tolerance_ns: int
+    samples: int = 0
+    late: int = 0
+    armed_samples: int = 0
+    armed_late: int = 0
+    overruns: int = 0
+    max_lateness_ns: int = 0
+
+    def note(self, lateness_ns, skipped, armed):
+        """
+        Count one measurement sent ``lateness_ns`` after its deadline; return whether late.
+
+        ``skipped``: the whole samples before it that an overrun skipped (late, unsent);
+        ``armed``: whether the valve was armed over the interval it samples.
+        """
+        late = lateness_ns > self.tolerance_ns
+        due = 1 + skipped
+        count = skipped + (1 if late else 0)
+        self.samples += due
+        self.late += count
+        if armed:
+            self.armed_samples += due
+            self.armed_late += count
+        self.overruns += skipped > 0
+        self.max_lateness_ns = max(self.max_lateness_ns, lateness_ns)
+        return late
+
+    def judged(self):
+        """Return ``(late, due, armed)``: the armed samples' figures, all samples' if none."""
+        if self.armed_samples:
+            return self.armed_late, self.armed_samples, True
+        return self.late, self.samples, False
+
+    def validity(self, bound=OWN_LATE_BOUND):
+        """
+        Return ``(valid, why)``: whether the emulator was late itself in at most ``bound``.
+
+        Judged over the armed samples, over every sample where none was armed.
+        """
+        late, due, armed = self.judged()
+        fraction = late / due if due else 0.0
+        which = 'armed samples' if armed else 'samples, none armed'
+        figure = f'{late} of {due} {which} ({fraction * 100:.3f} %'
+        if fraction > bound:
+            return False, (f'the emulator itself was late in {figure}, more than '
+                           f'{bound * 100:g} %): its figures judge the host, not the loop')
+        return True, f'the emulator itself was late in {figure}, at most {bound * 100:g} %)'
 
 
 class RigEmulator:
@@ -188,12 +282,16 @@ class RigEmulator:
     counters : dict
         ``samples``, ``commands_ok``, ``dropped`` ({reason: count}, every reason of
         DROP_REASONS), ``lost_commands`` and ``command_gaps`` (sequence gaps of the command
-        stream), ``watchdog_trips``, ``pressure_trips``, ``skipped_samples``, and while
-        armed ``answered`` and ``deadline_misses`` (the previous measurement answered, or
-        not, before the next sample).
+        stream), ``watchdog_trips`` (``watchdog_trips_armed``: of them, while the valve was
+        armed), ``pressure_trips``, ``skipped_samples``, and while armed ``answered`` and
+        ``deadline_misses`` (the previous measurement answered, or not, before the next
+        sample; ``deadline_misses_own_late``: of them, of a measurement the emulator itself
+        sent late).
     round_trips_ns : list of int
         [ns] while armed, each measurement's time to its first answer (the whole loop:
-        bridge, ROS, controller and back).
+        bridge, ROS, controller and back), from when it went out (``note_sent``).
+    timing : OwnTiming
+        The emulator's own deadlines, as the caller's loop reports them (``note_sent``).
 
     """
 
@@ -207,11 +305,16 @@ class RigEmulator:
         self.counters = {'samples': 0, 'commands_ok': 0,
                          'dropped': dict.fromkeys(DROP_REASONS, 0),
                          'lost_commands': 0, 'command_gaps': 0, 'watchdog_trips': 0,
-                         'pressure_trips': 0, 'skipped_samples': 0,
-                         'answered': 0, 'deadline_misses': 0}
+                         'watchdog_trips_armed': 0, 'pressure_trips': 0,
+                         'skipped_samples': 0, 'answered': 0, 'deadline_misses': 0,
+                         'deadline_misses_own_late': 0}
+        self.timing = OwnTiming(tolerance_ns=int(LATE_FRACTION * sample_period_ns(settings)))
         # [ns] measurement sent to its answer taken, while armed: the loop's round trip.
         self.round_trips_ns = []
-        self._sent_ns = None          # when the last measurement was made
+        # Armed commands: how many samples older than the newest measurement sent is the one
+        # each answers (0: the newest; the bridge answers only the newest, issue 17 item 2).
+        self.answered_ages = []
+        self._sent_ns = None          # when the last measurement went out (or was made)
         self._answered = -1           # the newest measurement sequence a command answered
         self._rng = np.random.default_rng(settings.noise_seed)
         self._commands = protocol.SequenceTracker()
@@ -226,12 +329,22 @@ class RigEmulator:
         self._estop = False
         self._over_pressure = False
         self._stroke = 0              # -1 below the low limit, +1 beyond the high one
+        self._armed_sample = False    # the valve was armed over the interval just sampled
+        self._sent_late = False       # the last measurement went out late (note_sent)
+        self._held = np.zeros(1)      # the previous command, for computation_delay_samples
         plant.step(self.state.copy(), 0.0, plant_params)   # compile now, not at sample 1
+        if plant_params.computation_delay_samples:
+            plant.hold_command(self._held.copy(), 0.0, plant_params)
 
     @classmethod
-    def from_values(cls, values):
-        """Return the emulator of validated flat parameters (config.load_parameters)."""
-        return cls(rig_plant_params(values), emulator_settings(values))
+    def from_values(cls, values, profile_valve=False):
+        """
+        Return the emulator of validated flat parameters (config.load_parameters).
+
+        ``profile_valve``: the valve dynamics of the plant profile played
+        (``rig_plant_params``).
+        """
+        return cls(rig_plant_params(values, profile_valve), emulator_settings(values))
 
     # -- commands -------------------------------------------------------------------------
 
@@ -263,6 +376,9 @@ class RigEmulator:
         if (command.measurement_echo == self.sequence and self._answered != self.sequence
                 and self._enabled and len(self.round_trips_ns) < ROUND_TRIP_LIMIT):
             self.round_trips_ns.append(now_ns - self._sent_ns)
+        if self._enabled and command.enable and len(self.answered_ages) < ROUND_TRIP_LIMIT:
+            self.answered_ages.append(protocol.sequence_ahead(self.sequence,
+                                                              command.measurement_echo))
         if command.measurement_echo == self.sequence:
             self._answered = self.sequence
         if not command.enable:
@@ -304,6 +420,8 @@ class RigEmulator:
             key = 'watchdog_trips' if flag == protocol.STATUS_WATCHDOG_TRIPPED else \
                 'pressure_trips'
             self.counters[key] += 1
+            if key == 'watchdog_trips' and self._enabled:
+                self.counters['watchdog_trips_armed'] += 1
         self._latched |= flag
         self._disarm()
 
@@ -325,10 +443,14 @@ class RigEmulator:
             steps = 1 + skipped
             self.counters['skipped_samples'] += skipped
         self._check_watchdog(now_ns)
-        if steps and self._enabled:
+        self._armed_sample = bool(steps and self._enabled)
+        if self._armed_sample:
             # Armed, the previous measurement had to be answered before this sample.
             key = 'answered' if self._answered == self.sequence else 'deadline_misses'
             self.counters[key] += 1
+            if key == 'deadline_misses' and self._sent_late:
+                self.counters['deadline_misses_own_late'] += 1
+        self._sent_late = False
         self.applied_voltage = self._valve_voltage()
         for _ in range(steps):
             plant.step(self.state, self.applied_voltage, self.params)
@@ -344,6 +466,16 @@ class RigEmulator:
         self._sent_since_command += 1
         return protocol.encode_measurement(self.sequence, now_ns, self.status, echo, counts)
 
+    def note_sent(self, sent_ns, lateness_ns, skipped=0):
+        """
+        Say when the last ``sample``'s measurement went out, ``lateness_ns`` after its deadline.
+
+        ``skipped`` as given to ``sample``. The round trip of this measurement counts from
+        ``sent_ns``, and its lateness goes to ``timing``: the emulator's own deadlines.
+        """
+        self._sent_ns = sent_ns
+        self._sent_late = self.timing.note(lateness_ns, skipped, self._armed_sample)
+
     def _check_watchdog(self, now_ns):
         # Counted in measurements sent, the target's sample clock: a bridge can answer only
         # what it was sent, so an emulator that a busy host delays (a real target is not)
@@ -355,9 +487,12 @@ class RigEmulator:
 
     def _valve_voltage(self):
         """Return the D/A output: the command through the safety controller."""
+        voltage = self._command.voltage if self._command is not None else 0.0
+        if self.params.computation_delay_samples:
+            # The command newest at the last sample acts now; the safety controller at once.
+            voltage = plant.hold_command(self._held, voltage, self.params)
         if not self._enabled or self._command is None:
             return 0.0
-        voltage = self._command.voltage
         if self._stroke * voltage > 0.0:   # outward beyond a stroke limit
             voltage = 0.0
         dac = self.settings.dac
@@ -403,25 +538,107 @@ class RigEmulator:
         """Return whether the valve follows the commands (armed, no fault)."""
         return self._enabled
 
+    def validity(self):
+        """Return ``(valid, why)``: whether the emulator kept its own deadlines (OwnTiming)."""
+        return self.timing.validity()
+
+    def figures(self):
+        """
+        Return the run's figures as plain JSON values, SI units (``--summary-file``).
+
+        The keys: ``samples`` (measurements sent), ``armed_samples``, ``answered``,
+        ``deadline_misses`` and ``deadline_miss_fraction`` (of the armed samples; None with
+        none), ``deadline_misses_own_late``, ``own_late_samples`` of ``own_late_of``
+        (``own_late_fraction``, judged over the armed samples, all where none was armed;
+        ``own_late_over``: which), ``own_late_bound``, ``own_late_tolerance_s``,
+        ``own_late_samples_all`` of ``samples_due_all``, ``max_own_lateness_s``,
+        ``overruns``, ``skipped_samples``, ``watchdog_trips``, ``watchdog_trips_armed``,
+        ``pressure_trips``, ``commands_ok``, ``lost_commands``, ``dropped`` (by reason),
+        ``round_trip_p50_s``, ``round_trip_p99_s``, ``round_trip_max_s`` (None without
+        one), ``answered_age_p50``, ``answered_age_p99``, ``answered_age_max`` (samples
+        between the newest measurement sent and the one each armed command answered),
+        ``armed_at_end``, ``flags_at_end``, ``valid`` and ``why``.
+        """
+        counters = self.counters
+        timing = self.timing
+        armed = counters['answered'] + counters['deadline_misses']
+        late, due, judged_armed = timing.judged()
+        valid, why = self.validity()
+        result = {
+            'samples': counters['samples'],
+            'armed_samples': armed,
+            'answered': counters['answered'],
+            'deadline_misses': counters['deadline_misses'],
+            'deadline_miss_fraction': counters['deadline_misses'] / armed if armed else None,
+            'deadline_misses_own_late': counters['deadline_misses_own_late'],
+            'own_late_samples': late,
+            'own_late_of': due,
+            'own_late_over': 'armed samples' if judged_armed else 'all samples',
+            'own_late_fraction': late / due if due else 0.0,
+            'own_late_bound': OWN_LATE_BOUND,
+            'own_late_tolerance_s': timing.tolerance_ns / _NS,
+            'own_late_samples_all': timing.late,
+            'samples_due_all': timing.samples,
+            'max_own_lateness_s': timing.max_lateness_ns / _NS,
+            'overruns': timing.overruns,
+            'skipped_samples': counters['skipped_samples'],
+            'watchdog_trips': counters['watchdog_trips'],
+            'watchdog_trips_armed': counters['watchdog_trips_armed'],
+            'pressure_trips': counters['pressure_trips'],
+            'commands_ok': counters['commands_ok'],
+            'lost_commands': counters['lost_commands'],
+            'dropped': dict(counters['dropped']),
+            'armed_at_end': self._enabled,
+            'flags_at_end': list(protocol.status_names(self.status)),
+            'valid': valid,
+            'why': why,
+        }
+        result.update(self._round_trip_figures())
+        result.update(self._age_figures())
+        return result
+
+    def _age_figures(self):
+        """Return ``answered_age_p50/p99/max`` [samples] of the armed commands (None: none)."""
+        keys = ('answered_age_p50', 'answered_age_p99', 'answered_age_max')
+        if not self.answered_ages:
+            return dict.fromkeys(keys)
+        ages = np.asarray(self.answered_ages, dtype=float)
+        return dict(zip(keys, (float(np.percentile(ages, 50)), float(np.percentile(ages, 99)),
+                               float(ages.max()))))
+
     def summary(self):
         """Return the counters in one line."""
         counters = self.counters
         dropped = ', '.join(f'{reason} {count}' for reason, count in counters['dropped'].items())
+        late, due, armed = self.timing.judged()
         return (f'{counters["samples"]} samples, {counters["commands_ok"]} commands ok, '
                 f'dropped: {dropped}, lost commands {counters["lost_commands"]}, '
-                f'watchdog trips {counters["watchdog_trips"]}, pressure trips '
+                f'watchdog trips {counters["watchdog_trips"]} '
+                f'({counters["watchdog_trips_armed"]} while armed), pressure trips '
                 f'{counters["pressure_trips"]}, skipped samples {counters["skipped_samples"]}, '
                 f'deadline misses {counters["deadline_misses"]} of '
                 f'{counters["answered"] + counters["deadline_misses"]} armed samples'
-                f'{self._round_trip_text()}, at the end: valve '
-                f'{"armed" if self._enabled else "disarmed"} at {self.applied_voltage:g} V, '
+                f'{self._round_trip_text()}, late itself {late} of {due} '
+                f'{"armed " if armed else ""}samples (apart from the deadline misses), '
+                f'at the end: valve {"armed" if self._enabled else "disarmed"} at '
+                f'{self.applied_voltage:g} V, '
                 f'flags {", ".join(protocol.status_names(self.status)) or "none"}')
+
+    def _round_trip_figures(self):
+        if not self.round_trips_ns:
+            return dict.fromkeys(('round_trip_p50_s', 'round_trip_p99_s', 'round_trip_max_s'))
+        trips = np.asarray(self.round_trips_ns) / _NS
+        p50, p99 = np.percentile(trips, [50, 99])
+        return {'round_trip_p50_s': float(p50), 'round_trip_p99_s': float(p99),
+                'round_trip_max_s': float(trips.max())}
 
     def _round_trip_text(self):
         if not self.round_trips_ns:
             return ''
-        p50, p99 = np.percentile(np.asarray(self.round_trips_ns) / 1e6, [50, 99])
-        return f', round trip p50 {p50:.3f} ms, p99 {p99:.3f} ms'
+        trips = self._round_trip_figures()
+        return (f', round trip p50 {trips["round_trip_p50_s"] * 1e3:.3f} ms, p99 '
+                f'{trips["round_trip_p99_s"] * 1e3:.3f} ms, max '
+                f'{trips["round_trip_max_s"] * 1e3:.3f} ms')
 
 
 def sample_period_ns(settings):

@@ -8,10 +8,19 @@ measurement. A sample taken a whole period or more after its deadline is an over
 missed deadlines are skipped, not made up by a burst of samples (the plant advances through
 them, the sequence skips them, so the bridge counts them as lost), and the loop goes on
 from the next deadline on the grid.
+
+Right after each send the loop tells the emulator when the measurement went out
+(``RigEmulator.note_sent``): its lateness after its own deadline is the emulator's, counted
+apart from the bridge's deadline misses, and the round trip counts from there.
 """
 
+import ctypes
 import dataclasses
+import sys
 import time
+
+PR_SET_TIMERSLACK = 29    # prctl(2)
+TIMER_SLACK_NS = 1000     # [ns] Linux's default 50 us delays every wake-up by that much
 
 
 @dataclasses.dataclass
@@ -33,6 +42,21 @@ class LoopFigures:
     samples: int = 0
     overruns: int = 0
     max_lateness_ns: int = 0
+
+
+def fine_timer_slack(slack_ns=TIMER_SLACK_NS):
+    """
+    Let this process's timed waits end within ``slack_ns`` of their time (Linux); return if so.
+
+    The default timer slack (50 us) lets the kernel wake a waiting process that much late,
+    to batch wake-ups: 5 % of a 1 ms sample, on every sample. Elsewhere, or refused: False.
+    """
+    if not sys.platform.startswith('linux'):
+        return False
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, slack_ns, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 class TargetLoop:
@@ -75,6 +99,8 @@ class TargetLoop:
                 deadline += skipped * period
             self.figures.max_lateness_ns = max(self.figures.max_lateness_ns, late)
             self.transport.send(self.emulator.sample(now, skipped))
+            sent = self.clock()
+            self.emulator.note_sent(sent, sent - deadline, skipped)
             self.figures.samples += 1
             self._report_changes()
             deadline += period

@@ -1,22 +1,32 @@
 """
 bench_emulator: the rig's realtime target, emulated, behind the UDP bench protocol (no ROS).
 
-Plays the plant of plant_sim's section (``bench.emulator``) at the sample time's wall clock
-(``bench.target``): it listens for command packets on ``--listen`` and sends a measurement
-packet each sample to ``--bridge``, taking commands from that address only (others are
-counted as foreign and dropped). docs/BENCH_PROTOCOL.md describes the packets and the
-emulated safety controller. This module parses the arguments and dispatches, nothing else.
+Plays the plant of plant_sim's section (``bench.emulator``), or with ``--profile NAME`` that
+of the plant profile ``params/profiles/NAME.yaml`` (as ``edob-sim run --profile``: the same
+cylinder, load, valve dynamics, mismatch and computation delay; the converters and the
+noise stay the emulator's own), at the sample time's wall clock (``bench.target``): it
+listens for command packets on ``--listen`` and sends a measurement packet each sample to
+``--bridge``, taking commands from that address only (others are counted as foreign and
+dropped). docs/BENCH_PROTOCOL.md describes the packets and the emulated safety controller.
+This module parses the arguments and dispatches, nothing else.
 
 Once it listens it prints ``bench_emulator: listening on HOST:PORT`` (the bound port, also
 for ``--listen HOST:0``) and, with ``--ready-file``, writes ``HOST:PORT`` into that file.
 SIGINT or SIGTERM (or the end of ``--duration``) ends it with status 0 and one summary
-line. Invalid arguments or parameters, or a --listen address that cannot be bound: one
-line ``bench_emulator: error: <reason>`` on stderr and status 2. A plant that fails
-(no longer finite) or a transport that fails mid-run: one such line and status 1.
+line, which ends with whether the run is valid: not when the emulator itself was late in
+more than 0.1 % of its armed samples (``emulator.OwnTiming``). ``--summary-file PATH``
+gets the same figures as JSON (``RigEmulator.figures``, with ``profile`` and ``finished``):
+written at the start (``finished`` false, not valid: a reader of a killed emulator's file
+knows) and again at the end. Invalid arguments or parameters (an unknown profile too), a
+--listen address that cannot be bound, a --summary-file that cannot be written: one line
+``bench_emulator: error: <reason>`` on stderr and status 2. A plant that fails (no longer
+finite), a transport that fails mid-run, or a summary file that cannot be written at the
+end: one such line and status 1.
 """
 
 import argparse
 import contextlib
+import json
 import os
 import signal
 import socket
@@ -29,15 +39,21 @@ from edob_hydraulics.cli import parsing
 from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config
 from edob_hydraulics.core.errors import ParameterError
+from edob_hydraulics.nodes import scheduling
 
 PROG = 'bench_emulator'
 EXIT_FAILED = 1
 DEFAULT_LISTEN = '127.0.0.1:47210'
 DEFAULT_BRIDGE = '127.0.0.1:47211'
+NOT_FINISHED = 'bench_emulator has not finished (still running, or killed before its end)'
 
 
 class UsageError(Exception):
     """Arguments that are invalid; the message names them."""
+
+
+class OutputError(Exception):
+    """A file the run writes cannot be written at its end; the message names it."""
 
 
 def address(text):
@@ -71,7 +87,23 @@ def build_parser():
                                           f'or SIGTERM; at most {parsing.MAX_DURATION:g})')
     parser.add_argument('--ready-file', metavar='PATH',
                         help='once listening, write HOST:PORT of the bound address here')
+    parser.add_argument('--profile', metavar='NAME',
+                        help='play the plant profile params/profiles/NAME.yaml, applied before '
+                             '--params and --set, as edob-sim run --profile (' +
+                             ', '.join(config.profile_names()) + '); its valve dynamics '
+                             'replace emulator.valve_dynamics')
+    parser.add_argument('--summary-file', metavar='PATH',
+                        help='write the figures as JSON here: at the start (not finished) and '
+                             'at the end (armed samples, deadline misses, own late samples, '
+                             'watchdog trips while armed, round trip, valid and why)')
     return parser
+
+
+def parameters(args):
+    """Return the validated parameters of ``args``: defaults, --profile, --params, --set."""
+    files = [config.profile_file(args.profile)] if args.profile else []
+    files += [args.params] if args.params else []
+    return config.load_parameters(files or None, args.set or ())
 
 
 def _bridge_sender(bridge):
@@ -83,7 +115,7 @@ def _bridge_sender(bridge):
                          f'{bridge[0]!r}') from None
 
 
-def _write_ready_file(path, text):
+def _write_ready_file(path, text, option='--ready-file'):
     """
     Write ``text`` into ``path`` at once (a reader never sees half of it).
 
@@ -96,7 +128,7 @@ def _write_ready_file(path, text):
         descriptor, partial = tempfile.mkstemp(prefix=f'.{name}.', suffix='.partial',
                                                dir=directory)
     except OSError as error:
-        raise UsageError(f'--ready-file {path}: {error.strerror}') from None
+        raise UsageError(f'{option} {path}: {error.strerror}') from None
     try:
         with open(descriptor, 'w', encoding='utf-8') as stream:
             stream.write(text + '\n')
@@ -104,7 +136,27 @@ def _write_ready_file(path, text):
     except OSError as error:
         with contextlib.suppress(OSError):
             os.unlink(partial)
-        raise UsageError(f'--ready-file {path}: {error.strerror}') from None
+        raise UsageError(f'{option} {path}: {error.strerror}') from None
+
+
+def summary_figures(emulator, profile, finished=True, failure=None):
+    """
+    Return the JSON figures of a run: ``RigEmulator.figures``, ``profile`` and ``finished``.
+
+    Not finished (the file at the start), or ended by ``failure``, the run is not valid.
+    """
+    figures = emulator.figures()
+    figures.update({'profile': profile, 'finished': finished and failure is None})
+    if not finished:
+        figures.update({'valid': False, 'why': NOT_FINISHED})
+    elif failure is not None:
+        figures.update({'valid': False, 'why': f'the emulator failed: {failure}'})
+    return figures
+
+
+def _write_summary(path, figures):
+    """Write the figures into ``path`` as JSON, at once (``_write_ready_file``)."""
+    _write_ready_file(path, json.dumps(figures, indent=1, sort_keys=True), '--summary-file')
 
 
 def run(args):
@@ -119,8 +171,10 @@ def run(args):
     loop = None
     for number in (signal.SIGINT, signal.SIGTERM):   # before the plant compiles
         signal.signal(number, stop)
-    values = config.load_parameters(args.params, args.set or ())
-    emulator = rig.RigEmulator.from_values(values)
+    values = parameters(args)
+    emulator = rig.RigEmulator.from_values(values, profile_valve=args.profile is not None)
+    if args.summary_file:   # refused now, not after the run
+        _write_summary(args.summary_file, summary_figures(emulator, args.profile, False))
     link = transport.UdpTransport(args.listen, args.bridge,
                                   accept_from=_bridge_sender(args.bridge))
     try:
@@ -132,16 +186,42 @@ def run(args):
                                  report=lambda line: print(f'{PROG}: {line}', flush=True))
         if stopping:
             loop.stop()
+        _keep_deadlines(values['realtime_priority'])
         host, port = link.address
         if args.ready_file:
             _write_ready_file(args.ready_file, f'{host}:{port}')
         print(f'{PROG}: listening on {host}:{port}', flush=True)
         loop.run(args.duration)
+    except (rig.EmulatorError, transport.TransportError) as error:
+        if args.summary_file:
+            with contextlib.suppress(UsageError):   # the error itself is what to report
+                _write_summary(args.summary_file, summary_figures(
+                    emulator, args.profile, failure=' '.join(str(error).split())))
+        raise
     finally:
         link.close()
-    print(f'{PROG}: stopped: {emulator.summary()}, overruns {loop.figures.overruns}',
-          flush=True)
+    valid, why = emulator.validity()
+    print(f'{PROG}: stopped: {emulator.summary()}, overruns {loop.figures.overruns}; '
+          f'{"valid" if valid else "NOT VALID"}: {why}', flush=True)
+    if args.summary_file:
+        try:
+            _write_summary(args.summary_file, summary_figures(emulator, args.profile))
+        except UsageError as error:
+            raise OutputError(str(error)) from None
     return 0
+
+
+def _keep_deadlines(priority):
+    """
+    Help the target keep its deadlines: a fine timer, and SCHED_FIFO when asked.
+
+    ``priority``: ``realtime_priority`` (0: scheduling left alone), applied as the nodes on
+    the command's path apply it (nodes.scheduling), with one line saying what was done.
+    """
+    target.fine_timer_slack()
+    done = scheduling.apply(priority, [scheduling.CRITICAL])
+    if done is not None:
+        print(f'{PROG}: {done[0]}', flush=True)
 
 
 def main(argv=None):
@@ -156,7 +236,7 @@ def main(argv=None):
     except (ParameterError, UsageError) as error:
         print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
         return EXIT_USAGE
-    except (rig.EmulatorError, transport.TransportError) as error:
+    except (rig.EmulatorError, transport.TransportError, OutputError) as error:
         print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
         return EXIT_FAILED
 

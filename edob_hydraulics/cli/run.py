@@ -4,6 +4,16 @@ edob-run: run scenarios through the ROS nodes as separate processes, record, eva
 One bag per controller (edob_hydraulics.node_runs), then edob-evaluate over all of them.
 ``--plant`` is a plant of the loop description (core/laws/loop.py): ``bench`` runs
 hardware_bridge against a bench_emulator instead of plant_sim (realtime only).
+``--profile NAME`` runs the plant profile ``params/profiles/NAME.yaml`` (as ``edob-sim run
+--profile``): plant_sim takes it through the run's params file, bench_emulator as its own
+``--profile``.
+
+After each run two verdicts, each with its figure (``node_runs.judge``): *loop valid* (a
+plant with a far end only: no target watchdog trip while armed, deadline misses within
+``verdict.deadline_miss_bound``, the emulator itself late in at most 0.1 % of the samples;
+plant_sim's loop is "not judged") and *recording complete* (samples missing from the bag,
+messages the bounded publishing queue dropped). A loop that is not valid ends edob-run with
+exit code 1 and one line on stderr naming it, after the evaluation is written.
 Exit code 2 with one line on bad input.
 """
 
@@ -42,11 +52,20 @@ def _parser():
                         help=loop.summary())
     parser.add_argument('--storage', default='mcap', choices=('mcap', 'sqlite3'))
     parser.add_argument('--out', default='out/ros_run', help='output directory')
+    parser.add_argument('--profile', metavar='NAME',
+                        help='plant profile params/profiles/NAME.yaml, applied before --params '
+                             'and --set, as edob-sim run --profile ('
+                             + ', '.join(config.profile_names()) + ')')
     parser.add_argument('--params', help='extra params file (ROS format) for every node')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                         help='override a parameter (repeatable)')
     parser.add_argument('--composed', action='store_true',
                         help='the nodes in one process and one executor (edob_container)')
+    parser.add_argument('--loop', default=node_runs.TOPICS,
+                        choices=(node_runs.TOPICS, node_runs.DIRECT),
+                        help='topics: every message through ROS (default); direct: '
+                             "edob_container's direct loop, one thread per sample (realtime "
+                             'only; implies --composed)')
     parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID for the nodes')
     parser.add_argument('--no-evaluate', action='store_true', help='record only')
     return parser
@@ -63,13 +82,18 @@ def controllers_of(text):
     return names
 
 
+def _metrics(out, controller, controllers):
+    """Return the metrics.json the evaluation wrote for ``controller``'s bag."""
+    path = os.path.join(out, 'evaluation', f'{controller}_bag', 'metrics.json')
+    if len(controllers) == 1:
+        path = os.path.join(out, 'evaluation', 'metrics.json')
+    with open(path, encoding='utf-8') as stream:
+        return json.load(stream)
+
+
 def _print_figures(out, controllers):
     for controller in controllers:
-        path = os.path.join(out, 'evaluation', f'{controller}_bag', 'metrics.json')
-        if len(controllers) == 1:
-            path = os.path.join(out, 'evaluation', 'metrics.json')
-        with open(path, encoding='utf-8') as stream:
-            metrics = json.load(stream)
+        metrics = _metrics(out, controller, controllers)
         print(f'{controller}: max |e| {metrics["max_abs_error_m"] * 1e3:.4f} mm, '
               f'RMS {metrics["rms_error_m"] * 1e3:.4f} mm, last cycle max '
               f'{metrics["last_cycle_max_abs_error_m"] * 1e3:.4f} mm / RMS '
@@ -85,6 +109,34 @@ def _plant_text(plant):
     return f', {plant.name} ({", ".join(filter(None, (plant.node, plant.far_end)))})'
 
 
+def verdicts(results, recorded, bound):
+    """
+    Return ``{controller: (loop valid, recording complete)}`` and the line of a failed loop.
+
+    ``results``: ``{controller: node_runs.RunResult}``; ``recorded``: ``{controller:
+    samples in its bag}`` (empty: not evaluated); ``bound``: verdict.deadline_miss_bound.
+    The line (None when every loop judged is valid) names each loop that is not, with its
+    figure.
+    """
+    judged = {controller: node_runs.judge(result, recorded.get(controller), bound)
+              for controller, result in results.items()}
+    failed = [f'{controller}: {loop_valid.figure}' for controller, (loop_valid, _)
+              in judged.items() if loop_valid.passed is False]
+    line = f'{PROG}: loop not valid: {"; ".join(failed)}' if failed else None
+    return judged, line
+
+
+def _report_verdicts(judged, line):
+    """Print each run's verdicts; the failed loop's line on stderr; return the exit code."""
+    for controller, pair in judged.items():
+        for verdict in pair:
+            print(f'{PROG}: {controller}: {verdict.text()}')
+    if line is None:
+        return 0
+    print(' '.join(line.split()), file=sys.stderr)
+    return 1
+
+
 def main(argv=None):
     """Run ``edob-run``; return the exit code."""
     arguments = _parser().parse_args(argv)
@@ -97,13 +149,18 @@ def main(argv=None):
                                      f'--clock-mode {arguments.clock_mode} is not possible '
                                      '(a rig cannot wait)')
         arguments.clock_mode = arguments.clock_mode or plant.clock_mode or 'lockstep'
+        if arguments.loop == node_runs.DIRECT and arguments.clock_mode != 'realtime':
+            raise node_runs.RunError('--loop direct runs in realtime only: add --clock-mode '
+                                     'realtime (in lockstep the plant waits for each command)')
         if not (math.isfinite(arguments.duration) and arguments.duration > 0.0):
             raise node_runs.RunError(f'--duration must be a finite, positive number of '
                                      f'seconds, got {arguments.duration:g}')
         overrides = [f'trajectory.kind={arguments.trajectory}',
                      f'load.solenoid_on={arguments.solenoid == "on"}',
                      f'clock_mode={arguments.clock_mode}'] + arguments.set
-        values = config.load_parameters(arguments.params, overrides)
+        files = [config.profile_file(arguments.profile)] if arguments.profile else []
+        values = config.load_parameters(files + ([arguments.params] if arguments.params
+                                                 else []), overrides)
         trajectory_from_parameters(values)
         # The evaluation holds the bags' samples as a simulation holds its results.
         sim.check_duration(arguments.duration, values, controllers)
@@ -111,33 +168,40 @@ def main(argv=None):
             raise node_runs.RunError(f'--out {arguments.out} is not empty')
         sim.check_out_directory(arguments.out)
         env = node_runs.environment(arguments.domain_id)
-        bags = []
+        results = {}
         for controller in controllers:
             print(f'{PROG}: {controller}: {arguments.duration:g} s of {arguments.trajectory}, '
                   f'solenoid {arguments.solenoid}, {arguments.clock_mode}'
-                  + (', composed' if arguments.composed else '')
-                  + _plant_text(plant), flush=True)
-            bags.append(node_runs.run_controller(
+                  + (', direct loop' if arguments.loop == node_runs.DIRECT else
+                     ', composed' if arguments.composed else '')
+                  + _plant_text(plant)
+                  + (f', profile {arguments.profile}' if arguments.profile else ''), flush=True)
+            results[controller] = node_runs.run_controller(
                 values, controller, arguments.duration, arguments.clock_mode, arguments.storage,
                 os.path.join(arguments.out, controller), env, arguments.params,
-                arguments.composed, arguments.plant))
+                arguments.composed, arguments.plant, arguments.profile, arguments.loop)
     except (node_runs.RunError, ParameterError, TrajectoryError, sim.UsageError) as error:
         print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
         return 2
+    bound = values['verdict.deadline_miss_bound']
     if arguments.no_evaluate:
-        return 0
+        return _report_verdicts(*verdicts(results, {}, bound))
     evaluation = os.path.join(arguments.out, 'evaluation')
     labels = []
     for controller in controllers:
         labels += ['--label', controller]
-    code = evaluate.main(bags + ['--out', evaluation] + labels)
+    code = evaluate.main([result.bag for result in results.values()]
+                         + ['--out', evaluation] + labels)
     if code != 0:
+        _report_verdicts(*verdicts(results, {}, bound))
         return code
     _print_figures(arguments.out, controllers)
     report = os.path.join(evaluation, 'REPORT.md' if len(controllers) > 1 else 'metrics.json')
     print(f'{PROG}: bags in {arguments.out}/<controller>/, evaluation in {evaluation} '
           f'(see {report} and the PNG figures)')
-    return 0
+    recorded = {controller: _metrics(arguments.out, controller, controllers).get('samples', 0)
+                for controller in controllers}
+    return _report_verdicts(*verdicts(results, recorded, bound))
 
 
 if __name__ == '__main__':
