@@ -232,9 +232,14 @@ def emulator_arguments(values, ports, profile=None, summary_file=None):
     Return bench_emulator's arguments: the run's changed parameters, the two ports.
 
     ``profile``: the plant profile it plays (``--profile``); ``summary_file``: where it
-    writes its figures (``--summary-file``).
+    writes its figures (``--summary-file``). With ``realtime_priority`` on, the emulator runs
+    one priority above the loop: it plays a target that is a machine of its own, so its
+    lateness must not come from the loop it judges.
     """
     defaults = config.load_parameters()
+    values = dict(values)
+    if values.get('realtime_priority', 0) > 0:
+        values['realtime_priority'] = min(values['realtime_priority'] + 1, 99)
     settings = [f'{name}={_set_text(value)}' for name, value in sorted(values.items())
                 if value != defaults[name]]
     arguments = ['--listen', f'{LOCALHOST}:{ports[0]}', '--bridge', f'{LOCALHOST}:{ports[1]}']

@@ -264,3 +264,11 @@ def test_the_direct_loop_reaches_the_run_and_refuses_lockstep(tmp_path, capsys, 
     err = capsys.readouterr().err
     assert err.count('\n') == 1 and '--loop direct runs in realtime only' in err
     assert len(calls) == 1
+
+
+def test_the_emulator_runs_one_priority_above_the_loop():
+    values = config.load_parameters(overrides=['realtime_priority=20'])
+    arguments = node_runs.emulator_arguments(values, (1, 2))
+    assert arguments[arguments.index('realtime_priority=21') - 1] == '--set'
+    assert not any('realtime_priority' in item for item in
+                   node_runs.emulator_arguments(config.load_parameters(), (1, 2)))

@@ -267,3 +267,12 @@ def test_without_the_stroke_the_reference_is_not_judged():
     values = config.load_parameters(overrides=['trajectory.offset=5.0'])
     del values['cylinder.stroke']
     assert trajectory_from_parameters(values).position_range() == (4.875, 5.125)
+
+
+@pytest.mark.parametrize('kind', ['slow', 'fast', 'point_to_point'])
+def test_one_row_is_the_reference_at_that_time(values, kind):
+    values = dict(values, **{'trajectory.kind': kind})
+    reference = trajectory.trajectory_from_parameters(values)
+    times = np.linspace(0.0, 12.0, 97)
+    rows = np.array([reference.reference_row(time) for time in times])
+    np.testing.assert_allclose(rows, reference.reference(times), rtol=1e-12, atol=1e-15)

@@ -75,6 +75,21 @@ class Trajectory:
                                 self.move_start_time, self.move_duration)
         return _interpolate_table(times, self.table)
 
+    def reference_row(self, time):
+        """
+        Return ``[xd, xd', xd'', xd''']`` at one ``time`` [s] (``reference`` of one sample).
+
+        The sinusoid in plain floats: the nodes take one row per sample, where numpy's
+        arrays of one cost ten times the arithmetic.
+        """
+        if self.kind not in ('slow', 'fast'):
+            return self.reference(time)[0]
+        angle = self.angular_frequency * time + self.phase
+        sine, cosine = math.sin(angle), math.cos(angle)
+        amplitude, omega = self.amplitude, self.angular_frequency
+        return np.array((self.offset + amplitude * sine, amplitude * omega * cosine,
+                         -amplitude * omega ** 2 * sine, -amplitude * omega ** 3 * cosine))
+
     def position_range(self):
         """Return ``(lowest, highest)`` position [m] the reference takes, at any time."""
         if self.kind in ('slow', 'fast'):
