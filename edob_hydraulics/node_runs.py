@@ -84,12 +84,17 @@ def processes(controller, composed=False, plant=loop.DEFAULT_PLANT, loop_mode=TO
     """
     Return ``[(executable, arguments)]`` to start for a run, the plant's process last.
 
-    ``loop_mode`` DIRECT is edob_container's direct loop (so composed too).
+    ``loop_mode`` DIRECT is edob_container's direct loop (so composed too), with the recorder
+    in a process of its own: in the loop's process it would share the interpreter's lock
+    with the sample thread.
     """
-    if composed or loop_mode == DIRECT:   # the recorder too: drained by a timer
+    if loop_mode == DIRECT:
+        return [('bag_recorder', []),
+                ('edob_container', ['--controller', controller, '--plant', plant,
+                                    '--loop', DIRECT])]
+    if composed:   # the recorder too: drained by a timer, it adds no callback per message
         return [('edob_container', ['--controller', controller, '--recorder',
-                                    '--plant', plant]
-                 + (['--loop', DIRECT] if loop_mode == DIRECT else []))]
+                                    '--plant', plant])]
     return [(name, []) for name in node_names(controller, plant)]
 
 

@@ -200,8 +200,9 @@ def test_node_runs_starts_the_loops_nodes(controller, plant):
     assert composed == [('edob_container', ['--controller', controller, '--recorder',
                                             '--plant', plant])]
     direct = node_runs.processes(controller, plant=plant, loop_mode=node_runs.DIRECT)
-    assert direct == [('edob_container', ['--controller', controller, '--recorder',
-                                          '--plant', plant, '--loop', 'direct'])]
+    assert direct == [('bag_recorder', []),   # its own process: no lock shared with the loop
+                      ('edob_container', ['--controller', controller, '--plant', plant,
+                                          '--loop', 'direct'])]
 
 
 @pytest.mark.parametrize('plant', loop.plant_names())

@@ -7,8 +7,8 @@ Usage::
 
 Each configuration runs ``edob-run --plant bench --profile rig --params params/rig.yaml``
 (the shipped rig params: realtime priority on) against bench_emulator playing the same
-``rig`` profile, with the recorder on and one more process subscribed to every topic of the
-graph (as ``ros2 topic echo`` would be), ``--runs`` times on the machine as it is and
+``rig`` profile, with the recorder on and, once the bridge is armed, one more process
+subscribed to every topic of the graph (as ``ros2 topic echo`` would be), ``--runs`` times on the machine as it is and
 ``--runs`` times with one other busy process (a spinning Python). Per configuration and
 condition it prints the median of the runs beside the worst:
 
@@ -103,6 +103,18 @@ def _cpu_seconds(root):
     return found
 
 
+def _armed(logs):
+    """Return whether the bridge's log in ``logs`` says the run started."""
+    for name in ('hardware_bridge.log', 'edob_container.log'):
+        try:
+            with open(os.path.join(logs, name), encoding='utf-8', errors='replace') as stream:
+                if 'active: the run starts at sample 0' in stream.read():
+                    return True
+        except OSError:
+            continue
+    return False
+
+
 def _spawn(command, **keywords):
     return subprocess.Popen(command, start_new_session=True, **keywords)
 
@@ -131,23 +143,28 @@ def run_once(extra, busy, duration, scratch, domain, index):
     out = os.path.join(scratch, f'run{index}')
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     hog = _spawn([sys.executable, '-c', 'while True: pass']) if busy else None
-    echo = _spawn([sys.executable, '-c', ECHO_ALL, str(duration + 30.0)], env=env,
-                  stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    echo = None
     command = [os.path.join(BIN, 'edob-run'), '--plant', 'bench', '--profile', 'rig',
                '--params', os.path.join(ROOT, 'params', 'rig.yaml'), '--duration',
                str(duration), '--out', out, '--domain-id', str(domain), *extra]
     run = _spawn(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     cpu = {}
     started = time.monotonic()
+    logs = os.path.join(out, 'edobnc', 'logs')
     try:
         while run.poll() is None:
+            if echo is None and _armed(logs):
+                # Only now: a subscriber more would count as one the bridge waits for.
+                echo = _spawn([sys.executable, '-c', ECHO_ALL, str(duration + 30.0)],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             for pid, (name, seconds) in _cpu_seconds(run.pid).items():
                 cpu[pid] = (name, seconds)
             time.sleep(0.5)
         stdout, stderr = run.communicate()
     finally:
         _end(run)
-        _end(echo)
+        if echo is not None:
+            _end(echo)
         if hog is not None:
             _end(hog)
     elapsed = time.monotonic() - started
@@ -156,7 +173,6 @@ def run_once(extra, busy, duration, scratch, domain, index):
         found = VERDICT.search(line)
         if found:
             figures[found[1]] = f'{found[2]}: {found[3]}'
-    logs = os.path.join(out, 'edobnc', 'logs')
     try:
         with open(os.path.join(logs, 'bench_emulator.json'), encoding='utf-8') as stream:
             figures['target'] = json.load(stream)
