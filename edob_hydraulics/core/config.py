@@ -153,12 +153,18 @@ def profile_file(name):
     """
     Return the path of the plant profile ``name`` (an overlay params file).
 
+    ``name`` is a profile of ``params/profiles/`` or the path of a profile file ending in
+    ``.yaml`` (an identified one: ``edob-sim identify``'s ``profile.yaml``), checked as a
+    params file when it is loaded.
+
     Raises
     ------
     ParameterError
         No profile of that name (the message lists the known ones).
 
     """
+    if str(name).endswith('.yaml') and (os.sep in str(name) or os.path.isfile(name)):
+        return os.path.abspath(name)
     known = profile_names()
     if name not in known:
         raise ParameterError(f'unknown profile {shown(name)} (known: {", ".join(known)})')
