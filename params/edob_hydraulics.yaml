@@ -33,7 +33,7 @@
     lyapunov:
       k2: 10.0                        # k2 of eqs. 24-29, used by observer (eq. 26) and controller
     trajectory:
-      kind: slow                      # slow | fast | point_to_point | csv
+      kind: slow                      # slow | fast | point_to_point | csv | multisine
       offset: 0.175                   # xd = offset + amplitude sin(w t + phase), Fig. 6
       amplitude: 0.125
       phase: 4.71238898038469         # 1.5 pi
@@ -44,6 +44,11 @@
       move_start_time: 0.5
       move_duration: 2.0
       csv_file: ''                    # csv: columns time, position[, velocity, acceleration, jerk]
+      multisine_speed: 0.022          # multisine (excitation for identify): [m/s] per component
+      multisine_lowest_frequency: 0.15   # [Hz]
+      multisine_highest_frequency: 3.1   # [Hz], log-spaced components between
+      multisine_components: 6
+      multisine_fade: 1.0             # [s] raised-cosine fade-in from rest at offset
       stroke_margin: 0.01             # a reference beyond [10 mm, stroke - 10 mm] is refused
       blend_time: 2.0                 # [s] restart from the measured position, blend into the reference
     topics:

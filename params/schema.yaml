@@ -86,9 +86,9 @@ lyapunov.k2:
    description: 'k2 of eqs. 24-29: weights s in the corrector terms (eq. 26) and in u (eq. 29); set it on both nodes'}
 
 trajectory.kind:
-  {type: string, choices: [slow, fast, point_to_point, csv], read_only: false, section: shared,
-   used_by: [controllers],
-   description: 'Reference: slow (Fig. 6), fast (Fig. 21) sinusoid, point_to_point move or csv file'}
+  {type: string, choices: [slow, fast, point_to_point, csv, multisine], read_only: false,
+   section: shared, used_by: [controllers],
+   description: 'Reference: slow (Fig. 6), fast (Fig. 21) sinusoid, point_to_point move, csv file, or multisine (an excitation for edob-sim identify)'}
 trajectory.offset:
   {type: double, unit: m, range: [0.0, 10.0], read_only: false, section: shared,
    used_by: [controllers], description: Sinusoid centre position}
@@ -125,6 +125,23 @@ trajectory.blend_time:
   {type: double, unit: s, range: [0.0, 60.0], read_only: false, section: shared,
    used_by: [controllers],
    description: 'After a hold (first activate away from the reference, e-stop reset, re-arm, trip cleared) the reference blends from the measured position into the trajectory over this time (0: at once)'}
+trajectory.multisine_speed:
+  {type: double, unit: m/s, range: [0.0, 1.0], read_only: false, section: shared,
+   used_by: [controllers],
+   description: 'multisine: velocity amplitude of each component (its position amplitude speed / (2 pi f)); centred on trajectory.offset'}
+trajectory.multisine_lowest_frequency:
+  {type: double, unit: Hz, range: [0.01, 50.0], read_only: false, section: shared,
+   used_by: [controllers], description: 'multisine: the lowest component'}
+trajectory.multisine_highest_frequency:
+  {type: double, unit: Hz, range: [0.01, 50.0], read_only: false, section: shared,
+   used_by: [controllers], description: 'multisine: the highest component (log-spaced between)'}
+trajectory.multisine_components:
+  {type: integer, unit: '1', range: [1, 32], read_only: false, section: shared,
+   used_by: [controllers], description: 'multisine: how many components (Schroeder phases)'}
+trajectory.multisine_fade:
+  {type: double, unit: s, range: [0.0, 60.0], read_only: false, section: shared,
+   used_by: [controllers],
+   description: 'multisine: raised-cosine fade-in from rest at trajectory.offset'}
 trajectory.csv_file:
   {type: string, read_only: false, section: shared, used_by: [controllers],
    description: 'CSV with header time,position[,velocity,acceleration,jerk] (SI units)'}

@@ -25,7 +25,7 @@ def build(values, kind, **changes):
     return trajectory.trajectory_from_parameters(tuned)
 
 
-@pytest.mark.parametrize('kind', ['slow', 'fast', 'point_to_point'])
+@pytest.mark.parametrize('kind', ['slow', 'fast', 'point_to_point', 'multisine'])
 def test_analytic_derivatives_match_finite_differences(values, kind):
     reference = build(values, kind)
     # off the move's ends, where the 4th derivative jumps and a difference across it is O(STEP)
@@ -269,10 +269,35 @@ def test_without_the_stroke_the_reference_is_not_judged():
     assert trajectory_from_parameters(values).position_range() == (4.875, 5.125)
 
 
-@pytest.mark.parametrize('kind', ['slow', 'fast', 'point_to_point'])
+@pytest.mark.parametrize('kind', ['slow', 'fast', 'point_to_point', 'multisine'])
 def test_one_row_is_the_reference_at_that_time(values, kind):
     values = dict(values, **{'trajectory.kind': kind})
     reference = trajectory.trajectory_from_parameters(values)
     times = np.linspace(0.0, 12.0, 97)
     rows = np.array([reference.reference_row(time) for time in times])
     np.testing.assert_allclose(rows, reference.reference(times), rtol=1e-12, atol=1e-15)
+
+
+def test_the_multisine_starts_at_rest_on_its_centre_and_stays_within_its_range(values):
+    reference = build(values, 'multisine')
+    start = reference.reference(0.0)[0]
+    assert start[0] == pytest.approx(values['trajectory.offset'], abs=1e-12)
+    np.testing.assert_allclose(start[1:], 0.0, atol=1e-12)
+    lowest, highest = reference.position_range()
+    positions = reference.reference(np.linspace(0.0, 120.0, 120001))[:, 0]
+    assert lowest <= positions.min() and positions.max() <= highest
+    assert highest - lowest < 0.2            # within the stroke at the default offset
+    speeds = reference.reference(np.linspace(10.0, 70.0, 60001))[:, 1]
+    assert np.count_nonzero(np.diff(np.sign(speeds))) > 100   # many reversals
+    assert len(reference.frequencies) == values['trajectory.multisine_components']
+    assert reference.frequencies[0] == values['trajectory.multisine_lowest_frequency']
+    assert reference.frequencies[-1] == pytest.approx(
+        values['trajectory.multisine_highest_frequency'])
+
+
+def test_a_multisine_beyond_the_stroke_or_with_frequencies_upside_down_is_refused(values):
+    with pytest.raises(TrajectoryError, match='trajectory.multisine_speed'):
+        build(values, 'multisine', multisine_speed=0.5)
+    with pytest.raises(TrajectoryError, match='below trajectory.multisine_lowest'):
+        build(values, 'multisine', multisine_lowest_frequency=2.0,
+              multisine_highest_frequency=1.0)

@@ -56,6 +56,9 @@ class Trajectory:
     move_start_time: float = 0.0
     move_duration: float = 1.0
     table: np.ndarray = None
+    frequencies: tuple = ()       # [Hz] multisine components
+    speed: float = 0.0            # [m/s] multisine: each component's velocity amplitude
+    fade: float = 0.0             # [s] multisine: raised-cosine fade-in from rest
 
     @property
     def period(self):
@@ -73,6 +76,8 @@ class Trajectory:
         if self.kind == 'point_to_point':
             return _septic_move(times, self.start_position, self.goal_position,
                                 self.move_start_time, self.move_duration)
+        if self.kind == 'multisine':
+            return multisine(times, self.offset, self.frequencies, self.speed, self.fade)
         return _interpolate_table(times, self.table)
 
     def reference_row(self, time):
@@ -97,6 +102,13 @@ class Trajectory:
         if self.kind == 'point_to_point':   # the septic move is monotonic
             return (min(self.start_position, self.goal_position),
                     max(self.start_position, self.goal_position))
+        if self.kind == 'multisine':   # each component's swing about its start, faded
+            low = high = 0.0
+            for frequency, phase in zip(self.frequencies, schroeder_phases(self.frequencies)):
+                amplitude = self.speed / (2.0 * math.pi * frequency)
+                low -= amplitude * (1.0 + math.sin(phase))
+                high += amplitude * (1.0 - math.sin(phase))
+            return self.offset + low, self.offset + high
         return float(np.min(self.table[:, 1])), float(np.max(self.table[:, 1]))
 
 
@@ -110,6 +122,70 @@ def _sinusoid(times, offset, amplitude, omega, phase):
     out[:, 2] = -amplitude * omega ** 2 * sine
     out[:, 3] = -amplitude * omega ** 3 * cosine
     return out
+
+
+def schroeder_phases(frequencies):
+    """Return the Schroeder phases of equal components: a low crest factor."""
+    count = len(frequencies)
+    return [-math.pi * k * (k + 1) / count for k in range(count)]
+
+
+def multisine_frequencies(lowest, highest, count):
+    """Return ``count`` frequencies [Hz] spread logarithmically over [lowest, highest]."""
+    if count == 1:
+        return (float(lowest),)
+    return tuple(float(value) for value in np.geomspace(lowest, highest, count))
+
+
+def multisine(times, centre, frequencies, speed, fade=0.0, end=None):
+    """
+    Return ``(n, 4)`` position, velocity, acceleration and jerk of an excitation multisine.
+
+    A sum of sines with Schroeder phases, each component of the same velocity amplitude
+    ``speed`` [m/s] (its position amplitude ``speed / (2 pi f)``), so that every speed band
+    is visited with many reversals (what identifying the load needs): it starts at rest at
+    ``centre`` [m], fading in over ``fade`` [s] by a raised cosine, and fades out towards
+    ``end`` [s] when given (a finite CSV), so the derivatives stay continuous.
+    """
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    terms = np.zeros((times.size, REFERENCE_SIZE))
+    for frequency, phase in zip(frequencies, schroeder_phases(frequencies)):
+        omega = 2.0 * math.pi * frequency
+        amplitude = speed / omega
+        argument = omega * times + phase
+        terms[:, 0] += amplitude * (np.sin(argument) - math.sin(phase))
+        terms[:, 1] += amplitude * omega * np.cos(argument)
+        terms[:, 2] -= amplitude * omega ** 2 * np.sin(argument)
+        terms[:, 3] -= amplitude * omega ** 3 * np.cos(argument)
+    window = _fade_window(times, fade, end)
+    result = np.zeros_like(terms)
+    for order in range(REFERENCE_SIZE):   # the product rule on window(t) * terms(t)
+        for inner in range(order + 1):
+            result[:, order] += math.comb(order, inner) * window[:, order - inner] * \
+                terms[:, inner]
+    result[:, 0] += centre
+    return result
+
+
+def _fade_window(times, fade, end=None):
+    """Return ``(n, 4)``: the raised-cosine fade window and its first three derivatives."""
+    window = np.zeros((times.size, REFERENCE_SIZE))
+    window[:, 0] = 1.0
+    if fade <= 0.0:
+        return window
+    edges = [(np.maximum(times, 0.0), 1.0)]
+    if end is not None:
+        edges.append((end - times, -1.0))
+    rate = math.pi / fade
+    for edge, sign in edges:
+        inside = edge < fade
+        phase = rate * edge[inside]
+        # The other edge is flat (1) wherever this one acts, so the derivatives add.
+        window[inside, 0] *= 0.5 - 0.5 * np.cos(phase)
+        window[inside, 1] = sign * 0.5 * rate * np.sin(phase)
+        window[inside, 2] = 0.5 * rate ** 2 * np.cos(phase)
+        window[inside, 3] = -sign * 0.5 * rate ** 3 * np.sin(phase)
+    return window
 
 
 def _septic_move(times, start, goal, start_time, duration):
@@ -295,7 +371,8 @@ ROUNDING = 1e-9   # [m] a reference exactly at a margin, given in decimal text, 
 PLACED_BY = {'slow': 'trajectory.offset and trajectory.amplitude',
              'fast': 'trajectory.offset and trajectory.amplitude',
              'point_to_point': 'trajectory.start_position and trajectory.goal_position',
-             'csv': 'trajectory.csv_file'}
+             'csv': 'trajectory.csv_file',
+             'multisine': 'trajectory.offset and trajectory.multisine_speed'}
 
 
 def trajectory_from_parameters(values):
@@ -340,6 +417,18 @@ def _build(values):
                           goal_position=values['trajectory.goal_position'],
                           move_start_time=values['trajectory.move_start_time'],
                           move_duration=values['trajectory.move_duration'])
+    if kind == 'multisine':
+        lowest = values['trajectory.multisine_lowest_frequency']
+        highest = values['trajectory.multisine_highest_frequency']
+        if highest < lowest:
+            raise TrajectoryError(f'trajectory.multisine_highest_frequency {highest:g} Hz is '
+                                  'below trajectory.multisine_lowest_frequency '
+                                  f'{lowest:g} Hz')
+        return Trajectory(kind, offset=values['trajectory.offset'],
+                          frequencies=multisine_frequencies(
+                              lowest, highest, values['trajectory.multisine_components']),
+                          speed=values['trajectory.multisine_speed'],
+                          fade=values['trajectory.multisine_fade'])
     if kind == 'csv':
         if not values['trajectory.csv_file']:
             raise TrajectoryError('trajectory.kind is csv but trajectory.csv_file is empty')
