@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>edob_hydraulics</name>
-  <version>0.2.0</version>
+  <version>0.3.0</version>
   <description>
     Extended disturbance observer (EDOB) and nonlinear cascade position control of an
     electro-hydraulic single-rod cylinder (Guo et al., Mechatronics 27, 2015): plant
@@ -33,6 +33,18 @@
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <!-- The tests drive the real ROS 2 command line and launch (skipped where missing). -->
+  <test_depend>launch_pytest</test_depend>
+  <test_depend>launch_testing</test_depend>
+  <test_depend>launch_testing_ros</test_depend>
+  <test_depend>ros2cli</test_depend>
+  <test_depend>ros2launch</test_depend>
+  <test_depend>ros2lifecycle</test_depend>
+  <test_depend>ros2param</test_depend>
+  <test_depend>ros2pkg</test_depend>
+  <test_depend>ros2run</test_depend>
+  <test_depend>ros2topic</test_depend>
+  <test_depend>rosidl_runtime_py</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
