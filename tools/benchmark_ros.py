@@ -13,9 +13,10 @@ deadline misses, the state-to-command latency p50 / p99 / max, the timer overrun
 sample rate the plant achieved (its realtime summary), and the CPU each process used
 (/proc, over its life). Ratios are against the old path.
 
-- ``old``: the code at ``--old-rev`` (default: the commit before the runtime work), checked
-  out into a temporary git worktree: SingleThreadedExecutor, the measurement in two
-  messages, message objects, every node on /clock;
+- ``old``: the code at ``--old-rev`` (the README's figures: the per-message structure of
+  2026-12-13, SingleThreadedExecutor, the measurement in two messages, message objects,
+  every node on /clock), checked out into a temporary git worktree; left out without
+  ``--old-rev``;
 - ``separate-single``: today's topics and bytes, SingleThreadedExecutor, separate processes;
 - ``separate``: the same with the EventsExecutor (the default);
 - ``composed``: plant, observer, controller and recorder in one process (edob_container),
@@ -41,7 +42,6 @@ from domains import lease_or_given  # noqa: E402
 
 BIN = os.path.dirname(sys.executable)
 CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
-OLD_REV = 'c27ab4b'   # issue 8's structure, before the runtime work of issue 9
 POLL = 0.2            # [s] between CPU samples
 CONFIGURATIONS = {
     'old': {'old': True},
@@ -156,7 +156,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--lockstep-duration', type=float, default=10.0)
     parser.add_argument('--realtime-duration', type=float, default=20.0)
-    parser.add_argument('--old-rev', default=OLD_REV)
+    parser.add_argument('--old-rev', help="the baseline revision of the 'old' configuration "
+                        '(given, or that configuration is left out)')
     parser.add_argument('--only', nargs='+', choices=sorted(CONFIGURATIONS))
     parser.add_argument('--domain-id', type=int,
                         help='ROS_DOMAIN_ID (default: one leased as the tests lease theirs)')
@@ -166,7 +167,10 @@ def main():
 
 
 def _benchmark(arguments):
-    names = arguments.only or list(CONFIGURATIONS)
+    names = arguments.only or [name for name in CONFIGURATIONS
+                               if name != 'old' or arguments.old_rev]
+    if 'old' in names and not arguments.old_rev:
+        raise SystemExit("benchmark_ros: error: the 'old' configuration needs --old-rev REV")
     with open('/proc/loadavg', encoding='ascii') as stream:
         print(f'load average at the start: {stream.read().split()[0]}, {os.cpu_count()} cores')
     scratch = tempfile.mkdtemp(prefix='benchmark-ros-')

@@ -312,7 +312,7 @@ class RigEmulator:
         # [ns] measurement sent to its answer taken, while armed: the loop's round trip.
         self.round_trips_ns = []
         # Armed commands: how many samples older than the newest measurement sent is the one
-        # each answers (0: the newest; the bridge answers only the newest, issue 17 item 2).
+        # each answers (0: the newest, which is what the bridge answers when it keeps up).
         self.answered_ages = []
         self._sent_ns = None          # when the last measurement went out (or was made)
         self._answered = -1           # the newest measurement sequence a command answered

@@ -5,7 +5,7 @@ A controller computes its command every sample, also while the valve does not fo
 the bridge inactive (enable 0), the e-stop latched, a supervisor trip that sends the safe
 value (stroke, pressure, command timeout), the target disarmed (its watchdog, its pressure
 limit). Run on, the reference and the law wind up behind the held valve, and the release
-applies the wound-up command at once (issue 17: +10 V after a 9 s e-stop, a 7 cm lurch).
+applies the wound-up command at once (measured: +10 V after a 9 s e-stop, a 7 cm lurch).
 
 BumplessStart keeps them consistent with what the valve does:
 

@@ -20,8 +20,8 @@ F_l^' is ``2 b^ x2 xd''``. The alternative (``observer``) takes the model accele
 docs/MODEL_CHOICES.md shows it.
 
 The rates of the estimates (``a3_rate_terms``): ``eq29`` keeps them, as eq. 29 does;
-``slow_estimates`` leaves them out (the form before issue 13, which took them as slow next
-to the pressure loop). The observer's rates of sample k are known only after its update
+``slow_estimates`` leaves them out (it takes the estimates as slow next to the pressure
+loop). The observer's rates of sample k are known only after its update
 (eqs. 14, 15, 26), which needs the s_k that this law computes. So the law takes the backward
 differences of the estimates it is given::
 
