@@ -24,7 +24,7 @@ def inject(thread):
         real = node_class.publish_sample
 
         def publish_sample(self, sample):
-            if self.active and self.answered >= FAULT_AFTER:
+            if self.session.active and self.session.answered >= FAULT_AFTER:
                 raise RuntimeError(f'{FAULT} in {thread}')
             return real(self, sample)
         node_class.publish_sample = publish_sample

@@ -6,6 +6,11 @@ hardware_bridge under hostile use: every topic echoed, plain commands, failing t
   local where every publisher offers it), while configured and again while active: the
   bridge keeps answering the target and publishing (the JointState's effort once killed its
   receive thread at the first subscriber).
+- In each lifecycle state (unconfigured, inactive, active) every topic and every service the
+  graph shows is walked (graph_walk): each topic echoed (those that stream in that state get
+  fresh messages), each service called with a default request (the e-stop before the reset:
+  the walk ends released), every parameter listed, got and described; the bridge stays in
+  its state, alive, and goes on to the next.
 - A valve command without layout or sample label (a probe's, and ``ros2 topic pub --once``)
   is dropped and counted by an active bridge and by plant_sim; both go on.
 - A worker thread that raises (fault injected by faulty_bridge.py in a node process, or by
@@ -35,12 +40,14 @@ from edob_hydraulics.nodes import base
 from edob_hydraulics.nodes.hardware_bridge import HardwareBridge
 from edob_hydraulics.nodes.plant_sim import PlantSim
 import faulty_bridge
+import graph_walk
 from lifecycle_msgs.msg import Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState
 import msg_adapters
 from msg_adapters import wire
 import numpy as np
 import pytest
+import rclpy
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSPresetProfiles, QoSProfile, ReliabilityPolicy
@@ -234,7 +241,9 @@ def probe_harness(domain, target):
                                                                   msg_adapters.MEASUREMENT)
                 harness.command_publisher.publish(msg_adapters.encode_valve_command(
                     VALVES, [harness.voltage], sample, stamp_ns))
-        probe.create_subscription(Float64MultiArray, MEASUREMENT, control, base.LOOP_QOS)
+        # The newest only, as a realtime controller subscribes: a probe that fell behind on a
+        # loaded machine would answer samples the bridge must refuse as stale.
+        probe.create_subscription(Float64MultiArray, MEASUREMENT, control, base.REALTIME_QOS)
         probe.create_subscription(DiagnosticArray, '/diagnostics', harness.diagnostics.append,
                                   base.LOOP_QOS)
         probe.create_subscription(TransitionEvent, f'/{NODE}/transition_event',
@@ -280,6 +289,45 @@ def stream_goes_on(harness, echoes, enabled, voltage):
                                 for topic in (MEASUREMENT, JOINT_STATES)))
 
 
+CHANGE_STATE = f'/{NODE}/change_state'
+
+
+def walk(rig):
+    """
+    Echo every topic and call every service of the bridge, from the graph, in its state.
+
+    Unconfigured, only /diagnostics streams; configured, every topic but the event-like ones:
+    each gets a fresh message (one: the bridge's /diagnostics come once a second). That the
+    streams go on after the services, the caller shows. Return the services' answers.
+    """
+    state = rig.state
+    graph = graph_walk.offered(rig.probe, [NODE], ours=('probe', 'graph_walk_echo'))
+    topics, services = graph[NODE]
+    assert CHANGE_STATE in services
+    del services[CHANGE_STATE]   # its default request: test_a_change_state_of_no_transition...
+    echo = rclpy.create_node('graph_walk_echo', context=rig.context)
+    echoes = graph_walk.Echoes(echo, topics)
+    try:
+        if state == 'unconfigured':
+            assert wait_for(lambda: echoes.poll().fresh['/diagnostics'] >= 1)
+        else:
+            assert echoes.wait_for_fresh(1), f'{state}: no fresh messages on {echoes.silent()}'
+        answers = graph_walk.call_every_service(rig, services)
+        assert set(services) <= set(answers)
+        assert not graph_walk.check_parameter_answers(answers)
+        assert answers[f'/{NODE}/get_state'].current_state.label == state
+        assert answers[f'/{NODE}/estop'].success and answers[f'/{NODE}/reset'].success
+        # Released again: the newest status of the bridge comes after the reset, no ERROR.
+        reset_at = len(rig.diagnostics)
+        assert wait_for(lambda: status_of(rig.diagnostics[reset_at:]) is not None)
+        assert status_of(rig.diagnostics[reset_at:]).level < DiagnosticStatus.ERROR
+    finally:
+        echoes.close(echo)
+        echo.destroy_node()
+    assert rig.process.process.poll() is None, rig.process.output()
+    return answers
+
+
 class TestAnActiveBridgeUnderEveryEcho:
     """One bridge process and target for the echo and plain-command tests, then ended."""
 
@@ -307,9 +355,11 @@ class TestAnActiveBridgeUnderEveryEcho:
             process.kill()
             target.close()
 
-    def test_every_topic_it_publishes_can_be_echoed_while_configured_and_active(self, rig):
+    def test_every_topic_and_service_in_every_lifecycle_state(self, rig):
+        walk(rig)   # unconfigured
         assert transition(rig, Transition.TRANSITION_CONFIGURE), rig.process.output()
         rig.state = 'inactive'
+        walk(rig)
         topics = bridge_topics(rig.probe)
         assert {MEASUREMENT, JOINT_STATES, '/hardware_bridge/safety', '/diagnostics',
                 '/rosout'} <= set(topics)
@@ -323,6 +373,9 @@ class TestAnActiveBridgeUnderEveryEcho:
         assert activated(rig), rig.process.output()
         active = Echoes(rig.probe, bridge_topics(rig.probe))   # new subscribers while active
         assert stream_goes_on(rig, active, True, CONTROLLER_VOLTAGE), rig.process.output()
+        walk(rig)   # active: the e-stop and the reset too, then the controller drives again
+        assert stream_goes_on(rig, active, True, CONTROLLER_VOLTAGE), \
+            'after the walk: ' + rig.process.output()
         assert stream_goes_on(rig, configured, True, CONTROLLER_VOLTAGE)
         assert rig.process.process.poll() is None
         assert wait_for(lambda: status_of(rig.diagnostics) is not None)
@@ -359,6 +412,19 @@ class TestAnActiveBridgeUnderEveryEcho:
         assert rig.process.process.poll() is None
         assert 'dropped a message on valve_command: no_sample' in rig.process.output()
         assert not traces(rig.process.output())
+
+    def test_a_change_state_of_no_transition_is_refused_and_the_bridge_goes_on(self, rig):
+        """The default request (transition 0, no label), as the graph walk calls it: last."""
+        assert activated(rig), rig.process.output()
+        client = rig.probe.create_client(ChangeState, CHANGE_STATE)
+        assert client.wait_for_service(timeout_sec=30.0)
+        future = client.call_async(ChangeState.Request())
+        assert wait_for(lambda: future.done() or rig.process.process.poll() is not None,
+                        timeout=30.0)
+        assert rig.process.process.poll() is None, rig.process.output()[-2000:]
+        assert future.done() and not future.result().success
+        assert stream_goes_on(rig, Echoes(rig.probe, bridge_topics(rig.probe)), True,
+                              CONTROLLER_VOLTAGE)
 
 
 # -- a worker thread that raises, in a node process -------------------------------------------
@@ -456,7 +522,7 @@ def test_a_receive_thread_that_raises_while_inactive_goes_through_errorprocessin
 
         def take_queued(datagrams, now_ns):
             raise RuntimeError(f'{faulty_bridge.FAULT} in bridge_receive')
-        monkeypatch.setattr(node.core, 'take_queued', take_queued)
+        monkeypatch.setattr(node.session.core, 'take_queued', take_queued)
         assert wait_for(lambda: not ros.context.ok())
         assert node.exit_code == 1
         assert states == ['errorprocessing']
@@ -467,7 +533,7 @@ def test_a_receive_thread_that_raises_while_inactive_goes_through_errorprocessin
         assert 'safe value (0 V, enable 0) sent' in message
         assert wait_for(lambda: not target.commands[-1].enable
                         and target.commands[-1].voltage == 0.0)
-        assert node.transport is None
+        assert node.session.transport is None
     finally:
         ros.close()
         target.close()
@@ -502,24 +568,24 @@ def stall_and_burst(ros, answered):
     last ``queued`` measurements it published.
     """
     node, target = ros.nodes[NODE], ros.target
-    stall = Stall(node.transport.receive)
-    real_take = node.core.take_queued
+    stall = Stall(node.session.transport.receive)
+    real_take = node.session.core.take_queued
     wake_ups = []   # (command sequence, datagrams) when the bridge takes a queue
 
     def take_queued(datagrams, now_ns):
-        wake_ups.append((node.core.command_sequence, len(datagrams)))
+        wake_ups.append((node.session.core.command_sequence, len(datagrams)))
         return real_take(datagrams, now_ns)
-    node.transport.receive = stall
+    node.session.transport.receive = stall
     try:
         stall.armed.set()
         assert stall.waiting.wait(10.0)
-        before = node.core.last.sequence     # the newest taken before the stall
-        skipped = node.core.skipped
-        node.core.take_queued = take_queued
+        before = node.session.core.last.sequence     # the newest taken before the stall
+        skipped = node.session.core.skipped
+        node.session.core.take_queued = take_queued
         time.sleep(STALL)                    # the target streams on: its measurements queue
         newest = target.pause()
         stall.release.set()
-        assert wait_for(lambda: node.core.last.sequence == newest)
+        assert wait_for(lambda: node.session.core.last.sequence == newest)
         mark, taken = wake_ups[0]            # answers after it saw the queue: sequence > mark
 
         def answers():
@@ -527,13 +593,13 @@ def stall_and_burst(ros, answered):
         assert wait_for(lambda: answered(answers())), answers()
         queued = newest - before
         assert wait_for(lambda: msg_adapters.decode_stamped(
-            ros.measurements[-1], msg_adapters.MEASUREMENT)[0] == node.core.sample)
+            ros.measurements[-1], msg_adapters.MEASUREMENT)[0] == node.session.core.sample)
         samples = [msg_adapters.decode_stamped(message, msg_adapters.MEASUREMENT)[0]
                    for message in ros.measurements[-queued:]]
-        return queued, newest, taken, answers(), node.core.skipped - skipped, samples
+        return queued, newest, taken, answers(), node.session.core.skipped - skipped, samples
     finally:
-        node.transport.receive = stall.receive
-        node.core.take_queued = real_take
+        node.session.transport.receive = stall.receive
+        node.session.core.take_queued = real_take
         target.resume()
 
 
@@ -550,7 +616,7 @@ def test_a_stalled_bridge_publishes_the_backlog_and_answers_only_the_newest(leas
         assert all(not command.enable for command in answers)    # inactive: the safe value
         assert skipped == queued - 1
         assert samples == list(range(samples[0], samples[0] + queued))   # all, in order
-        assert wait_for(lambda: node.core.last.sequence > newest + 1)     # streaming again
+        assert wait_for(lambda: node.session.core.last.sequence > newest + 1)     # streaming again
 
         ros.voltage = CONTROLLER_VOLTAGE
         assert ros.run_in_executor(node.trigger_activate) == SUCCESS
@@ -563,8 +629,8 @@ def test_a_stalled_bridge_publishes_the_backlog_and_answers_only_the_newest(leas
         assert all(command.measurement_echo == newest for command in answers)
         assert skipped == queued - 1
         assert samples == list(range(samples[0], samples[0] + queued))
-        assert node.diagnostic_values()['measurements_skipped'] == node.core.skipped
-        assert f'{node.core.skipped} skipped' in node.stream_text()
+        assert node.diagnostic_values()['measurements_skipped'] == node.session.core.skipped
+        assert f'{node.session.core.skipped} skipped' in node.session.stream_text()
     finally:
         node.close('test end')
         ros.close()

@@ -21,15 +21,22 @@ that often (mcap: closes the open chunk and flushes the file; sqlite3: commits) 
 small sidecar beside the storage file with what metadata.yaml would say (topics, types, the
 custom_data run description). ``edob-evaluate`` recovers such a bag
 (:mod:`edob_hydraulics.bag.recovery`) and says so.
+
+A callback that raises (the drain timer, the diagnostics: the executor's thread) ends the
+recorder clearly: the bag is closed first (what the drain can still take is written,
+metadata.yaml too), then an ERROR with the cause on the log and /diagnostics, and exit code
+1. A recorder that looks alive while it records nothing would lose the run unseen.
 """
 
 import datetime
+import functools
 import os
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from edob_hydraulics.bag import recording
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.nodes import base, runner
+import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -82,6 +89,7 @@ class BagRecorder(base.EdobNode):
             self.get_logger().warning(self.writer.flush_note)
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.counts = {}
+        self.closed = None       # the line that says the bag is closed, once it is
         self.readers = []        # (subscription, connection, topic)
         # No parameter or type-description services on it: nobody would answer them.
         self.reader = Node(f'{NODE_NAME}_reader', context=self.context,
@@ -140,10 +148,68 @@ class BagRecorder(base.EdobNode):
 
     def last_words(self):
         """Write what is left, close the bag (metadata.yaml is written, the sidecar goes)."""
-        self.drain()
-        self.writer.close()
+        closed = self.close_bag()
         self.reader.destroy_node()
-        return [f'bag closed: {self.output} ({sum(self.counts.values())} messages)']
+        return [closed]
+
+    def close_bag(self):
+        """Write what is left, close the bag, once; return the line that says so."""
+        if self.closed is not None:
+            return self.closed
+        note = ''
+        try:
+            self.drain()
+        except Exception as error:  # noqa: B902 - what is written must still be closed
+            note = f' (the last drain failed: {base.failure_text(error)})'
+        try:
+            self.writer.close()
+        except Exception as error:  # noqa: B902 - said, and the sidecar stays for recovery
+            self.closed = (f'the bag {self.output} could not be closed ('
+                           f'{base.failure_text(error)}); edob-evaluate recovers it{note}')
+        else:
+            self.closed = (f'bag closed: {self.output} ({sum(self.counts.values())} '
+                           f'messages){note}')
+        return self.closed
+
+    # -- faults -------------------------------------------------------------------------------
+
+    def create_timer(self, period, callback, *args, **kwargs):
+        """Create a timer with ``callback`` guarded: should it raise, the node ends."""
+        return super().create_timer(period, _guarded(self, callback), *args, **kwargs)
+
+    def fatal(self, key, message):
+        """
+        End the node as ``EdobNode.fatal`` does, once its last messages are delivered.
+
+        The ERROR is published, and it and what went before it (the safe value) acknowledged
+        by the reliable subscribers (ACK_TIMEOUT at most), before the shutdown: a message
+        still in its writer when the process ends is lost.
+        """
+        self.condition(key, DiagnosticStatus.ERROR, message)
+        self.get_logger().error(message)
+        self.publish_diagnostics()
+        self.wait_for_acks()
+        self.exit_code = 1
+        rclpy.try_shutdown(context=self.context)
+
+    def worker_failed(self, name, error):
+        """End the recorder for a callback that raised: the bag closed first, then the ERROR."""
+        if self.exit_code:
+            return   # the node is ending already
+        closed = self.close_bag()
+        self.fatal(f'thread {name}', f'thread {name} failed: {base.failure_text(error)}; '
+                                     f'{closed}; the node stops (exit 1)')
+
+
+def _guarded(node, callback):
+    """Return ``callback`` made to end ``node`` (worker_failed) should it raise."""
+    @functools.wraps(callback)
+    def run(*args):
+        try:
+            return callback(*args)
+        except Exception as error:  # noqa: B902 - every failure ends the node clearly
+            node.worker_failed(f'executor ({callback.__name__})', error)
+    return run
 
 
 def main(args=None):

@@ -23,6 +23,12 @@ refuses NaN). The watchdog (sequencing/watchdog.py) runs in a thread of its own,
 slow callback cannot starve it: in realtime, no command for ``state_timeout_samples`` sample
 times (no measurement, or no estimates) sends the zero command, with sample -1, and
 /diagnostics says why; in lockstep it only reports, since the plant's time stands still.
+
+Faults: a callback that raises (the executor's thread) or a watchdog whose poll fails twice
+in a row (a whole ``state_timeout_samples``: it could no longer send a zero command that
+was due) ends the node clearly: the zero command first, and no command of the law after
+it, then an ERROR with the cause on the log and /diagnostics, and exit code 1. A controller
+that looks alive while its law or its watchdog is dead is the failure to avoid.
 """
 
 import dataclasses
@@ -37,6 +43,7 @@ from edob_hydraulics.sequencing import bumpless, ControllerSequencer, gate, watc
 import msg_adapters
 from msg_adapters import wire
 import numpy as np
+import rclpy
 from std_msgs.msg import Float64MultiArray
 
 
@@ -65,6 +72,9 @@ class ControllerNode(measuring.MeasuringNode):
         self.sliding_wire = wire.StampedWire(msg_adapters.SLIDING_VARIABLE)
         self.estimates_wire = wire.StampedWire(msg_adapters.ESTIMATES)
         self.safety_wire = wire.StampedWire(SAFETY)
+        # A thread that failed (worker_failed): from then on no command of the law goes out.
+        self.failure = None
+        self.command_lock = threading.RLock()
         super().__init__(node_name, **kwargs)
         self.bumpless = bumpless.BumplessStart(self.snapshot.blend_time)
         self.sequence = ControllerSequencer(
@@ -182,7 +192,7 @@ class ControllerNode(measuring.MeasuringNode):
         self.bumpless.set_blend_time(snapshot.blend_time)
         rearms = self.bumpless.rearms
         step = self.bumpless.step(time, measurement[0], measurement[1],
-                                  snapshot.trajectory.reference(time)[0])
+                                  snapshot.trajectory.reference_row(time))
         reference = step.reference
         law_state = self.law_state
         if step.held:   # anti-windup: nothing advances behind a held valve
@@ -213,8 +223,11 @@ class ControllerNode(measuring.MeasuringNode):
             return
         # The loop's messages first: the command releases the plant's next sample, s_k the
         # observer's; the reference and the controller state are for logging.
-        for publisher, message in messages:
-            self.send(publisher, message)
+        with self.command_lock:
+            if self.failure is not None:
+                return   # the node stops: its zero command was its last
+            for publisher, message in messages:
+                self.send(publisher, message)
         self.last_messages = messages
         self.commands_sent += 1
         self.watchdog.commanded(base.wall_time())
@@ -267,6 +280,68 @@ class ControllerNode(measuring.MeasuringNode):
         self.watchdog_thread.stop()
         super().destroy_node()
 
+    # -- faults ------------------------------------------------------------------------------
+
+    def create_subscription(self, message_type, topic, callback, *args, **kwargs):
+        """Subscribe with ``callback`` guarded: should it raise, the node ends (worker_failed)."""
+        return super().create_subscription(message_type, topic, _guarded(self, callback),
+                                           *args, **kwargs)
+
+    def create_timer(self, period, callback, *args, **kwargs):
+        """Create a timer with ``callback`` guarded, as ``create_subscription``."""
+        return super().create_timer(period, _guarded(self, callback), *args, **kwargs)
+
+    def fatal(self, key, message):
+        """
+        End the node as ``EdobNode.fatal`` does, once its last messages are delivered.
+
+        The ERROR is published, and it and what went before it (the safe value) acknowledged
+        by the reliable subscribers (ACK_TIMEOUT at most), before the shutdown: a message
+        still in its writer when the process ends is lost.
+        """
+        self.condition(key, DiagnosticStatus.ERROR, message)
+        self.get_logger().error(message)
+        self.publish_diagnostics()
+        self.wait_for_acks()
+        self.exit_code = 1
+        rclpy.try_shutdown(context=self.context)
+
+    def worker_failed(self, name, error):
+        """
+        End the node for a thread that raised: the zero command first, then the ERROR, exit 1.
+
+        Under the command lock, so that no command of the law follows the zero command.
+        """
+        with self.command_lock:
+            if self.failure is not None:
+                return   # the node is ending already
+            self.failure = f'thread {name}'
+            try:
+                self.send(self.pub_command, self.zero_command)
+                safe = 'zero valve command sent (sample -1)'
+            except Exception as send_error:  # noqa: B902 - the report must go out regardless
+                safe = (f'the zero command could not be sent ({base.failure_text(send_error)});'
+                        " the plant's command timeout sends the valve to 0 V")
+        self.fatal(self.failure, f'thread {name} failed: {base.failure_text(error)}; {safe}; '
+                                 'the node stops (exit 1)')
+
+
+def _guarded(node, callback):
+    """Return ``callback`` made to end ``node`` (worker_failed) should it raise."""
+    @functools.wraps(callback)
+    def run(*args):
+        try:
+            return callback(*args)
+        except Exception as error:  # noqa: B902 - every failure ends the node clearly
+            node.worker_failed(f'executor ({callback.__name__})', error)
+    return run
+
+
+# Failed polls in a row that end the node: two polls per state timeout, so a watchdog that
+# failed this often could not have sent a zero command that was due. One alone (a race
+# with a parameter change, say) is reported and the next poll tried.
+WATCHDOG_FAILURES = 2
+
 
 class WatchdogThread(threading.Thread):
     """
@@ -274,7 +349,9 @@ class WatchdogThread(threading.Thread):
 
     The executor runs one callback at a time; a slow one (a huge message, a stalled law)
     must not keep the zero command from going out. The period follows a change of
-    ``state_timeout_samples`` at the next poll.
+    ``state_timeout_samples`` at the next poll. A watchdog that cannot poll is no safety:
+    WATCHDOG_FAILURES failed polls in a row (or a failure outside the poll) end the node
+    through ``worker_failed``, the zero command first.
     """
 
     def __init__(self, node):
@@ -284,21 +361,37 @@ class WatchdogThread(threading.Thread):
         self.period = None   # [s] the wait before the next poll
 
     def run(self):
-        """Poll until stopped or the context is shut down."""
+        """Poll until stopped or the context is shut down; end the node if it cannot poll."""
+        try:
+            self.poll_until_stopped()
+        except Exception as error:  # noqa: B902 - the watchdog never dies quietly
+            if not self.stopped.is_set():
+                self.node.worker_failed(self.name, error)
+
+    def poll_until_stopped(self):
+        """Poll every period; raise the error of the last of WATCHDOG_FAILURES in a row."""
         node = self.node
+        failures = 0
         while True:
             self.period = node.watchdog.period(node.value('state_timeout_samples'))
-            if self.stopped.wait(self.period):
-                return
-            if not node.context.ok():
+            if self.stopped.wait(self.period) or not node.context.ok():
                 return
             try:
                 node.poll_watchdog()
-            except Exception as error:   # never let the watchdog die quietly
+            except Exception as error:  # noqa: B902 - counted; WATCHDOG_FAILURES end the node
                 if not node.context.ok():
                     return
-                node.get_logger().error(f'watchdog poll failed: {error}',
-                                        throttle_duration_sec=5.0)
+                failures += 1
+                if failures >= WATCHDOG_FAILURES:
+                    raise
+                message = (f'watchdog poll failed ({failures} in a row, {WATCHDOG_FAILURES} end '
+                           f'the node): {base.failure_text(error)}')
+                node.condition('watchdog_poll', DiagnosticStatus.WARN, message)
+                node.get_logger().error(message)
+                continue
+            if failures:
+                failures = 0
+                node.condition('watchdog_poll', None)
 
     def stop(self):
         """Stop polling and wait for the thread."""

@@ -11,15 +11,23 @@ Inputs outside physical ranges (core/input_limits.py: pressures outside [0, 2 Ps
 |s| beyond ``input_limits``) are dropped and counted, and the projection keeps b1^, b2^ and
 d^ within their bounds; /diagnostics reports an estimate the projection holds at a bound
 (b1^ or b2^: WARN, the adaptation is driven somewhere unphysical; d^: OK, eq. 15 at work).
+
+A callback that raises (they run in the executor's thread) ends the observer clearly: no
+estimates after the last ones published (the controller's watchdog then sends its zero
+command, as for a silent observer), an ERROR with the cause on the log and /diagnostics,
+and exit code 1.
 """
+
+import functools
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from edob_hydraulics.core import input_limits, observer
-from edob_hydraulics.nodes import measuring, runner
+from edob_hydraulics.nodes import base, measuring, runner
 from edob_hydraulics.sequencing import gate, ObserverSequencer
 import msg_adapters
 from msg_adapters import wire
 import numpy as np
+import rclpy
 from std_msgs.msg import Float64MultiArray
 
 NODE_NAME = 'edob_observer'
@@ -152,6 +160,55 @@ class EdobObserver(measuring.MeasuringNode):
         if current is not None:
             values.update(zip(observer.ESTIMATE_FIELDS, self.estimates.tolist()))
         return values
+
+    # -- faults -------------------------------------------------------------------------------
+
+    def create_subscription(self, message_type, topic, callback, *args, **kwargs):
+        """Subscribe with ``callback`` guarded: should it raise, the node ends (worker_failed)."""
+        return super().create_subscription(message_type, topic, _guarded(self, callback),
+                                           *args, **kwargs)
+
+    def create_timer(self, period, callback, *args, **kwargs):
+        """Create a timer with ``callback`` guarded, as ``create_subscription``."""
+        return super().create_timer(period, _guarded(self, callback), *args, **kwargs)
+
+    def fatal(self, key, message):
+        """
+        End the node as ``EdobNode.fatal`` does, once its last messages are delivered.
+
+        The ERROR is published, and it and what went before it (the safe value) acknowledged
+        by the reliable subscribers (ACK_TIMEOUT at most), before the shutdown: a message
+        still in its writer when the process ends is lost.
+        """
+        self.condition(key, DiagnosticStatus.ERROR, message)
+        self.get_logger().error(message)
+        self.publish_diagnostics()
+        self.wait_for_acks()
+        self.exit_code = 1
+        rclpy.try_shutdown(context=self.context)
+
+    def worker_failed(self, name, error):
+        """End the observer for a callback that raised: no estimates after, then the ERROR."""
+        if self.exit_code:
+            return   # the node is ending already
+        if self.last_message is None:
+            last = 'no estimates were published'
+        else:
+            last = (f'no estimates published after sample '
+                    f'{self.estimates_wire.decode(self.last_message)[0]}')
+        self.fatal(f'thread {name}', f'thread {name} failed: {base.failure_text(error)}; '
+                                     f'{last}; the node stops (exit 1)')
+
+
+def _guarded(node, callback):
+    """Return ``callback`` made to end ``node`` (worker_failed) should it raise."""
+    @functools.wraps(callback)
+    def run(*args):
+        try:
+            return callback(*args)
+        except Exception as error:  # noqa: B902 - every failure ends the node clearly
+            node.worker_failed(f'executor ({callback.__name__})', error)
+    return run
 
 
 def main(args=None):

@@ -56,6 +56,7 @@ cause as an ERROR on the log and /diagnostics, and the node goes through ErrorPr
 process exits 1.
 """
 
+import functools
 import threading
 import time
 import typing
@@ -68,9 +69,11 @@ from edob_hydraulics.core import actuator
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.nodes import base, runner
 from edob_hydraulics.sequencing.plant import StartGate
+from lifecycle_msgs.srv import ChangeState
 import msg_adapters
 from msg_adapters import wire
 import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -192,6 +195,7 @@ class HardwareBridge(base.EdobNode, LifecycleNode, session.SessionListener):
                                self.on_command, raw=True)
         self.create_service(Trigger, '~/estop', self.on_estop)
         self.create_service(Trigger, '~/reset', self.on_reset)
+        self._guard_change_state()
         self.start_gate = StartGate(self.value('bridge.start_subscribers'),
                                     self.value('bridge.start_delay'))
         self.failure = None               # why a worker thread failed: the node stops
@@ -211,6 +215,30 @@ class HardwareBridge(base.EdobNode, LifecycleNode, session.SessionListener):
     def build_snapshot(self, values):
         """Return the BridgeSnapshot."""
         return bridge_snapshot(values)
+
+    def _guard_change_state(self):
+        """
+        Refuse a ChangeState the present state does not offer, instead of dying of it.
+
+        rclpy's own service raises for a transition id the state lacks (a default request,
+        id 0, from ``ros2 service call``), which would end the process with a traceback:
+        its callback is wrapped so that the request is answered ``success: false``.
+        """
+        for service in self.services:
+            if service.srv_type is ChangeState:
+                service.callback = functools.partial(self._change_state_guarded,
+                                                     service.callback)
+
+    def _change_state_guarded(self, inner, request, response):
+        try:
+            return inner(request, response)
+        except rclpy_implementation.RCLError as error:
+            self.get_logger().warning(
+                f'change_state: transition id {request.transition.id} '
+                f'{request.transition.label!r} refused in state {self.lifecycle_state} '
+                f'({runner.one_line(error)})')
+            response.success = False
+            return response
 
     def where(self):
         """Return ``host:port`` of the target."""

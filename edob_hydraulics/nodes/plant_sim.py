@@ -13,7 +13,15 @@ A state that is no longer finite (the integration failed) stops the plant: it sa
 line on the log and /diagnostics and exits with code 1; nothing non-finite is published. A
 valve command without the sample label (a plain ``ros2 topic pub``) answers no sample: it is
 dropped and counted (``dropped valve_command: no_sample``), as any malformed one.
+
+A callback that raises (they all run in the executor's thread: the sample timer, the
+command subscription, the diagnostics) ends the plant clearly, as the non-finite state
+does: the valve of the simulation at 0 V and no sample computed or published after the last
+one sent, so no controller acts on a state that no longer advances; then an ERROR with the
+cause and that sample on the log and /diagnostics, and exit code 1.
 """
+
+import functools
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -106,7 +114,7 @@ class PlantSim(base.EdobNode):
         if self.lockstep:
             stamp_ns = msg_adapters.sample_stamp_ns(sample, params.sample_time)
         else:
-            stamp_ns = self.get_clock().now().nanoseconds
+            stamp_ns = self.clock_ns()
         measurement = self.measurement_wire.encode(sample, stamp_ns, self.measurement)
         self.send(self.pub_measurement, measurement)
         logging = [(self.pub_load, self.load_wire.encode(
@@ -137,7 +145,7 @@ class PlantSim(base.EdobNode):
         if self.sequence.finished or not self.context.ok():
             return   # finish() shut the context down: a timer already due may still run
         now = base.wall_time()
-        action = self.sequence.poll(now, self.pub_measurement.get_subscription_count())
+        action = self.sequence.poll(now, self.subscriber_count(self.pub_measurement))
         if action == sequencing.START:
             self.started_wall = now
             self.get_logger().info('lockstep: sample 0 sent, the loop runs')
@@ -225,7 +233,7 @@ class PlantSim(base.EdobNode):
         if self.sequence.finished or not self.context.ok():
             return
         now = base.wall_time()
-        tick = self.sequence.tick(now, self.pub_measurement.get_subscription_count())
+        tick = self.sequence.tick(now, self.subscriber_count(self.pub_measurement))
         if tick is None:
             return   # the loop is not connected yet
         advance, command = tick
@@ -238,8 +246,10 @@ class PlantSim(base.EdobNode):
                 self.finish()
                 return
         self.report_timeout()
-        self.publish_state(self.sequence.sample)
+        # Noted before the publish: in the direct loop the command comes back inside it.
         self.sequence.sent(self.sequence.sample, base.wall_time())
+        self.publish_state(self.sequence.sample)
+        self.flush_direct()
 
     def diagnostic_values(self):
         """Report the sample counter, the clock mode, the pressure clamp and watchdog commands."""
@@ -268,6 +278,57 @@ class PlantSim(base.EdobNode):
         return ['realtime summary: ' + ', '.join(
             f'{key}={value:.4g}' if isinstance(value, float) else f'{key}={value}'
             for key, value in self.sequence.figures().items())]
+
+    # -- faults -------------------------------------------------------------------------------
+
+    def create_subscription(self, message_type, topic, callback, *args, **kwargs):
+        """Subscribe with ``callback`` guarded: should it raise, the node ends (worker_failed)."""
+        return super().create_subscription(message_type, topic, _guarded(self, callback),
+                                           *args, **kwargs)
+
+    def create_timer(self, period, callback, *args, **kwargs):
+        """Create a timer with ``callback`` guarded, as ``create_subscription``."""
+        return super().create_timer(period, _guarded(self, callback), *args, **kwargs)
+
+    def fatal(self, key, message):
+        """
+        End the node as ``EdobNode.fatal`` does, once its last messages are delivered.
+
+        The ERROR is published, and it and what went before it (the safe value) acknowledged
+        by the reliable subscribers (ACK_TIMEOUT at most), before the shutdown: a message
+        still in its writer when the process ends is lost.
+        """
+        self.condition(key, DiagnosticStatus.ERROR, message)
+        self.get_logger().error(message)
+        self.publish_diagnostics()
+        self.wait_for_acks()
+        self.exit_code = 1
+        rclpy.try_shutdown(context=self.context)
+
+    def worker_failed(self, name, error):
+        """End the plant for a callback that raised: sampling stops first, then the ERROR."""
+        if self.sequence.finished and self.exit_code:
+            return   # the node is ending already
+        self.sequence.finished = True   # the timers and the command compute nothing more
+        self.held_command[:] = 0.0
+        if self.last_sent is None:
+            last = 'no sample was published'
+        else:
+            last = (f'no sample published after sample '
+                    f'{self.measurement_wire.decode(self.last_sent[0][1])[0]}')
+        self.fatal(f'thread {name}', f'thread {name} failed: {base.failure_text(error)}; '
+                                     f'valve at 0 V, {last}; the node stops (exit 1)')
+
+
+def _guarded(node, callback):
+    """Return ``callback`` made to end ``node`` (worker_failed) should it raise."""
+    @functools.wraps(callback)
+    def run(*args):
+        try:
+            return callback(*args)
+        except Exception as error:  # noqa: B902 - every failure ends the node clearly
+            node.worker_failed(f'executor ({callback.__name__})', error)
+    return run
 
 
 def main(args=None):
