@@ -181,22 +181,19 @@ FAULT = RuntimeError('a fault')
 NODE_MODULES = (plant_sim, edob_observer, controller, bag_recorder)
 
 
-@pytest.mark.parametrize('module', NODE_MODULES, ids=lambda module: module.__name__)
-def test_a_guarded_callback_that_raises_ends_its_node_and_one_that_returns_passes(module):
+def test_a_guarded_callback_that_raises_ends_its_node_and_one_that_returns_passes():
     node = StandIn()
 
     def on_sample(message):
         raise FAULT
-    assert module._guarded(node, on_sample)('message') is None
+    assert base.guarded(node, on_sample)('message') is None
     assert node.calls == [('worker_failed', 'executor (on_sample)', FAULT)]
-    assert module._guarded(node, lambda message: message)('message') == 'message'
+    assert base.guarded(node, lambda message: message)('message') == 'message'
 
 
-@pytest.mark.parametrize('node_class', [plant_sim.PlantSim, edob_observer.EdobObserver,
-                                        controller.ControllerNode, bag_recorder.BagRecorder])
-def test_fatal_publishes_the_error_and_waits_for_the_acks_before_the_shutdown(node_class):
+def test_fatal_publishes_the_error_and_waits_for_the_acks_before_the_shutdown():
     node = StandIn()
-    node_class.fatal(node, 'thread x', 'thread x failed')
+    base.EdobNode.fatal(node, 'thread x', 'thread x failed')   # every node's
     assert [call if isinstance(call, str) else call[0] for call in node.calls] == [
         'condition', 'get_logger', 'log error', 'publish_diagnostics', 'wait_for_acks',
         'shutdown']

@@ -29,14 +29,12 @@ metadata.yaml too), then an ERROR with the cause on the log and /diagnostics, an
 """
 
 import datetime
-import functools
 import os
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from edob_hydraulics.bag import recording
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.nodes import base, runner
-import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -173,25 +171,6 @@ class BagRecorder(base.EdobNode):
 
     # -- faults -------------------------------------------------------------------------------
 
-    def create_timer(self, period, callback, *args, **kwargs):
-        """Create a timer with ``callback`` guarded: should it raise, the node ends."""
-        return super().create_timer(period, _guarded(self, callback), *args, **kwargs)
-
-    def fatal(self, key, message):
-        """
-        End the node as ``EdobNode.fatal`` does, once its last messages are delivered.
-
-        The ERROR is published, and it and what went before it (the safe value) acknowledged
-        by the reliable subscribers (ACK_TIMEOUT at most), before the shutdown: a message
-        still in its writer when the process ends is lost.
-        """
-        self.condition(key, DiagnosticStatus.ERROR, message)
-        self.get_logger().error(message)
-        self.publish_diagnostics()
-        self.wait_for_acks()
-        self.exit_code = 1
-        rclpy.try_shutdown(context=self.context)
-
     def worker_failed(self, name, error):
         """End the recorder for a callback that raised: the bag closed first, then the ERROR."""
         if self.exit_code:
@@ -199,17 +178,6 @@ class BagRecorder(base.EdobNode):
         closed = self.close_bag()
         self.fatal(f'thread {name}', f'thread {name} failed: {base.failure_text(error)}; '
                                      f'{closed}; the node stops (exit 1)')
-
-
-def _guarded(node, callback):
-    """Return ``callback`` made to end ``node`` (worker_failed) should it raise."""
-    @functools.wraps(callback)
-    def run(*args):
-        try:
-            return callback(*args)
-        except Exception as error:  # noqa: B902 - every failure ends the node clearly
-            node.worker_failed(f'executor ({callback.__name__})', error)
-    return run
 
 
 def main(args=None):

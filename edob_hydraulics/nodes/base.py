@@ -10,6 +10,7 @@ and publishes.
 """
 
 import collections
+import functools
 import threading
 import time
 import traceback
@@ -82,6 +83,19 @@ def publish_quietly(publisher, message):
     except rclpy_implementation.RCLError:
         if rclpy.ok():
             raise
+
+
+def guarded(node, callback):
+    """Return ``callback`` made to end ``node`` (its ``worker_failed``) should it raise."""
+    name = getattr(callback, '__name__', type(callback).__name__)
+
+    @functools.wraps(callback)
+    def run(*args):
+        try:
+            return callback(*args)
+        except Exception as error:  # noqa: B902 - every failure ends the node clearly
+            node.worker_failed(f'executor ({name})', error)
+    return run
 
 
 def key_values(figures):
@@ -175,6 +189,15 @@ class EdobNode(Node):
 
     # -- topics -------------------------------------------------------------------------------
 
+    def create_subscription(self, message_type, topic, callback, *args, **kwargs):
+        """Subscribe with ``callback`` guarded: should it raise, the node ends (worker_failed)."""
+        return super().create_subscription(message_type, topic, guarded(self, callback),
+                                           *args, **kwargs)
+
+    def create_timer(self, period, callback, *args, **kwargs):
+        """Create a timer with ``callback`` guarded, as ``create_subscription``."""
+        return super().create_timer(period, guarded(self, callback), *args, **kwargs)
+
     def data_publisher(self, message_type, topic):
         """
         Return a publisher of a package topic (DATA_QOS).
@@ -191,8 +214,9 @@ class EdobNode(Node):
 
     def clock_ns(self):
         """
-        Return the node's ROS clock [ns]: its sim time when ``use_sim_time``, else the system
-        time, as rcl's ROS clock is then (without the Time objects: the sample path's clock).
+        Return the node's ROS clock [ns], without rclpy's Time objects (the sample path's).
+
+        Its sim time when ``use_sim_time``, else the system time, as rcl's ROS clock is then.
         """
         clock = self.get_clock()
         if clock.ros_time_is_active:
@@ -230,8 +254,8 @@ class EdobNode(Node):
         In the direct loop the router delivers the topic in-process instead (None: no ROS
         subscription, so nothing from outside the process reaches the loop).
         """
-        if self.router is not None:
-            self.router.subscribe(topic, callback)
+        if self.router is not None:   # guarded as a subscription is: this node's failure
+            self.router.subscribe(topic, guarded(self, callback))
             return None
         if qos is None:
             qos = LOOP_QOS if self.lockstep else REALTIME_QOS
@@ -296,11 +320,15 @@ class EdobNode(Node):
 
         The condition ``key`` holds the message; the context is shut down, so the runner's
         spin ends and the process exits with ``exit_code`` 1 (plant_sim's non-finite state,
-        a worker thread that raised). A node with outputs to make safe does that first.
+        a worker thread that raised). A node with outputs to make safe does that first. The
+        ERROR, and what went before it (the safe value), are acknowledged by the reliable
+        subscribers first (ACK_TIMEOUT at most): a message still in its writer when the
+        process ends is lost.
         """
         self.condition(key, DiagnosticStatus.ERROR, message)
         self.get_logger().error(message)
         self.publish_diagnostics()
+        self.wait_for_acks()
         self.exit_code = 1
         rclpy.try_shutdown(context=self.context)
 

@@ -43,7 +43,6 @@ from edob_hydraulics.sequencing import bumpless, ControllerSequencer, gate, watc
 import msg_adapters
 from msg_adapters import wire
 import numpy as np
-import rclpy
 from std_msgs.msg import Float64MultiArray
 
 
@@ -282,30 +281,6 @@ class ControllerNode(measuring.MeasuringNode):
 
     # -- faults ------------------------------------------------------------------------------
 
-    def create_subscription(self, message_type, topic, callback, *args, **kwargs):
-        """Subscribe with ``callback`` guarded: should it raise, the node ends (worker_failed)."""
-        return super().create_subscription(message_type, topic, _guarded(self, callback),
-                                           *args, **kwargs)
-
-    def create_timer(self, period, callback, *args, **kwargs):
-        """Create a timer with ``callback`` guarded, as ``create_subscription``."""
-        return super().create_timer(period, _guarded(self, callback), *args, **kwargs)
-
-    def fatal(self, key, message):
-        """
-        End the node as ``EdobNode.fatal`` does, once its last messages are delivered.
-
-        The ERROR is published, and it and what went before it (the safe value) acknowledged
-        by the reliable subscribers (ACK_TIMEOUT at most), before the shutdown: a message
-        still in its writer when the process ends is lost.
-        """
-        self.condition(key, DiagnosticStatus.ERROR, message)
-        self.get_logger().error(message)
-        self.publish_diagnostics()
-        self.wait_for_acks()
-        self.exit_code = 1
-        rclpy.try_shutdown(context=self.context)
-
     def worker_failed(self, name, error):
         """
         End the node for a thread that raised: the zero command first, then the ERROR, exit 1.
@@ -324,17 +299,6 @@ class ControllerNode(measuring.MeasuringNode):
                         " the plant's command timeout sends the valve to 0 V")
         self.fatal(self.failure, f'thread {name} failed: {base.failure_text(error)}; {safe}; '
                                  'the node stops (exit 1)')
-
-
-def _guarded(node, callback):
-    """Return ``callback`` made to end ``node`` (worker_failed) should it raise."""
-    @functools.wraps(callback)
-    def run(*args):
-        try:
-            return callback(*args)
-        except Exception as error:  # noqa: B902 - every failure ends the node clearly
-            node.worker_failed(f'executor ({callback.__name__})', error)
-    return run
 
 
 # Failed polls in a row that end the node: two polls per state timeout, so a watchdog that

@@ -18,7 +18,6 @@ command, as for a silent observer), an ERROR with the cause on the log and /diag
 and exit code 1.
 """
 
-import functools
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from edob_hydraulics.core import input_limits, observer
@@ -27,7 +26,6 @@ from edob_hydraulics.sequencing import gate, ObserverSequencer
 import msg_adapters
 from msg_adapters import wire
 import numpy as np
-import rclpy
 from std_msgs.msg import Float64MultiArray
 
 NODE_NAME = 'edob_observer'
@@ -163,30 +161,6 @@ class EdobObserver(measuring.MeasuringNode):
 
     # -- faults -------------------------------------------------------------------------------
 
-    def create_subscription(self, message_type, topic, callback, *args, **kwargs):
-        """Subscribe with ``callback`` guarded: should it raise, the node ends (worker_failed)."""
-        return super().create_subscription(message_type, topic, _guarded(self, callback),
-                                           *args, **kwargs)
-
-    def create_timer(self, period, callback, *args, **kwargs):
-        """Create a timer with ``callback`` guarded, as ``create_subscription``."""
-        return super().create_timer(period, _guarded(self, callback), *args, **kwargs)
-
-    def fatal(self, key, message):
-        """
-        End the node as ``EdobNode.fatal`` does, once its last messages are delivered.
-
-        The ERROR is published, and it and what went before it (the safe value) acknowledged
-        by the reliable subscribers (ACK_TIMEOUT at most), before the shutdown: a message
-        still in its writer when the process ends is lost.
-        """
-        self.condition(key, DiagnosticStatus.ERROR, message)
-        self.get_logger().error(message)
-        self.publish_diagnostics()
-        self.wait_for_acks()
-        self.exit_code = 1
-        rclpy.try_shutdown(context=self.context)
-
     def worker_failed(self, name, error):
         """End the observer for a callback that raised: no estimates after, then the ERROR."""
         if self.exit_code:
@@ -198,17 +172,6 @@ class EdobObserver(measuring.MeasuringNode):
                     f'{self.estimates_wire.decode(self.last_message)[0]}')
         self.fatal(f'thread {name}', f'thread {name} failed: {base.failure_text(error)}; '
                                      f'{last}; the node stops (exit 1)')
-
-
-def _guarded(node, callback):
-    """Return ``callback`` made to end ``node`` (worker_failed) should it raise."""
-    @functools.wraps(callback)
-    def run(*args):
-        try:
-            return callback(*args)
-        except Exception as error:  # noqa: B902 - every failure ends the node clearly
-            node.worker_failed(f'executor ({callback.__name__})', error)
-    return run
 
 
 def main(args=None):

@@ -21,7 +21,6 @@ one sent, so no controller acts on a state that no longer advances; then an ERRO
 cause and that sample on the log and /diagnostics, and exit code 1.
 """
 
-import functools
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -281,30 +280,6 @@ class PlantSim(base.EdobNode):
 
     # -- faults -------------------------------------------------------------------------------
 
-    def create_subscription(self, message_type, topic, callback, *args, **kwargs):
-        """Subscribe with ``callback`` guarded: should it raise, the node ends (worker_failed)."""
-        return super().create_subscription(message_type, topic, _guarded(self, callback),
-                                           *args, **kwargs)
-
-    def create_timer(self, period, callback, *args, **kwargs):
-        """Create a timer with ``callback`` guarded, as ``create_subscription``."""
-        return super().create_timer(period, _guarded(self, callback), *args, **kwargs)
-
-    def fatal(self, key, message):
-        """
-        End the node as ``EdobNode.fatal`` does, once its last messages are delivered.
-
-        The ERROR is published, and it and what went before it (the safe value) acknowledged
-        by the reliable subscribers (ACK_TIMEOUT at most), before the shutdown: a message
-        still in its writer when the process ends is lost.
-        """
-        self.condition(key, DiagnosticStatus.ERROR, message)
-        self.get_logger().error(message)
-        self.publish_diagnostics()
-        self.wait_for_acks()
-        self.exit_code = 1
-        rclpy.try_shutdown(context=self.context)
-
     def worker_failed(self, name, error):
         """End the plant for a callback that raised: sampling stops first, then the ERROR."""
         if self.sequence.finished and self.exit_code:
@@ -318,17 +293,6 @@ class PlantSim(base.EdobNode):
                     f'{self.measurement_wire.decode(self.last_sent[0][1])[0]}')
         self.fatal(f'thread {name}', f'thread {name} failed: {base.failure_text(error)}; '
                                      f'valve at 0 V, {last}; the node stops (exit 1)')
-
-
-def _guarded(node, callback):
-    """Return ``callback`` made to end ``node`` (worker_failed) should it raise."""
-    @functools.wraps(callback)
-    def run(*args):
-        try:
-            return callback(*args)
-        except Exception as error:  # noqa: B902 - every failure ends the node clearly
-            node.worker_failed(f'executor ({callback.__name__})', error)
-    return run
 
 
 def main(args=None):
