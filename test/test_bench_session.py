@@ -102,6 +102,7 @@ def test_the_handshake_names_a_wrong_version_and_silence():
     wrong[4:6] = (7).to_bytes(2, 'little')
 
     class Ticking(FakeTransport):
+
         def receive(self, timeout):
             clock.now += 0.3
             return super().receive(timeout)

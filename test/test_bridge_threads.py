@@ -629,8 +629,9 @@ def test_a_stalled_bridge_publishes_the_backlog_and_answers_only_the_newest(leas
         assert all(command.measurement_echo == newest for command in answers)
         assert skipped == queued - 1
         assert samples == list(range(samples[0], samples[0] + queued))
-        assert node.diagnostic_values()['measurements_skipped'] == node.session.core.skipped
-        assert f'{node.session.core.skipped} skipped' in node.session.stream_text()
+        with node.session.lock:   # the receive thread counts on meanwhile
+            assert node.diagnostic_values()['measurements_skipped'] == node.session.core.skipped
+            assert f'{node.session.core.skipped} skipped' in node.session.stream_text()
     finally:
         node.close('test end')
         ros.close()

@@ -7,10 +7,9 @@ controller told so by a safety record one sample late, as the bridge's arrives. 
 release the rod must follow the blend path within 1 mm.
 """
 
-from edob_hydraulics.bench import protocol
+from edob_hydraulics.bench import protocol, supervisor
 from edob_hydraulics.core import config, laws, observer, plant, simulation, trajectory
 from edob_hydraulics.core.errors import TrajectoryError
-from edob_hydraulics.bench import supervisor
 from edob_hydraulics.sequencing import bumpless
 import numpy as np
 import pytest

@@ -14,6 +14,7 @@ import pytest
 
 
 class Publishes:
+
     def __init__(self):
         self.published = []
 

@@ -10,10 +10,10 @@ and the PI integral does not move; after the release the reference blends from t
 
 import functools
 
+from edob_hydraulics.bench import supervisor
 from edob_hydraulics.core import config, trajectory
 from edob_hydraulics.nodes import base
 from edob_hydraulics.nodes.controller import ControllerNode, SAFETY
-from edob_hydraulics.bench import supervisor
 import msg_adapters
 import pytest
 from ros_harness import Harness, wait_for

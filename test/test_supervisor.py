@@ -7,9 +7,9 @@ reset; and the defaults of params/edob_hydraulics.yaml do not bind on the paper'
 trajectory (edob-sim, EDOBNC, solenoid on), so a bench run behaves as a plant_sim run.
 """
 
+from edob_hydraulics.bench import supervisor as safety
 from edob_hydraulics.core import config, simulation
 from edob_hydraulics.nodes.hardware_bridge import bridge_snapshot
-from edob_hydraulics.bench import supervisor as safety
 import numpy as np
 import pytest
 

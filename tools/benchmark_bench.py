@@ -8,9 +8,9 @@ Usage::
 Each configuration runs ``edob-run --plant bench --profile rig --params params/rig.yaml``
 (the shipped rig params: realtime priority on) against bench_emulator playing the same
 ``rig`` profile, with the recorder on and, once the bridge is armed, one more process
-subscribed to every topic of the graph (as ``ros2 topic echo`` would be), ``--runs`` times on the machine as it is and
-``--runs`` times with one other busy process (a spinning Python). Per configuration and
-condition it prints the median of the runs beside the worst:
+subscribed to every topic of the graph (as ``ros2 topic echo`` would be), ``--runs`` times
+on the machine as it is and ``--runs`` times with one other busy process (a spinning
+Python). Per configuration and condition it prints the median of the runs beside the worst:
 
 - deadline misses (the target's view: an armed sample not answered before the next one),
   the round trip p50/p99/max and the age of the measurement each command answered
@@ -50,7 +50,7 @@ CONDITIONS = (('quiet', False), ('one busy process', True))
 VERDICT = re.compile(r': (loop valid|recording complete): (yes|NO|not judged): (.*)$')
 GRANTED = re.compile(r'realtime_priority: SCHED_FIFO priority \d+ on')
 REFUSED = re.compile(r'realtime_priority: SCHED_FIFO priority \d+ refused')
-ECHO_ALL = r'''
+ECHO_ALL = r"""
 import sys, time, rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy, HistoryPolicy
 rclpy.init()
@@ -71,7 +71,7 @@ while time.monotonic() < stop:
                                                          on(topic), qos, raw=True)
     rclpy.spin_once(node, timeout_sec=0.5)
 print('echo_all:', len(subscribed), 'topics,', sum(counts.values()), 'messages', flush=True)
-'''
+"""
 
 
 def _load():

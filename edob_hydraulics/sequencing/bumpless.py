@@ -30,8 +30,8 @@ No rclpy: the node feeds it the safety records and asks it for each sample's ref
 import dataclasses
 import math
 
-from edob_hydraulics.core import trajectory
 from edob_hydraulics.bench import supervisor
+from edob_hydraulics.core import trajectory
 
 # The supervisor's trips that send the safe value instead of the controller's command.
 HELD_TRIPS = (supervisor.ESTOP, supervisor.STROKE_LIMIT, supervisor.PRESSURE_LIMIT,
