@@ -18,7 +18,7 @@ SCRIPTS = ([CONSOLE['entry_point'](command) for command in COMMANDS]
 
 setup(
     name=PACKAGE,
-    version='0.2.0',
+    version='0.3.0',
     packages=find_packages(exclude=['test', 'test.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
@@ -31,6 +31,8 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'matplotlib', 'rosbags',
                       'tqdm', 'dask', 'distributed'],
+    # A sweep's runs.parquet (edob-sim sweep); without it a sweep runs and says so.
+    extras_require={'parquet': ['pyarrow']},
     zip_safe=False,
     maintainer='edob_hydraulics maintainers',
     maintainer_email='maintainers@edob-hydraulics.example.org',

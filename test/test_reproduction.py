@@ -1,6 +1,7 @@
 """The reproduction package without simulating: claims as data, verdicts, scenarios, report."""
 
-from edob_hydraulics.core import laws
+from edob_hydraulics.core import config, laws
+from edob_hydraulics.core.metrics import json_ready
 from edob_hydraulics.reproduction import claims, matrix, report, variants, verdict
 from edob_hydraulics.reproduction.claims import ANY, Claim, Condition, Quantity
 import pytest
@@ -377,3 +378,45 @@ def test_report_shows_each_claims_errors_and_criterion():
     text = '\n'.join(report.report_lines(summary))
     assert '    - errors, on_fast EDOBNC: max 1, RMS 0.5 mm' in text
     assert '    - criterion: why this criterion' in text
+
+
+# The matrix runs through the studies' engine: the same results on a pool as in process.
+
+def _matrix_items(tmp_path, durations):
+    common = config.load_parameters()
+    case = matrix.Case('ideal', matrix.Scenario('on', 'fast'))
+    values = case.apply(common)
+    return [matrix.MatrixRun(run_id=matrix.run_name(case.name, name), case=case.name,
+                             controller=name,
+                             values=variants.values_for(values, case.plant, name),
+                             duration=duration, directory=str(tmp_path / name),
+                             defaults=common, params_file=None, with_figures=False)
+            for name, duration in durations]
+
+
+def test_the_matrix_on_the_pool_equals_the_matrix_in_process(tmp_path):
+    items = _matrix_items(tmp_path, [('edobnc', 0.3), ('pi', 0.3)])
+    here = matrix.run_matrix(items, workers=0)
+    pooled = matrix.run_matrix(items, workers=2)
+    assert set(here) == set(pooled) == {'on_fast_edobnc', 'on_fast_pi'}
+    for name, (summary, errors) in here.items():
+        assert json_ready(pooled[name][0]) == json_ready(summary)   # NaN as None: NaN != NaN
+        assert list(pooled[name][1].error) == list(errors.error)
+        assert set(errors.names) == {'tracking_error'}   # only what the overlays draw
+
+
+def test_a_failing_matrix_run_raises_its_own_error(tmp_path):
+    items = _matrix_items(tmp_path, [('edobnc', 1.0e-6)])   # shorter than one sample
+    with pytest.raises(ValueError, match='shorter than one sample'):
+        matrix.run_matrix(items, workers=0)
+
+
+def test_the_bound_studies_on_the_engine_equal_them_in_process():
+    from edob_hydraulics.reproduction import sensitivity
+    from edob_hydraulics.study import engine
+    here = sensitivity.bound_sensitivity((5.0e3,), 0.3, ('edobnc',))
+    with engine.Inline(sensitivity.run_item, None) as running:   # the engine's own path
+        there = sensitivity.bound_sensitivity((5.0e3,), 0.3, ('edobnc',), running=running)
+        demand = sensitivity.disturbance_demand(0.3, ('nc',), running=running)
+    assert json_ready(there) == json_ready(here) and len(here) == 4
+    assert json_ready(demand) == json_ready(sensitivity.disturbance_demand(0.3, ('nc',)))

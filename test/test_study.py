@@ -7,7 +7,7 @@ import os
 from edob_hydraulics import study
 from edob_hydraulics.cli import sim
 from edob_hydraulics.core import metrics, simulation
-from edob_hydraulics.study import execute, plan, spec
+from edob_hydraulics.study import engine, execute, plan, spec
 import pytest
 
 SHORT = 0.2  # [s] simulated per run
@@ -217,6 +217,37 @@ def test_plan_is_deterministic_from_the_seed(tmp_path):
         assert values['load.coulomb_friction'] >= 0.0  # truncated to the schema's range
 
 
+def test_the_plan_makes_its_runs_when_asked(tmp_path):
+    loaded = study.load_study(write(tmp_path, TINY))
+    planned = study.Plan(loaded)
+    runs = study.plan_runs(loaded)
+    assert planned == runs and len(planned) == TINY_RUNS
+    assert planned[-1] == runs[-1] and planned[2:5] == runs[2:5] and planned[::-4] == runs[::-4]
+    with pytest.raises(IndexError):
+        planned[TINY_RUNS]
+    # Each id is the hash of everything that defines the run (plan.run_id), as planned.
+    for run in planned:
+        assert run.run_id == plan.run_id(run.controller, run.duration,
+                                         loaded.params_file_sha256, run.overrides + run.parameters)
+    assert planned.ids() == [run.run_id for run in runs]
+    assert planned.index(runs[7].run_id) == 7 and runs[7] in planned and runs[7].run_id in planned
+    assert 'no-such-run' not in planned and None not in planned
+    with pytest.raises(ValueError, match="'no-such-run' is not a run of the plan"):
+        planned.index('no-such-run')
+    # The draws as a table are the samples, in the same order.
+    names = [name for name, _ in loaded.monte_carlo.parameters]
+    samples = plan.monte_carlo_samples(loaded.monte_carlo)
+    assert [tuple(zip(names, row)) for row in plan.draw_table(loaded.monte_carlo)] == samples
+    assert plan.monte_carlo_samples(None) == [()]
+    # The ids of a whole plan are made from a text template: a '%' in a value is kept.
+    odd = study.load_study(write(tmp_path, SIX_RUNS.replace(
+        'base: {duration: 0.1}',
+        "base: {duration: 0.1, set: {trajectory.csv_file: 'a%sb%%.csv'}}"), 'odd.yaml'))
+    assert study.Plan(odd).ids() == [
+        plan.run_id(run.controller, run.duration, None, run.overrides + run.parameters)
+        for run in study.plan_runs(odd)]
+
+
 def test_more_samples_keep_the_earlier_ones(tmp_path):
     few = study.plan_runs(study.load_study(write(tmp_path, TINY)))
     many = study.plan_runs(study.load_study(
@@ -240,17 +271,17 @@ def test_run_id_is_stable():
 
 def test_failing_runs_are_recorded_and_the_study_goes_on(tmp_path, monkeypatch):
     loaded = study.load_study(write(tmp_path, TINY))
-    original = metrics.summary
+    original = metrics.scalar_summary
     calls = []
 
-    def summary_with_nan(run):
-        result = original(run)
+    def summary_with_nan(run, names):
+        result = original(run, names)
         calls.append(run.info.controller)
         if calls.count('obcc') == 1 and run.info.controller == 'obcc':
             result['rms_error_m'] = math.nan
         return result
 
-    monkeypatch.setattr(execute.metrics, 'summary', summary_with_nan)
+    monkeypatch.setattr(execute.metrics, 'scalar_summary', summary_with_nan)
     outcome, runs, rows = study.run_study(loaded, str(tmp_path / 'out'), workers=0,
                                           progress=False)
     assert outcome.planned == outcome.computed == TINY_RUNS
@@ -416,7 +447,7 @@ def test_cli_sweep_bad_study_is_one_line_exit_2(tmp_path, capsys):
 
 def test_cli_sweep_unreachable_scheduler(tmp_path, capsys, monkeypatch):
     pytest.importorskip('distributed', reason='distributed is not installed')
-    monkeypatch.setattr(execute, 'CONNECT_TIMEOUT', 0.5)
+    monkeypatch.setattr(engine, 'CONNECT_TIMEOUT', 0.5)
     path = write(tmp_path, 'controllers: [arc]\nbase: {duration: 0.1}\n')
     status = sim.main(['sweep', path, '--out', str(tmp_path / 'out'), '--scheduler',
                        'tcp://127.0.0.1:9'])
@@ -632,7 +663,7 @@ def test_a_run_beyond_what_a_run_can_produce_fails(tmp_path, monkeypatch, name, 
     summary = dict.fromkeys(spec.METRICS, 0.001)
     summary.update({name: value, 'finite': True})
     monkeypatch.setattr(execute.simulation, 'simulate', lambda *args: None)
-    monkeypatch.setattr(execute.metrics, 'summary', lambda run: dict(summary))
+    monkeypatch.setattr(execute.metrics, 'scalar_summary', lambda run, names: dict(summary))
     row = execute.run_one(study.plan_runs(loaded)[0])
     assert (row['status'], row['reason']) == ('failed', reason)
 

@@ -43,6 +43,7 @@ from edob_hydraulics.reproduction import matrix, runs, variants
 
 PROG = 'edob-sim'
 EXIT_NOT_FINITE = 1
+EXIT_STOPPED = 1        # a sweep's scheduler went away, or its workers die at start
 EXIT_INTERRUPTED = 130
 SCHEDULER_SCHEMES = ('tcp', 'tls')
 DEFAULT_DURATION = 40.0  # [s], four cycles of the slow reference (Fig. 6)
@@ -252,9 +253,17 @@ def command_reproduce(args):
         result_bytes(1, controller) for controller in matrix.scenario_controllers(name)))
     check_duration(args.duration, common, matrix.scenario_controllers(largest))
     check_out_directory(args.out)
-    summary = matrix.reproduce(common, args.duration, args.out, chosen,
-                               params_file=_params_label(args),
-                               with_figures=args.figures == 'all')
+    if args.scheduler and args.workers is not None:
+        raise UsageError("--workers is for the local pool; with --scheduler the cluster's "
+                         'workers run the matrix')
+    try:
+        summary = matrix.reproduce(common, args.duration, args.out, chosen,
+                                   params_file=_params_label(args),
+                                   with_figures=args.figures == 'all', workers=args.workers,
+                                   scheduler=args.scheduler)
+    except (study.SchedulerLostError, study.WorkersDying) as error:
+        print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
+        return EXIT_STOPPED
     # The metrics files hold null for what is not finite; the status says so.
     for name, run in summary['runs'].items():
         core = {key: run.get(key) for key in _CORE_METRICS}
@@ -274,7 +283,9 @@ def command_sweep(args):
     Run a study file (``edob-sim sweep``); return the exit status.
 
     ``--out`` must be new, empty, or the output of a sweep of the same study (its manifest,
-    ``study.check_output``), checked before anything is created or written.
+    ``study.check_output``), checked before anything is created or written. A scheduler
+    that goes away during the study ends it with one line and status 1 (the same command
+    resumes it).
     """
     if args.scheduler and args.workers is not None:
         raise UsageError("--workers is for the local pool; with --scheduler the cluster's "
@@ -284,6 +295,7 @@ def command_sweep(args):
     check_duration(loaded.duration, base, [max(
         (entry.name for entry in loaded.controllers),
         key=lambda name: result_bytes(1, name))])
+    results = os.path.join(args.out, study.RESULTS_FILE)
     try:
         study.check_output(loaded, args.out)
         check_out_directory(args.out)
@@ -292,14 +304,19 @@ def command_sweep(args):
                 loaded, args.out, workers=args.workers, scheduler=args.scheduler,
                 progress=False if args.no_progress else None)
         except KeyboardInterrupt:
-            recorded, _ = study.read_rows(os.path.join(args.out, study.RESULTS_FILE))
-            print(f'{PROG}: interrupted; {len(recorded)} runs recorded in '
-                  f'{os.path.join(args.out, study.RESULTS_FILE)}; the same command resumes',
-                  file=sys.stderr)
+            print(f'{PROG}: interrupted; {study.count_rows(results)} runs recorded in '
+                  f'{results}; the same command resumes', file=sys.stderr)
             return EXIT_INTERRUPTED
+        except (study.SchedulerLostError, study.WorkersDying) as error:
+            print(f'{PROG}: error: {" ".join(str(error).split())}; '
+                  f'{study.count_rows(results)} runs recorded in {results}; the same command '
+                  'resumes', file=sys.stderr)
+            return EXIT_STOPPED
         path = study.write_report(loaded, runs_planned, rows, args.out)
     except study.DirectoryError as error:
         raise UsageError(f'--out {error}') from None
+    if outcome.parquet is None:
+        print(f'{PROG}: {study.PARQUET_HINT}', file=sys.stderr)
     print(f'{PROG}: study {loaded.name}: {outcome.planned} runs ({outcome.done_before} done '
           f'before, {outcome.computed} now): {outcome.ok} ok, {outcome.failed} failed; wrote '
           f'{path}')
@@ -336,6 +353,14 @@ def build_parser():
                          help='override one parameter (repeatable), e.g. '
                               '--set controller.c3=200.0')
 
+    def engine_options(sub, what):
+        sub.add_argument('--workers', type=_workers, metavar='N',
+                         help='local worker processes (default: every core, '
+                              f'{os.cpu_count()} here; 0: in this process)')
+        sub.add_argument('--scheduler', type=_scheduler, metavar='tcp://HOST:PORT',
+                         help=f'run {what} on this Dask distributed scheduler instead of the '
+                              'local pool')
+
     run = commands.add_parser('run', help='simulate one controller in one scenario')
     run.add_argument('--controller', choices=laws.names(), default='edobnc')
     run.add_argument('--trajectory', choices=config.load_schema()['trajectory.kind'].choices,
@@ -363,6 +388,7 @@ def build_parser():
                            help="all: every run's figures and the overlays (default); "
                                 'comparison: only the overlays per scenario (faster)')
     common(reproduce)
+    engine_options(reproduce, 'the matrix')
     reproduce.set_defaults(handler=command_reproduce)
     sweep = commands.add_parser(
         'sweep', help='run a study: grid, Monte Carlo and controllers; write runs.jsonl and '
@@ -376,14 +402,12 @@ def build_parser():
                        help='output directory: new, empty, or one a sweep of the same study '
                             'wrote (resumed); anything else is refused')
     profile(sweep)
-    sweep.add_argument('--workers', type=_workers, metavar='N',
-                       help='local worker processes (default: every core, '
-                            f'{os.cpu_count()} here; 0: in this process)')
-    sweep.add_argument('--scheduler', type=_scheduler, metavar='tcp://HOST:PORT',
-                       help='run on this Dask distributed scheduler instead of the local pool')
+    engine_options(sweep, 'the study')
     sweep.add_argument('--no-progress', action='store_true',
                        help='no progress bar (there is none when stderr is not a terminal)')
     sweep.set_defaults(handler=command_sweep)
+    from edob_hydraulics.identification import cli as identification_cli
+    identification_cli.add_parser(commands)   # edob-sim identify (identification/cli.py)
     return parser
 
 

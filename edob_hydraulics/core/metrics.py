@@ -346,3 +346,77 @@ def json_ready(value):
     if isinstance(value, (float, np.floating)):
         return float(value) if math.isfinite(value) else None
     return value
+
+
+# The scalar metrics of ``summary`` that ``scalar_summary`` computes alone.
+SCALAR_METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
+                  'last_cycle_rms_error_m', 'valve_saturated_fraction',
+                  'max_abs_valve_command_v', 'valve_command_hf_rms_v', 'min_pressure_pa',
+                  'max_pressure_pa')
+
+
+def scalar_summary(run, names=SCALAR_METRICS):
+    """
+    Return the scalar metrics ``names`` of ``summary``, and ``finite``, computed alone.
+
+    The study's path: only what is asked for, with the same numpy operations on the same
+    arrays as ``summary``, so every value equals ``summary``'s bit for bit (tested), at a
+    fraction of its cost (no per-cycle list, no estimates, no copied pressure table).
+
+    Parameters
+    ----------
+    run : RunData
+        A simulated or recorded run.
+    names : sequence of str
+        Names of SCALAR_METRICS.
+
+    Returns
+    -------
+    dict
+        ``{name: float}`` of ``names`` and ``finite`` (bool), as ``summary`` gives them.
+
+    Raises
+    ------
+    KeyError
+        A name is not one of SCALAR_METRICS.
+
+    """
+    unknown = [name for name in names if name not in SCALAR_METRICS]
+    if unknown:
+        raise KeyError(f'not a scalar metric: {unknown[0]}')
+    info = run.info
+    time = np.asarray(run.time, dtype=float)
+    error = np.asarray(run.error, dtype=float)
+    valve_command = np.asarray(run['valve_command'], dtype=float)
+    piston, rod = (np.asarray(signal, dtype=float) for signal in pressure_signals(run))
+    result = {}
+    wanted = set(names)
+    if wanted & {'max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
+                 'last_cycle_rms_error_m'}:
+        peak, rms = tracking_figures(error)
+        result['max_abs_error_m'], result['rms_error_m'] = peak, rms
+        if wanted & {'last_cycle_max_abs_error_m', 'last_cycle_rms_error_m'}:
+            spans = cycles(time, info.period)
+            if spans:
+                first, last = spans[-1]
+                peak, rms = tracking_figures(error[first:last])
+            result['last_cycle_max_abs_error_m'] = peak
+            result['last_cycle_rms_error_m'] = rms
+    if 'valve_saturated_fraction' in wanted:
+        result['valve_saturated_fraction'] = saturated_fraction(valve_command, info.max_command)
+    if 'max_abs_valve_command_v' in wanted:
+        result['max_abs_valve_command_v'] = (float(np.max(np.abs(valve_command)))
+                                             if valve_command.size else math.nan)
+    if 'valve_command_hf_rms_v' in wanted:
+        result['valve_command_hf_rms_v'] = high_frequency_rms(
+            valve_command, float(np.median(np.diff(time))) if time.size > 1 else math.nan)
+    if 'min_pressure_pa' in wanted:
+        result['min_pressure_pa'] = (float(min(np.min(piston), np.min(rod))) if piston.size
+                                     else math.nan)
+    if 'max_pressure_pa' in wanted:
+        result['max_pressure_pa'] = (float(max(np.max(piston), np.max(rod))) if piston.size
+                                     else math.nan)
+    collected = {name: result[name] for name in names}
+    collected['finite'] = bool(np.isfinite(error).all() and np.isfinite(valve_command).all()
+                               and np.isfinite(piston).all() and np.isfinite(rod).all())
+    return collected

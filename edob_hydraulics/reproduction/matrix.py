@@ -14,10 +14,14 @@ reference needs (``core.capacity``), and at the paper's twofold damping (``rig_o
 where it cannot: that case is reported, not decided. The slow cases run at least
 LIMIT_CYCLE_DURATION, so that the limit-cycle claims judge settled estimates.
 
-``reproduce`` runs the matrix, writes every run's directory (``runs.simulate_and_write``),
-overlays the tracking errors per case (Figs. 13, 18, 21) and as EXTRA_COMPARISONS say
-(Fig. 22), decides the claims (``verdict``) and writes ``summary.json`` and ``REPORT.md``
-(``report``).
+``reproduce`` runs the matrix through the studies' engine (``study.engine``: batches on a
+supervised local pool of every core, or a Dask cluster), each run writing its directory in
+its worker (``runs.simulate_and_write``), and on the same pool the robustness study and the
+disturbance-bound studies (``sensitivity``), so that each worker compiles the loops once;
+then it overlays the tracking errors per case
+(Figs. 13, 18, 21) and as EXTRA_COMPARISONS say (Fig. 22), decides the claims
+(``verdict``) and writes ``summary.json`` and ``REPORT.md`` (``report``). The results are
+those of a serial run: each run is the same simulation wherever it runs.
 """
 
 import dataclasses
@@ -26,8 +30,10 @@ import os
 
 from edob_hydraulics import plotting
 from edob_hydraulics.core import capacity, config, metrics
+from edob_hydraulics.core.rundata import RunData
 from edob_hydraulics.reproduction import (report, robustness, runs, sensitivity, variants,
                                           verdict)
+from edob_hydraulics.study import engine
 
 SOLENOID_STATES = {'off': False, 'on': True}
 SOLENOIDS = ('off', 'on')
@@ -267,8 +273,83 @@ def _write_comparison(comparison, scenario, scenario_runs, out):
         + (f' ({comparison.source})' if comparison.source else ''))
 
 
+@dataclasses.dataclass(frozen=True)
+class MatrixRun:
+    """One run of the matrix, as the engine hands it to a worker (``run_id``: its name)."""
+
+    run_id: str
+    case: str
+    controller: str          # the run label (``variants``)
+    values: dict
+    duration: float
+    directory: str
+    defaults: dict
+    params_file: object
+    with_figures: bool
+
+
+def run_matrix_item(item):
+    """
+    Simulate one run of the matrix and write its directory; return what the client needs.
+
+    ``(summary, errors)``: its metrics (``runs.simulate_and_write``) and a RunData of only
+    its time and tracking error, for the overlays.
+    """
+    summary, run = runs.simulate_and_write(
+        item.values, variants.controller_of(item.controller), item.duration, item.directory,
+        item.case, item.defaults, item.params_file, item.with_figures)
+    errors = RunData(time=run.time, signals={'tracking_error': run.error}, info=run.info,
+                     units={'tracking_error': run.unit('tracking_error')})
+    return summary, errors
+
+
+def _failed_matrix_run(item, failure):
+    """Return ``failure``: ``reproduce`` raises it (a run of the matrix never fails quietly)."""
+    return failure
+
+
+def _raise(item, failure):
+    if isinstance(failure.error, Exception):
+        raise failure.error
+    raise RuntimeError(f'run {item.run_id}: {failure.reason}')
+
+
+def matrix_engine(workers=None, scheduler=None, runs=None):
+    """
+    Return the engine's scheduler for the matrix (a context manager, not started).
+
+    ``workers`` local processes (default every core, no more than ``runs``; 0: in this
+    process) or the Dask ``scheduler``.
+    """
+    if not scheduler and workers is None:
+        workers = os.cpu_count() or 1
+    if not scheduler and workers and runs:
+        workers = max(1, min(workers, runs))
+    return engine.scheduler(workers, scheduler, run_matrix_item, _failed_matrix_run)
+
+
+def run_matrix(items, workers=None, scheduler=None, running=None):
+    """
+    Return ``{run_id: (summary, errors)}`` of the matrix's ``items`` (``run_matrix_item``).
+
+    On the engine (``matrix_engine(workers, scheduler)``), or on ``running``, a scheduler
+    already started. A run that raises raises here, with its own exception.
+    """
+    items = list(items)
+    if running is None:
+        with matrix_engine(workers, scheduler, len(items)) as started:
+            return run_matrix(items, running=started)
+    results = {}
+    for batch in running.results(items, len(items), run_matrix_item, _failed_matrix_run):
+        for item, result in batch:
+            if isinstance(result, engine.Failure):
+                _raise(item, result)
+            results.setdefault(item.run_id, result)
+    return results
+
+
 def reproduce(common, duration, out, chosen=None, defaults=None, params_file=None,
-              with_figures=True, with_robustness=True):
+              with_figures=True, with_robustness=True, workers=None, scheduler=None):
     """
     Run the matrix; write the runs, the overlays, summary.json and REPORT.md into ``out``.
 
@@ -295,6 +376,10 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         and the mismatches, as long as a slow case) for REPORT.md's robustness section, and
         the disturbance-bound studies (``sensitivity.report_data``) for its section on
         Assumption 2.
+    workers : int, optional
+        Local worker processes of the engine (default: every core; 0: in this process).
+    scheduler : str, optional
+        A Dask scheduler's address, instead of the local pool.
 
     Returns
     -------
@@ -316,18 +401,31 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
     plants = {}
     figures = []
     extra_comparisons = []
+    planned = []
     for case in cases(chosen):
         values = case.apply(common)
         capacities[case.name] = capacity.capacity(values)
         durations[case.name] = case.duration(duration)
         plants[case.name] = case.plant
-        scenario_runs = {}
         for controller in scenario_controllers(case.name):   # a run label: variants
             name = run_name(case.name, controller)
-            summary, run = runs.simulate_and_write(
-                variants.values_for(values, case.plant, controller),
-                variants.controller_of(controller), durations[case.name],
-                os.path.join(out, name), case.name, defaults, params_file, with_figures)
+            planned.append(MatrixRun(
+                run_id=name, case=case.name, controller=controller,
+                values=variants.values_for(values, case.plant, controller),
+                duration=durations[case.name], directory=os.path.join(out, name),
+                defaults=defaults, params_file=params_file, with_figures=with_figures))
+    robust = bounds = None
+    with matrix_engine(workers, scheduler) as running:   # one pool for all the runs
+        results = run_matrix(planned, running=running)
+        if with_robustness:
+            result = robustness.run(out, duration=max(duration, LIMIT_CYCLE_DURATION),
+                                    running=running)
+            bounds = sensitivity.report_data(running=running)
+    for case in cases(chosen):
+        scenario_runs = {}
+        for controller in scenario_controllers(case.name):
+            name = run_name(case.name, controller)
+            summary, run = results[name]
             summary['scenario']['plant'] = case.plant
             summary['scenario']['run'] = controller
             summary['scenario']['tuned_gains'] = variants.tuned_of(case.plant, controller)
@@ -339,10 +437,7 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
             figures.append(comparison.figure)
             if comparison.source:
                 extra_comparisons.append(dataclasses.asdict(comparison))
-    robust = bounds = None
     if with_robustness:
-        bounds = sensitivity.report_data()
-        result = robustness.run(out, duration=max(duration, LIMIT_CYCLE_DURATION))
         robust = dict(robustness.to_json(result), figure=robustness.FIGURE)
         robustness.figure(result['cells'], os.path.join(out, robustness.FIGURE),
                           'Fig. 22 controllers across plants and nominal-model mismatches '

@@ -62,7 +62,7 @@ class Cell:
     status: str
 
 
-def run(out, duration=None, workers=0, profiles=PROFILES):
+def run(out, duration=None, workers=0, profiles=PROFILES, scheduler=None, running=None):
     """
     Run the robustness study once per profile; return its cells and the studies' reports.
 
@@ -72,10 +72,15 @@ def run(out, duration=None, workers=0, profiles=PROFILES):
         The reproduction's output directory; the studies go to ``<out>/robustness/<profile>``.
     duration : float, optional
         Simulated time per run [s] (default: the study file's).
-    workers : int
-        Local worker processes for the sweep (0: in this process).
+    workers : int or None
+        Local worker processes for the sweep (0: in this process; None: every core).
     profiles : sequence of str
         The plant profiles.
+    scheduler : str, optional
+        A Dask scheduler's address, instead of the local pool.
+    running : optional
+        A scheduler of the engine already started (``edob-sim reproduce`` shares one), used
+        instead of ``workers`` and ``scheduler``.
 
     Returns
     -------
@@ -92,7 +97,8 @@ def run(out, duration=None, workers=0, profiles=PROFILES):
         loaded = study.with_profile(base, profile)
         directory = os.path.join(out, DIRECTORY, profile)
         os.makedirs(directory, exist_ok=True)
-        _, runs, rows = study.run_study(loaded, directory, workers=workers, progress=False)
+        _, runs, rows = study.run_study(loaded, directory, workers=None if scheduler else workers,
+                                        scheduler=scheduler, progress=False, running=running)
         reports[profile] = study.write_report(loaded, runs, rows, directory)
         for planned in runs:
             row = rows[planned.run_id]

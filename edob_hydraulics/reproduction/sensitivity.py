@@ -27,11 +27,13 @@ writes them as REPORT.md's disturbance-bounds section.
 Each run is ``simulation.simulate`` with the default parameters and the overrides given.
 """
 
+import dataclasses
 import math
 
 from edob_hydraulics import display
 from edob_hydraulics.core import config, laws, load, metrics, simulation
 from edob_hydraulics.core.trajectory import trajectory_from_parameters
+from edob_hydraulics.study import engine
 import numpy as np
 
 A3_FORMS = ('eq29', 'slow_estimates')
@@ -126,32 +128,76 @@ def _last_cycle(run):
     return slice(*ranges[-1]) if ranges else slice(None)
 
 
-def disturbance_demand(duration=DURATION, controllers=CASCADE_CONTROLLERS, overrides=()):
+def _demand_row(run, values, controller, duration):
+    """Return the row of ``disturbance_demand`` of one simulated ``run``."""
+    needed = needed_disturbance(run)
+    last = _last_cycle(run)
+    estimate = run['disturbance_estimate']
+    model_min, model_max = model_demand(values, controller, duration)
+    return {'needed_min_n': float(needed.min()), 'needed_max_n': float(needed.max()),
+            'needed_last_cycle_min_n': float(needed[last].min()),
+            'needed_last_cycle_max_n': float(needed[last].max()),
+            'estimate_min_n': float(estimate.min()), 'estimate_max_n': float(estimate.max()),
+            'model_min_n': model_min, 'model_max_n': model_max}
+
+
+@dataclasses.dataclass(frozen=True)
+class SensitivityRun:
+    """One simulation of these studies, as the studies' engine hands it to a worker."""
+
+    run_id: str
+    kind: str               # 'demand' or 'figures'
+    values: dict
+    controller: str
+    duration: float
+
+
+def run_item(item):
+    """Simulate ``item``; return its figures (``figures``) or its demand (``_demand_row``)."""
+    run = simulation.simulate(item.values, item.controller, item.duration)
+    if item.kind == 'demand':
+        return _demand_row(run, item.values, item.controller, item.duration)
+    return figures(run)
+
+
+def _failed_item(item, failure):
+    return failure
+
+
+def _run_all(items, running):
+    """Return the result of each of ``items``, in order: here, or on the engine ``running``."""
+    if running is None:
+        return [run_item(item) for item in items]
+    results = {}
+    for batch in running.results(items, len(items), run_item, _failed_item):
+        for item, result in batch:
+            if isinstance(result, engine.Failure):
+                if isinstance(result.error, Exception):
+                    raise result.error
+                raise RuntimeError(f'{item.run_id}: {result.reason}')
+            results.setdefault(item.run_id, result)
+    return [results[item.run_id] for item in items]
+
+
+def disturbance_demand(duration=DURATION, controllers=CASCADE_CONTROLLERS, overrides=(),
+                       running=None):
     """
     Return, per controller and scenario, the range of d it must absorb and of d^ [N].
 
     Run with the bounds of eq. 15 at +-OPEN_BOUND. ``needed_*``: the range of
     ``needed_disturbance`` over the run and over its last cycle; ``estimate_*``: d^'s;
-    ``model_*``: ``model_demand``.
+    ``model_*``: ``model_demand``. ``running``: a started scheduler of the studies' engine
+    to run the simulations on (default: one after the other, here).
     """
-    rows = []
+    keys, items = [], []
     for trajectory, solenoid in _scenarios():
         for controller in controllers:
             values = scenario_values(trajectory, solenoid, [*_bounds(OPEN_BOUND), *overrides])
-            run = simulation.simulate(values, controller, duration)
-            needed = needed_disturbance(run)
-            last = _last_cycle(run)
-            estimate = run['disturbance_estimate']
-            model_min, model_max = model_demand(values, controller, duration)
-            rows.append({'controller': controller, 'trajectory': trajectory,
-                         'solenoid_on': solenoid,
-                         'needed_min_n': float(needed.min()), 'needed_max_n': float(needed.max()),
-                         'needed_last_cycle_min_n': float(needed[last].min()),
-                         'needed_last_cycle_max_n': float(needed[last].max()),
-                         'estimate_min_n': float(estimate.min()),
-                         'estimate_max_n': float(estimate.max()),
-                         'model_min_n': model_min, 'model_max_n': model_max})
-    return rows
+            keys.append({'controller': controller, 'trajectory': trajectory,
+                         'solenoid_on': solenoid})
+            items.append(SensitivityRun(f'demand_{len(items)}', 'demand', values, controller,
+                                        duration))
+    return [dict(key, **result) for key, result in zip(keys, _run_all(items, running))]
 
 
 def proposed_bounds(rows, margin=1.25, step=2.5e3):
@@ -167,36 +213,37 @@ def proposed_bounds(rows, margin=1.25, step=2.5e3):
 
 
 def bound_sensitivity(bounds=SENSITIVITY_BOUNDS, duration=DURATION,
-                      controllers=('edobnc', 'dobnc'), overrides=()):
+                      controllers=('edobnc', 'dobnc'), overrides=(), running=None):
     """Return one row per bound, controller and scenario: ``figures`` with +-bound [N]."""
-    rows = []
+    keys, items = [], []
     for bound in bounds:
         for trajectory, solenoid in _scenarios():
             for controller in controllers:
                 values = scenario_values(trajectory, solenoid, [*_bounds(bound), *overrides])
-                run = simulation.simulate(values, controller, duration)
-                rows.append({'bound_n': bound, 'controller': controller,
-                             'trajectory': trajectory, 'solenoid_on': solenoid,
-                             **figures(run)})
-    return rows
+                keys.append({'bound_n': bound, 'controller': controller,
+                             'trajectory': trajectory, 'solenoid_on': solenoid})
+                items.append(SensitivityRun(f'bound_{len(items)}', 'figures', values,
+                                            controller, duration))
+    return [dict(key, **result) for key, result in zip(keys, _run_all(items, running))]
 
 
-def report_data(duration=DURATION, bounds=SENSITIVITY_BOUNDS):
+def report_data(duration=DURATION, bounds=SENSITIVITY_BOUNDS, running=None):
     """
     Return what REPORT.md's disturbance-bounds section shows (JSON-ready).
 
     ``demand``: ``disturbance_demand`` with ``proposed_bound_n`` per row (``proposed_bounds``);
     ``sensitivity``: ``bound_sensitivity`` over ``bounds``; the defaults' bounds and the
-    duration.
+    duration. ``running``: a started scheduler of the studies' engine (``edob-sim
+    reproduce`` shares its own), else every simulation here.
     """
     values = config.load_parameters()
-    demand = disturbance_demand(duration)
+    demand = disturbance_demand(duration, running=running)
     proposed = proposed_bounds(demand)
     for row in demand:
         row['proposed_bound_n'] = proposed[(row['controller'], row['trajectory'],
                                             row['solenoid_on'])]
     return {'duration_s': duration, 'demand': demand,
-            'sensitivity': bound_sensitivity(bounds, duration),
+            'sensitivity': bound_sensitivity(bounds, duration, running=running),
             'default_bounds_n': [values['observer.disturbance_min'],
                                  values['observer.disturbance_max']]}
 

@@ -16,3 +16,7 @@ class DirectoryError(ValueError):
 
 class SchedulerError(RuntimeError):
     """The Dask scheduler of ``--scheduler`` cannot be reached; the message names it."""
+
+
+class SchedulerLostError(RuntimeError):
+    """The Dask scheduler went away during a study; the rows written so far are kept."""

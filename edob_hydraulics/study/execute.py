@@ -1,19 +1,30 @@
 """
-Executing a study: each run, on a local process pool or a Dask cluster, recorded as it ends.
+Executing a study: its runs in batches on the engine, each batch's rows recorded as it returns.
 
 ``run_one`` simulates one run and returns its row: the run's id, controller, varied
 parameters and Monte Carlo sample, ``status`` (``ok`` or ``failed``), the collected metrics
 (None where not finite) and, for a failed run, the reason (an exception, or a metric that is
 not finite or beyond what a run can produce: ``metric_problems``). It never raises for a bad
-run: the study goes on.
+run: the study goes on. Its metrics come from ``metrics.scalar_summary``: only those the
+study collects, the same values as ``metrics.summary`` (and ``edob-sim run``) bit for bit.
 
-``run_study`` appends each row to ``runs.jsonl`` (JSON lines) as its run finishes, flushing
-every line and calling fsync at least every FSYNC_PERIOD: a kill loses at most the line
-being written, a power cut about the last second. On a new start in the same directory the
-rows already there (ok or failed) are skipped, so an interrupted study resumes where it
-stopped and a finished run is never computed again; a torn last line is dropped. A row read
-back is checked as ``run_one`` checks a run: an ok row whose metric is not finite, or beyond
-what a run can produce, counts as failed with the reason (the file is not rewritten).
+``run_study`` hands the runs not yet recorded to the engine (``engine``: batches sized by
+the measured cost per run, on a supervised local pool, in this process or on a Dask
+cluster). Only this process writes ``runs.jsonl`` (JSON lines): the rows of each batch as it
+returns, flushed, with an fsync at least every FSYNC_PERIOD; a row whose run id is already
+recorded is never written again (a batch run twice after a worker died). A kill loses at
+most the batch being written, a power cut about the last second. On a new start in the same
+directory the rows already there (ok or failed) are skipped, so an interrupted study resumes
+where it stopped and a finished run is never computed again; a torn last line is dropped. A
+row read back is checked as ``run_one`` checks a run: an ok row whose metric is not finite,
+or beyond what a run can produce, counts as failed with the reason (the file is not
+rewritten).
+
+Memory stays flat in the count of runs: the plan makes its runs when asked for
+(``plan.Plan``), the results file is read line by line into an index of offsets, and the rows
+``run_study`` returns (``Rows``) are read from the file when asked for. At the end a study
+writes ``runs.parquet`` (``table``: one column per parameter and metric), where pyarrow is
+installed.
 
 The output directory is the sweep's own: ``.edob-sweep.json`` (``MANIFEST_FILE``) names
 the tool, the study's content hash (``study_sha256``) and every file the sweep and its
@@ -22,46 +33,44 @@ directory, or into one whose manifest is its own, of the same study, holding not
 manifest does not name (``check_output``); anything else is a DirectoryError, and nothing
 is written. The results file is only ever appended to, but for a torn last line of its own.
 
-Schedulers:
+Schedulers (``engine``):
 
-- ``workers=N`` (default os.cpu_count()): a ProcessPoolExecutor of N spawned processes, each
-  compiling the study's control loops once at start (``warm_up``). A worker that dies is
-  replaced; a run in flight at two such deaths is recorded as failed;
+- ``workers=N`` (default os.cpu_count()): N spawned processes, each compiling the study's
+  control loops once at start (``warm_up``). A worker that dies loses only its batch: it is
+  replaced, and the batch's runs run again, each alone; a run in flight at two such deaths
+  is recorded as failed;
 - ``workers=0``: every run in this process, one after the other (for debugging);
 - ``scheduler='tcp://HOST:PORT'``: a Dask distributed cluster (``distributed.Client``); its
-  workers need this package installed at the same version.
+  workers need this package installed at the same version. A scheduler that goes away ends
+  the study with SchedulerLostError; the same call resumes it.
 
 The plan, and so every row, is the same on any scheduler: only the order of the lines
 differs.
 """
 
 import collections
-import concurrent.futures
+import contextlib
 import dataclasses
 import functools
 import hashlib
-import itertools
 import json
 import math
-import multiprocessing
 import os
-import signal
 import stat
 import sys
 import time
 
 from edob_hydraulics.core import config, metrics, simulation
-from edob_hydraulics.study import plan
-from edob_hydraulics.study.errors import DirectoryError, SchedulerError
+from edob_hydraulics.study import engine, plan, table as columns
+from edob_hydraulics.study.errors import DirectoryError
+import numpy as np
 
 RESULTS_FILE = 'runs.jsonl'
 STUDY_FILE = 'study.json'
 FINISHED = ('ok', 'failed')
 FSYNC_PERIOD = 1.0        # [s] at most between two fsync calls of the results file
-RUNS_PER_WORKER = 4       # runs submitted ahead per worker: keeps workers busy, stops fast
-MAX_ATTEMPTS = 2          # worker deaths a run may be in flight at before it counts as failed
-MAX_REASON = 300          # [characters] of a failure's reason
-CONNECT_TIMEOUT = 10.0    # [s] to reach a Dask scheduler
+MAX_ATTEMPTS = engine.MAX_ATTEMPTS   # worker deaths a run may be in flight at, then failed
+MAX_REASON = engine.MAX_REASON       # [characters] of a failure's reason
 MANIFEST_FILE = '.edob-sweep.json'
 TOOL = 'edob-sim sweep'
 MANIFEST_FORMAT = 1
@@ -177,7 +186,8 @@ def run_one(run):
     """
     try:
         values = run_parameters(run)
-        summary = metrics.summary(simulation.simulate(values, run.controller, run.duration))
+        summary = metrics.scalar_summary(
+            simulation.simulate(values, run.controller, run.duration), run.metrics)
     except Exception as error:  # noqa: B902 - any failure of one run is recorded, not raised
         return result_row(run, 'failed', reason=_reason(error))
     collected = {name: summary[name] for name in run.metrics}
@@ -201,13 +211,9 @@ def warm_up(runs):
             pass
 
 
-def _pool_worker_start(runs):
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    warm_up(runs)
-
-
-def _failed_future(run, error):
-    return result_row(run, 'failed', reason=_reason(error))
+def failed_item(run, failure):
+    """Return the failed row of ``run`` for an engine Failure (a raising runner, a death)."""
+    return result_row(run, 'failed', reason=_short(failure.reason))
 
 
 def checked_row(run, row):
@@ -233,19 +239,101 @@ def checked_row(run, row):
                       _short(reason) if isinstance(reason, str) else 'no reason recorded')
 
 
+@functools.lru_cache(maxsize=64)
+def _ranges(names):
+    return tuple((name,) + metric_range(name) for name in names)
+
+
+def row_status(row, names):
+    """
+    Return the status a row read back has once checked (``checked_row``): ok or failed.
+
+    ``names``: the metrics of the study. None for a row that is not finished.
+    """
+    status = row.get('status')
+    if status not in FINISHED:
+        return None
+    if status == 'ok':
+        recorded = row.get('metrics')
+        try:   # the common case, at once: every metric a float within its range
+            if all(type(recorded[name]) is float and low <= recorded[name] <= high
+                   for name, low, high in _ranges(tuple(names))):
+                return status
+        except (KeyError, TypeError):
+            pass
+        if metric_problems(recorded, names):
+            return 'failed'
+    return status
+
+
+def _scan(path, names=()):
+    """
+    Yield ``(run_id, status, offset, length)`` of each whole line of a results file.
+
+    ``status`` as ``row_status`` gives it (None: not finished); lines that are not a JSON
+    object with a run_id are left out. The last item is ``(None, None, whole, 0)``: the
+    bytes of the whole lines.
+    """
+    offset = 0
+    try:
+        stream = open(path, 'rb')
+    except FileNotFoundError:
+        yield None, None, 0, 0
+        return
+    with stream:
+        for line in stream:
+            if not line.endswith(b'\n'):
+                break
+            try:
+                row = json.loads(line)
+            except ValueError:
+                row = None
+            if isinstance(row, dict) and isinstance(row.get('run_id'), str):
+                yield row['run_id'], row_status(row, names), offset, len(line)
+            offset += len(line)
+    yield None, None, offset, 0
+
+
+STATUS_CODES = {'ok': 1, 'failed': 2}    # ResultsFile.statuses; 0: not recorded
+STATUS_NAMES = {code: name for name, code in STATUS_CODES.items()}
+_CHUNK = 65536   # lines looked up in the plan at once
+
+
 class ResultsFile:
     """
-    The rows of a study, one JSON line per run, appended as runs finish.
+    The rows of a study, one JSON line per run, appended as batches return.
 
-    Opening it reads the rows already there. A last line without its newline is ended with
-    one, so that the next row starts on a line of its own: the file is only appended to.
-    With ``drop_torn`` (the file is the sweep's own, so that line is its own row torn by a
-    kill during a write) that line is cut off instead.
+    Opening it reads the file line by line into an index of the last finished row of each
+    run (its status checked against the metrics ``names``: ``row_status``); the rows stay in
+    the file. With the plan ``runs`` the index is three arrays over the plan's positions,
+    ``offsets``, ``lengths`` and ``statuses`` (STATUS_CODES), about 13 bytes a run, and rows
+    of runs not in the plan are left out; without it, ``index`` is ``{run_id: (offset,
+    length, status)}``. A last line without its newline is ended with one, so that the next
+    row starts on a line of its own: the file is only appended to. With ``drop_torn`` (the
+    file is the sweep's own, so that line is its own row torn by a kill during a write) that
+    line is cut off instead.
     """
 
-    def __init__(self, path, drop_torn=False):
+    def __init__(self, path, drop_torn=False, names=(), runs=None):
         self.path = path
-        self.rows, whole = read_rows(path)
+        self.names = tuple(names)
+        self.runs = runs
+        self.index = {}
+        if runs is not None:
+            self.offsets = np.full(len(runs), -1, dtype=np.int64)
+            self.lengths = np.zeros(len(runs), dtype=np.int64)
+            self.statuses = np.zeros(len(runs), dtype=np.int8)
+        whole = 0
+        chunk = []
+        for run_id, status, offset, length in _scan(path, self.names):
+            if run_id is None:
+                whole = offset
+            elif status is not None:
+                chunk.append((run_id, status, offset, length))
+                if len(chunk) >= _CHUNK:
+                    self._record(chunk)
+                    chunk = []
+        self._record(chunk)
         self._stream = open(path, 'ab')
         if self._stream.tell() > whole:
             if drop_torn:
@@ -256,17 +344,71 @@ class ResultsFile:
                 self._stream.flush()
         self._synced = time.monotonic()
 
+    def _record(self, entries):
+        """Index ``[(run_id, status, offset, length), ...]`` of finished rows, in file order."""
+        if not entries:
+            return
+        if self.runs is None:
+            for run_id, status, offset, length in entries:
+                self.index[run_id] = (offset, length, status)
+            return
+        positions = self.runs.positions([entry[0] for entry in entries])
+        for position, (_, status, offset, length) in zip(positions.tolist(), entries):
+            if position >= 0:   # the last row of a run wins
+                self.offsets[position] = offset
+                self.lengths[position] = length
+                self.statuses[position] = STATUS_CODES[status]
+
     def finished(self):
         """Return the ids of the runs recorded as ok or failed."""
-        return {row['run_id'] for row in self.rows if row.get('status') in FINISHED}
+        if self.runs is None:
+            return set(self.index)
+        return {self.runs.run_id_at(position) for position in np.flatnonzero(self.statuses)}
+
+    def done(self):
+        """Return the mask of the plan's runs recorded as ok or failed (with ``runs``)."""
+        return self.statuses > 0
+
+    def _recorded(self, run_id):
+        if self.runs is None:
+            return run_id in self.index
+        position = self.runs.positions([run_id])[0]
+        return position >= 0 and self.statuses[position] > 0
 
     def append(self, row):
         """Write ``row`` as one line; flush it, fsync at least every FSYNC_PERIOD."""
-        self._stream.write(json.dumps(row, allow_nan=False).encode() + b'\n')
-        self._stream.flush()
-        self.rows.append(row)
+        self.extend([row])
+
+    def extend(self, rows):
+        """
+        Write ``rows`` (one batch) in one write, skipping a run already recorded; flush.
+
+        Return the rows written. fsync at least every FSYNC_PERIOD.
+        """
+        written = []
+        chunks = []
+        entries = []
+        offset = self._stream.tell()
+        recorded = set()
+        for row in rows:
+            finished = row.get('status') in FINISHED
+            if finished and (row['run_id'] in recorded or self._recorded(row['run_id'])):
+                continue   # a batch run again: the first row of a run is its row
+            line = json.dumps(row, allow_nan=False).encode() + b'\n'
+            status = row_status(row, self.names)
+            if status is not None:
+                entries.append((row['run_id'], status, offset, len(line)))
+                recorded.add(row['run_id'])
+            offset += len(line)
+            chunks.append(line)
+            written.append(row)
+        if chunks:
+            self._stream.write(b''.join(chunks))
+            self._stream.flush()
+            self._record(entries)
         if time.monotonic() - self._synced >= FSYNC_PERIOD:
             self.sync()
+        return written
 
     def sync(self):
         """Make what was written durable."""
@@ -293,23 +435,33 @@ def read_rows(path):
     Return ``(rows, whole)``: the rows of a results file and the bytes of its whole lines.
 
     A missing file has no rows. A last line without its newline (torn by a kill) and any
-    line that is not a JSON object with a run_id are left out.
+    line that is not a JSON object with a run_id are left out. Every row is in memory: for
+    a large study, ``Rows`` (what ``run_study`` returns) reads them when asked for.
     """
-    try:
-        with open(path, 'rb') as stream:
-            data = stream.read()
-    except FileNotFoundError:
-        return [], 0
-    lines = data.split(b'\n')
     rows = []
-    for line in lines[:-1]:
-        try:
-            row = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(row, dict) and isinstance(row.get('run_id'), str):
-            rows.append(row)
-    return rows, len(data) - len(lines[-1])
+    whole = 0
+    try:
+        stream = open(path, 'rb')
+    except FileNotFoundError:
+        return rows, whole
+    with stream:
+        for line in stream:
+            if not line.endswith(b'\n'):
+                break
+            whole += len(line)
+            try:
+                row = json.loads(line)
+            except ValueError:
+                continue
+            if isinstance(row, dict) and isinstance(row.get('run_id'), str):
+                rows.append(row)
+    return rows, whole
+
+
+def count_rows(path):
+    """Return the count of finished runs recorded in a results file (0: none or no file)."""
+    return sum(1 for run_id, status, _, _ in _scan(path) if run_id is not None
+               and status is not None and run_id)
 
 
 def latest_rows(rows):
@@ -317,158 +469,121 @@ def latest_rows(rows):
     return {row['run_id']: row for row in rows if row.get('status') in FINISHED}
 
 
-class _Inline:
-    """Every run in this process, in order."""
+class Rows(collections.abc.Mapping):
+    """
+    ``{run_id: row}`` of the recorded runs of a plan, each checked (``checked_row``).
 
-    def __init__(self, runner):
-        self.runner = runner
+    Read from the results file when asked for: ``values()`` and ``items()`` stream the file
+    once per pass, in the file's order; ``rows[run_id]`` reads one line. ``statuses()``
+    counts ok and failed from the index, reading nothing. It holds the index of a
+    ``ResultsFile`` opened with the plan (arrays over the plan's positions), no row.
+    """
 
-    def __enter__(self):
-        return self
+    def __init__(self, path, runs, results):
+        self.path = path
+        self.runs = runs
+        recorded = np.flatnonzero(results.statuses > 0)
+        order = np.argsort(results.offsets[recorded], kind='stable')
+        self._positions = recorded[order]                  # in the file's order
+        self._offsets = results.offsets[self._positions]
+        self._lengths = results.lengths
+        self._all_offsets = results.offsets
+        self._statuses = results.statuses
+        self._table = None
 
-    def __exit__(self, *exc):
-        pass
+    def table(self, study):
+        """Return the rows as columns (``table.read_table``), read once and kept."""
+        if self._table is None:
+            self._table = columns.read_table(study, self.values(), len(self))
+        return self._table
 
-    def results(self, runs):
-        for run in runs:
-            yield self.runner(run)
+    def __len__(self):
+        """Return the count of recorded runs of the plan."""
+        return int(self._positions.size)
 
+    def __iter__(self):
+        """Yield the run ids, in the file's order."""
+        return (self.runs.run_id_at(position) for position in self._positions.tolist())
 
-class _Pool:
-    """A local pool of spawned worker processes."""
+    def _position(self, run_id):
+        position = int(self.runs.positions([run_id])[0])
+        return position if position >= 0 and self._statuses[position] > 0 else None
 
-    def __init__(self, workers, runner, warm):
-        self.workers, self.runner, self.warm = workers, runner, warm
-        self.pool = None
+    def __contains__(self, run_id):
+        """Return whether ``run_id`` is recorded."""
+        return self._position(run_id) is not None
 
-    def _start(self):
-        self.pool = concurrent.futures.ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=multiprocessing.get_context('spawn'),
-            initializer=_pool_worker_start, initargs=(self.warm,))
+    def __getitem__(self, run_id):
+        """Return the checked row of ``run_id``."""
+        position = self._position(run_id)
+        if position is None:
+            raise KeyError(run_id)
+        with open(self.path, 'rb') as stream:
+            stream.seek(int(self._all_offsets[position]))
+            row = json.loads(stream.read(int(self._lengths[position])))
+        return checked_row(self.runs[position], row)
 
-    def __enter__(self):
-        self._start()
-        return self
+    def statuses(self):
+        """Return ``Counter({status: count})`` of the recorded runs."""
+        counts = np.bincount(self._statuses, minlength=len(STATUS_CODES) + 1)
+        return collections.Counter({name: int(counts[code])
+                                    for code, name in STATUS_NAMES.items() if counts[code]})
 
-    def __exit__(self, *exc):
-        self.pool.shutdown(wait=True, cancel_futures=True)
+    def _stream(self):
+        if not len(self):
+            return
+        wanted = self._offsets.tolist()
+        positions = self._positions.tolist()
+        following = 0
+        with open(self.path, 'rb') as stream:
+            offset = 0
+            for line in stream:
+                if offset == wanted[following]:
+                    position = positions[following]
+                    run = self.runs[position]
+                    yield run.run_id, checked_row(run, json.loads(line))
+                    following += 1
+                    if following == len(wanted):
+                        return
+                offset += len(line)
 
-    def results(self, runs):
-        queue = iter(runs)
-        in_flight = {}
-        attempts = collections.Counter()
+    def items(self):
+        """Return a view whose every pass streams ``(run_id, row)`` from the file."""
+        return _Pass(self, lambda: self._stream())
 
-        def submit(run):
-            in_flight[self.pool.submit(self.runner, run)] = run
-
-        for run in itertools.islice(queue, self.workers * RUNS_PER_WORKER):
-            submit(run)
-        while in_flight:
-            done, _ = concurrent.futures.wait(in_flight,
-                                              return_when=concurrent.futures.FIRST_COMPLETED)
-            lost = []
-            for future in done:
-                run = in_flight.pop(future)
-                try:
-                    row = future.result()
-                except concurrent.futures.process.BrokenProcessPool:
-                    lost.append(run)
-                    continue
-                except Exception as error:  # noqa: B902 - e.g. a row that cannot be pickled
-                    row = _failed_future(run, error)
-                yield row
-                following = next(queue, None)
-                if following is not None:
-                    submit(following)
-            if lost:
-                # Every run in flight is lost with the pool: start a new one, submit them again.
-                lost += list(in_flight.values())
-                in_flight.clear()
-                self.pool.shutdown(wait=True, cancel_futures=True)
-                self._start()
-                for run in lost:
-                    attempts[run.run_id] += 1
-                    if attempts[run.run_id] >= MAX_ATTEMPTS:
-                        yield result_row(run, 'failed', reason='a worker process died while '
-                                         f'this run was in flight, {MAX_ATTEMPTS} times')
-                    else:
-                        submit(run)
-                while len(in_flight) < self.workers * RUNS_PER_WORKER:
-                    following = next(queue, None)
-                    if following is None:
-                        break
-                    submit(following)
+    def values(self):
+        """Return a view whose every pass streams the rows from the file."""
+        return _Pass(self, lambda: (row for _, row in self._stream()))
 
 
-class _Dask:
-    """A Dask distributed cluster, through its scheduler's address."""
+class _Pass:
+    """An iterable of ``len(rows)`` items that streams the file again on every pass."""
 
-    def __init__(self, address, runner, warm):
-        self.address, self.runner, self.warm = address, runner, warm
-        self.client = None
+    def __init__(self, rows, start):
+        self._rows, self._start = rows, start
 
-    def __enter__(self):
-        try:
-            from distributed import Client
-        except ImportError:
-            raise SchedulerError('--scheduler needs the distributed package '
-                                 '(pip install distributed)') from None
-        try:
-            self.client = Client(self.address, timeout=CONNECT_TIMEOUT, set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as error:
-            raise SchedulerError(f'--scheduler {self.address}: cannot connect: '
-                                 f'{" ".join(str(error).split())[:MAX_REASON]}') from None
-        try:
-            self.client.run(warm_up, self.warm)
-        except BaseException:
-            self.client.close()
-            raise
-        return self
+    def __len__(self):
+        return len(self._rows)
 
-    def __exit__(self, *exc):
-        self.client.close()
-
-    def results(self, runs):
-        from distributed import as_completed
-        queue = iter(runs)
-        threads = max(1, sum(self.client.nthreads().values()))
-        pending = {}
-
-        def submit(run):
-            future = self.client.submit(self.runner, run, key=f'edob-study-run-{run.run_id}',
-                                        pure=False)
-            pending[future.key] = (future, run)
-            return future
-
-        completed = as_completed([submit(run) for run in
-                                  itertools.islice(queue, threads * RUNS_PER_WORKER)],
-                                 loop=self.client.loop)
-        try:
-            for future in completed:
-                _, run = pending.pop(future.key)
-                try:
-                    row = future.result()
-                except Exception as error:  # noqa: B902 - e.g. KilledWorker: recorded
-                    row = _failed_future(run, error)
-                future.release()
-                yield row
-                following = next(queue, None)
-                if following is not None:
-                    completed.add(submit(following))
-        finally:
-            if pending:
-                self.client.cancel([future for future, _ in pending.values()])
+    def __iter__(self):
+        return self._start()
 
 
 @dataclasses.dataclass
 class Outcome:
-    """What ``run_study`` did: runs planned, found done, computed now, and ok and failed."""
+    """
+    What ``run_study`` did: runs planned, found done, computed now, and ok and failed.
+
+    ``parquet``: the path of runs.parquet, None where pyarrow is not installed
+    (``table.PARQUET_HINT`` says how to get it).
+    """
 
     planned: int
     done_before: int
     computed: int
     ok: int
     failed: int
+    parquet: object = None
 
 
 def _progress(total, initial, enabled):
@@ -534,7 +649,8 @@ def _stray(out, files):
             parents.add(head)
             head = os.path.dirname(head)
     ours = set(files) | {MANIFEST_FILE, MANIFEST_FILE + TEMPORARY_SUFFIX,
-                         STUDY_FILE + TEMPORARY_SUFFIX}
+                         STUDY_FILE + TEMPORARY_SUFFIX,
+                         columns.PARQUET_FILE + TEMPORARY_SUFFIX}
     for parent, directories, names in os.walk(out):
         for name in sorted(directories) + sorted(names):
             path = os.path.join(parent, name)
@@ -638,19 +754,43 @@ def write_study_file(study, runs, out):
     os.replace(temporary, path)
 
 
-def backend(runs, workers=None, scheduler=None, runner=run_one):
-    """Return the context manager that runs ``runs`` (its ``results`` yields their rows)."""
+def backend(runs, workers=None, scheduler=None, runner=run_one, batches=None, count=None):
+    """
+    Return the engine's scheduler that runs ``runs`` (its ``results`` yields rows per batch).
+
+    ``runs``: the runs, or (with ``count``, how many there are) one run per controller,
+    with which the workers warm up.
+    """
     warm = list({run.controller: run for run in runs}.values())
-    if scheduler:
-        return _Dask(scheduler, runner, warm)
-    workers = (os.cpu_count() or 1) if workers is None else workers
-    if workers == 0:
-        return _Inline(runner)
-    return _Pool(max(1, min(workers, len(runs))), runner, warm)
+    count = len(runs) if count is None else count
+    if not scheduler and workers is None:
+        workers = os.cpu_count() or 1
+    if not scheduler and workers:
+        workers = max(1, min(workers, count))
+    # The workers of run_one compile its control loops first; another runner warms itself.
+    start = (warm_up, (warm,)) if runner is run_one else (None, ())
+    return engine.scheduler(workers, scheduler, runner, failed_item, *start, batches)
 
 
-def run_study(study, out, workers=None, scheduler=None, progress=None, runner=run_one,
-              on_row=None):
+def _pending(runs, done):
+    """Yield the runs of ``runs`` not ``done`` (a mask over the plan)."""
+    for position in np.flatnonzero(~done).tolist():
+        yield runs[position]
+
+
+def _first_runs(runs, done=None):
+    """Return the first run of each controller not ``done`` (to warm workers up with)."""
+    first = []
+    for block in runs._blocks:
+        left = (np.arange(block.start, block.start + block.size) if done is None
+                else block.start + np.flatnonzero(~done[block.start:block.start + block.size]))
+        if left.size:
+            first.append(runs[int(left[0])])
+    return first
+
+
+def run_study(study, out, workers=None, scheduler=None, progress=None, runner=None,
+              on_row=None, batches=None, running=None):
     """
     Run the runs of ``study`` not yet in ``out``/runs.jsonl; return the Outcome and the plan.
 
@@ -667,47 +807,75 @@ def run_study(study, out, workers=None, scheduler=None, progress=None, runner=ru
         A Dask scheduler's address; replaces the local pool.
     progress : bool, optional
         Show a progress bar (runs/s, ETA) on stderr; default: when stderr is a terminal.
-    runner : callable
+    runner : callable, optional
         ``runner(run) -> row`` (default ``run_one``); a module-level function, for pickling.
     on_row : callable, optional
         Called with each row once it is written (the benchmark times them).
+    batches : engine.Batches, optional
+        The batch sizing (default: ``engine.Batches()``, about TASK_SECONDS a batch).
+    running : optional
+        A scheduler of the engine already started (``engine.scheduler``) and shared with
+        other work: the runs go there (``workers`` and ``scheduler`` are not used), and it
+        is left running. Its workers compile the loops with their first batch.
 
     Returns
     -------
     tuple
-        ``(Outcome, runs, rows)``: the counts, the plan, and ``{run_id: row}`` of every run
-        of the plan that is recorded (``checked_row``).
+        ``(Outcome, runs, rows)``: the counts, the plan (``plan.Plan``, a Sequence of Run),
+        and ``Rows``, ``{run_id: row}`` of every run of the plan that is recorded
+        (``checked_row``), read from the file when asked for.
 
     Raises
     ------
     DirectoryError
         ``out`` is not for this sweep (``check_output``); nothing is written.
+    SchedulerError, SchedulerLostError
+        The Dask scheduler cannot be reached, or went away during the study; the rows of
+        the batches that returned are kept.
 
     """
-    runs = plan.plan_runs(study)
+    runner = runner or run_one
+    runs = plan.Plan(study)
     output = Output(study, out)
     output.add(STUDY_FILE, RESULTS_FILE)
     write_study_file(study, runs, out)
-    with ResultsFile(os.path.join(out, RESULTS_FILE), drop_torn=True) as results:
-        finished = results.finished()
-        pending = [run for run in runs if run.run_id not in finished]
-        bar = _progress(len(runs), len(runs) - len(pending), progress)
+    path = os.path.join(out, RESULTS_FILE)
+    with contextlib.ExitStack() as stack:
+        shared = running is not None
+        if not shared and not scheduler and workers != 0 and len(runs):
+            # The local pool starts (spawning, compiling the loops) while the file is read.
+            running = stack.enter_context(backend(_first_runs(runs), workers, None, runner,
+                                                  batches, len(runs)))
+        results = stack.enter_context(ResultsFile(path, drop_torn=True, names=study.metrics,
+                                                  runs=runs))
+        done = results.done()
+        done_before = int(done.sum())
+        count = len(runs) - done_before
+        bar = _progress(len(runs), done_before, progress)
         try:
-            if pending:
-                with backend(pending, workers, scheduler, runner) as running:
-                    for row in running.results(pending):
-                        results.append(row)
-                        if on_row is not None:
+            if count:
+                if running is None:
+                    running = stack.enter_context(backend(
+                        _first_runs(runs, done), workers, scheduler, runner, batches, count))
+                given = ({'runner': runner, 'failed': failed_item, 'batches': batches} if shared
+                         else {})
+                for batch in running.results(_pending(runs, done), count, **given):
+                    written = results.extend([row for _, row in batch])
+                    if on_row is not None:
+                        for row in written:
                             on_row(row)
-                        if bar is not None:
-                            bar.update(1)
+                    if bar is not None:
+                        bar.update(len(batch))
         finally:
             if bar is not None:
                 bar.close()
-        planned = {run.run_id: run for run in runs}
-        rows = {run_id: checked_row(planned[run_id], row)
-                for run_id, row in latest_rows(results.rows).items() if run_id in planned}
-    statuses = collections.Counter(row['status'] for row in rows.values())
-    outcome = Outcome(planned=len(runs), done_before=len(runs) - len(pending),
-                      computed=len(pending), ok=statuses['ok'], failed=statuses['failed'])
+        rows = Rows(path, runs, results)
+    parquet = None
+    if columns.have_pyarrow():
+        parquet = os.path.join(out, columns.PARQUET_FILE)
+        output.add(columns.PARQUET_FILE)
+        columns.write_parquet(rows.table(study), parquet)
+    statuses = rows.statuses()
+    outcome = Outcome(planned=len(runs), done_before=done_before, computed=count,
+                      ok=statuses['ok'], failed=statuses['failed'], parquet=parquet)
     return outcome, runs, rows

@@ -7,9 +7,18 @@ the best run under the study's constraint (``best``) overall and per controller,
 failed runs with their reasons. Figures (``figures/``, matplotlib's Agg backend):
 
 - ``<metric>_vs_<parameter>.png``: each metric against each varied parameter, one series per
-  controller that varies it (the median per grid value drawn as a line);
+  controller that varies it: up to SCATTER_LIMIT ok runs of a controller as one point each
+  (the median per grid value drawn as a line); beyond, where the points would be
+  unreadable, the median and the 25-75 % and 5-95 % bands, per grid value or per bin of
+  the parameter (QUANTILE_BINS bins of equal count);
+- ``hist_<metric>.png``: in a study with a controller of more than SCATTER_LIMIT ok runs,
+  the histogram of each metric, one per controller;
 - ``heatmap_<controller>_<metric>.png``: for a controller whose grid has two parameters, the
   median of the metric over the other dimensions (Monte Carlo samples) on that grid.
+
+Everything is computed over the study's columns (``table.read_table``: one pass over the
+rows, streamed from the results file), so a study of 10^5 runs reports in seconds with
+memory flat in its count of runs.
 
 Metrics are shown in mm, % and MPa (``display``); the rows keep SI units. Each file is
 named in the sweep's manifest before it is written (``execute.Output``): the report goes
@@ -21,7 +30,7 @@ import os
 
 from edob_hydraulics import display, plotting
 from edob_hydraulics.core import config, laws
-from edob_hydraulics.study import execute
+from edob_hydraulics.study import execute, table as columns
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 import numpy as np
@@ -29,6 +38,9 @@ import numpy as np
 REPORT_FILE = 'REPORT.md'
 FIGURES_DIR = 'figures'
 MAX_FAILED_SHOWN = 20
+SCATTER_LIMIT = 2000     # ok runs of a controller drawn one point each; beyond: quantiles
+QUANTILE_BINS = 30       # bins of a parameter with more values than this, for the quantiles
+HISTOGRAM_BINS = 60
 LOG_AXIS_RATIO = 100.0   # a positive parameter spanning this factor gets a log axis
 FIGURE_SIZE = (plotting.WIDTH, plotting.SINGLE_HEIGHT)
 
@@ -109,57 +121,115 @@ def best_run(study, rows, controller=None):
                                             row['index']))
 
 
-def _summary_table(study, rows):
+def best_position(study, table, controller=None):
+    """
+    Return the position in ``table`` of the best ok run under ``best`` (None: none).
+
+    As ``best_run``: the least (or greatest) metric among the ok runs (of ``controller``)
+    that meet the constraints, the first in the plan on a tie.
+    """
+    if study.best is None or not len(table):
+        return None
+    mask = table.ok(controller)
+    needed = (study.best.metric,) + tuple(name for name, _, _ in study.best.constraints)
+    for name in needed:
+        low, high = execute.metric_range(name)
+        values = table.metrics[name]
+        with np.errstate(invalid='ignore'):
+            mask &= np.isfinite(values) & (values >= low) & (values <= high)
+    for name, low, high in study.best.constraints:
+        values = table.metrics[name]
+        with np.errstate(invalid='ignore'):
+            if low is not None:
+                mask &= values >= low
+            if high is not None:
+                mask &= values <= high
+    candidates = np.flatnonzero(mask)
+    if not candidates.size:
+        return None
+    sign = 1.0 if study.best.minimise else -1.0
+    keys = sign * table.metrics[study.best.metric][candidates]
+    chosen = candidates[np.lexsort((table.index[candidates], keys))[0]]
+    return int(chosen)
+
+
+def _summary_table(study, table):
     header = ['controller', 'runs ok', 'failed'] + [
         f'{name} [{metric_display(name)[1]}] median (min .. max)' for name in study.metrics]
-    table = []
+    rows = []
     for entry in study.controllers:
-        mine = [row for row in rows if row['controller'] == entry.name]
-        ok = _ok(mine)
-        cells = [laws.label(entry.name), str(len(ok)), str(len(mine) - len(ok))]
+        mine = table.controller == entry.name
+        ok = table.ok(entry.name)
+        cells = [laws.label(entry.name), str(int(ok.sum())), str(int(mine.sum() - ok.sum()))]
         for name in study.metrics:
-            values = [row['metrics'][name] for row in ok if row['metrics'].get(name) is not None]
-            cells.append(f'{_show(name, float(np.median(values)))} ({_show(name, min(values))} '
-                         f'.. {_show(name, max(values))})' if values else display.MISSING)
-        table.append(cells)
-    return display.markdown_table(header, table)
+            values = table.metrics[name][ok]
+            values = values[np.isfinite(values)]
+            cells.append(f'{_show(name, float(np.median(values)))} '
+                         f'({_show(name, float(values.min()))} .. '
+                         f'{_show(name, float(values.max()))})' if values.size
+                         else display.MISSING)
+        rows.append(cells)
+    return display.markdown_table(header, rows)
 
 
-def _best_lines(study, rows):
+def _quantile_table(study, table):
+    """Return the 5/25/50/75/95 % quantiles per controller and metric (a large study)."""
+    header = ['controller', 'metric', 'p5', 'p25', 'median', 'p75', 'p95']
+    rows = []
+    for entry in study.controllers:
+        ok = table.ok(entry.name)
+        for name in study.metrics:
+            values = table.metrics[name][ok]
+            values = values[np.isfinite(values)]
+            if not values.size:
+                continue
+            quantiles = np.quantile(values, (0.05, 0.25, 0.5, 0.75, 0.95))
+            rows.append([laws.label(entry.name), _label(name)]
+                        + [_show(name, float(value)) for value in quantiles])
+    if not rows:
+        return []
+    return ['', '## Quantiles per controller (ok runs)', ''] + display.markdown_table(
+        header, rows, align=['l', 'l'] + ['r'] * 5)
+
+
+def _best_lines(study, table, rows):
     if study.best is None:
         return []
     lines = ['', f'## Best run: {study.best.describe()}', '']
     header = ['of', 'run', 'controller', 'parameters'] + [_label(name) for name in study.metrics]
-    table = []
+    shown = []
     for scope in [None] + [entry.name for entry in study.controllers]:
-        row = best_run(study, rows, scope)
+        position = best_position(study, table, scope)
         of = 'all' if scope is None else laws.label(scope)
-        if row is None:
-            table.append([of, display.MISSING, display.MISSING, 'no ok run meets the constraint']
-                         + [display.MISSING] * len(study.metrics))
+        if position is None:
+            shown.append([of, display.MISSING, display.MISSING, 'no ok run meets the '
+                          'constraint'] + [display.MISSING] * len(study.metrics))
             continue
+        row = rows[table.run_id[position]]
         parameters = ', '.join(f'{name} = {_value(value)}'
                                for name, value in row['parameters'].items()) or '(base)'
-        table.append([of, f'`{row["run_id"]}`', laws.label(row['controller']), parameters]
+        shown.append([of, f'`{row["run_id"]}`', laws.label(row['controller']), parameters]
                      + [_show(name, row['metrics'].get(name)) for name in study.metrics])
-    return lines + display.markdown_table(header, table, align=['l'] * 4
+    return lines + display.markdown_table(header, shown, align=['l'] * 4
                                           + ['r'] * len(study.metrics))
 
 
-def _failed_lines(rows):
-    failed = sorted((row for row in rows if row['status'] == 'failed'),
-                    key=lambda row: row['index'])
-    if not failed:
+def _failed_lines(table, rows):
+    failed = np.flatnonzero(table.status == 'failed')   # the table is in the plan's order
+    if not failed.size:
         return []
-    lines = ['', f'## Failed runs ({len(failed)})', '']
-    table = [[f'`{row["run_id"]}`', laws.label(row['controller']),
-              ', '.join(f'{name} = {_value(value)}' for name, value in row['parameters'].items())
-              or '(base)', row.get('reason') or '']
-             for row in failed[:MAX_FAILED_SHOWN]]
-    lines += display.markdown_table(['run', 'controller', 'parameters', 'reason'], table,
+    lines = ['', f'## Failed runs ({failed.size})', '']
+    shown = []
+    for position in failed[:MAX_FAILED_SHOWN]:
+        row = rows[table.run_id[position]]
+        shown.append([f'`{row["run_id"]}`', laws.label(row['controller']),
+                      ', '.join(f'{name} = {_value(value)}'
+                                for name, value in row['parameters'].items()) or '(base)',
+                      row.get('reason') or ''])
+    lines += display.markdown_table(['run', 'controller', 'parameters', 'reason'], shown,
                                     align=['l'] * 4)
-    if len(failed) > MAX_FAILED_SHOWN:
-        lines.append(f'\n(and {len(failed) - MAX_FAILED_SHOWN} more: see runs.jsonl)')
+    if failed.size > MAX_FAILED_SHOWN:
+        lines.append(f'\n(and {failed.size - MAX_FAILED_SHOWN} more: see runs.jsonl)')
     return lines
 
 
@@ -195,8 +265,10 @@ def _new_figure():
 
 
 def _log_axis(values):
-    positive = [value for value in values if value > 0.0]
-    return len(positive) == len(values) and max(positive) >= LOG_AXIS_RATIO * min(positive)
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return bool(values.size) and bool(np.all(values > 0.0)) and (
+        values.max() >= LOG_AXIS_RATIO * values.min())
 
 
 def _safe(name):
@@ -209,7 +281,43 @@ def _register(register, name):
         register(f'{FIGURES_DIR}/{name}')
 
 
-def metric_figures(study, rows, directory, schema, register=None):
+def _save(figure, directory, file_name, register):
+    figure.tight_layout()
+    _register(register, file_name)
+    figure.savefig(os.path.join(directory, file_name), dpi=plotting.DPI)
+
+
+def large(study, table):
+    """Return whether a controller of the study has more than SCATTER_LIMIT ok runs."""
+    return any(int(table.ok(entry.name).sum()) > SCATTER_LIMIT for entry in study.controllers)
+
+
+def _groups(x, log):
+    """Return ``(centres, [indices per group])``: per value of a grid, else per bin."""
+    values = np.unique(x)
+    if values.size <= QUANTILE_BINS:
+        return values, [np.flatnonzero(x == value) for value in values]
+    order = np.argsort(x, kind='stable')
+    parts = np.array_split(order, QUANTILE_BINS)   # bins of equal count
+    centres = np.array([np.exp(np.median(np.log(x[part]))) if log else np.median(x[part])
+                        for part in parts])
+    return centres, parts
+
+
+def _quantile_series(axis, x, y, label, log):
+    """Draw the median of ``y`` over ``x`` and its 25-75 % and 5-95 % bands."""
+    centres, groups = _groups(x, log)
+    levels = np.array([np.quantile(y[group], (0.05, 0.25, 0.5, 0.75, 0.95)) for group in groups])
+    line, = axis.plot(centres, levels[:, 2], linewidth=plotting.LINE_WIDTH * 1.5,
+                      label=f'{label} (median, 25-75 %, 5-95 %)')
+    colour = line.get_color()
+    axis.fill_between(centres, levels[:, 1], levels[:, 3], color=colour, alpha=0.3,
+                      linewidth=0)
+    axis.fill_between(centres, levels[:, 0], levels[:, 4], color=colour, alpha=0.12,
+                      linewidth=0)
+
+
+def metric_figures(study, table, directory, schema, register=None):
     """
     Write each metric against each varied parameter; return the file names.
 
@@ -217,45 +325,76 @@ def metric_figures(study, rows, directory, schema, register=None):
     """
     written = []
     for parameter in study.varied():
+        if parameter not in table.parameters or not table.numeric(parameter):
+            continue
+        every = table.parameters[parameter]
+        log = _log_axis(every)
         for name in study.metrics:
             figure, axis = _new_figure()
             scale, _ = metric_display(name)
-            every = []
             drawn = False
             for entry in study.controllers:
                 if parameter not in study.varied(entry.name):
                     continue
-                points = [(row['parameters'][parameter], row['metrics'][name] * scale)
-                          for row in _ok(rows, entry.name)
-                          if row['metrics'].get(name) is not None]
-                if not points or not _numeric([x for x, _ in points]):
+                mask = table.ok(entry.name) & np.isfinite(table.metrics[name]) & np.isfinite(
+                    every)
+                if not mask.any():
                     continue
-                x, y = (np.array(values, dtype=float) for values in zip(*points))
-                every += list(x)
-                marker = axis.scatter(x, y, s=12, alpha=0.6, label=laws.label(entry.name))
-                grid_values = np.unique(x)
-                if len(grid_values) < len(x):  # repeated values: a grid, draw the medians
-                    axis.plot(grid_values, [np.median(y[x == value]) for value in grid_values],
-                              color=marker.get_facecolor()[0], linewidth=plotting.LINE_WIDTH)
+                x, y = every[mask], table.metrics[name][mask] * scale
+                if x.size > SCATTER_LIMIT:
+                    _quantile_series(axis, x, y, laws.label(entry.name), log)
+                else:
+                    marker = axis.scatter(x, y, s=12, alpha=0.6, label=laws.label(entry.name))
+                    grid_values = np.unique(x)
+                    if len(grid_values) < len(x):  # repeated values: a grid, draw the medians
+                        axis.plot(grid_values, [np.median(y[x == value])
+                                                for value in grid_values],
+                                  color=marker.get_facecolor()[0],
+                                  linewidth=plotting.LINE_WIDTH)
                 drawn = True
             if not drawn:
                 continue
-            if _log_axis(every):
+            if log:
                 axis.set_xscale('log')
             axis.set_xlabel(_parameter_label(parameter, schema))
             axis.set_ylabel(_label(name))
             axis.grid(True, linewidth=plotting.GRID_LINE_WIDTH)
             axis.legend(loc='best')
             axis.set_title(f'{study.name}: {name} against {parameter}')
-            figure.tight_layout()
             file_name = f'{_safe(name)}_vs_{_safe(parameter)}.png'
-            _register(register, file_name)
-            figure.savefig(os.path.join(directory, file_name), dpi=plotting.DPI)
+            _save(figure, directory, file_name, register)
             written.append(file_name)
     return written
 
 
-def heatmaps(study, rows, directory, schema, register=None):
+def histograms(study, table, directory, register=None):
+    """Write the histogram of each metric over the ok runs, one per controller (a large study)."""
+    written = []
+    for name in study.metrics:
+        scale, _ = metric_display(name)
+        values = table.metrics[name]
+        chosen = table.ok() & np.isfinite(values)
+        if not chosen.any():
+            continue
+        edges = np.histogram_bin_edges(values[chosen] * scale, bins=HISTOGRAM_BINS)
+        figure, axis = _new_figure()
+        for entry in study.controllers:
+            mine = values[chosen & (table.controller == entry.name)] * scale
+            if mine.size:
+                axis.hist(mine, bins=edges, histtype='step', linewidth=plotting.LINE_WIDTH * 1.5,
+                          label=f'{laws.label(entry.name)} ({mine.size} runs)')
+        axis.set_xlabel(_label(name))
+        axis.set_ylabel('runs')
+        axis.grid(True, linewidth=plotting.GRID_LINE_WIDTH)
+        axis.legend(loc='best')
+        axis.set_title(f'{study.name}: {name}, ok runs')
+        file_name = f'hist_{_safe(name)}.png'
+        _save(figure, directory, file_name, register)
+        written.append(file_name)
+    return written
+
+
+def heatmaps(study, table, directory, schema, register=None):
     """Write a heatmap per metric for each controller with a two-parameter grid (as above)."""
     written = []
     for entry in study.controllers:
@@ -263,65 +402,77 @@ def heatmaps(study, rows, directory, schema, register=None):
         if len(grid) != 2 or not all(_numeric(values) for _, values in grid):
             continue
         (first, first_values), (second, second_values) = grid
-        ok = _ok(rows, entry.name)
+        ok = table.ok(entry.name)
+        x, y = table.parameters[first], table.parameters[second]
         for name in study.metrics:
             scale, _ = metric_display(name)
+            values = table.metrics[name]
+            usable = ok & np.isfinite(values)
             cells = np.full((len(second_values), len(first_values)), np.nan)
             for row_index, y_value in enumerate(second_values):
+                across = usable & (y == y_value)
                 for column, x_value in enumerate(first_values):
-                    values = [row['metrics'][name] * scale for row in ok
-                              if row['parameters'][first] == x_value
-                              and row['parameters'][second] == y_value
-                              and row['metrics'].get(name) is not None]
-                    if values:
-                        cells[row_index, column] = np.median(values)
+                    chosen = values[across & (x == x_value)]
+                    if chosen.size:
+                        cells[row_index, column] = np.median(chosen * scale)
             figure, axis = _new_figure()
             image = axis.imshow(cells, origin='lower', aspect='auto', cmap='viridis')
             figure.colorbar(image, ax=axis, label=_label(name) + (
                 ' (median)' if study.monte_carlo is not None else ''))
-            for row_index in range(cells.shape[0]):
-                for column in range(cells.shape[1]):
-                    text = display.MISSING if np.isnan(cells[row_index, column]) \
-                        else f'{cells[row_index, column]:.3g}'
-                    axis.text(column, row_index, text, ha='center', va='center', fontsize=7,
-                              color='white')
+            if cells.size <= 400:
+                for row_index in range(cells.shape[0]):
+                    for column in range(cells.shape[1]):
+                        text = display.MISSING if np.isnan(cells[row_index, column]) \
+                            else f'{cells[row_index, column]:.3g}'
+                        axis.text(column, row_index, text, ha='center', va='center',
+                                  fontsize=7, color='white')
             axis.set_xticks(range(len(first_values)), [_value(v) for v in first_values])
             axis.set_yticks(range(len(second_values)), [_value(v) for v in second_values])
             axis.set_xlabel(_parameter_label(first, schema))
             axis.set_ylabel(_parameter_label(second, schema))
             axis.set_title(f'{laws.label(entry.name)}: {name}')
-            figure.tight_layout()
             file_name = f'heatmap_{_safe(entry.name)}_{_safe(name)}.png'
-            _register(register, file_name)
-            figure.savefig(os.path.join(directory, file_name), dpi=plotting.DPI)
+            _save(figure, directory, file_name, register)
             written.append(file_name)
     return written
+
+
+def study_table(study, rows):
+    """Return the Table of ``rows`` ({run_id: row}; a ``Rows`` keeps the one it read)."""
+    cached = getattr(rows, 'table', None)
+    if callable(cached):
+        return cached(study)
+    return columns.read_table(study, rows.values())
 
 
 def write_report(study, runs, rows, out):
     """
     Write REPORT.md and the figures of a study into ``out``; return the report's path.
 
-    ``rows`` is ``{run_id: row}`` of the recorded runs of the plan ``runs``. ``out`` must
-    be new, empty or a sweep's own output of ``study`` (else DirectoryError, nothing
-    written); the manifest names each file before it is written.
+    ``rows`` is ``{run_id: row}`` of the recorded runs of the plan ``runs`` (a dict, or the
+    ``Rows`` of ``run_study``, read in one pass into the study's columns). ``out`` must be
+    new, empty or a sweep's own output of ``study`` (else DirectoryError, nothing written);
+    the manifest names each file before it is written.
     """
     output = execute.Output(study, out)
     schema = config.load_schema()
-    ordered = sorted(rows.values(), key=lambda row: row['index'])
+    table = study_table(study, rows)
     figures_dir = os.path.join(out, FIGURES_DIR)
     output.add(FIGURES_DIR)
     os.makedirs(figures_dir, exist_ok=True)
-    figures = metric_figures(study, ordered, figures_dir, schema, output.add) + heatmaps(
-        study, ordered, figures_dir, schema, output.add)
-    ok = len(_ok(ordered))
+    big = large(study, table)
+    figures = metric_figures(study, table, figures_dir, schema, output.add)
+    if big:
+        figures += histograms(study, table, figures_dir, output.add)
+    figures += heatmaps(study, table, figures_dir, schema, output.add)
+    ok = int(table.ok().sum())
+    recorded = len(table)
     lines = [f'# Study {study.name}', '']
     if study.description:
         lines += [' '.join(study.description.split()), '']
     lines += [f'- study file: `{study.path}`',
-              f'- runs: {len(runs)} planned, {ok} ok, {len(ordered) - ok} failed'
-              + (f', {len(runs) - len(ordered)} not run yet' if len(runs) > len(ordered)
-                 else ''),
+              f'- runs: {len(runs)} planned, {ok} ok, {recorded - ok} failed'
+              + (f', {len(runs) - recorded} not run yet' if len(runs) > recorded else ''),
               f'- each run: {study.duration:g} s simulated'
               + (f', params file {_shown_files(study.params_file)}' if study.params_file
                  else '')
@@ -333,14 +484,18 @@ def write_report(study, runs, rows, out):
             lines.append(f'- {laws.label(entry.name)} also: ' + ', '.join(
                 f'{name} = {_value(value)}' for name, value in entry.overrides))
     lines += ['', '## Varied', ''] + _varied_lines(study, schema)
-    lines += ['', '## Summary per controller (ok runs)', ''] + _summary_table(study, ordered)
-    lines += _best_lines(study, ordered)
-    lines += _failed_lines(ordered)
+    lines += ['', '## Summary per controller (ok runs)', ''] + _summary_table(study, table)
+    if big:
+        lines += _quantile_table(study, table)
+    lines += _best_lines(study, table, rows)
+    lines += _failed_lines(table, rows)
     if figures:
         lines += ['', '## Figures', ''] + [f'- [{name}]({FIGURES_DIR}/{name})'
                                            for name in figures]
-    lines += ['', 'Every run, its parameters and metrics (SI units): `runs.jsonl`; the study '
-                  'as read: `study.json`.', '']
+    parquet = os.path.exists(os.path.join(out, columns.PARQUET_FILE))
+    lines += ['', 'Every run, its parameters and metrics (SI units): `runs.jsonl`'
+              + (f', and as columns `{columns.PARQUET_FILE}`' if parquet else '')
+              + '; the study as read: `study.json`.', '']
     path = os.path.join(out, REPORT_FILE)
     output.add(REPORT_FILE)
     with open(path, 'w', encoding='utf-8') as stream:
