@@ -439,8 +439,11 @@ def test_run_into_an_existing_directory_with_nan_keeps_it(tmp_path, capsys, monk
 def test_reproduce_with_metrics_that_are_not_finite_exits_1(tmp_path, capsys, monkeypatch):
     nan_simulation(monkeypatch)
     out = tmp_path / 'nan'
+    # --workers 0: in this process, where the monkeypatched simulation is (a pool's workers
+    # import their own).
     status, stdout, stderr = run_cli(capsys, 'reproduce', '--duration', '0.2', '--scenario',
-                                     'on_slow', '--figures', 'comparison', '--out', str(out))
+                                     'on_slow', '--figures', 'comparison', '--workers', '0',
+                                     '--out', str(out))
     assert status == 1
     lines = stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith('edob-sim: error: run on_slow_'), stderr
