@@ -315,6 +315,10 @@ def runs(tmp_path_factory):
 
 
 @pytest.mark.ros
+# No timing: an order of events. On a worker of its own group, beside the realtime ROS tests,
+# all on the one start of the module's fixture.
+@pytest.mark.ros_any_worker
+@pytest.mark.xdist_group('node_thread_faults')
 @pytest.mark.parametrize('node, thread', sorted(faulty_nodes.FAULTS))
 def test_a_thread_that_raises_ends_the_node_safe_first_then_error_exit_1(node, thread, runs):
     method = faulty_nodes.FAULTS[node, thread][2]
