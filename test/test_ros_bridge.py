@@ -283,9 +283,11 @@ def test_bad_datagrams_and_gaps_are_counted_on_diagnostics(active):
     assert wait_for(counted), sorted(values(rig).items())
     figures = values(rig, start)
     assert int(figures['sequence_gaps']) >= 1
-    assert 'messages dropped' in next(
-        status.message for array in rig.diagnostics[start:] for status in array.status
-        if status.name == 'hardware_bridge: status')
+    # The newest status is the one whose figures were counted; an earlier one may predate the
+    # drops (the bridge publishes on its own period).
+    assert 'messages dropped' in [
+        status.message for array in list(rig.diagnostics[start:]) for status in array.status
+        if status.name == 'hardware_bridge: status'][-1]
 
 
 def test_deactivate_and_cleanup_send_the_safe_value_then_close(active):
