@@ -401,8 +401,16 @@ class EdobNode(Node):
 
     def flush_direct(self):
         """Publish what the direct loop queued (the thread that drives it, per sample)."""
-        if self.router is not None:
-            self.router.flush()
+        if self.router is None:
+            return
+        self.router.flush()
+        if self.router.broken and 'publishing' not in self._conditions:
+            # The valve is still driven; what is lost is every topic of the loop (the bag,
+            # the echoes): said once, as an ERROR, and on /diagnostics until the end.
+            text = ("publishing: the direct loop's publishing process has ended; the loop "
+                    'runs on, its topics are no longer published')
+            self.condition('publishing', DiagnosticStatus.ERROR, text)
+            self.get_logger().error(text)
 
     def last_words(self):
         """

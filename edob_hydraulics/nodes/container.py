@@ -34,7 +34,7 @@ import sys
 
 from edob_hydraulics.core import laws, observer
 from edob_hydraulics.core.laws import loop
-from edob_hydraulics.nodes import base, runner, startup
+from edob_hydraulics.nodes import base, direct_publisher, runner, startup
 from edob_hydraulics.sequencing import direct
 from rclpy.parameter import Parameter
 
@@ -90,7 +90,10 @@ def factories(controller, recorder=False, bag=None, storage=None, plant=loop.DEF
     ``loop_mode`` DIRECT gives the plant, the observer and the controller one DirectRouter
     (the recorder records through ROS as ever).
     """
-    router = direct.DirectRouter(base.publish_quietly) if loop_mode == DIRECT else None
+    router = None
+    if loop_mode == DIRECT:   # its topics published by a process of their own
+        router = direct.DirectRouter(base.publish_quietly,
+                                     publishing=direct_publisher.PublishingProcess())
     *others, plant_node = loop.loop(laws.controller(controller), plant, recorder)
     # The plant first: runner.main_for takes the process's executor and scheduling from the
     # first node. The recorder last.

@@ -180,6 +180,13 @@ def start_failure(error, environ=None):
     return reason
 
 
+def routers_of(nodes):
+    """Return the DirectRouters of ``nodes``, each once (the direct loop's)."""
+    routers = {id(node.router): node.router for node in nodes
+               if getattr(node, 'router', None) is not None}
+    return list(routers.values())
+
+
 def main_for(name, factories, args=None, node_names=None):
     """
     Run the nodes ``factories`` make, in one executor, until Ctrl-C or shutdown.
@@ -241,6 +248,8 @@ def main_for(name, factories, args=None, node_names=None):
         # collector need not walk it again, and a full collection stays short.
         gc.collect()
         gc.freeze()
+        for router in routers_of(nodes):
+            router.start(nodes[0].get_namespace())   # the direct loop's publishing process
         kind = nodes[0].value('executor')
         executor = make_executor(kind)
         done = scheduling.apply(nodes[0].value('realtime_priority'),
@@ -265,16 +274,16 @@ def main_for(name, factories, args=None, node_names=None):
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if executor is not None:
             executor.shutdown()
-        routers = {id(node.router): node.router for node in nodes
-                   if getattr(node, 'router', None) is not None}
-        for router in routers.values():
+        routers = routers_of(nodes)
+        for router in routers:
             router.flush()   # the direct loop's last messages, for the recorder
+            router.close()
         for node in nodes:
             node.wait_for_acks()
         for node in nodes:
             for line in node.last_words():
                 print(f'[{node.get_name()}] {line}', file=sys.stderr)
-        for router in routers.values():
+        for router in routers:
             print(f'[{name}] {router.summary()}', file=sys.stderr)
         # What the nodes hold is closed; what is left is rcl's and the middleware's teardown,
         # which once hung (a bag_recorder in CI, SIGTERM ignored here, so launch had to

@@ -12,9 +12,12 @@ the snapshot swap), services and topics: only the delivery between them changes.
 
 Every message still goes to its ROS topic, for the recorder, ``ros2 topic echo`` and the
 rest, but off the critical path: ``send`` only queues it (Outbox, bounded), and the thread
-that drives the loop publishes the queue with ``flush`` once the sample's command is out.
-Should the queue grow beyond its capacity (a publish that stalls), the oldest messages are
-dropped and counted, so the loop never waits for the middleware. ``summary`` is the line a
+that drives the loop flushes the queue once the sample's command is out. Should the queue
+grow beyond its capacity, the oldest messages are dropped and counted, so the loop never
+waits. With a ``publishing`` (edob_container's: ``nodes/direct_publisher.py``) the flush
+does not publish either: it serializes the sample's messages and writes them in one
+non-blocking write to a process of their own, which publishes them (``mirror.py``), so the
+sample thread never calls the middleware, nor waits on its locks. ``summary`` is the line a
 run reports at its end.
 
 In direct mode a node subscribes in-process only: a message published from outside the
@@ -85,8 +88,9 @@ class DirectRouter:
 
     """
 
-    def __init__(self, publish, capacity=QUEUE_CAPACITY):
-        self.outbox = Outbox(publish, capacity)
+    def __init__(self, publish, capacity=QUEUE_CAPACITY, publishing=None):
+        self.publishing = publishing
+        self.outbox = Outbox(publishing.publish if publishing else publish, capacity)
         self._consumers = collections.defaultdict(list)   # topic -> callbacks, in order
         self._topics = {}                                   # id(publisher) -> topic
 
@@ -115,11 +119,40 @@ class DirectRouter:
 
     def flush(self):
         """Publish what the samples queued (the driving thread, once a command is out)."""
-        return self.outbox.flush()
+        count = self.outbox.flush()
+        if self.publishing is not None:
+            self.publishing.end_batch()
+        return count
+
+    def start(self, namespace='/'):
+        """Start the publishing process, if there is one (before the first sample)."""
+        if self.publishing is not None:
+            self.publishing.start(namespace)
+
+    def close(self):
+        """Hand the last messages on and end the publishing process, if there is one."""
+        if self.publishing is not None:
+            self.publishing.close()
+
+    @property
+    def broken(self):
+        """Return True once the publishing process, if there is one, has gone."""
+        return bool(self.publishing is not None and self.publishing.broken)
+
+    @property
+    def dropped(self):
+        """Return the messages dropped: the queue's, and on the way to the publisher."""
+        return self.outbox.dropped + (self.publishing.dropped if self.publishing else 0)
 
     def summary(self):
         """Return the line a run reports at its end (edob-run reads it)."""
         outbox = self.outbox
-        return (f'direct loop: {outbox.queued} messages queued for publishing, '
-                f'{outbox.dropped} dropped (queue full, capacity {outbox.capacity}), '
-                f'{len(outbox)} unpublished at the end')
+        text = (f'direct loop: {outbox.queued} messages queued for publishing, '
+                f'{self.dropped} dropped (queue full, capacity {outbox.capacity}'
+                + (', or the pipe to the publishing process full' if self.publishing else '')
+                + f'), {len(outbox)} unpublished at the end')
+        if self.publishing is not None and self.publishing.broken:
+            text += '; the publishing process ended early'
+        if self.publishing is not None and self.publishing.after_close:
+            text += f'; {self.publishing.after_close} sent after the end, not published'
+        return text

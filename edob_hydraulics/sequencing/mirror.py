@@ -1,0 +1,249 @@
+"""
+The direct loop's publishing process: its messages, serialized, down a pipe (``--loop direct``).
+
+A ROS publish costs the sample thread the middleware's time and, worse, its locks: a
+discovery thread of the middleware that holds a writer's lock while the host is busy stalls
+the thread that drives the valve. So the direct loop does not publish. Per sample it
+serializes its messages (CDR, a few microseconds each), frames them, and writes the frames
+in one non-blocking write to a pipe; a process of its own (``nodes/direct_publisher.py``)
+reads them and publishes each on its topic. The loop never waits for it: a write that does
+not fit the pipe keeps what it could not write for the next sample, and beyond
+``PENDING_LIMIT`` a sample's messages are dropped, and counted; a publishing process that has
+ended breaks the pipe, and from then on every message is dropped and counted, and ``broken``
+says so.
+
+Frames: a header (kind, topic index, payload length), then the payload. A DECLARE frame
+names a topic (JSON: topic, type, QoS) before its first DATA frame. No rclpy here: the
+serializer and the publisher's description are the caller's.
+"""
+
+import errno
+import fcntl
+import json
+import os
+import struct
+import threading
+
+DECLARE = 1
+DATA = 2
+HEADER = struct.Struct('<BHI')          # kind, topic index, payload length
+PIPE_SIZE = 1 << 20                     # [bytes] asked of the kernel (its default limit)
+PENDING_LIMIT = 1 << 20                 # [bytes] held for a pipe that is full, at most
+MAX_PAYLOAD = 1 << 24                   # [bytes] a frame longer than this is not one
+F_SETPIPE_SZ = getattr(fcntl, 'F_SETPIPE_SZ', 1031)
+
+
+class FrameError(ValueError):
+    """A frame that is not one (its kind or its length): the stream is not the loop's."""
+
+
+def declare_frame(index, description):
+    """Return the DECLARE frame of topic ``index``: ``description`` is a JSON-able dict."""
+    payload = json.dumps(description, sort_keys=True).encode()
+    return HEADER.pack(DECLARE, index, len(payload)) + payload
+
+
+def data_frame(index, payload):
+    """Return the DATA frame of one serialized message of topic ``index``."""
+    return HEADER.pack(DATA, index, len(payload)) + payload
+
+
+class FrameReader:
+    """Frames from a byte stream fed in pieces of any size (the publishing process's side)."""
+
+    def __init__(self):
+        self._buffer = bytearray()
+
+    def feed(self, data):
+        """Add ``data``; return the frames now complete, as (kind, index, payload)."""
+        self._buffer += data
+        frames, at = [], 0
+        buffer = self._buffer
+        while len(buffer) - at >= HEADER.size:
+            kind, index, length = HEADER.unpack_from(buffer, at)
+            if kind not in (DECLARE, DATA) or length > MAX_PAYLOAD:
+                raise FrameError(f'frame of kind {kind} and length {length} at byte {at}')
+            end = at + HEADER.size + length
+            if end > len(buffer):
+                break
+            frames.append((kind, index, bytes(buffer[at + HEADER.size:end])))
+            at = end
+        del buffer[:at]
+        return frames
+
+    @property
+    def pending(self):
+        """Return the bytes of an incomplete frame held (0 at a clean end of stream)."""
+        return len(self._buffer)
+
+
+class PipeWriter:
+    """
+    Non-blocking writes to a pipe's write end, the stream kept whole, drops counted.
+
+    Parameters
+    ----------
+    fd : int
+        The pipe's write end; made non-blocking, its size raised to ``PIPE_SIZE`` if allowed.
+    pending_limit : int
+        [bytes] held while the pipe is full; a write beyond it is dropped (``dropped``).
+
+    """
+
+    def __init__(self, fd, pending_limit=PENDING_LIMIT):
+        self.fd = fd
+        self.pending_limit = pending_limit
+        self.pending = bytearray()
+        self.dropped = 0          # messages dropped (pipe full, or the reader gone)
+        self.after_close = 0      # messages sent once the pipe was closed (the run's end)
+        self.broken = False       # the reader has gone: nothing is written any more
+        os.set_blocking(fd, False)
+        try:
+            fcntl.fcntl(fd, F_SETPIPE_SZ, PIPE_SIZE)
+        except OSError:
+            pass                  # the kernel's limit is lower: its default size stays
+
+    def write(self, data, count=1):
+        """Write ``data`` (``count`` messages) or hold it; return False if it was dropped."""
+        if self.fd is None:
+            self.after_close += count
+            return False
+        if self.broken:
+            self.dropped += count
+            return False
+        if self.pending:
+            self._write_pending()
+        if self.pending:
+            if len(self.pending) + len(data) > self.pending_limit:
+                self.dropped += count
+                return False
+            self.pending += data
+            return True
+        try:
+            written = os.write(self.fd, data)
+        except BlockingIOError:
+            written = 0
+        except BrokenPipeError:
+            self.broken = True
+            self.dropped += count
+            return False
+        if written < len(data):
+            self.pending += data[written:]
+        return True
+
+    def _write_pending(self):
+        try:
+            written = os.write(self.fd, self.pending)
+        except BlockingIOError:
+            return
+        except BrokenPipeError:
+            self.broken = True
+            return
+        del self.pending[:written]
+
+    def finish(self):
+        """Write what is held, blocking now (the end of the run); then close the pipe."""
+        if self.fd is None:
+            return
+        if self.pending and not self.broken:
+            os.set_blocking(self.fd, True)
+            try:
+                os.write(self.fd, self.pending)
+                self.pending.clear()
+            except OSError as error:
+                if error.errno != errno.EPIPE:
+                    raise
+                self.broken = True
+        os.close(self.fd)
+        self.fd = None
+
+
+class MirroredPublishing:
+    """
+    The Outbox's ``publish`` for the direct loop: serialize, frame, and write per sample.
+
+    Parameters
+    ----------
+    serialize : callable
+        ``serialize(message) -> bytes`` (CDR).
+    describe : callable
+        ``describe(publisher) -> dict``: its topic, type and QoS, JSON-able.
+
+    ``publish`` only frames; ``end_batch`` writes the sample's frames at once. Until
+    ``attach`` gives the pipe, messages are dropped and counted (``dropped``).
+    """
+
+    def __init__(self, serialize, describe):
+        self.serialize = serialize
+        self.describe = describe
+        self.writer = None
+        self.messages = 0          # framed
+        self._indices = {}         # id(publisher) -> topic index, once declared
+        self._next_index = 0
+        self._batch = []
+        self._batch_declared = []  # publishers declared in this batch
+        self._batch_messages = 0
+        self._unattached_drops = 0
+        self._lock = threading.Lock()   # the sample thread, and the end of the run's
+
+    def attach(self, writer):
+        """Write to ``writer`` (a PipeWriter) from now on."""
+        self.writer = writer
+
+    def publish(self, publisher, message):
+        """Frame ``message`` of ``publisher`` into this sample's batch."""
+        with self._lock:
+            self._frame(publisher, message)
+
+    def _frame(self, publisher, message):
+        index = self._indices.get(id(publisher))
+        if index is None:
+            index = self._indices[id(publisher)] = self._next_index
+            self._next_index += 1
+            self._batch_declared.append(id(publisher))
+            self._batch.append(declare_frame(index, self.describe(publisher)))
+        self._batch.append(data_frame(index, self.serialize(message)))
+        self._batch_messages += 1
+        self.messages += 1
+
+    def end_batch(self):
+        """Write the sample's frames in one write (none held back, none blocking)."""
+        with self._lock:
+            self._end_batch()
+
+    def _end_batch(self):
+        if not self._batch:
+            return
+        data, count = b''.join(self._batch), self._batch_messages
+        declared = self._batch_declared
+        self._batch, self._batch_declared, self._batch_messages = [], [], 0
+        if self.writer is None:
+            self._unattached_drops += count
+            written = False
+        else:
+            written = self.writer.write(data, count)
+        if not written:
+            for key in declared:      # their declaration was lost with them: declared again
+                del self._indices[key]
+
+    @property
+    def dropped(self):
+        """Return the messages dropped: pipe full, publishing process gone, or no pipe yet."""
+        return self._unattached_drops + (self.writer.dropped if self.writer else 0)
+
+    @property
+    def broken(self):
+        """Return True once the publishing process has gone (its end of the pipe closed)."""
+        return bool(self.writer and self.writer.broken)
+
+    def finish(self):
+        """Write what is left and close the pipe (the publishing process then ends)."""
+        with self._lock:
+            self._end_batch()
+            if self.writer is not None:
+                self.writer.finish()
+
+    @property
+    def after_close(self):
+        """Return the messages sent once the pipe was closed (not published, not dropped)."""
+        return self.writer.after_close if self.writer else 0
