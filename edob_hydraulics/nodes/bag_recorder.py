@@ -65,7 +65,13 @@ NODE_NAME = 'bag_recorder'
 
 
 class BagRecorder(base.EdobNode):
-    """Writes every package topic (and /diagnostics, optionally /clock) to one bag."""
+    """
+    Records the loop's topics (and /diagnostics, optionally /clock) to one rosbag2 bag.
+
+    Raw subscriptions, the delivered CDR stored as ``ros2 bag record`` stores it, flushed
+    every ``bag.flush_period`` so that a SIGKILL loses at most that much; the bag is closed
+    on every way out. README, "Nodes" and "Topic contract".
+    """
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)

@@ -57,7 +57,14 @@ class ControllerSnapshot:
 
 
 class ControllerNode(measuring.MeasuringNode):
-    """The law of a controller node of the table behind ROS topics."""
+    """
+    One controller of the table (core/laws/table.py) behind ROS topics.
+
+    Takes the measurement (and the observer's estimates where its law needs them), runs its
+    compiled law once per sample on the snapshot of its parameters, and publishes the valve
+    command labelled with the sample it answers, its reference, sliding variable and state.
+    A watchdog thread sends a zero command when measurements stop. README, "Nodes".
+    """
 
     SCHEDULING_ROLE = 'critical'
 

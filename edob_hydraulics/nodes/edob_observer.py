@@ -32,7 +32,13 @@ NODE_NAME = 'edob_observer'
 
 
 class EdobObserver(measuring.MeasuringNode):
-    """The core's observer behind ROS topics."""
+    """
+    The extended disturbance observer (core/observer.py, eqs. 12-16, 26) behind ROS topics.
+
+    Steps the observer once per measured sample (through any backlog, sample by sample) and
+    publishes its estimates (velocity, b1 hat and b2 hat, d hat, the load force estimate)
+    labelled with the sample. README, "Nodes".
+    """
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)

@@ -1,59 +1,26 @@
 """
 hardware_bridge: the loop's plant side on a real test bench, a lifecycle node.
 
-It takes plant_sim's place: the observer, the controllers, the recorder and the evaluation
-see the same topics, layouts and stamps (README, "Topic contract"). Between it and the
-rig's realtime target run the packets of the bench protocol (edob_hydraulics/bench,
-docs/BENCH_PROTOCOL.md) over a Transport (``bridge.transport``: udp). The protocol logic is
-``bench.bridge.BridgeCore``, the safety logic ``sequencing.supervisor.SafetySupervisor``;
-this node is the plumbing between them and ROS.
+It takes plant_sim's place (the same topics, layouts and stamps: README, "Topic contract")
+and speaks the bench protocol (docs/BENCH_PROTOCOL.md) with the rig's realtime target over
+a Transport (``bridge.transport``: udp). The session with the target, its handshake, the
+pending sample, the held command, the trips and the safe-value send, is
+``bench.session.BridgeSession``, the supervisor ``bench.supervisor``; this node is the
+plumbing between them and ROS: parameters, the lifecycle, topics, services, /diagnostics.
 
-Lifecycle (``ros2 lifecycle set|get|list /hardware_bridge``):
+- Lifecycle (``ros2 lifecycle set /hardware_bridge ...``): configure opens the transport
+  and waits for the target; inactive answers every sample with the safe value
+  (``valve.safe_command``, enable 0); activate arms and answers the newest measurement with
+  the controller's newest command through the supervisor; deactivate, cleanup, shutdown
+  and error send the safe value first.
+- Services ``~/estop`` (latched, the safe value until ``~/reset``) and ``~/reset``.
+- Each receive drains the socket, publishes every measurement and answers the newest only
+  (``measurements_skipped``); a plain command without its sample label is dropped and
+  counted; a worker thread that raises sends the safe value, reports an ERROR and ends the
+  node through ErrorProcessing, exit 1.
 
-- configure: opens the transport and waits up to ``bridge.configure_timeout`` for a valid
-  measurement packet of protocol version 1 (sending safe command packets meanwhile, so a
-  target that waits for its peer starts); fails, with one line saying why, otherwise.
-- inactive: every measurement packet is published (``/cylinder/measurement``, the
-  JointState when someone subscribes) and the newest is answered with the safe value (0 V,
-  enable 0; its safety record too).
-- activate (refused while the target reports a fault: it re-arms with the enable-0
-  answers of the inactive state, then a target reports clean): the run starts at sample 0
-  (its reference from the beginning; the observer and the controller start over, as for a
-  restarted plant), and from then on the newest measurement is answered with the
-  controller's newest valve command through the supervisor (stroke, pressure, slew,
-  timeout, e-stop), as soon as the command answering it arrives; when the next measurement
-  comes first, the command held meanwhile answers that one at once, and it waits for its
-  own command in turn (``bench.bridge.Responder``).
-- The bridge answers only the newest measurement: each time the receive thread wakes it
-  drains the socket, publishes every measurement it found queued, in order (the observer
-  and the controller step through a backlog sample by sample), and answers the newest only,
-  so every command packet echoes the newest sequence received and the supervisor judges
-  the present. The measurements left unanswered are counted (``measurements_skipped`` on
-  /diagnostics and in the summary when it stops), as are the late answers
-  (``late_answers``: the held command went out because the controller's did not come
-  before the next measurement).
-- deactivate: the safe value at once, then inactive again. cleanup, shutdown and error: the
-  safe value, then the transport is closed.
-
-Services ``~/estop`` (latches the e-stop: 0 V until ``~/reset``) and ``~/reset``
-(std_srvs/Trigger). Every trip is a condition on /diagnostics with its cause, reported the
-moment it starts and ends, and each sample's trip mask is on ``topics.bridge_safety``.
-With ``bridge.autostart`` it configures and activates by itself once
-``bridge.start_subscribers`` nodes subscribe to the measurement and ``bridge.start_delay``
-has passed, as plant_sim starts; with ``bridge.run_duration`` it goes safe after that much
-of the run and exits 0, as plant_sim does (edob-run). It reports the latency it adds
-(datagram in to measurement published, valve command in to packet sent; p50/p99) on
-/diagnostics and when it stops.
-Realtime only: ``clock_mode: lockstep`` is refused (a rig cannot wait for a command).
-SIGINT/SIGTERM: the safe value is sent, the transport closed, exit 0.
-
-A valve command without the sample label (a plain ``ros2 topic pub``) answers no sample:
-it is dropped and counted (``dropped valve_command: no_sample``), as any malformed one.
-No worker thread dies silently: one that raises (the receive thread ``bridge_receive``,
-``bridge_finish``) sends the safe value (0 V, enable 0) to the target at once, reports the
-cause as an ERROR on the log and /diagnostics, and the node goes through ErrorProcessing
-(shutting down fails with ERROR, the error callback closes the transport) to finalized; the
-process exits 1.
+README, "Running on a bench", has the lifecycle in full, autostart, the safety figures and
+the rig's params file.
 """
 
 import functools
@@ -155,7 +122,12 @@ def _transition(name):
 
 
 class HardwareBridge(base.EdobNode, LifecycleNode, session.SessionListener):
-    """The rig behind plant_sim's topics (module docstring); the plumbing of a BridgeSession."""
+    """
+    The rig behind plant_sim's topics: a lifecycle node, the plumbing of a BridgeSession.
+
+    Parameters, lifecycle transitions, the e-stop services and /diagnostics are here; the
+    session with the target is ``bench.session``. README, "Running on a bench".
+    """
 
     SCHEDULING_ROLE = 'critical'
 

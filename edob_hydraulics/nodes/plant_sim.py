@@ -39,7 +39,13 @@ NODE_NAME = 'plant_sim'
 
 
 class PlantSim(base.EdobNode):
-    """The simulated plant of the core (plant.step, plant.measure) behind ROS topics."""
+    """
+    The core's simulated plant (plant.step, plant.measure) behind ROS topics.
+
+    Publishes each sample's measurement, JointState and true load force, takes the valve
+    command that answers it (lockstep: waits for it; realtime: every ``sample_time``, the
+    valve at its safe value when it is late). README, "Nodes" and "Clock modes".
+    """
 
     SCHEDULING_ROLE = 'critical'
 
