@@ -205,8 +205,20 @@ def test_rig_with_noise_known_answers_and_prediction(tmp_path, capsys):
     found = summary['load']['bouc_wen']['values']
     _check_load(found, {'damping_extend': 0.05, 'damping_retract': 0.05,
                         'coulomb_friction': 0.10, 'hysteresis_force': 0.20})
-    assert summary['hydraulics']['bulk_modulus']['value'] == pytest.approx(0.7e9, rel=0.05)
+    hydraulics = summary['hydraulics']
+    assert hydraulics['bulk_modulus']['value'] == pytest.approx(0.7e9, rel=0.05)
+    assert hydraulics['leakage_coefficient']['value'] == pytest.approx(2.5e-13, rel=0.2)
+    for chamber in ('flow_gain_piston', 'flow_gain_rod'):   # 0.9 of Table 1's
+        assert hydraulics[chamber]['value'] == pytest.approx(0.9 * 8.91e-8, rel=0.02)
     assert summary['valve']['computation_delay_samples']['value'] == 1
+    # the truth has no null bias: none is reported (0 V is the valve's null)
+    assert summary['valve']['null_bias'].get('identified') is False
+    # the load within 3 of its reported standard errors (the statistical part of the error)
+    truth = {'damping_extend': 4.2e6, 'damping_retract': 2.9e6, 'coulomb_friction': 1800.0,
+             'hysteresis_force': 2000.0}
+    for name, value in truth.items():
+        entry = found[name]
+        assert abs(entry['value'] - value) <= 3.0 * entry['standard_error'], (name, entry)
     # the identified plant predicts 50 ms ahead within 2x the true plant's error
     from edob_hydraulics.identification import identify, recordings
     segment = recordings.read(bag, 2.5e7)

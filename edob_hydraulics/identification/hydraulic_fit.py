@@ -16,10 +16,20 @@ servo valve, which the data of a closed loop hardly separate from w_n). These en
 nonlinearly: each is searched (the delay over 0..3 samples, the others by bounded golden
 section) for the least residual of the linear fit (separable least squares).
 
-Signals: P1', P2' and v by the cubic Savitzky-Golay differentiator of a short window
-(5 ms half-width: the pressure dynamics are fast), every regressor smoothed by the same
-filter. Samples within 3 % of Pt or Ps are left out (where plant_sim's clamp or a real
-relief valve acts, the equations do not hold). The instruments are the regressors one
+Signals: P1', P2' and v by the cubic Savitzky-Golay differentiator, every regressor
+smoothed by the same filter, so that the equations hold for the filtered signals as well
+(up to their nonlinear terms). Two half-widths: 5 ms to find the valve's delay and
+bandwidth (fast: a longer window smears them), then 20 ms for the null bias, the deadband
+and the hydraulics, which a short window biases: it lets the pressures' noise and
+quantisation into the regressors (errors in variables, which the instruments reduce but do
+not remove). Measured on the rig profile with its noise, 20 s of multisine: 5 ms alone gave
+be 1.3 % low, Ct 80 % high and a null bias of 6 mV that is not there; 20 ms gave 0.1 %,
+1 % and 0.5 mV, but a 20 ms window alone no longer finds the one-sample delay. Both
+together, on 60 s: be 1 % low, Ct 6 % high, kq within 0.5 %, the delay found, no null
+bias reported. The standard errors (Newey-West, or the batch means of five blocks where
+larger) are statistical only: those systematic errors are several of them. Samples within
+3 % of Pt or Ps are left out (where plant_sim's clamp or a real relief valve acts, the
+equations do not hold). The instruments are the regressors one
 window earlier (numerics.least_squares), as for the load.
 
 Identifiability, judged from the data and reported instead of a number: leakage Ct when its
@@ -35,7 +45,8 @@ import math
 from edob_hydraulics.identification import numerics
 import numpy as np
 
-HALF_WIDTH = 0.005            # [s] of the pressure differentiator
+HALF_WIDTH = 0.005            # [s] of the differentiator the valve's dynamics are found with
+STATIC_HALF_WIDTH = 0.020     # [s] of the one for the hydraulics and the static valve
 SOURCE = 'pressure equations (eqs. 2-3, 5-6, 9), instrumental variables; valve: golden section'
 PRESSURE_MARGIN = 0.03        # fraction of Ps - Pt kept away from either limit
 DELAYS = (0, 1, 2, 3)         # [samples] computation delay searched
@@ -45,6 +56,8 @@ DAMPING_RATIO = 0.7
 BIAS_RANGE = 0.5              # [V] null bias searched within +-
 DEADBAND_RANGE = (1.0e-4, 1.0)    # [V] deadband half-width searched
 VALVE_STEPS = 10              # RK4 steps per sample of the valve model
+BLOCKS = 5                    # contiguous blocks of the batch-means standard errors
+MIN_BLOCK_ROWS = 400          # rows a block needs, else no batch-means errors
 
 
 @dataclasses.dataclass
@@ -65,15 +78,16 @@ class Prepared:
     max_command: float
 
 
-def prepare(segment, geometry):
+def prepare(segment, geometry, half_width=HALF_WIDTH):
     """
     Return the Prepared signals of ``segment`` (``geometry``: the params' cylinder).
 
     ``position``, pressures and ``command`` are as recorded (n samples); ``velocity`` and
-    the pressure rates are the filter's (its valid part, n - 2 M), as is ``keep``.
+    the pressure rates are the filter's (its valid part, n - 2 M), as is ``keep``;
+    ``half_width`` [s] is the differentiator's.
     """
     dt = segment.sample_time
-    half = max(3, int(round(HALF_WIDTH / dt)))
+    half = max(3, int(round(half_width / dt)))
     filter_ = numerics.SavitzkyGolay(half, dt)
     p1 = filter_.apply(segment.piston_pressure)
     p2 = filter_.apply(segment.rod_pressure)
@@ -137,8 +151,14 @@ def _equations(prepared, valve, geometry):
             np.concatenate([y1[keep], y2[keep]]))
 
 
-def _stacked(prepared_list, valve, geometry, lag):
-    xs, ys, zs = [], [], []
+def _stacked(prepared_list, valve, geometry, lag, blocks=0):
+    """
+    Return ``(X, y, Z)`` of every segment, the instruments ``lag`` rows earlier.
+
+    With ``blocks`` > 0 also the block of each row: each segment's time cut into that many
+    contiguous parts, for the batch-means standard errors.
+    """
+    xs, ys, zs, labels = [], [], [], []
     for prepared in prepared_list:
         x, y = _equations(prepared, valve, geometry)
         half = x.shape[0] // 2
@@ -146,7 +166,49 @@ def _stacked(prepared_list, valve, geometry, lag):
             xs.append(x[part][lag:])
             ys.append(y[part][lag:])
             zs.append(x[part][:-lag])
-    return np.concatenate(xs), np.concatenate(ys), np.concatenate(zs)
+            if blocks:
+                rows = xs[-1].shape[0]
+                labels.append(np.arange(rows) * blocks // max(rows, 1))
+    stacked = np.concatenate(xs), np.concatenate(ys), np.concatenate(zs)
+    return (*stacked, np.concatenate(labels)) if blocks else stacked
+
+
+def _hydraulics(theta, cov=None):
+    """Return be, Ct, kq1, kq2 of theta, and their errors by first-order propagation."""
+    be = theta[0]
+    values, errors = {'bulk_modulus': be}, {}
+    if cov is not None:
+        errors['bulk_modulus'] = math.sqrt(cov[0, 0])
+    for name, index in (('leakage_coefficient', 1), ('flow_gain_piston', 2),
+                        ('flow_gain_rod', 3)):
+        values[name] = theta[index] / be
+        if cov is not None:
+            gradient = np.zeros(4)
+            gradient[0], gradient[index] = -theta[index] / be ** 2, 1.0 / be
+            errors[name] = math.sqrt(max(gradient @ cov @ gradient, 0.0))
+    return values, errors
+
+
+def _batch_errors(prepared_list, valve, geometry, lag):
+    """
+    Return batch-means standard errors of the hydraulics.
+
+    The data cut into BLOCKS contiguous blocks, each fitted on its own (the valve held);
+    the standard error is the blocks' spread / sqrt(BLOCKS). Unlike the Newey-West one it
+    also holds what drifts slower than its window (the valve model's and the
+    differentiator's errors, which a closed loop makes slow and correlated).
+    """
+    x, y, z, label = _stacked(prepared_list, valve, geometry, lag, blocks=BLOCKS)
+    found = {}
+    for block in range(BLOCKS):
+        rows = label == block
+        if rows.sum() < MIN_BLOCK_ROWS:
+            return {}
+        theta = numerics.least_squares(x[rows], y[rows], instruments=z[rows]).theta
+        for name, value in _hydraulics(theta)[0].items():
+            found.setdefault(name, []).append(value)
+    return {name: float(np.std(values, ddof=1) / math.sqrt(len(values)))
+            for name, values in found.items()}
 
 
 @dataclasses.dataclass
@@ -177,14 +239,20 @@ class HydraulicFit:
     valve: Valve
 
 
-def fit(prepared_list, geometry, hac_lag):
-    """Return the HydraulicFit of the Prepared segments (module docstring)."""
-    half = prepared_list[0].smoother.half_width
-    lag = 2 * half + 1
+def fit(prepared_list, geometry, hac_lag, static_list=None):
+    """
+    Return the HydraulicFit of the Prepared segments (module docstring).
 
-    def cost(valve):
-        x, y, z = _stacked(prepared_list, valve, geometry, lag)
-        return numerics.least_squares(x, y, instruments=z).residual_rms
+    ``prepared_list`` (HALF_WIDTH) finds the valve's delay and bandwidth; ``static_list``,
+    the same segments prepared with STATIC_HALF_WIDTH, then the null bias, the deadband
+    and the hydraulics (``prepared_list`` for all where it is None).
+    """
+    dynamic_cost = _cost_of(prepared_list, geometry)
+    if static_list is None:
+        static_list = prepared_list
+    lag = 2 * static_list[0].smoother.half_width + 1
+    static_cost = _cost_of(static_list, geometry)
+    cost = static_cost
 
     valve = Valve(0, 0.0, 0.0, 0.0)
     # delay and w_n together (they trade off: a slower valve looks like a longer delay),
@@ -194,11 +262,11 @@ def fit(prepared_list, geometry, hac_lag):
         for delay in DELAYS:
             trial = dataclasses.replace(valve, delay=delay)
             omega, found = numerics.golden(
-                lambda w: cost(dataclasses.replace(trial, omega=w)), *FREQUENCY_RANGE)
+                lambda w: dynamic_cost(dataclasses.replace(trial, omega=w)), *FREQUENCY_RANGE)
             static = math.log(omega / FREQUENCY_RANGE[0]) >= STATIC_ABOVE * math.log(
                 FREQUENCY_RANGE[1] / FREQUENCY_RANGE[0])
             if static:
-                omega, found = 0.0, cost(dataclasses.replace(trial, omega=0.0))
+                omega, found = 0.0, dynamic_cost(dataclasses.replace(trial, omega=0.0))
             if best is None or found < best[0]:
                 best = (found, dataclasses.replace(trial, omega=omega))
         valve = best[1]
@@ -209,25 +277,16 @@ def fit(prepared_list, geometry, hac_lag):
             lambda d: cost(dataclasses.replace(valve, deadband=d)), *DEADBAND_RANGE)
         closed = cost(dataclasses.replace(valve, deadband=0.0))
         valve = dataclasses.replace(valve, deadband=deadband if found < closed else 0.0)
-    x, y, z = _stacked(prepared_list, valve, geometry, lag)
+    x, y, z = _stacked(static_list, valve, geometry, lag)
     main = numerics.least_squares(x, y, instruments=z, hac_lag=hac_lag)
     white = numerics.least_squares(x, y, instruments=z)
     inflation = float(np.median(main.standard_error / np.maximum(white.standard_error,
                                                                  1e-300)))
-    theta, cov = main.theta, main.covariance
-    be = theta[0]
-    values, errors = {}, {}
     # ratios of theta: first-order error propagation with the covariance
-    for name, index in (('bulk_modulus', None), ('leakage_coefficient', 1),
-                        ('flow_gain_piston', 2), ('flow_gain_rod', 3)):
-        if index is None:
-            values[name], errors[name] = be, math.sqrt(cov[0, 0])
-            continue
-        ratio = theta[index] / be
-        gradient = np.zeros(4)
-        gradient[0], gradient[index] = -theta[index] / be ** 2, 1.0 / be
-        values[name] = ratio
-        errors[name] = math.sqrt(max(gradient @ cov @ gradient, 0.0))
+    values, errors = _hydraulics(main.theta, main.covariance)
+    batch = _batch_errors(static_list, valve, geometry, lag)
+    for name in values:
+        errors[name] = max(errors[name], batch.get(name, 0.0))
     identified = dict.fromkeys(values, True)
     if abs(values['leakage_coefficient']) < 2.0 * errors['leakage_coefficient']:
         identified['leakage_coefficient'] = (
@@ -238,6 +297,7 @@ def fit(prepared_list, geometry, hac_lag):
     rms = main.residual_rms
     for name, field, scale in (('natural_frequency', 'omega', None), ('null_bias', 'bias', 1.0),
                                ('deadband', 'deadband', 1.0)):
+        cost = dynamic_cost if name == 'natural_frequency' else static_cost
         value = getattr(valve, field)
         values[name] = value
         if name == 'natural_frequency' and value == 0.0:
@@ -251,9 +311,22 @@ def fit(prepared_list, geometry, hac_lag):
         identified[name] = True
     if values['deadband'] == 0.0 or values['deadband'] < errors['deadband']:
         identified['deadband'] = 'none found: within its standard error of zero'
-    static_cost = cost(dataclasses.replace(valve, omega=0.0))
+    if abs(values['null_bias']) < 2.0 * errors['null_bias']:
+        identified['null_bias'] = ('none found: within two standard errors of zero (0 V '
+                                   'holds the rod as far as this recording shows)')
+    without_dynamics = static_cost(dataclasses.replace(valve, omega=0.0))
     return HydraulicFit(values=values, standard_errors=errors, identified=identified,
-                        residual_rms=rms, residual_static=static_cost, valve=valve)
+                        residual_rms=rms, residual_static=without_dynamics, valve=valve)
+
+
+def _cost_of(prepared_list, geometry):
+    """Return the residual RMS of the linear fit for a Valve, on ``prepared_list``."""
+    lag = 2 * prepared_list[0].smoother.half_width + 1
+
+    def cost(valve):
+        x, y, z = _stacked(prepared_list, valve, geometry, lag)
+        return numerics.least_squares(x, y, instruments=z).residual_rms
+    return cost
 
 
 def _error(cost, value, rms, samples, log, scale):

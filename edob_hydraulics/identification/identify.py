@@ -108,8 +108,10 @@ def identify(paths, out, base_files=None, controller=None, holdout=HOLDOUT, repl
         recordings.check(segment, min_duration=recordings.MIN_DURATION / 2.0)
     dt = segments[0].sample_time
     hac = max(1, int(round(HAC_SECONDS / dt)))
-    hydraulics = hydraulic_fit.fit([hydraulic_fit.prepare(s, geometry) for s in fitting],
-                                   geometry, hac)
+    hydraulics = hydraulic_fit.fit(
+        [hydraulic_fit.prepare(s, geometry) for s in fitting], geometry, hac,
+        static_list=[hydraulic_fit.prepare(s, geometry, hydraulic_fit.STATIC_HALF_WIDTH)
+                     for s in fitting])
     fit_signals = [load_fit.prepare(s, geometry) for s in fitting]
     check_signals = [load_fit.prepare(s, geometry) for s in held_out]
     loads = {}

@@ -3,9 +3,10 @@ The closed-loop replay, REPORT.md and the figures of an identification.
 
 The replay runs edob-sim's closed loop (core.simulation.simulate) on the identified plant
 with the recorded reference (written as a trajectory CSV, ``replay_reference.csv``) and the
-controller the bag names (edobnc where it names none), from the recorded start position,
-and compares position and pressures with the recording of the held-out bag (or of the one
-bag, over its held-out part). The figures are drawn on matplotlib's Agg canvas, as
+controller the bag names (edobnc where it names none), from the recorded position at the
+start of its window: the held-out part and REPLAY_LEAD before it, at most REPLAY_LIMIT; it
+compares position and pressures with the recording over the held-out part (of the held-out
+bag, or of the one bag). The figures are drawn on matplotlib's Agg canvas, as
 edob_hydraulics.plotting draws its own.
 """
 
@@ -19,6 +20,8 @@ import numpy as np
 
 REPORT_FILE = 'REPORT.md'
 REPLAY_CSV = 'replay_reference.csv'
+REPLAY_LEAD = 2.0      # [s] replayed before the held-out part: the loop's start-up settles
+REPLAY_LIMIT = 30.0    # [s] replayed at most (the reference CSV stays below its 4 MiB limit)
 FIGURES = {'prediction': 'prediction.png', 'replay': 'replay.png', 'load': 'load_fit.png'}
 
 
@@ -26,32 +29,37 @@ def replay(segments, held_out, values, out, controller=None):
     """Return the replay's RMS against the recording (module docstring) and the run."""
     target = held_out[0]
     whole = next(s for s in segments if s.path == target.path)
+    dt = whole.sample_time
+    compared = len(whole) - len(target) if target is not whole else 0
+    # The window replayed: the held-out part and a lead-in before it (the controller and
+    # the observer start over at its first sample), at most REPLAY_LIMIT long.
+    first = max(0, compared - int(round(REPLAY_LEAD / dt)),
+                len(whole) - int(round(REPLAY_LIMIT / dt)))
     path = os.path.join(out, REPLAY_CSV)
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('time,position,velocity,acceleration,jerk\n')
-        for time, row in zip(whole.time, whole.reference):
-            stream.write(f'{time:.9f},' + ','.join(repr(float(v)) for v in row) + '\n')
+        for time, row in zip(whole.time[first:] - whole.time[first], whole.reference[first:]):
+            stream.write(f'{time:.6f},' + ','.join(f'{float(v):.10g}' for v in row) + '\n')
     name = controller or whole.controller or 'edobnc'
     values = dict(values, **{'trajectory.kind': 'csv', 'trajectory.csv_file': path,
-                             'initial_position': float(whole.position[0])})
-    duration = len(whole) * whole.sample_time
-    run = simulation.simulate(values, name, duration)
-    start = int(round(target.time[0] / whole.sample_time)) if target is not whole else 0
-    start = len(whole) - len(target)
+                             'initial_position': float(whole.position[first])})
+    run = simulation.simulate(values, name, (len(whole) - first) * dt)
+    start = max(compared - first, 0)     # the first compared sample, in the run
     found = {}
     for signal, recorded in (('rod_position', whole.position),
                              ('piston_pressure', whole.piston_pressure),
                              ('rod_pressure', whole.rod_pressure)):
-        error = run[signal][start:] - recorded[start:len(run[signal])]
+        count = len(run[signal])
+        error = run[signal][start:] - recorded[first + start:first + count]
         found[signal + ('_m' if signal == 'rod_position' else '_pa')] = float(
             np.sqrt(np.mean(error ** 2)))
     tracking = run['rod_position'][start:] - run['reference_position'][start:]
-    recorded_tracking = whole.position[start:] - whole.reference[start:, 0]
+    recorded_tracking = whole.position[first + start:] - whole.reference[first + start:, 0]
     return {'controller': name, 'rms': found,
             'tracking_rms_m': {'replay': float(np.sqrt(np.mean(tracking ** 2))),
                                'recording': float(np.sqrt(np.mean(recorded_tracking ** 2)))},
-            'from_s': float(whole.time[start]), 'run': run, 'segment': whole,
-            'start': start}
+            'from_s': float(whole.time[first + start]), 'run': run, 'segment': whole,
+            'start': start, 'window_start_s': float(whole.time[first])}
 
 
 def _figure(panels):
@@ -95,14 +103,15 @@ def replay_figure(found, path):
     run, segment = found['run'], found['segment']
     figure, axes = _figure(3)
     count = len(run.time)
+    first = int(round(found['window_start_s'] / segment.sample_time))
     for axis, signal, recorded, scale, label in (
             (axes[0], 'rod_position', segment.position, 1e3, 'x1 [mm]'),
             (axes[1], 'piston_pressure', segment.piston_pressure, 1e-6, 'P1 [MPa]'),
             (axes[2], 'rod_pressure', segment.rod_pressure, 1e-6, 'P2 [MPa]')):
-        axis.plot(segment.time[:count], recorded[:count] * scale,
+        axis.plot(segment.time[first:first + count], recorded[first:first + count] * scale,
                   linewidth=plotting.LINE_WIDTH, label='recorded')
-        axis.plot(run.time, run[signal] * scale, linewidth=plotting.LINE_WIDTH,
-                  label='replay, identified plant')
+        axis.plot(run.time + found['window_start_s'], run[signal] * scale,
+                  linewidth=plotting.LINE_WIDTH, label='replay, identified plant')
         axis.axvline(found['from_s'], **plotting.LIMIT_LINE)
     axes[0].set_ylabel('x1 [mm]')
     axes[1].set_ylabel('P1 [MPa]')
