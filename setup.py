@@ -30,9 +30,9 @@ setup(
         ('share/' + PACKAGE + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'matplotlib', 'rosbags',
-                      'tqdm', 'dask', 'distributed'],
+                      'tqdm', 'dask', 'distributed', 'mcap'],
     # A sweep's runs.parquet (edob-sim sweep); without it a sweep runs and says so.
-    extras_require={'parquet': ['pyarrow']},
+    extras_require={'parquet': ['pyarrow'], 'tuning': ['optuna']},
     zip_safe=False,
     maintainer='edob_hydraulics maintainers',
     maintainer_email='maintainers@edob-hydraulics.example.org',

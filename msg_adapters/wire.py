@@ -17,6 +17,11 @@ topic echo`` or rosbag2 sees ordinary messages.
   reasons a message is dropped are the same either way. Bytes that are no Float64MultiArray
   at all are dropped as ``undecodable``.
 
+- The codec: :class:`CdrWriter` and :class:`CdrCursor` write and read the fields, the one
+  CDR encoder and decoder of the package. The bags use them too: ``edob_hydraulics.bag``'s
+  writer builds its fast-path bytes from :func:`array_prefix`, :class:`ValveCommandWire`
+  and :class:`JointStateWire`, its reader walks a template's layout with the cursor.
+
 XCDR1 (plain CDR, what Fast DDS and Cyclone write for these types): a 4-byte encapsulation
 header, then fields aligned to their size counted from the end of the header.
 """
@@ -33,6 +38,11 @@ import numpy as np
 
 HEADER_SIZE = 4
 LITTLE_ENDIAN_HEADER = b'\x00\x01\x00\x00'
+FLOAT64_SIZE = 8
+UINT32 = struct.Struct('<I')
+BIG_UINT32 = struct.Struct('>I')
+INT32 = struct.Struct('<i')
+STAMP = struct.Struct('<iI')    # builtin_interfaces/Time: sec, nanosec
 UNDECODABLE = 'undecodable'
 TOO_LARGE = 'too_large'
 # The largest valve command read: a few valves' names and a sample label fit many times.
@@ -45,30 +55,147 @@ OUT_OF_RANGE = 'out_of_range'
 STALE_LABEL = 'stale_label'
 
 
-class _Writer:
-    """Little-endian CDR of the fields of a Float64MultiArray."""
+class CdrError(ValueError):
+    """CDR bytes that end inside a field, or a length that runs beyond them."""
+
+
+class CdrWriter:
+    """
+    Little-endian CDR written field by field, after the encapsulation header.
+
+    The one encoder of the package's message layouts: :func:`array_bytes`, the templates of
+    :class:`StampedWire`, :class:`ValveCommandWire` and :class:`JointStateWire`, and the bag
+    writer (``edob_hydraulics.bag.writer``) all write through it.
+
+    Attributes
+    ----------
+    buffer : bytearray
+        The bytes so far, header included.
+
+    """
 
     def __init__(self):
         self.buffer = bytearray(LITTLE_ENDIAN_HEADER)
 
-    def _align(self, size):
+    def align(self, size):
+        """Pad with zeros to a multiple of ``size``, counted from the end of the header."""
         self.buffer += bytes((-(len(self.buffer) - HEADER_SIZE)) % size)
 
     def uint32(self, value):
-        self._align(4)
-        self.buffer += struct.pack('<I', value)
+        """Write an aligned uint32."""
+        self.align(4)
+        self.buffer += UINT32.pack(value)
+
+    def int32(self, value):
+        """Write an aligned int32."""
+        self.align(4)
+        self.buffer += INT32.pack(value)
 
     def string(self, text):
+        """Write a string: its length with the NUL, the UTF-8 bytes, the NUL."""
         encoded = text.encode('utf-8') + b'\x00'
         self.uint32(len(encoded))
         self.buffer += encoded
 
     def float64_sequence(self, values):
+        """
+        Write a sequence of doubles; return the offset of its first double.
+
+        Parameters
+        ----------
+        values : array_like
+            The doubles.
+
+        Returns
+        -------
+        int
+            Where the doubles start in :attr:`buffer`.
+
+        """
         values = np.ascontiguousarray(values, dtype='<f8')
         self.uint32(values.size)
         if values.size:
-            self._align(8)
-            self.buffer += values.tobytes()
+            self.align(FLOAT64_SIZE)
+        start = len(self.buffer)
+        self.buffer += values.tobytes()
+        return start
+
+    def getvalue(self):
+        """Return the bytes written, as ``bytes``."""
+        return bytes(self.buffer)
+
+
+class CdrCursor:
+    """
+    Read CDR fields in order, in either byte order; alignment counts from the header.
+
+    The one decoder of fields for :func:`parse_array` and the bag reader's templates
+    (``edob_hydraulics.bag.decode``). Strings and sequences are returned as byte ranges, so
+    a caller slices (or checks) only what it needs.
+
+    Parameters
+    ----------
+    raw : bytes
+        The message, encapsulation header included.
+    order : str
+        ``'<'`` little-endian (default) or ``'>'``; :func:`byte_order` reads it from the
+        header.
+
+    Raises
+    ------
+    CdrError
+        From every method: the field ends beyond ``raw``.
+
+    """
+
+    def __init__(self, raw, order='<'):
+        self.raw = raw
+        self.pos = HEADER_SIZE
+        self._uint32 = UINT32 if order == '<' else BIG_UINT32
+
+    def align(self, size):
+        """Skip the padding before a field of ``size`` bytes."""
+        self.pos += (-(self.pos - HEADER_SIZE)) % size
+
+    def uint32(self):
+        """Return the next uint32."""
+        self.align(4)
+        end = self.pos + 4
+        if end > len(self.raw):
+            raise CdrError('ends inside a field')
+        (value,) = self._uint32.unpack_from(self.raw, self.pos)
+        self.pos = end
+        return value
+
+    def string(self, what='a string'):
+        """
+        Return ``(start, end)`` of a string's characters, the terminating NUL excluded.
+
+        A string of length 0 (no NUL) is refused, saying ``what`` runs beyond the message;
+        whether ``raw[end]`` is the NUL is the caller's check.
+        """
+        size = self.uint32()
+        start = self.pos
+        if size == 0 or start + size > len(self.raw):
+            raise CdrError(f'{what} runs beyond the message')
+        self.pos = start + size
+        return start, self.pos - 1
+
+    def float64_sequence(self):
+        """Return ``(start, count)`` of a sequence of doubles."""
+        count = self.uint32()
+        if count:
+            self.align(FLOAT64_SIZE)
+        start = self.pos
+        if start + FLOAT64_SIZE * count > len(self.raw):
+            raise CdrError('the data run beyond the message')
+        self.pos = start + FLOAT64_SIZE * count
+        return start, count
+
+
+def byte_order(raw):
+    """Return the struct byte order (``'<'`` or ``'>'``) of CDR bytes' header."""
+    return '<' if raw[1] & 1 else '>'
 
 
 def array_bytes(dims, data):
@@ -83,7 +210,7 @@ def array_bytes(dims, data):
         The doubles.
 
     """
-    writer = _Writer()
+    writer = CdrWriter()
     writer.uint32(len(dims))
     for label, size, stride in dims:
         writer.string(label)
@@ -91,7 +218,19 @@ def array_bytes(dims, data):
         writer.uint32(stride)
     writer.uint32(0)   # data_offset
     writer.float64_sequence(data)
-    return bytes(writer.buffer)
+    return writer.getvalue()
+
+
+def array_prefix(labels):
+    """
+    Return the bytes of a stamped-style Float64MultiArray before its doubles.
+
+    One dimension per label, ``size`` = ``stride`` = 1, as many doubles as labels: the
+    message is this prefix followed by the little-endian doubles (the nodes' and the bag
+    writer's fast path).
+    """
+    template = array_bytes([(label, 1, 1) for label in labels], np.zeros(len(labels)))
+    return template[:len(template) - FLOAT64_SIZE * len(labels)]
 
 
 @dataclasses.dataclass
@@ -137,37 +276,24 @@ def parse_array(raw, limit):
     raw = bytes(raw)
     if len(raw) < HEADER_SIZE + 12:
         raise MessageError(UNDECODABLE, 'shorter than any Float64MultiArray')
-    order = '<' if raw[1] & 1 else '>'
-    position = HEADER_SIZE
-
-    def uint32():
-        nonlocal position
-        position += (-(position - HEADER_SIZE)) % 4
-        if position + 4 > len(raw):
-            raise MessageError(UNDECODABLE, 'ends inside a field')
-        (value,) = struct.unpack_from(order + 'I', raw, position)
-        position += 4
-        return value
-
-    dims = []
-    for _ in range(uint32()):
-        length = uint32()
-        end = position + length
-        if length == 0 or end > len(raw) or raw[end - 1] != 0:
-            raise MessageError(UNDECODABLE, 'a label runs beyond the message')
-        try:
-            label = raw[position:end - 1].decode('utf-8')
-        except UnicodeDecodeError:
-            raise MessageError(UNDECODABLE, 'a label is not UTF-8') from None
-        position = end
-        dims.append(Dimension(label, uint32(), uint32()))
-    data_offset = uint32()
-    count = uint32()
-    if count:
-        position += (-(position - HEADER_SIZE)) % 8
-    if position + 8 * count > len(raw):
-        raise MessageError(UNDECODABLE, 'the data run beyond the message')
-    data = np.frombuffer(raw, dtype=order + 'f8', count=count, offset=position)
+    order = byte_order(raw)
+    cursor = CdrCursor(raw, order)
+    try:
+        dims = []
+        for _ in range(cursor.uint32()):
+            start, end = cursor.string('a label')
+            if raw[end] != 0:
+                raise MessageError(UNDECODABLE, 'a label runs beyond the message')
+            try:
+                label = raw[start:end].decode('utf-8')
+            except UnicodeDecodeError:
+                raise MessageError(UNDECODABLE, 'a label is not UTF-8') from None
+            dims.append(Dimension(label, cursor.uint32(), cursor.uint32()))
+        data_offset = cursor.uint32()
+        start, count = cursor.float64_sequence()
+    except CdrError as error:
+        raise MessageError(UNDECODABLE, str(error)) from None
+    data = np.frombuffer(raw, dtype=order + 'f8', count=count, offset=start)
     return ArrayMessage(Layout(dims, data_offset), data)
 
 
@@ -181,10 +307,8 @@ class StampedWire:
 
     def __init__(self, layout):
         self.layout = layout
-        dims = [(label, 1, 1) for label in layout.labels]
-        template = array_bytes(dims, np.zeros(layout.size))
-        self.prefix = template[:len(template) - 8 * layout.size]
-        self.size = len(template)
+        self.prefix = array_prefix(layout.labels)
+        self.size = len(self.prefix) + FLOAT64_SIZE * layout.size
         self.limit = 4 * self.size + 1024   # other labels, other byte order: still small
         self._doubles = struct.Struct(f'<{layout.size}d')
 
@@ -249,12 +373,12 @@ class ValveCommandWire:
         self.max_command = max_command   # decode_sampled's bound [V]; None: none
         count = len(self.valve_names)
         self.limit = VALVE_COMMAND_LIMIT + 8 * count
-        writer = _Writer()
+        writer = CdrWriter()
         writer.uint32(2)
         writer.string(','.join(self.valve_names))
         writer.uint32(count)
         writer.uint32(count)
-        self.prefix = bytes(writer.buffer)   # aligned to 4: the label's length follows
+        self.prefix = writer.getvalue()   # aligned to 4: the label's length follows
         self._doubles = struct.Struct(f'<{count}d')
         self._suffixes = {}
 
@@ -265,29 +389,37 @@ class ValveCommandWire:
         return self._suffixes[label_size]
 
     def _make_suffix(self, label_size):
-        writer = _Writer()
+        writer = CdrWriter()
         writer.buffer += bytes(len(self.prefix) + 4 + label_size - len(writer.buffer))
         writer.uint32(1)
         writer.uint32(1)
         writer.uint32(0)                   # data_offset
         writer.uint32(len(self.valve_names))
         if self.valve_names:
-            writer._align(8)
+            writer.align(FLOAT64_SIZE)
         return bytes(writer.buffer[len(self.prefix) + 4 + label_size:])
 
     def encode(self, commands, sample, stamp_ns):
         """Return the bytes of a valve command (codec.checked_commands' checks)."""
-        commands = codec.checked_commands(self.valve_names, commands)
+        return self.pack(codec.checked_commands(self.valve_names, commands), sample, stamp_ns)
+
+    def pack(self, commands, sample, stamp_ns):
+        """
+        Return the bytes of a valve command of any values, unchecked.
+
+        :meth:`encode` without codec's checks: what a bag writer writes, a non-finite or
+        out-of-range command included (the reader's tests need such bags).
+        """
         sec, nanosec = split_ns(stamp_ns)
         label = f'sample={int(sample)};stamp={sec}.{nanosec:09d}'.encode() + b'\x00'
-        return (self.prefix + struct.pack('<I', len(label)) + label + self._suffix(len(label))
+        return (self.prefix + UINT32.pack(len(label)) + label + self._suffix(len(label))
                 + self._doubles.pack(*commands))
 
     def decode(self, raw):
         """Return ``(sample, stamp_ns, commands)`` of a valve command's bytes."""
         start = len(self.prefix) + 4
         if len(raw) > start and raw.startswith(self.prefix):
-            (size,) = struct.unpack_from('<I', raw, len(self.prefix))
+            (size,) = UINT32.unpack_from(raw, len(self.prefix))
             suffix = self._suffix(size) if 0 < size <= 64 else None
             end = start + size
             if suffix is not None and len(raw) == end + len(suffix) + self._doubles.size \
@@ -335,3 +467,60 @@ def encode_valve_command(valve_names, commands, sample, stamp_ns):
 def decode_valve_command(raw, valve_names):
     """Return ``(sample, stamp_ns, commands)`` of a valve command's bytes (codec's rules)."""
     return ValveCommandWire(valve_names).decode(raw)
+
+
+class JointStateWire:
+    """
+    Bytes of a sensor_msgs/JointState of fixed joint names, frame and lengths (encoding).
+
+    Everything but the stamp and the doubles is fixed by the names and the frame, so the
+    message is a template with the stamp and the three value runs patched in: what the bag
+    writer's fast path writes for the rod's JointState, byte for byte what rosbags'
+    ``serialize_cdr`` and rclpy write (test_one_codec).
+
+    Parameters
+    ----------
+    names : sequence of str
+        The joint names.
+    frame_id : str
+        The header's frame.
+
+    """
+
+    def __init__(self, names, frame_id=''):
+        self.names = tuple(names)
+        count = len(self.names)
+        writer = CdrWriter()
+        writer.int32(0)        # header.stamp.sec
+        writer.uint32(0)       # header.stamp.nanosec
+        writer.string(frame_id)
+        writer.uint32(count)
+        for name in self.names:
+            writer.string(name)
+        starts = [writer.float64_sequence(np.zeros(count)) for _ in range(3)]
+        raw = writer.getvalue()
+        ends = [HEADER_SIZE + STAMP.size] + [start + FLOAT64_SIZE * count for start in starts]
+        # The fixed bytes after the stamp and after the first two runs; effort ends the
+        # message. One Struct packs it all: one C call, where concatenating the pieces costs
+        # twice the time of this fast path (the bag writer's millions of messages).
+        between = tuple(raw[end:start] for end, start in zip(ends, starts))
+        self._fixed = (raw[:HEADER_SIZE],) + between
+        self._message = struct.Struct(
+            f'<{HEADER_SIZE}s{STAMP.format[1:]}'
+            + ''.join(f'{len(part)}s{count}d' for part in between))
+
+    def pack(self, sec, nanosec, position, velocity, effort):
+        """
+        Return the bytes of one JointState, unchecked.
+
+        Parameters
+        ----------
+        sec, nanosec : int
+            The header stamp (int32, uint32).
+        position, velocity, effort : sequence of float
+            One value per joint name.
+
+        """
+        header, first, second, third = self._fixed
+        return self._message.pack(header, sec, nanosec, first, *position, second, *velocity,
+                                  third, *effort)

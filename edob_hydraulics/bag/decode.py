@@ -15,7 +15,8 @@ reference decoders decided for the template. ``test_evaluation`` checks the two 
 against each other on every message type.
 
 Only little-endian CDR (what every ROS 2 middleware writes on x86 and ARM) takes the fast
-path; anything else is still decoded, slowly.
+path; anything else is still decoded, slowly. A template's layout is walked with
+:class:`msg_adapters.wire.CdrCursor`, the package's one CDR decoder of fields.
 """
 
 import collections
@@ -23,7 +24,7 @@ import dataclasses
 
 from edob_hydraulics.bag.contract import FLOAT64_MULTI_ARRAY, JOINT_STATE
 from msg_adapters import (decode_joint_state, decode_stamped, decode_valve_command,
-                          MessageError, NANOSECONDS, STAMP_FIELDS, StampedLayout)
+                          MessageError, NANOSECONDS, STAMP_FIELDS, StampedLayout, wire)
 import numpy as np
 from rosbags.serde import SerdeError
 
@@ -35,10 +36,9 @@ LAYOUT_REASONS = frozenset(('wrong_layout', 'wrong_length', 'wrong_joint', 'unkn
                             'undecodable', 'layout_changed'))
 NO_STAMP = 'no_stamp'
 
-CDR_HEADER_SIZE = 4
+CDR_HEADER_SIZE = wire.HEADER_SIZE
 CDR_LITTLE_ENDIAN = 1
-UINT32_SIZE = 4
-FLOAT64_SIZE = 8
+FLOAT64_SIZE = wire.FLOAT64_SIZE
 STAMP_SIZE = 8          # builtin_interfaces/Time: int32 sec, uint32 nanosec
 MAX_TEMPLATES = 16      # per topic; a topic with more distinct layouts decodes slowly
 INT64_LIMIT = 2 ** 63
@@ -145,46 +145,6 @@ class _NoTemplate(Exception):
     """A message's layout is not one the fast path can slice (it is decoded slowly)."""
 
 
-class _Cursor:
-    """Read the layout of a little-endian CDR buffer; alignment counts from the body."""
-
-    def __init__(self, raw):
-        self.raw = raw
-        self.pos = CDR_HEADER_SIZE
-
-    def align(self, size):
-        self.pos += (-(self.pos - CDR_HEADER_SIZE)) % size
-
-    def uint32(self):
-        self.align(UINT32_SIZE)
-        end = self.pos + UINT32_SIZE
-        if end > len(self.raw):
-            raise _NoTemplate('buffer too short')
-        value = int.from_bytes(self.raw[self.pos:end], 'little')
-        self.pos = end
-        return value
-
-    def string(self):
-        """Return ``(start, end)`` of the characters (without the terminating NUL)."""
-        size = self.uint32()
-        start = self.pos
-        self.pos += size
-        if size == 0 or self.pos > len(self.raw):
-            raise _NoTemplate('bad string')
-        return start, self.pos - 1
-
-    def float64_sequence(self):
-        """Return ``(start, count)`` of a float64 sequence."""
-        count = self.uint32()
-        if count:
-            self.align(FLOAT64_SIZE)
-        start = self.pos
-        self.pos += FLOAT64_SIZE * count
-        if self.pos > len(self.raw):
-            raise _NoTemplate('sequence too long')
-        return start, count
-
-
 @dataclasses.dataclass
 class _Plan:
     """Where the values of every message that matches a template sit."""
@@ -220,7 +180,7 @@ class _Plan:
 
 def _float64_multi_array_plan(raw, label_dim=None):
     """Return the plan of a Float64MultiArray; ``label_dim`` marks a label as variable."""
-    cursor = _Cursor(raw)
+    cursor = wire.CdrCursor(raw)
     label = None
     for index in range(cursor.uint32()):
         span = cursor.string()
@@ -238,7 +198,7 @@ def _float64_multi_array_plan(raw, label_dim=None):
 
 def _joint_state_plan(raw, index):
     """Return the plan of a JointState: the stamp and joint ``index``'s three values."""
-    cursor = _Cursor(raw)
+    cursor = wire.CdrCursor(raw)
     cursor.uint32()
     cursor.uint32()
     cursor.string()  # frame_id
@@ -370,7 +330,7 @@ class TopicDecoder:
             if self.kind == 'valve_command':
                 return _float64_multi_array_plan(raw, label_dim=1)
             return _float64_multi_array_plan(raw)
-        except _NoTemplate:
+        except (_NoTemplate, wire.CdrError):
             return None
 
     def _apply(self, plan, raws, order):

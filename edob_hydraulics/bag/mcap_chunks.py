@@ -18,6 +18,14 @@ public ``Reader.messages``: slower, same result. A bag the scanner does not appl
 (sqlite3, an unindexed mcap, per-message compression) takes the public reader without a note.
 ``test_evaluation`` checks that the chunks hold exactly what ``Reader.messages`` yields, and
 that the fallback gives the same evaluation.
+
+Why not the ``mcap`` package (the format's own library, which the recovery uses): on a
+480 000-message bag (60 s of every contract topic at 1 kHz, best of 3, a loaded 2-core
+machine) its indexed reader (``make_reader(...).iter_messages(log_time_order=False)``)
+yields 134 000 messages/s, this scanner 1 590 000 and rosbags' ``Reader.messages`` 363 000:
+mcap makes an object of every message and reads its message indexes, so it would be slower
+even than the public fallback. The scanner stays on rosbags' internals, behind the checks
+above (``test_evaluation`` also pins the fallback to a changed rosbags).
 """
 
 import importlib.metadata

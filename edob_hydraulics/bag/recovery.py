@@ -6,9 +6,10 @@ it last, when the bag closes), a bare ``.mcap`` file without the mcap footer, or
 ``.db3`` with a hot rollback journal beside it. Such a bag is read as far as it is whole:
 
 - **mcap**: a linear scan of the records from the start (header, schema, channel, chunk and
-  message records; chunks are decompressed and checked with rosbags' own ``decompress``),
-  as far as the last complete record. Every complete chunk is read; the incomplete tail (the
-  record that was being written when the writer died, and anything after it) is dropped,
+  message records, read by the ``mcap`` package's record readers; chunks are decompressed
+  and checked with rosbags' own ``decompress``), as far as the last complete record. Every
+  complete chunk is read; the incomplete tail (the record that was being written when the
+  writer died, and anything after it) is dropped,
   and what it held is counted where the file still shows it (an uncompressed chunk cut
   short). A *complete* record that does not parse is damage, not a cut, and is refused: only
   a truncation is recovered. A bag without one complete message is refused;
@@ -21,6 +22,19 @@ description, the bag version) comes from the recorder's sidecar
 (:mod:`edob_hydraulics.bag.recording`), where there is one; topics and types come from the
 storage file itself (mcap channel and schema records, the sqlite3 ``topics`` table).
 
+What is the scan's own, and why (measured on a cut 480 000-message bag, 60 s of every
+contract topic at 1 kHz, best of 5, on a loaded 2-core machine): the 9-byte record frame
+(opcode, length), to know where the file was cut and whether a record is complete, which
+mcap does not say; and the message heads inside chunks, unpacked in place. mcap's
+``StreamReader`` (records up to the truncation point) scanned that bag at 196 000
+messages/s, this scan at 1 080 000 (its own-opcode predecessor: 775 000): the reader parses
+every message-index record and makes an object of every message, and the scan needs
+neither. So the scan reads with mcap's record readers only the records it uses and skips
+the others by their frames. Inside a chunk mcap's ``Message.read`` runs at 319 000
+messages/s, unpacking the head in place at 3 160 000, so the heads are unpacked in place;
+schema and channel records are mcap's. The incomplete tail is counted from its bytes
+(:func:`_message_heads`): no reader reads a record cut short.
+
 Each recovery has a :attr:`summary` (JSON-ready: what was read, what was dropped) and a
 :attr:`note` of one line; :func:`edob_hydraulics.bag.read_bag` puts both into the Recording,
 so the evaluation says that the bag was recovered and how much of its end is missing.
@@ -28,6 +42,7 @@ so the evaluation says that the bag was recovered and how much of its end is mis
 
 import collections
 import contextlib
+import io
 import os
 import shutil
 import sqlite3
@@ -37,6 +52,10 @@ import tempfile
 from edob_hydraulics.bag import mcap_chunks
 from edob_hydraulics.bag.errors import BagError
 from edob_hydraulics.bag.recording import read_sidecar, SIDECAR
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.records import (Channel as McapChannel, Chunk, DataEnd, Footer, Header, Message,
+                          Schema)
 
 METADATA_FILE = 'metadata.yaml'
 MCAP_SUFFIX, SQLITE_SUFFIX = '.mcap', '.db3'
@@ -48,10 +67,15 @@ OP_DATA_END = 0x0F
 RECORD_HEAD = struct.Struct('<BQ')          # opcode, content length
 CHUNK_HEAD = struct.Struct('<QQQI')         # start, end, uncompressed size, crc
 MESSAGE_HEAD = struct.Struct('<HIQQ')       # channel, sequence, log time, publish time
-UINT16 = struct.Struct('<H')
 UINT32 = struct.Struct('<I')
 UINT64 = struct.Struct('<Q')
 NANOSECONDS = 1e9
+# The top-level records the scan reads, by mcap's readers (a message's takes its length).
+MCAP_RECORDS = {OP_HEADER: Header.read, OP_SCHEMA: Schema.read, OP_CHANNEL: McapChannel.read,
+                OP_MESSAGE: Message.read, OP_CHUNK: Chunk.read, OP_DATA_END: DataEnd.read,
+                OP_FOOTER: Footer.read}
+# What a record that mcap cannot read raises: its own errors, short fields, bad strings.
+MCAP_READ_ERRORS = (McapError, struct.error, UnicodeDecodeError, ValueError)
 
 
 class _Damaged(Exception):
@@ -203,19 +227,29 @@ class McapRecovery(_Recovery):
 
     # -- the scan ------------------------------------------------------------------------
 
-    def _records(self, stream, size, start, end=None):
-        """Yield ``(opcode, content offset, length)`` of each complete top-level record."""
-        position = start
-        end = size if end is None else end
-        while position < end:
-            if position + RECORD_HEAD.size > size:
+    def _records(self, stream, end):
+        """
+        Yield ``(record, finish)`` of each complete top-level record before ``end``.
+
+        The records are mcap's (``MCAP_RECORDS``); the others (indexes, summary) are not
+        read, their record None; ``finish`` is the offset after the record. The first
+        record cut short is where the file was cut, and ends the scan.
+
+        Raises
+        ------
+        _Damaged
+            A complete record that mcap cannot read, or that it would read beyond its length.
+
+        """
+        for opcode, offset, length, complete in _frames(stream, end, len(MAGIC)):
+            if not complete:
                 return
-            stream.seek(position)
-            opcode, length = RECORD_HEAD.unpack(stream.read(RECORD_HEAD.size))
-            if position + RECORD_HEAD.size + length > size:
-                return
-            yield opcode, position + RECORD_HEAD.size, length
-            position += RECORD_HEAD.size + length
+            finish = offset + RECORD_HEAD.size + length
+            if opcode not in MCAP_RECORDS:
+                yield None, finish
+                continue
+            stream.seek(offset + RECORD_HEAD.size)
+            yield _read_record(stream, finish, opcode, length), finish
 
     def _scan(self, stream):
         """Read the channels and count the messages; find where the complete records end."""
@@ -229,27 +263,24 @@ class McapRecovery(_Recovery):
             raise BagError(f'{self.path}: incomplete bag: {name} is not an mcap file')
         if len(head) < len(MAGIC):
             raise BagError(f'{self.path}: incomplete bag: {name} is cut off in its magic')
-        counts = {'chunks': 0, 'messages': 0, 'first': None, 'last': None}
-        position, complete, first = len(MAGIC), False, True
-        for opcode, offset, length in self._records(stream, size, len(MAGIC)):
-            if first and opcode != OP_HEADER:
-                raise BagError(f'{self.path}: incomplete bag: {name} is not an mcap file of '
-                               'rosbag2 (no header record)')
-            first = False
-            position = offset + length
-            if opcode in (OP_FOOTER, OP_DATA_END):
-                complete = True
-                break
-            if opcode == OP_CHUNK:
-                stream.seek(offset)
-                self._scan_records(self._chunk_data(stream.read(length)), counts)
-                counts['chunks'] += 1
-            elif opcode in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
-                stream.seek(offset)
-                self._scan_record(opcode, stream.read(length), counts)
-        if first:
+        first = next(_frames(stream, size, len(MAGIC)), None)
+        if first is None or not first[3]:
             raise BagError(f'{self.path}: incomplete bag: {name} is cut off before its first '
                            'record')
+        if first[0] != OP_HEADER:
+            raise BagError(f'{self.path}: incomplete bag: {name} is not an mcap file of '
+                           'rosbag2 (no header record)')
+        counts = {'chunks': 0, 'messages': 0, 'first': None, 'last': None}
+        position, complete = len(MAGIC), False
+        for record, position in self._records(stream, size):
+            if isinstance(record, (Footer, DataEnd)):
+                complete = True
+                break
+            if isinstance(record, Chunk):
+                self._scan_records(self._chunk_data(record), counts)
+                counts['chunks'] += 1
+            else:
+                self._scan_record(record, counts)
         self._end = position
         tail_messages, tail_last = (0, None) if complete else \
             self._tail(stream, size, position)
@@ -264,23 +295,13 @@ class McapRecovery(_Recovery):
             'dropped_bytes': 0 if complete else size - position,
             'dropped_messages': tail_messages, 'dropped_seconds': dropped})
 
-    def _chunk_data(self, content):
-        """Return the decompressed records of a complete chunk record, checked."""
-        try:
-            _, _, size, crc = CHUNK_HEAD.unpack_from(content, 0)
-            (length,) = UINT32.unpack_from(content, CHUNK_HEAD.size)
-            at = CHUNK_HEAD.size + UINT32.size
-            compression = content[at:at + length].decode()
-            at += length
-            (records,) = UINT64.unpack_from(content, at)
-            at += UINT64.size
-        except (struct.error, UnicodeDecodeError):
-            raise _Damaged('a chunk header does not parse') from None
-        if at + records > len(content):
-            raise _Damaged('a chunk holds more than its record')
-        return self.decompress(content[at:at + records], compression, size, crc)
+    def _chunk_data(self, chunk):
+        """Return the decompressed records of a complete mcap chunk record, checked."""
+        return self.decompress(chunk.data, chunk.compression, chunk.uncompressed_size,
+                               chunk.uncompressed_crc)
 
     def _scan_records(self, data, counts):
+        """Count the messages of a chunk's records; define its schemas and channels."""
         position, end = 0, len(data)
         while position < end:
             try:
@@ -290,31 +311,37 @@ class McapRecovery(_Recovery):
             start = position + RECORD_HEAD.size
             if start + length > end:
                 raise _Damaged('records overrun their chunk')
-            if opcode in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
-                self._scan_record(opcode, data[start:start + length], counts)
+            if opcode == OP_MESSAGE:
+                # The fast path: the head in place, not a mcap Message (module docstring).
+                try:
+                    channel, _, log_time, _ = MESSAGE_HEAD.unpack_from(data, start)
+                except struct.error:
+                    raise _Damaged('a schema, channel or message record does not parse') \
+                        from None
+                self._count(channel, log_time, counts)
+            elif opcode in (OP_SCHEMA, OP_CHANNEL):
+                record = _read_record(io.BytesIO(data[start:start + length]), length, opcode,
+                                      length)
+                self._scan_record(record, counts)
             position = start + length
 
-    def _scan_record(self, opcode, content, counts):
-        try:
-            if opcode == OP_MESSAGE:
-                channel, _, log_time, _ = MESSAGE_HEAD.unpack_from(content, 0)
-                if channel not in self._channels:
-                    raise _Damaged(f'a message of channel {channel} before the channel')
-                counts['messages'] += 1
-                counts['first'] = log_time if counts['first'] is None else min(
-                    counts['first'], log_time)
-                counts['last'] = log_time if counts['last'] is None else max(
-                    counts['last'], log_time)
-            elif opcode == OP_SCHEMA:
-                (key,) = UINT16.unpack_from(content, 0)
-                name, _ = _string(content, UINT16.size)
-                self._define(self._schemas, key, name, 'schema')
-            else:
-                key, schema = struct.unpack_from('<HH', content, 0)
-                topic, _ = _string(content, 2 * UINT16.size)
-                self._define(self._channels, key, (schema, topic), 'channel')
-        except (struct.error, UnicodeDecodeError):
-            raise _Damaged('a schema, channel or message record does not parse') from None
+    def _scan_record(self, record, counts):
+        """Define a schema or channel, count a message (mcap records); skip the others."""
+        if isinstance(record, Message):
+            self._count(record.channel_id, record.log_time, counts)
+        elif isinstance(record, Schema):
+            self._define(self._schemas, record.id, record.name, 'schema')
+        elif isinstance(record, McapChannel):
+            self._define(self._channels, record.id, (record.schema_id, record.topic),
+                         'channel')
+
+    def _count(self, channel, log_time, counts):
+        if channel not in self._channels:
+            raise _Damaged(f'a message of channel {channel} before the channel')
+        counts['messages'] += 1
+        counts['first'] = log_time if counts['first'] is None else min(counts['first'],
+                                                                       log_time)
+        counts['last'] = log_time if counts['last'] is None else max(counts['last'], log_time)
 
     def _define(self, table, key, value, what):
         if table.setdefault(key, value) != value:
@@ -363,27 +390,21 @@ class McapRecovery(_Recovery):
 
     def _batches(self, wanted):
         with open(self.storage_file, 'rb') as stream:
-            size = stream.seek(0, os.SEEK_END)
             loose = {}
-            for opcode, offset, length in self._records(stream, size, len(MAGIC), self._end):
-                if opcode == OP_CHUNK:
-                    stream.seek(offset)
-                    data = self._chunk_data(stream.read(length))
+            for record, _ in self._records(stream, self._end):
+                if isinstance(record, Chunk):
+                    data = self._chunk_data(record)
                     lists = {cid: [] for cid in wanted}
                     mcap_chunks.split_chunk(data, {cid: found.append
                                                    for cid, found in lists.items()})
                     found = {cid: raws for cid, raws in lists.items() if raws}
                     if found:
                         yield found
-                elif opcode == OP_MESSAGE:
-                    stream.seek(offset)
-                    content = stream.read(length)
-                    (channel,) = UINT16.unpack_from(content, 0)
-                    if channel in wanted:
-                        loose.setdefault(channel, []).append(content[MESSAGE_HEAD.size:])
-                        if len(loose[channel]) >= mcap_chunks.LOOSE_BATCH:
-                            yield loose
-                            loose = {}
+                elif isinstance(record, Message) and record.channel_id in wanted:
+                    loose.setdefault(record.channel_id, []).append(record.data)
+                    if len(loose[record.channel_id]) >= mcap_chunks.LOOSE_BATCH:
+                        yield loose
+                        loose = {}
             if loose:
                 yield loose
 
@@ -408,6 +429,84 @@ class McapRecovery(_Recovery):
                 f'{found["dropped_bytes"]} bytes, dropped ({held}){self._sidecar_text()}')
 
 
+class _Bounded:
+    """
+    A binary file read no further than ``end``: a length beyond it reads short, not huge.
+
+    Attributes
+    ----------
+    overrun : bool
+        A read asked for bytes beyond ``end``.
+
+    """
+
+    def __init__(self, stream, end):
+        self.stream = stream
+        self.end = end
+        self.overrun = False
+
+    def read(self, size=-1):
+        """Read at most ``size`` bytes (all, for a negative size) before ``end``."""
+        left = max(0, self.end - self.stream.tell())
+        if size is None or size < 0:
+            size = left
+        if size > left:
+            self.overrun = True
+        return self.stream.read(min(size, left))
+
+
+def _frames(stream, end, position):
+    """
+    Yield ``(opcode, offset, length, complete)`` of the record frames from ``position``.
+
+    The last one yielded is the first that is not complete before ``end`` (its opcode and
+    length None when even its frame is cut short), if there is one.
+    """
+    while position < end:
+        stream.seek(position)
+        head = stream.read(RECORD_HEAD.size) if position + RECORD_HEAD.size <= end else b''
+        if len(head) < RECORD_HEAD.size:
+            yield None, position, None, False
+            return
+        opcode, length = RECORD_HEAD.unpack(head)
+        complete = position + RECORD_HEAD.size + length <= end
+        yield opcode, position, length, complete
+        if not complete:
+            return
+        position += RECORD_HEAD.size + length
+
+
+def _read_record(stream, finish, opcode, length):
+    """
+    Return mcap's record of opcode ``opcode`` read from ``stream`` up to ``finish``.
+
+    Raises
+    ------
+    _Damaged
+        mcap cannot read it, or one of its lengths reaches beyond the record.
+
+    """
+    bounded = _Bounded(stream, finish)
+    content = ReadDataStream(bounded)
+    try:
+        record = (Message.read(content, length) if opcode == OP_MESSAGE
+                  else MCAP_RECORDS[opcode](content))
+    except MCAP_READ_ERRORS as error:
+        raise _damage(opcode, None if bounded.overrun else error) from None
+    if bounded.overrun:
+        raise _damage(opcode)
+    return record
+
+
+def _damage(opcode, error=None):
+    """Return the _Damaged of a complete record that mcap cannot read (``error``)."""
+    if opcode != OP_CHUNK:
+        return _Damaged('a schema, channel or message record does not parse')
+    if error is None:
+        return _Damaged('a chunk holds more than its record')
+    return _Damaged('a chunk header does not parse')
+
+
 def _message_heads(data, at):
     """Return ``(messages, last log time)`` of the message records from ``at`` that show."""
     messages, last = 0, None
@@ -420,14 +519,6 @@ def _message_heads(data, at):
             last = log_time if last is None else max(last, log_time)
         at = start + length
     return messages, last
-
-
-def _string(content, at):
-    (length,) = UINT32.unpack_from(content, at)
-    at += UINT32.size
-    if at + length > len(content):
-        raise struct.error('string beyond its record')
-    return content[at:at + length].decode(), at + length
 
 
 def _decompressor():

@@ -14,8 +14,9 @@ chamber pressures, no measurement topic. The custom_data is that of
 :func:`edob_hydraulics.bag.run_info.to_custom_data`.
 
 Messages are the typestore's own classes serialised by ``typestore.serialize_cdr``; for big
-bags (the benchmark) :func:`fast_raw` builds the same bytes from a serialised template,
-which ``test_evaluation`` checks byte for byte against ``serialize_cdr``.
+bags (the benchmark) :func:`fast_raw` builds the same bytes with :mod:`msg_adapters.wire`'s
+templates (the package's one CDR codec), which ``test_evaluation`` and ``test_one_codec``
+check byte for byte against ``serialize_cdr`` (and rclpy's ``serialize_message``).
 """
 
 import struct
@@ -24,6 +25,7 @@ from edob_hydraulics.bag import contract as topic_contract
 from edob_hydraulics.bag import run_info
 from edob_hydraulics.core import laws
 import msg_adapters
+from msg_adapters import wire
 import numpy as np
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                 QosReliability, QosTime)
@@ -38,8 +40,8 @@ STRING = 'std_msgs/msg/String'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 BAG_VERSION = 9   # what Jazzy's rosbag2 writes
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
-CDR_LITTLE_ENDIAN_HEADER = b'\x00\x01\x00\x00'
-FLOAT64_SIZE = 8
+CDR_LITTLE_ENDIAN_HEADER = wire.LITTLE_ENDIAN_HEADER
+FLOAT64_SIZE = wire.FLOAT64_SIZE
 
 
 # Messages built from the typestore's classes.
@@ -124,46 +126,34 @@ def clock_message(stamp_ns):
     return serialize(TYPESTORE.types[CLOCK](clock=_time(stamp_ns)))
 
 
-# Fast raw messages from a template (the benchmark's millions of messages).
+# Fast raw messages from a template (the benchmark's millions of messages): the encoders of
+# msg_adapters.wire, the package's one CDR codec, without its checks (a bag may hold values a
+# node would refuse to publish).
 
 _TEMPLATES = {}
 
 
 def encode_array(dims, data):
-    """Return the little-endian CDR of a Float64MultiArray, written out by hand."""
-    out = bytearray(CDR_LITTLE_ENDIAN_HEADER)
-
-    def align(size):
-        out.extend(bytes((-(len(out) - len(CDR_LITTLE_ENDIAN_HEADER))) % size))
-
-    out += struct.pack('<I', len(dims))
-    for label, size, stride in dims:
-        text = label.encode() + b'\x00'
-        align(4)
-        out += struct.pack('<I', len(text)) + text
-        align(4)
-        out += struct.pack('<II', size, stride)
-    align(4)
-    out += struct.pack('<II', 0, len(data))
-    if len(data):
-        align(FLOAT64_SIZE)
-        out += struct.pack(f'<{len(data)}d', *data)
-    return bytes(out)
+    """Return the little-endian CDR of a Float64MultiArray (``msg_adapters.wire``'s)."""
+    return wire.array_bytes(dims, data)
 
 
-def _array_prefix(labels):
+def _stamped_template(labels):
     if labels not in _TEMPLATES:
-        raw = serialize(stamped_message(labels, 0, 0, [0.0] * (len(labels) - 3)))
-        _TEMPLATES[labels] = raw[:len(raw) - FLOAT64_SIZE * len(labels)]
+        _TEMPLATES[labels] = (wire.array_prefix(labels),
+                              struct.Struct(f'<{len(labels)}d').pack)
     return _TEMPLATES[labels]
 
 
-def _joint_template(joint_name):
+def _valve_wire(valve_names):
+    if ('valve', valve_names) not in _TEMPLATES:
+        _TEMPLATES['valve', valve_names] = wire.ValveCommandWire(valve_names).pack
+    return _TEMPLATES['valve', valve_names]
+
+
+def _joint_wire(joint_name):
     if ('joint', joint_name) not in _TEMPLATES:
-        raw = serialize(joint_state_message(0, 1.0, 2.0, 3.0, names=(joint_name,)))
-        marks = [raw.index(struct.pack('<d', value)) for value in (1.0, 2.0, 3.0)]
-        middle = (raw[12:marks[0]], raw[marks[0] + 8:marks[1]], raw[marks[1] + 8:marks[2]])
-        _TEMPLATES['joint', joint_name] = (raw[:4], middle)
+        _TEMPLATES['joint', joint_name] = wire.JointStateWire((joint_name,)).pack
     return _TEMPLATES['joint', joint_name]
 
 
@@ -172,19 +162,16 @@ def fast_raw(kind, sample, stamp_ns, values, labels=None, joint_name='rod',
     """
     Return the CDR bytes of one message, patched into a serialised template.
 
-    ``kind`` is ``'stamped'`` (with ``labels``), ``'valve'`` or ``'joint_state'``.
+    ``kind`` is ``'stamped'`` (with ``labels``), ``'valve'`` or ``'joint_state'``; the bytes
+    are those of ``serialize_cdr`` (``test_one_codec``, ``test_evaluation``).
     """
-    if kind == 'joint_state':
-        prefix, middle = _joint_template(joint_name)
-        sec, nanosec = msg_adapters.split_ns(stamp_ns)
-        return (prefix + struct.pack('<iI', sec, nanosec) + middle[0]
-                + struct.pack('<d', values[0]) + middle[1] + struct.pack('<d', values[1])
-                + middle[2] + struct.pack('<d', values[2]))
-    if kind == 'valve':
-        return encode_array(_valve_dims(valve_names, sample, stamp_ns), values)
     sec, nanosec = msg_adapters.split_ns(stamp_ns)
-    return _array_prefix(tuple(labels)) + struct.pack(f'<{3 + len(values)}d', sample, sec,
-                                                      nanosec, *values)
+    if kind == 'joint_state':
+        return _joint_wire(joint_name)(sec, nanosec, values[0:1], values[1:2], values[2:3])
+    if kind == 'valve':
+        return _valve_wire(tuple(valve_names))(values, sample, stamp_ns)
+    prefix, pack = _stamped_template(tuple(labels))
+    return prefix + pack(sample, sec, nanosec, *values)
 
 
 # A RunData as contract topics.
