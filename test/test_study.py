@@ -185,9 +185,9 @@ def test_metric_names_are_those_of_the_summary():
 def test_example_studies_are_valid():
     directory = os.path.join(os.path.dirname(__file__), '..', 'params', 'studies')
     names = sorted(os.listdir(directory))
-    assert names == ['arc_obcc_gain_tuning.yaml', 'fig22_mismatch.yaml',
+    assert names == ['arc_obcc_gain_tuning.yaml', 'fair_fig22.yaml', 'fig22_mismatch.yaml',
                      'fig22_robustness.yaml', 'monte_carlo_plant.yaml', 'rig_tuning.yaml']
-    sizes = {'rig_tuning.yaml': 3 * 7 ** 3}   # test_tuning.py: the tuning of issue 13
+    sizes = {'rig_tuning.yaml': 3 * 7 ** 3}   # test_tuning.py: the rig's tuning
     for name in names:
         loaded = study.load_study(os.path.join(directory, name))
         if name in sizes:

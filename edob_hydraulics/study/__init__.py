@@ -6,7 +6,8 @@ ids, ``engine`` runs items in batches on a supervised local pool or a Dask clust
 matrix of ``edob-sim reproduce`` too), ``execute`` (``run_study``) runs a study's runs
 there and records each batch as it returns (resuming where a study stopped), ``table``
 reads the rows into columns (runs.parquet, the report's aggregates), ``report`` writes
-REPORT.md and the figures, ``tuning`` saves each controller's best gains as a params
+REPORT.md and the figures, ``search`` tunes each controller with a seeded optuna search
+(a study's ``search:``), ``tuning`` saves each controller's best gains as a params
 overlay.
 ``edob-sim sweep`` (``cli.sim``) is the command line over it. Nothing here imports rclpy.
 """
@@ -19,14 +20,17 @@ from edob_hydraulics.study.execute import (check_output, count_rows, MANIFEST_FI
                                            run_parameters, run_study, STUDY_FILE)
 from edob_hydraulics.study.plan import Plan, plan_runs, Run, run_id
 from edob_hydraulics.study.report import best_run, FIGURES_DIR, REPORT_FILE, write_report
+from edob_hydraulics.study.search import OPTUNA_HINT, run_search, Trials
 from edob_hydraulics.study.spec import (Best, DEFAULT_METRICS, Distribution, load_study,
-                                        METRICS, MonteCarlo, Study, with_profile)
+                                        METRICS, MonteCarlo, SAMPLERS, Search,
+                                        SearchParameter, Study, with_profile)
 from edob_hydraulics.study.table import PARQUET_FILE, PARQUET_HINT, read_table, Table
 
 __all__ = ['Best', 'best_run', 'check_output', 'count_rows', 'DEFAULT_METRICS',
            'DirectoryError', 'Distribution', 'FIGURES_DIR', 'load_study', 'MANIFEST_FILE',
-           'METRICS', 'MonteCarlo', 'Outcome', 'PARQUET_FILE', 'PARQUET_HINT', 'Plan',
-           'plan_runs', 'read_rows', 'read_table', 'REPORT_FILE', 'RESULTS_FILE', 'ResultsFile',
-           'Rows', 'Run', 'run_id', 'run_one', 'run_parameters', 'run_study', 'SchedulerError',
-           'SchedulerLostError', 'STUDY_FILE', 'Study', 'StudyError', 'Table', 'with_profile',
-           'WorkersDying', 'write_report']
+           'METRICS', 'MonteCarlo', 'OPTUNA_HINT', 'Outcome', 'PARQUET_FILE', 'PARQUET_HINT',
+           'Plan', 'plan_runs', 'read_rows', 'read_table', 'REPORT_FILE', 'RESULTS_FILE',
+           'ResultsFile', 'Rows', 'Run', 'run_id', 'run_one', 'run_parameters', 'run_search',
+           'run_study', 'SAMPLERS', 'SchedulerError', 'SchedulerLostError', 'Search',
+           'SearchParameter', 'STUDY_FILE', 'Study', 'StudyError', 'Table', 'Trials',
+           'with_profile', 'WorkersDying', 'write_report']

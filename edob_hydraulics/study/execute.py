@@ -159,12 +159,16 @@ def run_parameters(run):
 
 
 def result_row(run, status, collected=None, reason=None):
-    """Return the row of ``run`` as written to the results file."""
-    return {'run_id': run.run_id, 'index': run.index, 'controller': run.controller,
-            'parameters': {name: list(value) if isinstance(value, tuple) else value
-                           for name, value in run.parameters},
-            'sample': run.sample, 'status': status, 'metrics': collected or {},
-            'reason': reason}
+    """Return the row of ``run`` as written to the results file (a search's: its trial)."""
+    row = {'run_id': run.run_id, 'index': run.index, 'controller': run.controller,
+           'parameters': {name: list(value) if isinstance(value, tuple) else value
+                          for name, value in run.parameters},
+           'sample': run.sample, 'status': status, 'metrics': collected or {},
+           'reason': reason}
+    if run.trial is not None:   # a plan's rows stay as they were
+        row['trial'] = run.trial
+        row['generation'] = run.generation
+    return row
 
 
 def _short(text):
@@ -818,6 +822,9 @@ def run_study(study, out, workers=None, scheduler=None, progress=None, runner=No
         other work: the runs go there (``workers`` and ``scheduler`` are not used), and it
         is left running. Its workers compile the loops with their first batch.
 
+    A study with ``search`` runs its search instead (``search.run_search``: the same
+    arguments; its plan is the search's ``Trials``).
+
     Returns
     -------
     tuple
@@ -834,6 +841,10 @@ def run_study(study, out, workers=None, scheduler=None, progress=None, runner=No
         the batches that returned are kept.
 
     """
+    if study.search is not None:   # the runs are asked as the search goes: study.search
+        from edob_hydraulics.study import search
+        return search.run_search(study, out, workers, scheduler, progress, runner, on_row,
+                                 batches, running)
     runner = runner or run_one
     runs = plan.Plan(study)
     output = Output(study, out)

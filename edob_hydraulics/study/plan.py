@@ -55,6 +55,9 @@ class Run:
         ``((name, value), ...)`` common to the runs of this controller (base and its own set).
     metrics : tuple
         The metric names to collect.
+    trial, generation : int or None
+        A search's trial number (per controller) and its generation (``search``); None in
+        a plan.
 
     """
 
@@ -67,6 +70,8 @@ class Run:
     params_file: object
     overrides: tuple
     metrics: tuple
+    trial: object = None
+    generation: object = None
 
 
 def run_id(controller, duration, params_file_sha256, overrides):

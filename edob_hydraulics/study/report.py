@@ -195,7 +195,9 @@ def _quantile_table(study, table):
 def _best_lines(study, table, rows):
     if study.best is None:
         return []
-    lines = ['', f'## Best run: {study.best.describe()}', '']
+    # A search's best is its best feasible trial, named by its number (study.search).
+    heading = 'Best feasible trial' if study.search is not None else 'Best run'
+    lines = ['', f'## {heading}: {study.best.describe()}', '']
     header = ['of', 'run', 'controller', 'parameters'] + [_label(name) for name in study.metrics]
     shown = []
     for scope in [None] + [entry.name for entry in study.controllers]:
@@ -208,7 +210,10 @@ def _best_lines(study, table, rows):
         row = rows[table.run_id[position]]
         parameters = ', '.join(f'{name} = {_value(value)}'
                                for name, value in row['parameters'].items()) or '(base)'
-        shown.append([of, f'`{row["run_id"]}`', laws.label(row['controller']), parameters]
+        run = f'`{row["run_id"]}`'
+        if row.get('trial') is not None:
+            run = f'trial {row["trial"]} (generation {row["generation"]}) {run}'
+        shown.append([of, run, laws.label(row['controller']), parameters]
                      + [_show(name, row['metrics'].get(name)) for name in study.metrics])
     return lines + display.markdown_table(header, shown, align=['l'] * 4
                                           + ['r'] * len(study.metrics))

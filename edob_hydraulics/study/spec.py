@@ -27,6 +27,21 @@ collect::
       minimise: rms_error_m            # or maximise:
       subject_to: {valve_saturated_fraction: {max: 0.01}}
 
+A study may instead search (``search``: ``study.search``, with optuna): each controller gets
+its own optuna study with the same sampler, seed and budget, none with a hand-picked start,
+in place of ``vary`` and ``best``::
+
+    search:
+      sampler: tpe                     # or cmaes (default tpe)
+      seed: 1                          # the sampler's seed: the same trials on any scheduler
+      trials: 24                       # the budget of each controller
+      generation: 4                    # trials asked, run as one batch, then told; divides trials
+      objective: rms_error_m           # a collected metric, minimised
+      constraints: {valve_command_hf_rms_v: {max: 0.5}}   # optional: metric <= max
+      parameters:                      # per controller of the study: every one is searched
+        arc: {arc.k1: {low: 50.0, high: 800.0, log: true}, arc.k2: {low: 1.0e4, high: 1.0e5}}
+        obcc: {obcc.kf: {low: 100.0, high: 2000.0, int: true}}
+
 Every parameter name and value is checked against params/schema.yaml exactly as
 ``edob-sim --set`` checks it (``core.config``), and every error is a StudyError naming the
 file and the key (``study.yaml: vary.grid.observer.k11: -3.0 is outside [0, 1e+14]``),
@@ -60,13 +75,21 @@ DISTRIBUTIONS = {'uniform': ('low', 'high'), 'log_uniform': ('low', 'high'),
                  'normal': ('mean', 'std')}
 _NORMAL_BOUNDS = ('low', 'high')
 
-_TOP_KEYS = ('name', 'description', 'base', 'controllers', 'vary', 'metrics', 'best')
+_TOP_KEYS = ('name', 'description', 'base', 'controllers', 'vary', 'metrics', 'best',
+             'search')
 _BASE_KEYS = ('duration', 'params_file', 'set')
 _CONTROLLER_KEYS = ('set', 'grid')
 _VARY_KEYS = ('grid', 'monte_carlo')
 _MONTE_CARLO_KEYS = ('seed', 'samples', 'parameters')
 _BEST_KEYS = ('minimise', 'maximise', 'subject_to')
 _CONSTRAINT_KEYS = ('min', 'max')
+SAMPLERS = ('tpe', 'cmaes')
+_SEARCH_KEYS = ('sampler', 'seed', 'trials', 'generation', 'objective', 'constraints',
+                'parameters')
+_SEARCH_REQUIRED = ('seed', 'trials', 'generation', 'objective', 'parameters')
+_SEARCH_PARAMETER_KEYS = ('low', 'high', 'log', 'int')
+_SEARCH_CONSTRAINT_KEYS = ('max',)
+_SEARCHED_TYPES = ('double', 'integer')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,6 +151,63 @@ class Best:
 
 
 @dataclasses.dataclass(frozen=True)
+class SearchParameter:
+    """The range a search samples one parameter from (in its SI unit)."""
+
+    low: float
+    high: float
+    log: bool = False       # sampled uniformly in log(value)
+    integer: bool = False   # integer values only (``int: true``)
+
+
+@dataclasses.dataclass(frozen=True)
+class Search:
+    """
+    A seeded search of each controller's parameters (``study.search`` runs it).
+
+    Attributes
+    ----------
+    sampler : str
+        One of SAMPLERS.
+    seed, trials, generation : int
+        The sampler's seed, the trials per controller, the trials asked per generation.
+    objective : str
+        The metric minimised.
+    constraints : tuple
+        ``((metric, bound), ...)``: a trial is feasible when every metric <= its bound.
+    parameters : tuple
+        ``((controller, ((name, SearchParameter), ...)), ...)``, in the study's order.
+
+    """
+
+    sampler: str
+    seed: int
+    trials: int
+    generation: int
+    objective: str
+    constraints: tuple
+    parameters: tuple
+
+    def of(self, controller):
+        """Return ``((name, SearchParameter), ...)`` searched for ``controller``."""
+        return dict(self.parameters).get(controller, ())
+
+    def feasible(self, values):
+        """Return whether the metrics ``values`` meet every constraint (a missing one: not)."""
+        return all(values.get(name) is not None and values[name] <= bound
+                   for name, bound in self.constraints)
+
+    def to_json(self):
+        """Return the search as a JSON-ready dictionary."""
+        return {'sampler': self.sampler, 'seed': self.seed, 'trials': self.trials,
+                'generation': self.generation, 'objective': self.objective,
+                'constraints': {name: {'max': bound} for name, bound in self.constraints},
+                'parameters': {controller: {name: dataclasses.asdict(item)
+                                            for name, item in searched}
+                               for controller, searched in self.parameters}}
+
+
+@dataclasses.dataclass(frozen=True)
 class Study:
     """A validated study (see the module's docstring for the file it comes from)."""
 
@@ -143,6 +223,7 @@ class Study:
     monte_carlo: MonteCarlo
     metrics: tuple
     best: Best
+    search: Search = None
 
     def varied(self, controller=None):
         """Return the names of the varied parameters (of ``controller``, or of any)."""
@@ -152,11 +233,14 @@ class Study:
                 names += [name for name, _ in entry.grid if name not in names]
         if self.monte_carlo is not None:
             names += [name for name, _ in self.monte_carlo.parameters]
+        for entry in self.controllers if self.search is not None else ():
+            if controller is None or entry.name == controller:
+                names += [name for name, _ in self.search.of(entry.name) if name not in names]
         return names
 
     def to_json(self):
         """Return the study as a JSON-ready dictionary (written as study.json)."""
-        return {
+        body = {
             'name': self.name, 'description': self.description, 'study_file': self.path,
             'duration_s': self.duration, 'params_file': self.params_file,
             'params_file_sha256': self.params_file_sha256,
@@ -177,6 +261,9 @@ class Study:
                 'metric': self.best.metric, 'minimise': self.best.minimise,
                 'constraints': [list(item) for item in self.best.constraints]},
         }
+        if self.search is not None:   # absent otherwise: a grid study's content hash is kept
+            body['search'] = self.search.to_json()
+        return body
 
 
 class _Checker:
@@ -462,6 +549,127 @@ def _best(check, value, collected):
     return Best(metric=chosen, minimise=goal == 'minimise', constraints=tuple(constraints))
 
 
+def _collected_metric(check, key, name, collected):
+    """Return ``name`` if it is one of the metrics ``collected``; the error names ``key``."""
+    if name not in collected:
+        known = METRICS if name not in METRICS else collected
+        what = 'unknown metric' if name not in METRICS else "not among the study's metrics"
+        check.fail(_cut(key), what + config.did_you_mean(name, known)
+                   + f' (collected: {", ".join(collected)})')
+    return name
+
+
+def _search_parameter(check, key, name, value, controller):
+    spec = check.parameter_name(key, name)
+    if spec.type not in _SEARCHED_TYPES:
+        check.fail(key, f'a parameter of type {spec.type}: a search takes doubles and integers')
+    check.affects(key, name, [controller])
+    check.mapping(key, value, _SEARCH_PARAMETER_KEYS, required=('low', 'high'))
+    flags = {}
+    for flag in ('log', 'int'):
+        flags[flag] = value.get(flag, False)
+        if not isinstance(flags[flag], bool):
+            check.fail(f'{key}.{flag}', f'expected true or false, not {_kind(flags[flag])}')
+    if spec.type == 'integer' and not flags['int']:
+        check.fail(f'{key}.int', 'missing: the parameter is an integer (int: true)')
+    bounds = {}
+    for end in ('low', 'high'):
+        where = f'{key}.{end}'
+        if flags['int'] and (isinstance(value[end], bool) or not isinstance(value[end], int)):
+            check.fail(where, f'expected an integer (int: true), not {_kind(value[end])}')
+        bounds[end] = check.number(where, value[end])
+        check.parameter(where, name, value[end])   # within the schema's range
+    if not bounds['low'] < bounds['high']:
+        check.fail(f'{key}.high', f'{bounds["high"]:g} must be above low ({bounds["low"]:g})')
+    if flags['log'] and bounds['low'] <= 0.0:
+        check.fail(f'{key}.low', f'{bounds["low"]:g} must be above 0 for log: true')
+    return SearchParameter(low=bounds['low'], high=bounds['high'], log=flags['log'],
+                           integer=flags['int'])
+
+
+def _search(check, value, controllers, collected):
+    """Return the Search of the ``search`` section (None: there is none)."""
+    if value is None:
+        return None
+    key = 'search'
+    check.mapping(key, value, _SEARCH_KEYS, required=_SEARCH_REQUIRED)
+    sampler = value.get('sampler', SAMPLERS[0])
+    if sampler not in SAMPLERS:
+        check.fail(f'{key}.sampler', 'unknown sampler' + config.did_you_mean(
+            str(sampler), SAMPLERS) + f' (known: {", ".join(SAMPLERS)})')
+    seed = check.integer(f'{key}.seed', value['seed'], 0)
+    trials = check.integer(f'{key}.trials', value['trials'], 1)
+    generation = check.integer(f'{key}.generation', value['generation'], 1)
+    if trials % generation:
+        check.fail(f'{key}.trials', f'{trials} is not a multiple of generation ({generation}): '
+                                    'every generation has the same size')
+    objective = _collected_metric(check, f'{key}.objective', value['objective'], collected)
+    bounds = value.get('constraints') or {}
+    if not isinstance(bounds, dict):
+        check.fail(f'{key}.constraints', f'expected a mapping of metric names, not '
+                                         f'{_kind(bounds)}')
+    constraints = []
+    for name, body in bounds.items():
+        where = f'{key}.constraints.{name}'
+        _collected_metric(check, where, name, collected)
+        check.mapping(where, body, _SEARCH_CONSTRAINT_KEYS, required=_SEARCH_CONSTRAINT_KEYS)
+        constraints.append((name, check.number(f'{where}.max', body['max'])))
+    searched = value['parameters']
+    where = f'{key}.parameters'
+    if not isinstance(searched, dict):
+        check.fail(where, f'expected a mapping of controller names, not {_kind(searched)}')
+    names = [entry.name for entry in controllers]
+    for name in searched:
+        if name not in names:
+            check.fail(_cut(f'{where}.{name}'), 'not a controller of the study'
+                       + config.did_you_mean(str(name), names) + f' (controllers: '
+                       f'{", ".join(names)})')
+    parameters = []
+    for entry in controllers:
+        mine = f'{where}.{entry.name}'
+        if entry.name not in searched:
+            check.fail(mine, 'missing: every controller of the study is searched, with the '
+                             'same budget')
+        body = searched[entry.name]
+        if not isinstance(body, dict) or not body:
+            check.fail(mine, 'expected a non-empty mapping of parameter names to ranges, not '
+                             f'{_kind(body) if body else "an empty one"}')
+        parameters.append((entry.name, tuple(
+            (name, _search_parameter(check, f'{mine}.{name}', name, item, entry.name))
+            for name, item in body.items())))
+        if sampler == 'cmaes' and len(body) < 2:
+            check.fail(mine, 'cmaes needs at least two parameters (use tpe for one)')
+    if trials * len(controllers) > MAX_RUNS:
+        check.fail(f'{key}.trials', f'the search has {trials * len(controllers)} runs, above '
+                                    f'the bound of {MAX_RUNS}')
+    return Search(sampler=sampler, seed=seed, trials=trials, generation=generation,
+                  objective=objective, constraints=tuple(constraints),
+                  parameters=tuple(parameters))
+
+
+def _check_search(check, raw, search, overrides, controllers):
+    """Refuse what a search replaces (vary, grids, best) and a searched parameter also set."""
+    for key in ('vary', 'best'):
+        if raw.get(key) is not None:
+            check.fail(key, 'not with search: the search chooses the points and its '
+                            'objective and constraints the best trial')
+    for entry in controllers:
+        if entry.grid:
+            check.fail(f'controllers.{entry.name}.grid', 'not with search: the search '
+                                                         'chooses the points')
+        fixed = {name: 'base.set' for name, _ in overrides}
+        fixed.update((name, f'controllers.{entry.name}.set') for name, _ in entry.overrides)
+        for name, _ in search.of(entry.name):
+            if name in fixed:
+                check.fail(f'search.parameters.{entry.name}.{name}', f'also in {fixed[name]}')
+
+
+def _search_best(search):
+    """Return the Best of a search: its objective, least, with metric <= bound."""
+    return Best(metric=search.objective, minimise=True,
+                constraints=tuple((name, None, bound) for name, bound in search.constraints))
+
+
 def _read(path):
     try:
         return config._read_yaml(path)  # the params files' reader: size, kind, YAML 1.2 floats
@@ -531,11 +739,16 @@ def load_study(path):
                       [entry.name for entry in controllers])
     _check_overlaps(check, overrides, controllers, grid, monte_carlo)
     collected = _metrics(check, raw.get('metrics'))
+    search = _search(check, raw.get('search'), controllers, collected)
+    if search is not None:
+        _check_search(check, raw, search, overrides, controllers)
     study = Study(path=path, name=name, description=description, duration=duration,
                   params_file=params_file, params_file_sha256=params_sha256,
                   overrides=overrides, controllers=controllers, grid=grid,
                   monte_carlo=monte_carlo, metrics=collected,
-                  best=_best(check, raw.get('best'), collected))
+                  best=(_search_best(search) if search is not None
+                        else _best(check, raw.get('best'), collected)),
+                  search=search)
     _check_base(check, study)
     return study
 

@@ -6,7 +6,9 @@ gains and one ``best`` criterion. ``tuned_gains`` picks each controller's best o
 it (``report.best_run``); ``overlay_text`` writes those gains as a ROS params file, each
 under the section of the controller's node (``laws.controller(name).node``), with comments
 that say where the values came from. A controller none of whose runs meets the criterion
-keeps its defaults, and the file says so.
+keeps its defaults, and the file says so. A study with ``search`` (``study.search``) tunes the
+same way: its best row is the best feasible trial, and its ranges stand for the grid (an
+edge is a bound of the range).
 """
 
 import dataclasses
@@ -21,7 +23,7 @@ class TunedGains:
 
     controller: str
     row: object            # the study's row (dict), or None
-    grid: tuple            # ((parameter, (value, ...)), ...) searched
+    grid: tuple            # ((parameter, (value, ...)), ...) searched; a search's (low, high)
 
     @property
     def gains(self):
@@ -54,8 +56,15 @@ def tuned_gains(study, rows, controllers=None):
     rows = list(rows)
     chosen = [entry for entry in study.controllers
               if controllers is None or entry.name in controllers]
-    return [TunedGains(entry.name, report.best_run(study, rows, entry.name), entry.grid)
-            for entry in chosen]
+    return [TunedGains(entry.name, report.best_run(study, rows, entry.name),
+                       _searched(study, entry)) for entry in chosen]
+
+
+def _searched(study, entry):
+    """Return the grid of ``entry``, or for a search its ``((name, (low, high)), ...)``."""
+    if study.search is None:
+        return entry.grid
+    return tuple((name, (item.low, item.high)) for name, item in study.search.of(entry.name))
 
 
 def _yaml_value(value):
@@ -94,7 +103,13 @@ def overlay_text(study, tuned, title):
              f'# Criterion: {study.best.describe()}.']
     for entry in tuned:
         label = laws.label(entry.controller)
-        searched = ', '.join(f'{name} x {len(values)}' for name, values in entry.grid)
+        if study.search is None:
+            searched = ', '.join(f'{name} x {len(values)}' for name, values in entry.grid)
+        else:
+            search = study.search
+            searched = (', '.join(f'{name} in [{low:g}, {high:g}]'
+                                  for name, (low, high) in entry.grid)
+                        + f' ({search.trials} trials of {search.sampler}, seed {search.seed})')
         lines += ['#', f'# {label}: searched {searched}.']
         if entry.row is None:
             lines.append(f'# {label}: no run meets the criterion; its defaults are kept.')
