@@ -37,7 +37,7 @@ import tempfile
 from edob_hydraulics import display, plotting, study
 from edob_hydraulics.cli import parsing
 from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
-from edob_hydraulics.core import config, laws, metrics, observer, simulation
+from edob_hydraulics.core import config, laws, margins, metrics, observer, simulation
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
 from edob_hydraulics.reproduction import matrix, runs, variants
 
@@ -323,6 +323,101 @@ def command_sweep(args):
     return 0
 
 
+MARGINS_FILE = 'margins.json'
+MARGINS_FIGURE = 'margins_bode.png'
+
+
+def command_margins(args):
+    """
+    Estimate the stability margins of a controller (``edob-sim margins``); return the status.
+
+    core.margins over the stroke range the reference visits: a table on stdout, and with
+    ``--out`` margins.json and the Bode figure margins_bode.png. Status 0 whether or not the
+    tuning is admitted: the verdict is printed and written.
+    """
+    values = _parameters(args)
+    created = check_out_directory(args.out) if args.out else False
+    try:
+        result = margins.loop_margins(values, args.controller, empirical=not args.no_empirical)
+    except ValueError as error:
+        _remove_if_created(args.out, created)
+        raise UsageError(str(error)) from None
+    except BaseException:
+        _remove_if_created(args.out, created)
+        raise
+    print(_margins_table(result, _params_label(args)))
+    if args.out:
+        import json
+        path = os.path.join(args.out, MARGINS_FILE)
+        summary = dict(result.to_dict(), params_file=_params_label(args))
+        with open(path, 'w', encoding='utf-8') as stream:
+            json.dump(summary, stream, indent=2)
+            stream.write('\n')
+        _margins_bode(result, os.path.join(args.out, MARGINS_FIGURE))
+        print(f'{PROG}: wrote {path} and {MARGINS_FIGURE}')
+    return 0
+
+
+def _number(value, digits=1):
+    return 'n/a' if value is None or not math.isfinite(value) else f'{value:.{digits}f}'
+
+
+def _margins_table(result, params_label):
+    """Return the margins as a short plain-text table (Hz, deg, dB, ms labelled)."""
+    rows = [f'{laws.label(result.controller)} ({params_label or "defaults"}), loop broken at '
+            f'the valve command, noise-free plant',
+            'x [m]  f_h [Hz]  f_c [Hz]  PM [deg]  f_180 [Hz]  GM [dB]  DM [ms]  f_bw [Hz]  '
+            'bw/f_h  stable  unstable at gain  at +delay [samples]']
+    for p in result.points:
+        m = p.margins
+        rows.append(f'{p.position_m:5.3f}  {p.hydraulic_frequency_hz:8.1f}  '
+                    f'{_number(m.crossover_frequency_hz):>8}  {_number(m.phase_margin_deg):>8}  '
+                    f'{_number(m.phase_crossover_frequency_hz):>10}  '
+                    f'{_number(m.gain_margin_db):>7}  {_number(m.delay_margin_s * 1e3, 2):>7}  '
+                    f'{_number(m.bandwidth_hz):>9}  {_number(p.bandwidth_ratio, 2):>6}  '
+                    f'{"yes" if p.stable else "NO":>6}  {_number(p.empirical_gain, 2):>16}  '
+                    f'{p.empirical_delay_samples if p.empirical_delay_samples else "n/a":>19}')
+    worst = result.worst['phase_margin_deg']
+    rows.append(f'worst phase margin {_number(worst[0])} deg'
+                + (f' at {worst[1]:.3f} m' if worst[1] is not None else '')
+                + f'; {"admitted" if result.admitted else "NOT admitted"} (needs every point '
+                  f'stable and PM >= {margins.ADMITTED_PHASE_MARGIN_DEG:g} deg)')
+    return '\n'.join(rows)
+
+
+def _margins_bode(result, path):
+    """Write the Bode diagram of L(jw) at every operating point, as plotting.py draws."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    import numpy as np
+    figure = Figure(figsize=(plotting.WIDTH, 2 * plotting.PANEL_HEIGHT + plotting.TITLE_HEIGHT))
+    FigureCanvasAgg(figure)
+    gain_axis, phase_axis = figure.subplots(2, 1, sharex=True)
+    for point, response in zip(result.points, result.responses):
+        label = f'x = {point.position_m:.3f} m'
+        lines = gain_axis.semilogx(result.frequencies_hz, 20.0 * np.log10(np.abs(response)),
+                                   linewidth=plotting.LINE_WIDTH, label=label)
+        phase = np.degrees(np.unwrap(np.angle(response)))
+        phase -= 360.0 * np.round(phase[0] / 360.0)   # start within (-180, 180]
+        phase_axis.semilogx(result.frequencies_hz, phase, linewidth=plotting.LINE_WIDTH,
+                            color=lines[0].get_color())
+        gain_axis.axvline(point.hydraulic_frequency_hz, color=lines[0].get_color(),
+                          linestyle=':', linewidth=plotting.LINE_WIDTH)
+    gain_axis.axhline(0.0, **plotting.LIMIT_LINE)
+    for level in (-180.0, -540.0):
+        phase_axis.axhline(level, **plotting.LIMIT_LINE)
+    gain_axis.set_ylabel('|L| [dB]')
+    phase_axis.set_ylabel('phase of L [deg]')
+    phase_axis.set_xlabel('frequency [Hz] (dotted: hydraulic natural frequency)')
+    for axis in (gain_axis, phase_axis):
+        axis.grid(True, linewidth=plotting.GRID_LINE_WIDTH)
+    gain_axis.legend(loc='lower left')
+    figure.suptitle(f'{laws.label(result.controller)}: loop broken at the valve command')
+    figure.tight_layout()
+    figure.savefig(path, dpi=plotting.DPI)
+    return path
+
+
 # The metrics of every run that must be numbers (metrics.summary); null in a file means NaN.
 _CORE_METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
                  'last_cycle_rms_error_m', 'valve_saturated_fraction', 'max_abs_valve_command_v',
@@ -406,6 +501,25 @@ def build_parser():
     sweep.add_argument('--no-progress', action='store_true',
                        help='no progress bar (there is none when stderr is not a terminal)')
     sweep.set_defaults(handler=command_sweep)
+    margins_command = commands.add_parser(
+        'margins', help='gain, phase and delay margins of a controller over the stroke',
+        description='Estimate the loop transfer at the valve command (multisine injection '
+                    'into the simulated, noise-free loop of the profile) at operating points '
+                    'across the stroke range the reference visits; print gain, phase and delay '
+                    'margins and the bandwidth against the hydraulic natural frequency, and '
+                    'check them by the gain and delay that make the simulated loop unstable '
+                    '(docs/MARGINS.md).')
+    margins_command.add_argument('--controller', choices=laws.names(), required=True)
+    margins_command.add_argument('--out', metavar='DIR',
+                                 help=f'also write DIR/{MARGINS_FILE} and DIR/{MARGINS_FIGURE}')
+    profile(margins_command)
+    margins_command.add_argument('--params', metavar='FILE',
+                                 help='ROS params file whose values replace the defaults')
+    margins_command.add_argument('--set', action='append', metavar='NAME=VALUE',
+                                 help='override one parameter (repeatable)')
+    margins_command.add_argument('--no-empirical', action='store_true',
+                                 help='skip the empirical gain and delay search (faster)')
+    margins_command.set_defaults(handler=command_margins)
     from edob_hydraulics.identification import cli as identification_cli
     identification_cli.add_parser(commands)   # edob-sim identify (identification/cli.py)
     return parser
