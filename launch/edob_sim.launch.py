@@ -40,7 +40,7 @@ own name rather than ``/**``: a node-specific section of the defaults (e.g. bag_
 ``bag.output``) would otherwise beat it.
 """
 
-from edob_hydraulics.core import laws, observer
+from edob_hydraulics.core import config, laws, observer
 from edob_hydraulics.core.laws import loop
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
@@ -115,6 +115,9 @@ def loop_nodes(context):
             overrides = plant_parameters
         if each.observer is not None:
             overrides.update(dict.fromkeys(observer.VARIANT_ZEROED_GAINS[each.observer], 0.0))
+            # the configuration's dmin, dmax (observer.bounds), from the shipped defaults
+            overrides.update(observer.configured_bounds(config.load_parameters(),
+                                                        each.observer))
         if each.role == 'recorder':
             overrides.update({'bag.output': text('bag'), 'bag.storage': text('storage')})
         actions.append(node(each.node, overrides))

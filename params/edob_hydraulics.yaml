@@ -140,12 +140,25 @@ edob_observer:
       k12: 1.25e11                    # Table 2; 0 gives the DOB
       k13: 6.0e6                      # Table 2; k11 = k12 = k13 = 0 gives no observer (NC)
       disturbance_min: -3.5e4         # dmin of eq. 15: Assumption 2 for every configuration
-      disturbance_max: 3.5e4          # dmax of eq. 15 (docs/MODEL_CHOICES.md, issue 13)
+      disturbance_max: 3.5e4          # dmax of eq. 15 (docs/MODEL_CHOICES.md)
       damping_min: 0.0                # projection of b1^, b2^: no negative damping
       damping_max: 1.0e8              # far above any damping of docs/MODEL.md section 2
       initial_b1: 3.54e6              # Table 2
       initial_b2: 2.45e6              # Table 2
       initial_d: 0.0
+      # dmin, dmax per configuration (Assumption 2 of each design model, docs/MODEL_CHOICES.md):
+      # 1.25 x the d a designer expects, rounded up to 2.5 kN, from Table 2's b^(0), the
+      # Section 4 load (2500 N friction, damping "almost twofold" with the solenoid on, Fig. 5's
+      # hysteresis, 3 kN) and the Fig. 6 reference (peak speed 0.0785 m/s).
+      bounds: common                  # common: disturbance_min/max above set dmin, dmax
+                                      # for every configuration; per_configuration: the
+                                      # edob / dob pair below does (reproduce's headline)
+      edob:
+        disturbance_min: -7.5e3       # b^ adapts: d = friction + hysteresis, 5.5 kN
+        disturbance_max: 7.5e3
+      dob:
+        disturbance_min: -3.5e4       # b^ = b^(0): d adds (b - b^(0)) x2^2, 21.8 kN + 5.5 kN
+        disturbance_max: 3.5e4
 
 cascade_controller:
   ros__parameters:

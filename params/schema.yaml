@@ -332,6 +332,21 @@ observer.disturbance_min:
 observer.disturbance_max:
   {type: double, unit: N, range: [0.0, 1.0e6], read_only: false, section: edob_observer,
    description: dmax of the projection (eq. 15)}
+observer.bounds:
+  {type: string, choices: [per_configuration, common], read_only: true, section: edob_observer,
+   description: 'which dmin, dmax of eq. 15 the observer runs with: its configuration''s pair (observer.edob.*, observer.dob.*) or the common observer.disturbance_min/max'}
+observer.edob.disturbance_min:
+  {type: double, unit: N, range: [-1.0e6, 0.0], read_only: false, section: edob_observer,
+   description: 'dmin of eq. 15 in the EDOB configuration (EDOBNC): Assumption 2 with b^ adapting (docs/MODEL_CHOICES.md)'}
+observer.edob.disturbance_max:
+  {type: double, unit: N, range: [0.0, 1.0e6], read_only: false, section: edob_observer,
+   description: 'dmax of eq. 15 in the EDOB configuration (EDOBNC)'}
+observer.dob.disturbance_min:
+  {type: double, unit: N, range: [-1.0e6, 0.0], read_only: false, section: edob_observer,
+   description: 'dmin of eq. 15 in the DOB configuration (DOBNC): Assumption 2 with b^ fixed at b^(0) (docs/MODEL_CHOICES.md)'}
+observer.dob.disturbance_max:
+  {type: double, unit: N, range: [0.0, 1.0e6], read_only: false, section: edob_observer,
+   description: 'dmax of eq. 15 in the DOB configuration (DOBNC)'}
 observer.damping_min:
   {type: double, unit: N s^2/m^2, range: [0.0, 1.0e12], read_only: false, section: edob_observer,
    description: 'Lower bound of the projection of b1^ and b2^ (as eq. 15 does for d^): no negative damping'}

@@ -37,7 +37,8 @@ def test_a_claim_that_holds():
                                  'on_slow DOBNC rms_error_m': 2.0e-4}
     assert result['checks'] == [{
         'check': 'on_slow EDOBNC rms_error_m (0.1 mm) < on_slow DOBNC rms_error_m '
-                 '(0.2 mm)', 'holds': True}]
+                 '(0.2 mm)', 'holds': True, 'margin': pytest.approx(0.5)}]
+    assert result['margin'] == pytest.approx(0.5)   # 0.1 mm is half of 0.2 mm from failing
 
 
 def test_a_claim_that_fails():
@@ -54,6 +55,26 @@ def test_one_failing_condition_fails_the_claim():
     assert [check['holds'] for check in result['checks']] == [True, False]
     assert result['held'] is False
     assert result['scenarios'] == ['off_slow', 'on_slow']
+
+
+def test_a_failing_claims_margin_is_its_farthest_failing_check():
+    claim = Claim('both', 'test', beats('edobnc', 'dobnc').conditions      # holds, +50 %
+                  + beats('dobnc', 'edobnc').conditions                     # fails, -100 %
+                  + beats('dobnc', 'edobnc', 'off_slow').conditions)        # fails, -20 %
+    result = verdict.evaluate_claim(claim, RUNS)
+    assert [check['margin'] for check in result['checks']] == pytest.approx([0.5, -1.0, -0.2])
+    assert result['held'] is False and result['margin'] == pytest.approx(-1.0)
+
+
+@pytest.mark.parametrize('relation, left, bound, expected', [
+    ('<', 1.0, 4.0, 0.75), ('<=', 5.0, 4.0, -0.25), ('>', 5.0, 4.0, 0.25),
+    ('>=', 1.0, -2.0, 1.5), ('==', 1.0, 1.0, None), ('<', 1.0, 0.0, None),
+    ('==', True, True, None)])
+def test_the_margin_is_the_room_relative_to_the_threshold(relation, left, bound, expected):
+    value = verdict.margin(relation, left, bound)
+    assert value == (pytest.approx(expected) if expected is not None else None)
+    if value is not None:   # its sign is whether the condition holds
+        assert (value >= 0.0) == verdict.OPERATORS[relation](left, bound)
 
 
 def test_a_factor_scales_the_right_side():
@@ -90,7 +111,8 @@ def test_an_any_condition_holds_in_every_matching_run():
     result = verdict.evaluate_claim(claim, RUNS)
     assert result['held'] is True
     assert result['checks'] == [{'check': 'rms_error_m < 0.2 mm in all 2 runs of '
-                                          '* EDOBNC rms_error_m', 'holds': True}]
+                                          '* EDOBNC rms_error_m', 'holds': True,
+                                 'margin': pytest.approx(0.5)}]   # the closest run's
     assert result['numbers'] == {}  # a wildcard check lists no single run's number
 
 
@@ -420,3 +442,86 @@ def test_the_bound_studies_on_the_engine_equal_them_in_process():
         demand = sensitivity.disturbance_demand(0.3, ('nc',), running=running)
     assert json_ready(there) == json_ready(here) and len(here) == 4
     assert json_ready(demand) == json_ready(sensitivity.disturbance_demand(0.3, ('nc',)))
+
+
+# The report's saturation sentence: the plant's capacity only where the reference needs more.
+
+def test_a_feasible_scenario_names_the_saturating_controller():
+    summary = fake_summary(True, saturated=0.2)
+    for direction in ('extend', 'retract'):
+        summary['capacity']['on_fast'][direction]['feasible'] = True
+    summary['runs']['on_fast_pi']['valve_saturated_fraction'] = 0.0
+    text = '\n'.join(report.report_lines(summary))
+    assert 'more force than the plant has' not in text
+    assert ('EDOBNC (20.0 %) has the valve at its limit for a large part of the run, though '
+            'the plant has the force the reference needs') in text
+    infeasible = '\n'.join(report.report_lines(fake_summary(True, saturated=0.2)))
+    assert 'the reference needs more force than the plant has (extending and retracting)' \
+        in infeasible
+
+
+def test_a_claims_source_is_the_paper_or_a_stated_bound():
+    for claim in claims.CLAIMS:
+        assert 'issue' not in claim.source.lower(), claim.text
+        assert claim.source.startswith('Section'), claim.text
+
+
+def test_the_report_gives_each_claim_its_margin():
+    text = '\n'.join(report.report_lines(fake_summary(True)))
+    # EDOBNC 0.5 mm against PI 0.55 mm: 9.09 % of the threshold from failing
+    assert 'Margin +9.09 % (the closest check, from failing).' in text
+    assert 'on_fast PI rms_error_m (0.55 mm): yes (margin +9.09 %)' in text
+
+
+# The force claims are decided on the filtered forces, the raw ones beside them.
+
+@pytest.mark.parametrize('number', [11, 19])
+def test_the_force_claims_decide_on_the_filtered_forces(number):
+    claim = claims.CLAIMS[number - 1]
+    assert all('.filtered.' in condition.left.metric for condition in claim.conditions)
+    shown = {quantity.metric for quantity in claim.context}
+    for condition in claim.conditions:   # each deciding metric's raw twin is shown
+        assert condition.left.metric.replace('filtered.', '') in shown
+    assert 'zero-phase low-pass at 10 Hz' in claim.text and 'filtered' in claim.note
+
+
+# The disturbance bounds per observer configuration.
+
+def test_the_bound_defaults_are_what_a_designer_derives():
+    """Table 2, Section 4 and the reference alone give the params' per-configuration bounds."""
+    from edob_hydraulics.core import observer
+    from edob_hydraulics.reproduction import sensitivity
+    values = config.load_parameters()
+    designed = sensitivity.designed_bounds(values)
+    for configuration, (low, high) in observer.VARIANT_DISTURBANCE_BOUNDS.items():
+        assert (values[low], values[high]) == (-designed[configuration], designed[configuration])
+    # the common bound is the widest of them (DOBNC's), so it holds Assumption 2 for all
+    assert values['observer.disturbance_max'] == max(designed.values())
+    # not read from the simulated plant: another true load gives the same bounds
+    changed = dict(values, **{'load.solenoid_on_values.damping_extend': 1.0e8,
+                              'load.coulomb_friction': 0.0})
+    assert sensitivity.designed_bounds(changed) == designed
+
+
+def test_a_run_gets_the_bounds_of_its_configuration():
+    values = config.load_parameters(overrides=['observer.edob.disturbance_min=-1000.0',
+                                               'observer.dob.disturbance_max=2.0e4'])
+    assert matrix.disturbance_bounds(matrix.bounds_for(values, 'edobnc')) == (-1000.0, 7500.0)
+    assert matrix.disturbance_bounds(matrix.bounds_for(values, 'edobnc_tuned')) == (
+        -1000.0, 7500.0)
+    assert matrix.disturbance_bounds(matrix.bounds_for(values, 'dobnc')) == (-3.5e4, 2.0e4)
+    common = (values['observer.disturbance_min'], values['observer.disturbance_max'])
+    for name in ('nc', 'pi', 'arc'):   # d^ = 0, or no observer at all: untouched
+        assert matrix.disturbance_bounds(matrix.bounds_for(values, name)) == common
+    assert matrix.disturbance_bounds(matrix.bounds_for(values, 'edobnc', 'common')) == common
+    assert values['observer.edob.disturbance_min'] == -1000.0   # the input is not changed
+    with pytest.raises(matrix.ScenarioError, match='unknown bound choice'):
+        matrix.bounds_for(values, 'edobnc', 'wide')
+
+
+def test_a_configuration_refuses_crossed_bounds():
+    from edob_hydraulics.core import observer
+    values = config.load_parameters(overrides=['observer.edob.disturbance_min=0.0',
+                                               'observer.edob.disturbance_max=0.0'])
+    with pytest.raises(ValueError, match='observer.edob.disturbance_min .* must be below'):
+        observer.with_configuration_bounds(values, 'edob')

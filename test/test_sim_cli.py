@@ -115,6 +115,8 @@ def test_reproduce_writes_summary_report_and_runs(reproduced):
     # Every claim is listed with its own verdict, and the claims section marks as many HELD
     # and NOT HELD as summary.json has ('HELD' in report would match 'NOT HELD' as well).
     claims_section = report[report.index("## The paper's claims"):]
+    if '\n## ' in claims_section[1:]:
+        claims_section = claims_section[:claims_section.index('\n## ', 1)]
     for index, claim in enumerate(summary['claims'], start=1):
         assert f'{index}. **{verdict.verdict(claim["held"])}**: {claim["text"]}' in claims_section
     for held, word in ((True, '**HELD**'), (False, '**NOT HELD**'), (None, '**NOT EVALUATED**')):

@@ -36,6 +36,15 @@ VARIANT_ZEROED_GAINS = {
     'dob': ('observer.k11', 'observer.k12'),
     'none': ('observer.k11', 'observer.k12', 'observer.k13'),
 }
+# dmin, dmax of eq. 15 per configuration: Assumption 2 bounds the d of each configuration's
+# own design model (docs/MODEL_CHOICES.md). 'none' has d^ = 0 (k13 = 0) and needs none.
+VARIANT_DISTURBANCE_BOUNDS = {
+    'edob': ('observer.edob.disturbance_min', 'observer.edob.disturbance_max'),
+    'dob': ('observer.dob.disturbance_min', 'observer.dob.disturbance_max'),
+}
+COMMON_DISTURBANCE_BOUNDS = ('observer.disturbance_min', 'observer.disturbance_max')
+BOUNDS_CHOICE = 'observer.bounds'      # per_configuration (the pairs above) or common
+PER_CONFIGURATION = 'per_configuration'
 
 
 class ObserverParams(NamedTuple):
@@ -59,6 +68,48 @@ class ObserverParams(NamedTuple):
 def observer_params(values):
     """Build ObserverParams from validated flat parameters (Table 2 gains)."""
     return model.gather(values, ObserverParams, ('', 'cylinder.', 'observer.', 'lyapunov.'))
+
+
+def with_configuration_bounds(values, configuration):
+    """
+    Return a copy of ``values`` whose dmin, dmax (eq. 15) are those of ``configuration``.
+
+    The bounds ``observer_params`` reads (COMMON_DISTURBANCE_BOUNDS) are set from the
+    configuration's own keys (VARIANT_DISTURBANCE_BOUNDS); a configuration without keys
+    keeps them.
+
+    Raises
+    ------
+    ValueError
+        The configuration's dmin is not below its dmax.
+
+    """
+    configured = dict(values)
+    names = VARIANT_DISTURBANCE_BOUNDS.get(configuration)
+    if names is None:
+        return configured
+    low, high = (float(values[name]) for name in names)
+    if not low < high:
+        raise ValueError(f'{names[0]} ({low:g} N) must be below {names[1]} ({high:g} N)')
+    configured[COMMON_DISTURBANCE_BOUNDS[0]] = low
+    configured[COMMON_DISTURBANCE_BOUNDS[1]] = high
+    return configured
+
+
+def configured_bounds(values, configuration):
+    """
+    Return ``{dmin key: value, dmax key: value}`` the observer of ``configuration`` runs with.
+
+    With ``observer.bounds: per_configuration`` the configuration's own pair
+    (``with_configuration_bounds``); {} with ``common`` (the common pair stays as it is
+    set), for no configuration or one without bounds (no observer). What the offline loop,
+    edob_container and the launch file set alike.
+    """
+    if (configuration not in VARIANT_DISTURBANCE_BOUNDS
+            or values.get(BOUNDS_CHOICE) != PER_CONFIGURATION):
+        return {}
+    chosen = with_configuration_bounds(values, configuration)
+    return {name: float(chosen[name]) for name in COMMON_DISTURBANCE_BOUNDS}
 
 
 def initial_state(values, initial_velocity=0.0):

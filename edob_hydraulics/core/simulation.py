@@ -50,12 +50,15 @@ def configure(values, controller):
     """
     Return a copy of ``values`` with the observer gains of ``controller``'s configuration.
 
-    NC, DOBNC and EDOBNC differ only here: the gains observer.VARIANT_ZEROED_GAINS names are 0.
+    NC, DOBNC and EDOBNC differ only here: the gains observer.VARIANT_ZEROED_GAINS names are 0,
+    and the configuration's dmin, dmax of eq. 15 (``observer.bounds``,
+    observer.configured_bounds).
     """
     entry = laws.controller(controller)
     configured = dict(values)
     for name in observer.VARIANT_ZEROED_GAINS.get(entry.observer, ()):
         configured[name] = 0.0
+    configured.update(observer.configured_bounds(values, entry.observer))
     return configured
 
 

@@ -32,7 +32,7 @@ import functools
 import importlib
 import sys
 
-from edob_hydraulics.core import laws, observer
+from edob_hydraulics.core import config, laws, observer
 from edob_hydraulics.core.laws import loop
 from edob_hydraulics.nodes import base, direct_publisher, runner, startup
 from edob_hydraulics.sequencing import direct
@@ -82,6 +82,12 @@ def node_class(path):
     return getattr(importlib.import_module(module), name)
 
 
+@functools.lru_cache(maxsize=1)
+def defaults():
+    """Return the package's default parameters (params/edob_hydraulics.yaml), read once."""
+    return config.load_parameters()
+
+
 def factories(controller, recorder=False, bag=None, storage=None, plant=loop.DEFAULT_PLANT,
               loop_mode=TOPICS):
     """
@@ -103,6 +109,9 @@ def factories(controller, recorder=False, bag=None, storage=None, plant=loop.DEF
         if node.observer is not None:
             overrides = [Parameter(name, value=0.0)
                          for name in observer.VARIANT_ZEROED_GAINS[node.observer]]
+            # the configuration's dmin, dmax (observer.bounds), from the shipped defaults
+            overrides += [Parameter(name, value=value) for name, value in
+                          observer.configured_bounds(defaults(), node.observer).items()]
         if node.role == 'recorder':
             given = {'bag.output': bag, 'bag.storage': storage}
             overrides = [Parameter(name, value=value) for name, value in given.items() if value]

@@ -16,11 +16,14 @@ experiments) those of the ``rig`` plant (``rig_on_slow``; ``matrix.cases``).
 import dataclasses
 
 from edob_hydraulics.reproduction import variants
+from edob_hydraulics.reproduction.force_filter import FORCE_FILTER_TEXT
 
 ALIKE_FACTOR = 1.25            # "alike", "almost unchanged": within 25 % of each other
 NONCONSTANT_FRACTION = 0.01    # an estimate that still moves by > 1 % of its mean per cycle
 LOAD_ESTIMATE_FRACTION = 0.1   # "well estimated": RMS error below 10 % of the RMS load force
-ISSUE_MAX_ERROR = 2.0e-4       # [m] issue 2: slow, solenoid on, EDOBNC last-cycle max |e|
+# [m] slow, solenoid on, EDOBNC last-cycle max |e|: a stated engineering bound (the paper
+# gives no number for Fig. 9)
+MAX_ERROR_BOUND = 2.0e-4
 PRESSURE_MARGIN_FRACTION = 0.01  # P1, P2 keep 1 % of Ps - Pt (0.25 MPa) away from Pt and Ps
 REVERSAL_FACTOR = 1.1          # "relatively large": 10 % above the other reversal's max |e|
 SUM_PRESSURE_MARGIN = 0.05     # P1 + P2 keeps 5 % of 2 (Ps - Pt) away from 2 Pt and 2 Ps
@@ -143,6 +146,7 @@ FEASIBLE_FAST = 'rig_on_fast_damping1.5x'
 INFEASIBLE_FAST = 'rig_on_fast'
 REVERSAL = 'velocity_reversal.measured.'
 PAPER_CONTROLLERS = ('edobnc', 'dobnc', 'nc', 'pi')
+_TRACKING = 'load_force_tracking.filtered.'
 
 CLAIMS = (
     Claim('Solenoid off: EDOBNC and DOBNC beat NC (RMS error)', 'Section 4, Fig. 7',
@@ -157,9 +161,11 @@ CLAIMS = (
           _better('on_slow', 'edobnc', ['dobnc', 'nc'], RMS)
           + _better('on_slow', 'dobnc', ['nc'], RMS)
           + _better('on_slow', 'edobnc', ['dobnc', 'nc'], PEAK)),
-    Claim(f'Solenoid on, slow: EDOBNC last-cycle max error <= {ISSUE_MAX_ERROR * 1e3:g} mm',
-          'issue 2 (paper gains, 1 ms sampling)',
-          (Condition(_q('on_slow', 'edobnc', LAST_PEAK), '<=', ISSUE_MAX_ERROR),)),
+    Claim(f'Solenoid on, slow: EDOBNC last-cycle max error <= {MAX_ERROR_BOUND * 1e3:g} mm',
+          'Section 4, Fig. 9; a stated engineering bound (paper gains, 1 ms sampling)',
+          (Condition(_q('on_slow', 'edobnc', LAST_PEAK), '<=', MAX_ERROR_BOUND),), (),
+          f'The paper gives no number for Fig. 9; {MAX_ERROR_BOUND * 1e3:g} mm is the bound '
+          "this reproduction holds the paper's gains to on its simulation."),
     Claim('Solenoid on: the tracking error improves with the adaptation over the first two '
           'cycles (3rd-cycle RMS below 1st-cycle RMS)', 'Section 4, Fig. 9',
           (Condition(_q('on_slow', 'edobnc', 'per_cycle.2.rms_error_m'), '<',
@@ -205,12 +211,16 @@ CLAIMS = (
            _q('rig_off_slow', 'pi', PEAK), _q('rig_on_slow', 'pi', PEAK),
            _q('rig_off_slow', 'dobnc', PEAK), _q('rig_on_slow', 'dobnc', PEAK))),
     Claim(f'The load force is well estimated: RMS(F_l^ - F_l) below '
-          f'{LOAD_ESTIMATE_FRACTION:.0%} of RMS(F_l), EDOBNC, solenoid off and on',
-          'Section 5, Figs. 17, 20',
-          _each(RIG_SLOW, 'edobnc', 'load_force_estimation.relative_rms_error', '<',
+          f'{LOAD_ESTIMATE_FRACTION:.0%} of RMS(F_l), both through the {FORCE_FILTER_TEXT}, '
+          f'EDOBNC, solenoid off and on', 'Section 5, Figs. 17, 20',
+          _each(RIG_SLOW, 'edobnc', 'load_force_estimation.filtered.relative_rms_error', '<',
                 LOAD_ESTIMATE_FRACTION),
-          (_q('off_slow', 'edobnc', 'load_force_estimation.relative_rms_error'),
-           _q('on_slow', 'edobnc', 'load_force_estimation.relative_rms_error'))),
+          tuple(_q(scenario, 'edobnc', 'load_force_estimation.relative_rms_error')
+                for scenario in RIG_SLOW)
+          + (_q('off_slow', 'edobnc', 'load_force_estimation.filtered.relative_rms_error'),
+             _q('on_slow', 'edobnc', 'load_force_estimation.filtered.relative_rms_error')),
+          'Decided on the filtered forces, as Figs. 17, 20 show them; the raw ones '
+          '(relative_rms_error without filtered) are shown beside them and decide nothing.'),
     Claim(f'P1, P2 and u stay bounded as assumed: on the slow reference, EDOBNC, DOBNC, NC '
           f'and PI keep P1 and P2 at least {PRESSURE_MARGIN_FRACTION:.0%} of Ps - Pt away from '
           f"Pt and Ps, never need the plant's pressure clamp and never saturate the valve",
@@ -299,15 +309,21 @@ CLAIMS = (
     Claim(f'The estimated load force follows the cylinder driving force (P1 - a P2) A1: RMS '
           f'difference below {FORCE_FOLLOW_FRACTION:.0%} of RMS(F_d), and the jump at the '
           f'velocity reversal (change within 1 % of a period either side) of F_l^ within a '
-          f'factor {ALIKE_FACTOR:g} of that of F_d (EDOBNC, solenoid off)', 'Section 5, Fig. 17',
-          (Condition(_q('rig_off_slow', 'edobnc', 'load_force_tracking.relative_rms_difference'),
+          f'factor {ALIKE_FACTOR:g} of that of F_d, both through the {FORCE_FILTER_TEXT} '
+          f'(EDOBNC, solenoid off)', 'Section 5, Fig. 17',
+          (Condition(_q('rig_off_slow', 'edobnc', _TRACKING + 'relative_rms_difference'),
                      '<', FORCE_FOLLOW_FRACTION),
-           Condition(_q('rig_off_slow', 'edobnc', 'load_force_tracking.jump_ratio'), '>=',
+           Condition(_q('rig_off_slow', 'edobnc', _TRACKING + 'jump_ratio'), '>=',
                      1.0 / ALIKE_FACTOR),
-           Condition(_q('rig_off_slow', 'edobnc', 'load_force_tracking.jump_ratio'), '<=',
+           Condition(_q('rig_off_slow', 'edobnc', _TRACKING + 'jump_ratio'), '<=',
                      ALIKE_FACTOR)),
-          (_q('rig_off_slow', 'edobnc', 'load_force_tracking.driving_jump_n'),
-           _q('rig_off_slow', 'edobnc', 'load_force_tracking.estimate_jump_n'))),
+          (_q('rig_off_slow', 'edobnc', _TRACKING + 'driving_jump_n'),
+           _q('rig_off_slow', 'edobnc', _TRACKING + 'estimate_jump_n'))
+          + tuple(_q('rig_off_slow', 'edobnc', f'load_force_tracking.{name}') for name in
+                  ('relative_rms_difference', 'jump_ratio', 'driving_jump_n',
+                   'estimate_jump_n')),
+          'Decided on the filtered forces, as Fig. 17 shows them; the raw ones '
+          '(load_force_tracking without filtered) are shown beside them and decide nothing.'),
     Claim(f'The force-velocity loops (true F_l against x2, last cycle) are hysteresis loops, '
           f'wider with the solenoid on, and the peak force is nearly twofold with the solenoid '
           f'on (ratio within [{TWOFOLD[0]:g}, {TWOFOLD[1]:g}])', 'Section 4, Figs. 3, 5',

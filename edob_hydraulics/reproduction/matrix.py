@@ -19,7 +19,9 @@ supervised local pool of every core, or a Dask cluster), each run writing its di
 its worker (``runs.simulate_and_write``), and on the same pool the robustness study and the
 disturbance-bound studies (``sensitivity``), so that each worker compiles the loops once;
 then it overlays the tracking errors per case
-(Figs. 13, 18, 21) and as EXTRA_COMPARISONS say (Fig. 22), decides the claims
+(Figs. 13, 18, 21) and as EXTRA_COMPARISONS say (Fig. 22), decides the claims (with the
+disturbance bounds of each observer configuration, and again with the common bound:
+BOUND_CHOICES)
 (``verdict``) and writes ``summary.json`` and ``REPORT.md`` (``report``). The results are
 those of a serial run: each run is the same simulation wherever it runs.
 """
@@ -29,7 +31,7 @@ import json
 import os
 
 from edob_hydraulics import plotting
-from edob_hydraulics.core import capacity, config, metrics
+from edob_hydraulics.core import capacity, config, laws, metrics, observer
 from edob_hydraulics.core.rundata import RunData
 from edob_hydraulics.reproduction import (report, robustness, runs, sensitivity, variants,
                                           verdict)
@@ -45,6 +47,16 @@ LIMIT_CYCLE_DURATION = 100.0   # [s] least simulated time of a slow case (10 per
 FEASIBLE_DAMPING_FACTOR = 1.5  # solenoid-on damping / solenoid-off damping of claim 13
 # The parameters a scenario sets; the others are common to every run of the matrix.
 SCENARIO_PARAMETERS = ('load.solenoid_on', 'trajectory.kind')
+
+# The disturbance bounds of eq. 15 a run of the observer gets: its configuration's own
+# (observer.edob.*, observer.dob.*: Assumption 2 of each design model) or the common one
+# (observer.disturbance_min/max). The headline is per configuration: Assumption 2 bounds
+# each configuration's own d, and the common bound is only the widest of them (DOBNC's).
+# The runs whose bounds differ run again with the other choice, figures off, under
+# OTHER_BOUNDS_DIRECTORY, and the claims are decided on those too.
+BOUND_CHOICES = ('per_configuration', 'common')
+HEADLINE_BOUNDS = 'per_configuration'
+OTHER_BOUNDS_DIRECTORY = 'common_bounds'
 
 SUMMARY_FILE = 'summary.json'
 REPORT_FILE = 'REPORT.md'
@@ -212,6 +224,55 @@ def scenario_controllers(scenario):
     """Return the controllers the matrix runs in the case named ``scenario``, in order."""
     return CONTROLLERS + tuple(name for name in EXTRA_CONTROLLERS.get(scenario, ())
                                if name not in CONTROLLERS)
+
+
+def bounds_for(values, controller, choice=HEADLINE_BOUNDS):
+    """
+    Return ``values`` with the disturbance bounds of ``choice`` for the run label ``controller``.
+
+    ``per_configuration``: those of its observer configuration
+    (``observer.with_configuration_bounds``); ``common``: the common pair as ``values``
+    hold it (``observer.bounds: common``). A run without the observer is otherwise unchanged.
+    """
+    if choice not in BOUND_CHOICES:
+        raise ScenarioError(f'unknown bound choice {choice!r} (known: {", ".join(BOUND_CHOICES)})')
+    configuration = laws.controller(variants.controller_of(controller)).observer
+    if choice == 'common':   # simulate's configure would apply the configuration's pair
+        return dict(values, **{observer.BOUNDS_CHOICE: 'common'})
+    if configuration is None:
+        return values
+    return observer.with_configuration_bounds(values, configuration)
+
+
+def disturbance_bounds(values):
+    """Return ``(dmin, dmax)`` [N] that the observer of a run with ``values`` reads."""
+    return tuple(float(values[name]) for name in observer.COMMON_DISTURBANCE_BOUNDS)
+
+
+def _bound_choices(planned, other_claims, results):
+    """Return summary.json's ``bound_choices``: the bounds of each choice and the claims."""
+    other = [choice for choice in BOUND_CHOICES if choice != HEADLINE_BOUNDS][0]
+    bounds = {HEADLINE_BOUNDS: {}, other: {}}
+    rerun = []
+    for item, alternative in planned:
+        if laws.controller(variants.controller_of(item.controller)).observer is None:
+            continue   # no d^, no bound
+        label = variants.label(item.controller)
+        bounds[HEADLINE_BOUNDS].setdefault(label, list(disturbance_bounds(item.values)))
+        bounds[other].setdefault(label, list(disturbance_bounds(
+            (alternative or item).values)))
+        if alternative is not None:
+            rerun.append(item.run_id)
+    errors = {}
+    for item, alternative in planned:
+        if alternative is not None:
+            summary = results[alternative.run_id][0]
+            errors[item.run_id] = {name: summary.get(name) for name in (
+                'rms_error_m', 'max_abs_error_m', 'last_cycle_rms_error_m',
+                'last_cycle_max_abs_error_m')}
+    return {'headline': HEADLINE_BOUNDS, 'other': other, 'bounds': bounds, 'rerun': rerun,
+            'other_errors': errors, 'claims': {other: other_claims},
+            'directory': OTHER_BOUNDS_DIRECTORY}
 
 
 def run_name(scenario, controller):
@@ -388,7 +449,8 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         case (``core.capacity``), ``claims`` (``verdict.evaluate_claims``), the overlay
         figures, ``cases`` with their ``plants`` and ``case_durations_s``, ``robustness``
         (``robustness.to_json`` and its figure, or None), ``disturbance_bounds``
-        (``sensitivity.report_data``, or None), and the settings.
+        (``sensitivity.report_data``, or None), ``bound_choices`` (the claims decided again
+        with the other choice of BOUND_CHOICES, ``_bound_choices``), and the settings.
 
     """
     chosen = scenarios() if chosen is None else list(chosen)
@@ -402,6 +464,7 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
     figures = []
     extra_comparisons = []
     planned = []
+    other_choice = [choice for choice in BOUND_CHOICES if choice != HEADLINE_BOUNDS][0]
     for case in cases(chosen):
         values = case.apply(common)
         capacities[case.name] = capacity.capacity(values)
@@ -409,14 +472,24 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         plants[case.name] = case.plant
         for controller in scenario_controllers(case.name):   # a run label: variants
             name = run_name(case.name, controller)
-            planned.append(MatrixRun(
+            tuned = variants.values_for(values, case.plant, controller)
+            item = MatrixRun(
                 run_id=name, case=case.name, controller=controller,
-                values=variants.values_for(values, case.plant, controller),
-                duration=durations[case.name], directory=os.path.join(out, name),
-                defaults=defaults, params_file=params_file, with_figures=with_figures))
+                values=bounds_for(tuned, controller), duration=durations[case.name],
+                directory=os.path.join(out, name), defaults=defaults, params_file=params_file,
+                with_figures=with_figures)
+            other_values = bounds_for(tuned, controller, other_choice)
+            alternative = None
+            if disturbance_bounds(other_values) != disturbance_bounds(item.values):
+                alternative = dataclasses.replace(
+                    item, run_id=f'{name}@{other_choice}', values=other_values,
+                    directory=os.path.join(out, OTHER_BOUNDS_DIRECTORY, name),
+                    with_figures=False)
+            planned.append((item, alternative))
     robust = bounds = None
     with matrix_engine(workers, scheduler) as running:   # one pool for all the runs
-        results = run_matrix(planned, running=running)
+        results = run_matrix([item for pair in planned for item in pair if item is not None],
+                             running=running)
         if with_robustness:
             result = robustness.run(out, duration=max(duration, LIMIT_CYCLE_DURATION),
                                     running=running)
@@ -442,6 +515,11 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         robustness.figure(result['cells'], os.path.join(out, robustness.FIGURE),
                           'Fig. 22 controllers across plants and nominal-model mismatches '
                           '(solenoid on, slow)')
+    other_measured = dict(measured)
+    for item, alternative in planned:
+        if alternative is not None:
+            other_measured[(item.case, item.controller)] = results[alternative.run_id][0]
+    choices = _bound_choices(planned, verdict.evaluate_claims(other_measured), results)
     names = [scenario.name for scenario in chosen]
     summary = metrics.json_ready({
         'duration_s': duration, 'sample_time_s': common['sample_time'],
@@ -455,7 +533,7 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
              if name not in SCENARIO_PARAMETERS}, defaults),
         'runs': named, 'capacity': capacities, 'claims': verdict.evaluate_claims(measured),
         'comparison_figures': figures, 'extra_comparisons': extra_comparisons,
-        'robustness': robust, 'disturbance_bounds': bounds})
+        'robustness': robust, 'disturbance_bounds': bounds, 'bound_choices': choices})
     with open(os.path.join(out, SUMMARY_FILE), 'w', encoding='utf-8') as stream:
         json.dump(summary, stream, indent=2)
     report.write_report(os.path.join(out, REPORT_FILE), summary)

@@ -16,6 +16,10 @@ from edob_hydraulics.reproduction import robustness, sensitivity, variants
 from edob_hydraulics.reproduction.verdict import quantity_text, verdict
 
 SATURATION_NOTE_FRACTION = 0.01  # a run at the valve limit more often than this is flagged
+# The claims whose verdict the disturbance bound of EDOBNC moves (the adaptation splits the
+# load between b^ and d^ by it): shown check by check under both bound choices.
+BOUND_FOCUS_CLAIMS = (3, 5, 17)
+CHOICE_TEXT = {'per_configuration': 'per configuration', 'common': 'common'}
 # The figures of the paper a run's figure stands for (plotting.RUN_FIGURES writes them).
 FIGURE_SOURCES = {
     'tracking_error.png': 'Figs. 7, 9',
@@ -135,6 +139,21 @@ def _caveat(claim, summary):
         + ' (see the physical capacity above).')
 
 
+def _saturation_text(demand, saturated):
+    """Return why a flagged scenario saturates: the plant's capacity, or its controllers."""
+    infeasible = [f'{direction}ing' for direction in ('extend', 'retract')
+                  if not demand[direction]['feasible']]
+    if infeasible:
+        return ('The valve is at its limit for a large part of the run: the reference needs '
+                f'more force than the plant has ({" and ".join(infeasible)}), so the errors '
+                "in this scenario measure the plant's capacity as much as the controllers.")
+    named = [f'{label} ({display.percent(fraction)} %)' for label, fraction in saturated.items()
+             if fraction > SATURATION_NOTE_FRACTION]
+    return (f'{", ".join(named)} {"has" if len(named) == 1 else "have"} the valve at its limit '
+            'for a large part of the run, though the plant has the force the reference needs: '
+            "the saturation is the controller's, not the reference's.")
+
+
 def _capacity_section(summary):
     lines = ['', '## Physical capacity of the plant', '']
     runs = summary['runs']
@@ -157,20 +176,36 @@ def _capacity_section(summary):
             f'{label} {display.percent(fraction)} %' for label, fraction in saturated.items())
         text += '.'
         if scenario in flagged:
-            text += (' The valve is at its limit for a large part of the run: the reference '
-                     'exceeds what the plant can do, so the errors in this scenario measure the '
-                     "plant's capacity as much as the controllers.")
+            text += ' ' + _saturation_text(demand, saturated)
         lines.append(text)
     return lines
 
 
+def _margin_text(value):
+    return '' if value is None else f' (margin {value * 100.0:+.3g} %)'
+
+
+def _claim_margin_text(claim):
+    """Return the claim's margin against its thresholds (``verdict.claim_margin``)."""
+    value = claim.get('margin')
+    if value is None or claim['held'] is None:
+        return ''
+    if claim['held']:
+        return f' Margin {value * 100.0:+.3g} % (the closest check, from failing).'
+    return f' Margin {value * 100.0:+.3g} % (the farthest failing check, from holding).'
+
+
 def _claims_section(summary):
-    lines = ['', "## The paper's claims, as measured", '']
+    lines = ['', "## The paper's claims, as measured", '',
+             "A claim's margin is how far its numbers are from flipping its verdict, relative "
+             "to each threshold: (threshold - value) / |threshold| for a check of '<', the "
+             "reverse for '>'; a check on a flag has none.", '']
     for index, claim in enumerate(summary['claims'], start=1):
         lines.append(f'{index}. **{verdict(claim["held"])}**: {claim["text"]} '
-                     f'({claim["source"]}).')
+                     f'({claim["source"]}).{_claim_margin_text(claim)}')
         for check in claim['checks']:
-            lines.append(f'    - {check["check"]}: {"yes" if check["holds"] else "no"}')
+            lines.append(f'    - {check["check"]}: {"yes" if check["holds"] else "no"}'
+                         + _margin_text(check.get('margin')))
         shown = {label for check in claim['checks'] for label in claim['numbers']
                  if label in check['check']}
         for label, value in claim['numbers'].items():
@@ -187,6 +222,67 @@ def _claims_section(summary):
         caveat = _caveat(claim, summary)
         if caveat:
             lines.append(caveat)
+    return lines
+
+
+def _bounds_text(bounds):
+    return '; '.join(f'{label} [{low * display.KN_PER_N:g}, {high * display.KN_PER_N:g}] kN'
+                     for label, (low, high) in bounds.items())
+
+
+def _bound_choices_section(summary):
+    """Return the section on the two choices of the disturbance bounds (eq. 15)."""
+    data = summary.get('bound_choices')
+    if not data:
+        return []
+    headline, other = data['headline'], data['other']
+    other_claims = data['claims'][other]
+    lines = ['', f'## Disturbance bounds: {CHOICE_TEXT[headline]} (headline) and '
+             f'{CHOICE_TEXT[other]}', '',
+             "The claims above are decided with each observer configuration's own bounds of "
+             'eq. 15 (`observer.edob.*`, `observer.dob.*`): '
+             f'{_bounds_text(data["bounds"][headline])}. '
+             "They are derived from what a designer knows (Table 2's b^(0), the load of "
+             'Section 4, the Fig. 6 reference; docs/MODEL_CHOICES.md), and Assumption 2 bounds '
+             "each configuration's own d: with b^ adapting (EDOB) that is friction plus "
+             'hysteresis, with b^ fixed (DOB) it adds (b - b^(0)) x2^2. So they are the '
+             'headline. The common bound (`observer.disturbance_min/max`: '
+             f'{_bounds_text(data["bounds"][other])}) is the widest of them, that of DOBNC, given '
+             'to every configuration; `edob-sim run`, the studies and the ROS nodes apply it by '
+             'default (`observer.bounds: common`), and `--set observer.bounds=per_configuration`'
+             " gives the headline's. "
+             f'The {len(data["rerun"])} runs whose bounds differ ran again with it (figures '
+             f'off, under `{data["directory"]}/`); the other runs are the same under both.', '']
+    rows = []
+    for name in data['rerun']:
+        run = summary['runs'].get(name, {})
+        again = data['other_errors'].get(name, {})
+        values = (run.get('rms_error_m'), again.get('rms_error_m'),
+                  run.get('last_cycle_rms_error_m'), again.get('last_cycle_rms_error_m'))
+        rows.append([name] + [display.mm(value, 4, significant=True) for value in values])
+    lines += display.markdown_table(
+        ['run', f'RMS [mm], {CHOICE_TEXT[headline]}', f'RMS [mm], {CHOICE_TEXT[other]}',
+         f'last-cycle RMS [mm], {CHOICE_TEXT[headline]}',
+         f'last-cycle RMS [mm], {CHOICE_TEXT[other]}'], rows)
+    lines += ['', 'Every claim under both choices:', '']
+    table = []
+    differing = set()
+    for index, (first, second) in enumerate(zip(summary['claims'], other_claims), start=1):
+        if first['held'] != second['held']:
+            differing.add(index)
+        table.append([str(index), verdict(first['held']) + _margin_text(first.get('margin')),
+                      verdict(second['held']) + _margin_text(second.get('margin')),
+                      'yes' if index in differing else ''])
+    lines += display.markdown_table(
+        ['claim', CHOICE_TEXT[headline] + ' (headline)', CHOICE_TEXT[other], 'differs'], table)
+    for index in sorted(set(BOUND_FOCUS_CLAIMS) | differing):
+        if index > len(other_claims):
+            continue
+        claim = other_claims[index - 1]
+        lines += ['', f'Claim {index} with the {CHOICE_TEXT[other]} bound: '
+                  f'**{verdict(claim["held"])}**{_claim_margin_text(claim)}']
+        lines += [f'- {check["check"]}: {"yes" if check["holds"] else "no"}'
+                  + _margin_text(check.get('margin')) for check in claim['checks']]
     return lines
 
 
@@ -229,6 +325,7 @@ def report_lines(summary):
         lines += sensitivity.section_lines(summary['disturbance_bounds'])
     lines += _capacity_section(summary)
     lines += _claims_section(summary)
+    lines += _bound_choices_section(summary)
     lines += _figures_section(summary)
     return lines + ['']
 

@@ -15,6 +15,7 @@ import os
 
 from edob_hydraulics import plotting
 from edob_hydraulics.core import capacity, config, metrics, simulation
+from edob_hydraulics.reproduction import force_filter
 import numpy as np
 
 METRICS_FILE = 'metrics.json'
@@ -45,12 +46,33 @@ def true_load_parameters(values):
     return {'b1': values[group + 'damping_extend'], 'b2': values[group + 'damping_retract']}
 
 
-def load_force_estimation(run):
-    """Return the RMS error of F_l^ against the true F_l [N], absolute and relative."""
-    error = _rms(run['load_force_estimate'] - run['true_load_force'])
-    size = _rms(run['true_load_force'])
+def _estimation_figures(estimate, true):
+    error = _rms(estimate - true)
+    size = _rms(true)
     return {'rms_error_n': error, 'rms_load_force_n': size,
             'relative_rms_error': error / size if size > 0.0 else math.nan}
+
+
+def _filtered(run, signal):
+    """Return ``signal`` of ``run`` through the force claims' low-pass (``force_filter``)."""
+    return force_filter.zero_phase_lowpass(run[signal], run.parameters['sample_time'])
+
+
+def load_force_estimation(run):
+    """
+    Return the RMS error of F_l^ against the true F_l [N], absolute and relative.
+
+    The raw signals, and under ``filtered`` both through ``force_filter.zero_phase_lowpass``
+    (as Figs. 17, 20 show them; ``cutoff_hz`` its corner).
+    """
+    estimate = np.asarray(run['load_force_estimate'], dtype=float)
+    true = np.asarray(run['true_load_force'], dtype=float)
+    result = _estimation_figures(estimate, true)
+    result['filtered'] = dict(
+        _estimation_figures(_filtered(run, 'load_force_estimate'),
+                            _filtered(run, 'true_load_force')),
+        cutoff_hz=force_filter.FORCE_FILTER_CUTOFF)
+    return result
 
 
 def last_cycle_variation(run, spans):
@@ -122,17 +144,7 @@ def reversal_metrics(run):
     return result
 
 
-def load_force_tracking(run):
-    """
-    Return how the estimated load force F_l^ follows the cylinder's driving force (Fig. 17).
-
-    ``relative_rms_difference``: RMS(F_d - F_l^) / RMS(F_d), F_d = (P1 - a P2) A1 of the
-    measured pressures; ``driving_jump_n`` and ``estimate_jump_n``: the mean magnitude of
-    their change across the velocity reversals (REVERSAL_JUMP_WINDOW periods either side,
-    both directions); ``jump_ratio``: estimate over driving force.
-    """
-    driving = np.asarray(run['driving_force'], dtype=float)
-    estimate = np.asarray(run['load_force_estimate'], dtype=float)
+def _tracking_figures(driving, estimate, run):
     size = _rms(driving)
     width = _half_width(run, REVERSAL_JUMP_WINDOW)
     velocity = run['reference_velocity']
@@ -145,6 +157,26 @@ def load_force_tracking(run):
             else math.nan,
             'driving_jump_n': jumps['driving'], 'estimate_jump_n': jumps['estimate'],
             'jump_ratio': jumps['estimate'] / jumps['driving'] if jumps['driving'] else math.nan}
+
+
+def load_force_tracking(run):
+    """
+    Return how the estimated load force F_l^ follows the cylinder's driving force (Fig. 17).
+
+    ``relative_rms_difference``: RMS(F_d - F_l^) / RMS(F_d), F_d = (P1 - a P2) A1 of the
+    measured pressures; ``driving_jump_n`` and ``estimate_jump_n``: the mean magnitude of
+    their change across the velocity reversals (REVERSAL_JUMP_WINDOW periods either side,
+    both directions); ``jump_ratio``: estimate over driving force. Of the raw signals, and
+    under ``filtered`` of both through ``force_filter.zero_phase_lowpass`` (``cutoff_hz``).
+    """
+    driving = np.asarray(run['driving_force'], dtype=float)
+    estimate = np.asarray(run['load_force_estimate'], dtype=float)
+    result = _tracking_figures(driving, estimate, run)
+    result['filtered'] = dict(
+        _tracking_figures(_filtered(run, 'driving_force'), _filtered(run, 'load_force_estimate'),
+                          run),
+        cutoff_hz=force_filter.FORCE_FILTER_CUTOFF)
+    return result
 
 
 def force_velocity_loop(run):

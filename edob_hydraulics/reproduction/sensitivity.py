@@ -19,7 +19,9 @@ a report can print:
   configuration's design model, ``(b - b_model) x2^2 +- (Fc + H)`` with x2 = xd', where
   b_model is the true b for EDOBNC (the paper's d of eq. 10, once b^ has converged) and the
   initial b^ for DOBNC and NC (fixed there). ``proposed_bounds`` adds a margin to it;
-- ``bound_sensitivity``: last-cycle figures of EDOBNC and DOBNC for symmetric bounds.
+- ``bound_sensitivity``: last-cycle figures of EDOBNC and DOBNC for symmetric bounds;
+- ``designed_bounds``: the per-configuration bounds a designer derives without the
+  simulated plant (the defaults of ``observer.edob.*``, ``observer.dob.*``).
 
 ``report_data`` gathers the last two for ``edob-sim reproduce``, and ``section_lines``
 writes them as REPORT.md's disturbance-bounds section.
@@ -31,7 +33,7 @@ import dataclasses
 import math
 
 from edob_hydraulics import display
-from edob_hydraulics.core import config, laws, load, metrics, simulation
+from edob_hydraulics.core import config, laws, load, metrics, observer, simulation
 from edob_hydraulics.core.trajectory import trajectory_from_parameters
 from edob_hydraulics.study import engine
 import numpy as np
@@ -45,6 +47,12 @@ SENSITIVITY_BOUNDS = (5.0e3, 7.5e3, 1.0e4, 1.5e4, 2.0e4, 3.0e4, 3.5e4, 5.0e4)
 # Opened bounds for the demand study [N]: no run reaches them.
 OPEN_BOUND = 1.0e6
 DURATION = 40.0
+# What a designer knows of the load (Section 4), not the simulated plant's parameters.
+SECTION4_FRICTION = 2500.0       # [N] "2500 sgn(x2)"
+FIG5_HYSTERESIS = 3000.0         # [N] solenoid on, as read from Fig. 5 (docs/MODEL.md section 2)
+SOLENOID_DAMPING_FACTOR = 2.0    # "almost twofold" with the solenoid on (Section 4)
+BOUND_MARGIN = 1.25              # on the expected |d|, rounded up to BOUND_STEP
+BOUND_STEP = 2.5e3               # [N]
 
 
 def scenario_values(trajectory, solenoid_on, overrides=()):
@@ -212,6 +220,29 @@ def proposed_bounds(rows, margin=1.25, step=2.5e3):
             for row in rows}
 
 
+def _round_up(value, margin=BOUND_MARGIN, step=BOUND_STEP):
+    return step * math.ceil(margin * value / step)
+
+
+def designed_bounds(values):
+    """
+    Return ``{'edob': bound, 'dob': bound}`` [N]: symmetric +-bound of eq. 15 per configuration.
+
+    From what a designer knows, not from the simulated plant: Table 2's b^(0)
+    (``observer.initial_b1``, ``initial_b2``), the Section 4 load (SECTION4_FRICTION,
+    FIG5_HYSTERESIS, SOLENOID_DAMPING_FACTOR) and the peak speed of the Fig. 6 reference
+    (``trajectory.amplitude`` x ``trajectory.slow_angular_frequency``). With b^ adapting
+    (EDOB) d is friction plus hysteresis (eq. 10); with b^ fixed at b^(0) (DOB) it also
+    carries (b - b^(0)) x2^2, b = SOLENOID_DAMPING_FACTOR b^(0) at the peak speed. Each
+    times BOUND_MARGIN, rounded up to BOUND_STEP.
+    """
+    speed = values['trajectory.amplitude'] * values['trajectory.slow_angular_frequency']
+    other = SECTION4_FRICTION + FIG5_HYSTERESIS
+    parametric = ((SOLENOID_DAMPING_FACTOR - 1.0) * speed * speed
+                  * max(values['observer.initial_b1'], values['observer.initial_b2']))
+    return {'edob': _round_up(other), 'dob': _round_up(parametric + other)}
+
+
 def bound_sensitivity(bounds=SENSITIVITY_BOUNDS, duration=DURATION,
                       controllers=('edobnc', 'dobnc'), overrides=(), running=None):
     """Return one row per bound, controller and scenario: ``figures`` with +-bound [N]."""
@@ -245,7 +276,11 @@ def report_data(duration=DURATION, bounds=SENSITIVITY_BOUNDS, running=None):
     return {'duration_s': duration, 'demand': demand,
             'sensitivity': bound_sensitivity(bounds, duration, running=running),
             'default_bounds_n': [values['observer.disturbance_min'],
-                                 values['observer.disturbance_max']]}
+                                 values['observer.disturbance_max']],
+            'configuration_bounds_n': {
+                configuration: [values[low], values[high]] for configuration, (low, high)
+                in observer.VARIANT_DISTURBANCE_BOUNDS.items()},
+            'designed_bounds_n': designed_bounds(values)}
 
 
 def _case(row):
@@ -259,9 +294,18 @@ def _kn(value):
 def section_lines(data):
     """Return REPORT.md's section on the disturbance bounds from ``report_data``'s content."""
     low, high = data['default_bounds_n']
+    per = data.get('configuration_bounds_n', {})
+    per_text = ''.join(f', {name.upper()} [{_kn(pair[0])}, {_kn(pair[1])}] kN'
+                       for name, pair in per.items())
+    designed = data.get('designed_bounds_n', {})
+    designed_text = ', '.join(f'{name.upper()} +-{_kn(value)} kN'
+                              for name, value in designed.items())
     lines = ['', '## Disturbance bounds (Assumption 2, eq. 15)', '',
-             f'The paper gives no dmin, dmax; the default is [{_kn(low)}, {_kn(high)}] kN '
-             f'(docs/MODEL_CHOICES.md). What d must absorb per configuration (ideal plant, '
+             f'The paper gives no dmin, dmax. The defaults: common [{_kn(low)}, {_kn(high)}] '
+             f'kN{per_text} (docs/MODEL_CHOICES.md)'
+             + (f'; derived from the nominal model, Table 2 and Section 4 alone: '
+                f'{designed_text}' if designed_text else '')
+             + '. What d must absorb per configuration (ideal plant, '
              f'{data["duration_s"]:g} s, the bounds opened so that they shape nothing): from '
              'the design model along the reference ((b - b_model) x2^2 +- (Fc + H); b_model '
              'the true b for EDOBNC, the initial b^ for DOBNC and NC), and in the run '

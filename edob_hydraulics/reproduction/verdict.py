@@ -154,6 +154,44 @@ def _holds(condition, left, right):
     return bool(OPERATORS[condition.relation](left, bound))
 
 
+def margin(relation, left, bound):
+    """
+    Return how far ``left`` is from flipping ``left relation bound``, relative to |bound|.
+
+    Positive: the condition holds with that much room; negative: it fails by that much
+    (``(bound - left) / |bound|`` for < and <=, the reverse for > and >=). None for ==, for
+    booleans and for a bound of 0, where no relative distance exists.
+    """
+    if (relation == '==' or isinstance(left, bool) or isinstance(bound, bool)
+            or not isinstance(left, (int, float)) or not isinstance(bound, (int, float))
+            or bound == 0.0):
+        return None
+    room = (bound - left) if relation in ('<', '<=') else (left - bound)
+    return float(room / abs(bound))
+
+
+def _margin_of(condition, left, right):
+    if isinstance(right, bool) or not isinstance(right, (int, float)):
+        return None
+    return margin(condition.relation, left, right * condition.factor)
+
+
+def claim_margin(checks):
+    """
+    Return a claim's margin from its checks' ``margin``: how far it is from flipping.
+
+    A held claim flips when its closest check fails: the least margin. A claim not held
+    flips only when every failing check holds: the most negative margin. None when a check
+    that decides it has no margin.
+    """
+    held = all(check['holds'] for check in checks)
+    deciding = checks if held else [check for check in checks if not check['holds']]
+    values = [check.get('margin') for check in deciding]
+    if not values or any(value is None for value in values):
+        return None
+    return min(values)
+
+
 def _check_text(condition, left_label, left, right_label, right):
     factor = f'{condition.factor:g} x ' if condition.factor != 1.0 else ''
     text = (f'{left_label} ({quantity_text(left, condition.left.metric)}) '
@@ -210,7 +248,8 @@ def evaluate_claim(claim, runs):
     dict
         ``text``, ``source``; ``held`` (True, False, or None when a run or metric it needs
         is missing); ``numbers`` (``{label: value}`` of the quantities of named runs, SI);
-        ``checks`` (each condition as text with its outcome, ``holds``); ``missing`` (what
+        ``checks`` (each condition as text with its outcome, ``holds``, and ``margin``);
+        ``margin`` (``claim_margin``, None when not evaluated); ``missing`` (what
         could not be compared); ``scenarios`` (those of the named runs it compared);
         ``errors`` (``run_errors`` of the runs it names); ``note`` (the claim's).
 
@@ -231,6 +270,7 @@ def evaluate_claim(claim, runs):
             missing.append(condition.left.label())
             continue
         failed = []
+        margins = []
         checked = 0
         for scenario, controller in keys:
             left = metric_value(runs[(scenario, controller)], condition.left.metric)
@@ -244,6 +284,7 @@ def evaluate_claim(claim, runs):
                 continue
             holds = _holds(condition, left, right)
             checked += 1
+            margins.append(_margin_of(condition, left, right))
             if condition.left.wildcard:
                 if not holds:
                     failed.append(f'{scenario} {variants.label(controller)}')
@@ -254,14 +295,17 @@ def evaluate_claim(claim, runs):
                 scenarios.add(condition.right.scenario)
                 numbers[right_label] = right
             checks.append({'check': _check_text(condition, left_label, left, right_label,
-                                                right), 'holds': holds})
+                                                right), 'holds': holds,
+                           'margin': margins[-1]})
         if condition.left.wildcard and checked:
             text = (f'{condition.left.metric} {condition.relation} '
                     f'{quantity_text(condition.right, condition.left.metric)} in all '
                     f'{checked} runs of {condition.left.label()}')
             if failed:
                 text += ' - fails in ' + ', '.join(failed)
-            checks.append({'check': text, 'holds': not failed})
+            known = [value for value in margins if value is not None]
+            checks.append({'check': text, 'holds': not failed,
+                           'margin': min(known) if len(known) == len(margins) else None})
     for quantity in claim.context:
         for scenario, controller in matching_runs(quantity, runs):
             numbers[quantity.label(scenario, controller)] = metric_value(
@@ -269,7 +313,8 @@ def evaluate_claim(claim, runs):
     missing = list(dict.fromkeys(missing))
     held = None if missing or not checks else all(check['holds'] for check in checks)
     return {'text': claim.text, 'source': claim.source, 'held': held, 'numbers': numbers,
-            'checks': checks, 'missing': missing, 'scenarios': sorted(scenarios),
+            'checks': checks, 'margin': claim_margin(checks) if held is not None else None,
+            'missing': missing, 'scenarios': sorted(scenarios),
             'errors': run_errors(runs, _named_keys(claim, runs)), 'note': claim.note}
 
 
