@@ -36,11 +36,15 @@ Command packets echo the sequence of the newest measurement taken, count their o
 sequence, and carry the enable flag (False: the target holds the valve at 0 V).
 """
 
+from __future__ import annotations
+
 import collections
 import dataclasses
+from typing import Iterable
 
 from edob_hydraulics.bench import protocol
 import numpy as np
+import numpy.typing as npt
 
 COUNTS_OUT_OF_RANGE = 'counts_out_of_range'
 RESTART = 'restart'
@@ -71,7 +75,7 @@ class BridgeSettings:
     """
 
     sample_time: float
-    scales: tuple
+    scales: tuple[protocol.ChannelScale, ...]
     velocity_time_constant: float = 0.0
     restart_confirm: int = 3
 
@@ -104,7 +108,7 @@ class Sample:
 
     sample: int
     stamp_ns: int
-    measurement: np.ndarray
+    measurement: npt.NDArray[np.float64]
     sequence: int
     status: int
     command_echo: int
@@ -128,17 +132,18 @@ class Batch:
 
     """
 
-    samples: tuple = ()
-    errors: tuple = ()
+    samples: tuple[Sample, ...] = ()
+    errors: tuple[protocol.ProtocolError, ...] = ()
     skipped: int = 0
 
     @property
-    def newest(self):
+    def newest(self) -> Sample | None:
         """Return the Sample to answer (the newest taken), or None when none was valid."""
         return self.samples[-1] if self.samples else None
 
 
-def scale_of(offset, span, bits=16, signed=False):
+def scale_of(offset: float, span: float, bits: int = 16,
+             signed: bool = False) -> protocol.ChannelScale:
     """Return the ChannelScale of a converter: ``offset`` at its lowest count, ``span`` all."""
     return protocol.full_scale(offset, offset + span, bits, signed)
 
@@ -146,32 +151,33 @@ def scale_of(offset, span, bits=16, signed=False):
 class BridgeCore:
     """The bridge's side of the protocol (module docstring) with BridgeSettings."""
 
-    def __init__(self, settings):
+    def __init__(self, settings: BridgeSettings) -> None:
         if len(settings.scales) != protocol.CHANNEL_COUNT:
             raise ValueError(f'{protocol.CHANNEL_COUNT} channel scales expected')
         self.settings = settings
         self.sample_ns = int(round(settings.sample_time * 1e9))
-        self.drops = collections.Counter()
+        self.drops: collections.Counter[str] = collections.Counter()
         self.restarts = 0
         self.samples = 0
         self.skipped = 0          # samples taken but not answered: a newer one was queued
         self.command_sequence = 0
-        self.last_error = None    # the ProtocolError of the datagram last dropped
+        # The ProtocolError of the datagram last dropped.
+        self.last_error: protocol.ProtocolError | None = None
         self.tracker = protocol.SequenceTracker()
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the stream (a new session after configure): k starts at 0 again."""
         self.tracker = protocol.SequenceTracker()
-        self.sample = None        # k of the newest sample taken
-        self.anchor_ns = None     # stamp of k = 0
-        self.last = None          # newest Sample taken
-        self._previous = None     # (k, position) for the backward difference
+        self.sample: int | None = None   # k of the newest sample taken
+        self.anchor_ns: int | None = None   # stamp of k = 0
+        self.last: Sample | None = None   # newest Sample taken
+        self._previous: tuple[int, float] | None = None   # (k, position) for the difference
         self._velocity = 0.0
-        self._candidate = None    # (next sequence expected, run length) of a restart
-        self._run_from = None     # start_run: the k the old count had reached
+        self._candidate: tuple[int, int] | None = None   # (next sequence, run) of a restart
+        self._run_from: int | None = None   # start_run: the k the old count had reached
 
-    def start_run(self):
+    def start_run(self) -> None:
         """
         Start the run (activate): the next sample taken is k = 0, stamped when it comes.
 
@@ -187,16 +193,16 @@ class BridgeCore:
     # -- measurements ---------------------------------------------------------------------
 
     @property
-    def lost(self):
+    def lost(self) -> int:
         """Return how many packets the sequence gaps of this session skipped."""
         return self.tracker.lost
 
     @property
-    def gaps(self):
+    def gaps(self) -> int:
         """Return how often the sequence jumped in this session."""
         return self.tracker.gaps
 
-    def decode(self, datagram):
+    def decode(self, datagram: bytes) -> protocol.Measurement:
         """
         Return the decoded measurement packet of ``datagram``, its counts in range.
 
@@ -214,7 +220,7 @@ class BridgeCore:
                                              f'{scale.high}]')
         return packet
 
-    def take(self, datagram, now_ns):
+    def take(self, datagram: bytes, now_ns: int) -> Sample | None:
         """
         Return the Sample of a datagram, or None once it is dropped and counted.
 
@@ -241,7 +247,7 @@ class BridgeCore:
             self._candidate = None
         return self._sample(packet, lost, restarted, now_ns)
 
-    def take_queued(self, datagrams, now_ns):
+    def take_queued(self, datagrams: Iterable[bytes], now_ns: int) -> Batch:
         """
         Return the Batch of the datagrams queued at one wake-up, oldest first.
 
@@ -249,19 +255,19 @@ class BridgeCore:
         difference and the drops see every one); of the valid samples only the newest is
         to be answered, the others are counted in ``skipped``.
         """
-        samples = []
-        errors = []
+        samples: list[Sample] = []
+        errors: list[protocol.ProtocolError] = []
         for datagram in datagrams:
             sample = self.take(datagram, now_ns)
             if sample is None:
-                errors.append(self.last_error)
+                errors.append(self.last_error)  # type: ignore[arg-type]  # take set it
             else:
                 samples.append(sample)
         skipped = max(len(samples) - 1, 0)
         self.skipped += skipped
         return Batch(tuple(samples), tuple(errors), skipped)
 
-    def _restart_confirmed(self, sequence):
+    def _restart_confirmed(self, sequence: int) -> bool:
         """Return whether ``sequence`` (behind the newest) confirms a target restart."""
         candidate = self._candidate
         if candidate is not None and sequence == candidate[0]:
@@ -285,7 +291,8 @@ class BridgeCore:
         self._velocity = 0.0
         return True
 
-    def _sample(self, packet, lost, restarted, now_ns):
+    def _sample(self, packet: protocol.Measurement, lost: int, restarted: bool,
+                now_ns: int) -> Sample:
         if self.sample is None:
             k = 0
             self.anchor_ns = int(now_ns)
@@ -298,7 +305,8 @@ class BridgeCore:
             k = self.sample + lost + 1
         if restarted:
             # The target was away: move the anchor up to the present, never back.
-            self.anchor_ns = max(self.anchor_ns, int(now_ns) - k * self.sample_ns)
+            self.anchor_ns = max(self.anchor_ns,  # type: ignore[type-var]  # set at k = 0
+                                 int(now_ns) - k * self.sample_ns)
         scales = self.settings.scales
         values = [scale.to_si(counts) for scale, counts in zip(scales, packet.counts)]
         position = values[0]
@@ -316,13 +324,14 @@ class BridgeCore:
         self.sample = k
         self.samples += 1
         measurement = np.array([position, velocity, values[1], values[2], values[3]])
-        self.last = Sample(k, self.anchor_ns + k * self.sample_ns, measurement,
+        self.last = Sample(k, self.anchor_ns + k * self.sample_ns,  # type: ignore[operator]
+                           measurement,
                            packet.sequence, packet.status, packet.command_echo, lost, restarted)
         return self.last
 
     # -- commands -------------------------------------------------------------------------
 
-    def command_packet(self, voltage, enable, answers=None):
+    def command_packet(self, voltage: float, enable: bool, answers: Sample | None = None) -> bytes:
         """
         Return the bytes of the next command packet: ``voltage`` [V], ``enable``.
 
@@ -351,11 +360,11 @@ class Responder:
     that answers the past.
     """
 
-    def __init__(self):
-        self.pending = None   # the newest Sample, while no command of its own answered it
+    def __init__(self) -> None:
+        self.pending: Sample | None = None   # the newest Sample, while no command answered it
         self.late = 0         # Batches that came before the previous one was answered
 
-    def arrived(self, newest):
+    def arrived(self, newest: Sample) -> bool:
         """Take the newest Sample of a Batch; return whether the held command goes out now."""
         late = self.pending is not None
         if late:
@@ -363,7 +372,7 @@ class Responder:
         self.pending = newest
         return late
 
-    def commanded(self, sample):
+    def commanded(self, sample: int) -> Sample | None:
         """
         Return the Sample a controller's command for ``sample`` answers, or None.
 
@@ -377,7 +386,7 @@ class Responder:
             return pending
         return None
 
-    def clear(self):
+    def clear(self) -> Sample | None:
         """Forget the pending Sample (the bridge leaves active); return it, or None."""
         pending, self.pending = self.pending, None
         return pending

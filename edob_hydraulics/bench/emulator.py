@@ -50,12 +50,16 @@ run where the emulator was late itself in more than ``OWN_LATE_BOUND`` (0.1 %) o
 samples is not valid (``validity``): its figures judge the host, not the loop.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from typing import Any, Mapping
 
 from edob_hydraulics.bench import protocol
 from edob_hydraulics.core import plant
 from edob_hydraulics.core.errors import ParameterError
 import numpy as np
+import numpy.typing as npt
 
 SECTION = 'bench_emulator'
 # The A/D channels in packet order, with the noise parameter of each.
@@ -74,14 +78,14 @@ class EmulatorError(RuntimeError):
     """The emulated plant cannot go on (its state is no longer finite); one line."""
 
 
-def dac_scale(bits):
+def dac_scale(bits: int) -> protocol.ChannelScale:
     """Return the ChannelScale of a bipolar two's-complement D/A over +-MAX_VOLTAGE."""
     half = 1 << (bits - 1)
     return protocol.ChannelScale(scale=protocol.MAX_VOLTAGE / half, offset=0.0,
                                  low=-half, high=half - 1)
 
 
-def channel_scales(values):
+def channel_scales(values: Mapping[str, Any]) -> tuple[protocol.ChannelScale, ...]:
     """
     Return the ChannelScale of each A/D channel (protocol.CHANNELS order) of ``values``.
 
@@ -127,14 +131,14 @@ class EmulatorSettings:
     stroke_low: float
     stroke_high: float
     pressure_max: float
-    channel_scales: tuple
+    channel_scales: tuple[protocol.ChannelScale, ...]
     dac: protocol.ChannelScale
-    noise_std: tuple
+    noise_std: tuple[float, ...]
     noise_seed: int
     initial_position: float
 
 
-def emulator_settings(values):
+def emulator_settings(values: Mapping[str, Any]) -> EmulatorSettings:
     """
     Return the EmulatorSettings of validated flat parameters (config.load_parameters).
 
@@ -166,7 +170,8 @@ def emulator_settings(values):
         initial_position=values['initial_position'])
 
 
-def rig_plant_params(values, profile_valve=False):
+def rig_plant_params(values: Mapping[str, Any],
+                     profile_valve: bool = False) -> plant.PlantParams:
     """
     Return the core's PlantParams for the bench: plant_sim's physics, the bench's valve.
 
@@ -217,7 +222,7 @@ class OwnTiming:
     overruns: int = 0
     max_lateness_ns: int = 0
 
-    def note(self, lateness_ns, skipped, armed):
+    def note(self, lateness_ns: int, skipped: int, armed: bool) -> bool:
         """
         Count one measurement sent ``lateness_ns`` after its deadline; return whether late.
 
@@ -236,13 +241,13 @@ class OwnTiming:
         self.max_lateness_ns = max(self.max_lateness_ns, lateness_ns)
         return late
 
-    def judged(self):
+    def judged(self) -> tuple[int, int, bool]:
         """Return ``(late, due, armed)``: the armed samples' figures, all samples' if none."""
         if self.armed_samples:
             return self.armed_late, self.armed_samples, True
         return self.late, self.samples, False
 
-    def validity(self, bound=OWN_LATE_BOUND):
+    def validity(self, bound: float = OWN_LATE_BOUND) -> tuple[bool, str]:
         """
         Return ``(valid, why)``: whether the emulator was late itself in at most ``bound``.
 
@@ -295,13 +300,15 @@ class RigEmulator:
 
     """
 
-    def __init__(self, plant_params, settings):
+    def __init__(self, plant_params: plant.PlantParams, settings: EmulatorSettings) -> None:
         self.params = plant_params
         self.settings = settings
+        self.state: npt.NDArray[np.float64]
         self.state = plant.initial_state(plant_params, settings.initial_position)
         self.applied_voltage = 0.0
         self.status = 0
         self.sequence = -1
+        self.counters: dict[str, Any]   # counts, and 'dropped': {reason: count}
         self.counters = {'samples': 0, 'commands_ok': 0,
                          'dropped': dict.fromkeys(DROP_REASONS, 0),
                          'lost_commands': 0, 'command_gaps': 0, 'watchdog_trips': 0,
@@ -310,17 +317,17 @@ class RigEmulator:
                          'deadline_misses_own_late': 0}
         self.timing = OwnTiming(tolerance_ns=int(LATE_FRACTION * sample_period_ns(settings)))
         # [ns] measurement sent to its answer taken, while armed: the loop's round trip.
-        self.round_trips_ns = []
+        self.round_trips_ns: list[int] = []
         # Armed commands: how many samples older than the newest measurement sent is the one
         # each answers (0: the newest, which is what the bridge answers when it keeps up).
-        self.answered_ages = []
-        self._sent_ns = None          # when the last measurement went out (or was made)
+        self.answered_ages: list[int] = []
+        self._sent_ns: int | None = None   # when the last measurement went out (or was made)
         self._answered = -1           # the newest measurement sequence a command answered
         self._rng = np.random.default_rng(settings.noise_seed)
         self._commands = protocol.SequenceTracker()
-        self._command = None          # the newest valid Command
-        self._command_ns = None       # when it came
-        self._started_ns = None       # sample 0: the watchdog counts from here before any
+        self._command: protocol.Command | None = None   # the newest valid Command
+        self._command_ns: int | None = None   # when it came
+        self._started_ns: int | None = None   # sample 0: the watchdog counts from here before any
         self._sent_since_command = 0  # measurements sent since the last valid command
         self._watchdog_samples = max(1, int(round(settings.watchdog_time / settings.sample_time)))
         self._armable = False         # a valid enable 0 came since the last fault
@@ -337,7 +344,7 @@ class RigEmulator:
             plant.hold_command(self._held.copy(), 0.0, plant_params)
 
     @classmethod
-    def from_values(cls, values, profile_valve=False):
+    def from_values(cls, values: Mapping[str, Any], profile_valve: bool = False) -> RigEmulator:
         """
         Return the emulator of validated flat parameters (config.load_parameters).
 
@@ -348,7 +355,7 @@ class RigEmulator:
 
     # -- commands -------------------------------------------------------------------------
 
-    def on_command(self, data, now_ns):
+    def on_command(self, data: bytes, now_ns: int) -> protocol.Command | None:
         """
         Take a command datagram that came at ``now_ns``; return its Command, or None.
 
@@ -375,7 +382,7 @@ class RigEmulator:
         self._sent_since_command = 0
         if (command.measurement_echo == self.sequence and self._answered != self.sequence
                 and self._enabled and len(self.round_trips_ns) < ROUND_TRIP_LIMIT):
-            self.round_trips_ns.append(now_ns - self._sent_ns)
+            self.round_trips_ns.append(now_ns - self._sent_ns)  # type: ignore[operator]  # sent
         if self._enabled and command.enable and len(self.answered_ages) < ROUND_TRIP_LIMIT:
             self.answered_ages.append(protocol.sequence_ahead(self.sequence,
                                                               command.measurement_echo))
@@ -391,31 +398,31 @@ class RigEmulator:
             self._enabled = True
         return command
 
-    def _recent(self, measurement_echo):
+    def _recent(self, measurement_echo: int) -> bool:
         """Return whether ``measurement_echo`` names a measurement of the watchdog time."""
         if self.sequence < 0:
             return False
         age = protocol.sequence_ahead(self.sequence, measurement_echo)
         return 0 <= age <= self.settings.watchdog_time / self.settings.sample_time
 
-    def count_foreign(self, count=1):
+    def count_foreign(self, count: int = 1) -> None:
         """Count datagrams from a sender other than the bridge (the transport drops them)."""
         self.counters['dropped']['foreign'] += count
 
-    def press_estop(self):
+    def press_estop(self) -> None:
         """Press the emergency stop: valve at 0 V, disarmed, STATUS_ESTOP until released."""
         self._estop = True
         self._disarm()
 
-    def release_estop(self):
+    def release_estop(self) -> None:
         """Release the emergency stop; the bridge re-arms (enable 0, then 1)."""
         self._estop = False
 
-    def _disarm(self):
+    def _disarm(self) -> None:
         self._enabled = False
         self._armable = False
 
-    def _trip(self, flag):
+    def _trip(self, flag: int) -> None:
         if not self._latched & flag:
             key = 'watchdog_trips' if flag == protocol.STATUS_WATCHDOG_TRIPPED else \
                 'pressure_trips'
@@ -427,7 +434,7 @@ class RigEmulator:
 
     # -- one sample -----------------------------------------------------------------------
 
-    def sample(self, now_ns, skipped=0):
+    def sample(self, now_ns: int, skipped: int = 0) -> bytes:
         """
         Advance the plant to ``now_ns`` and return the measurement packet of this sample.
 
@@ -466,7 +473,7 @@ class RigEmulator:
         self._sent_since_command += 1
         return protocol.encode_measurement(self.sequence, now_ns, self.status, echo, counts)
 
-    def note_sent(self, sent_ns, lateness_ns, skipped=0):
+    def note_sent(self, sent_ns: int, lateness_ns: int, skipped: int = 0) -> None:
         """
         Say when the last ``sample``'s measurement went out, ``lateness_ns`` after its deadline.
 
@@ -476,7 +483,7 @@ class RigEmulator:
         self._sent_ns = sent_ns
         self._sent_late = self.timing.note(lateness_ns, skipped, self._armed_sample)
 
-    def _check_watchdog(self, now_ns):
+    def _check_watchdog(self, now_ns: int) -> None:
         # Counted in measurements sent, the target's sample clock: a bridge can answer only
         # what it was sent, so an emulator that a busy host delays (a real target is not)
         # does not take its own lateness for a silent bridge.
@@ -485,7 +492,7 @@ class RigEmulator:
                 self._commands.reset()   # the session is over: a new one may start anew
             self._trip(protocol.STATUS_WATCHDOG_TRIPPED)
 
-    def _valve_voltage(self):
+    def _valve_voltage(self) -> float:
         """Return the D/A output: the command through the safety controller."""
         voltage = self._command.voltage if self._command is not None else 0.0
         if self.params.computation_delay_samples:
@@ -498,7 +505,7 @@ class RigEmulator:
         dac = self.settings.dac
         return dac.to_si(dac.to_counts(voltage))
 
-    def _read_transducers(self):
+    def _read_transducers(self) -> list[int]:
         """Return the A/D counts of the state (noise, then the converter)."""
         values = (self.state[plant.ROD_POSITION], self.state[plant.PISTON_PRESSURE],
                   self.state[plant.ROD_PRESSURE], self.params.supply_pressure)
@@ -510,7 +517,7 @@ class RigEmulator:
             counts.append(scale.to_counts(value))
         return counts
 
-    def _status(self, counts):
+    def _status(self, counts: list[int]) -> int:
         """Return the status flags of the counts just read; trip on a pressure limit."""
         scales = self.settings.channel_scales
         position = scales[0].to_si(counts[0])
@@ -534,15 +541,15 @@ class RigEmulator:
     # -- reporting ------------------------------------------------------------------------
 
     @property
-    def enabled(self):
+    def enabled(self) -> bool:
         """Return whether the valve follows the commands (armed, no fault)."""
         return self._enabled
 
-    def validity(self):
+    def validity(self) -> tuple[bool, str]:
         """Return ``(valid, why)``: whether the emulator kept its own deadlines (OwnTiming)."""
         return self.timing.validity()
 
-    def figures(self):
+    def figures(self) -> dict[str, Any]:
         """
         Return the run's figures as plain JSON values, SI units (``--summary-file``).
 
@@ -597,7 +604,7 @@ class RigEmulator:
         result.update(self._age_figures())
         return result
 
-    def _age_figures(self):
+    def _age_figures(self) -> dict[str, Any]:
         """Return ``answered_age_p50/p99/max`` [samples] of the armed commands (None: none)."""
         keys = ('answered_age_p50', 'answered_age_p99', 'answered_age_max')
         if not self.answered_ages:
@@ -606,7 +613,7 @@ class RigEmulator:
         return dict(zip(keys, (float(np.percentile(ages, 50)), float(np.percentile(ages, 99)),
                                float(ages.max()))))
 
-    def summary(self):
+    def summary(self) -> str:
         """Return the counters in one line."""
         counters = self.counters
         dropped = ', '.join(f'{reason} {count}' for reason, count in counters['dropped'].items())
@@ -624,7 +631,7 @@ class RigEmulator:
                 f'{self.applied_voltage:g} V, '
                 f'flags {", ".join(protocol.status_names(self.status)) or "none"}')
 
-    def _round_trip_figures(self):
+    def _round_trip_figures(self) -> dict[str, Any]:
         if not self.round_trips_ns:
             return dict.fromkeys(('round_trip_p50_s', 'round_trip_p99_s', 'round_trip_max_s'))
         trips = np.asarray(self.round_trips_ns) / _NS
@@ -632,7 +639,7 @@ class RigEmulator:
         return {'round_trip_p50_s': float(p50), 'round_trip_p99_s': float(p99),
                 'round_trip_max_s': float(trips.max())}
 
-    def _round_trip_text(self):
+    def _round_trip_text(self) -> str:
         if not self.round_trips_ns:
             return ''
         trips = self._round_trip_figures()
@@ -641,6 +648,6 @@ class RigEmulator:
                 f'{trips["round_trip_max_s"] * 1e3:.3f} ms')
 
 
-def sample_period_ns(settings):
+def sample_period_ns(settings: EmulatorSettings) -> int:
     """Return the target's sample period [ns]."""
     return int(round(settings.sample_time * _NS))

@@ -34,9 +34,12 @@ voltage, and a sequence that is not newer than the last one taken (a replay or a
 packet). A sequence ahead by more than one counts the samples lost in between.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import math
 import struct
+from typing import Sequence
 import zlib
 
 VERSION = 1
@@ -82,7 +85,7 @@ REPLAYED = 'replayed'
 class ProtocolError(ValueError):
     """A datagram is not a packet of this protocol; ``reason`` is the key to count it by."""
 
-    def __init__(self, reason, detail=''):
+    def __init__(self, reason: str, detail: str = '') -> None:
         super().__init__(f'{reason}: {detail}' if detail else reason)
         self.reason = reason
 
@@ -95,7 +98,7 @@ class Measurement:
     device_time_ns: int
     status: int
     command_echo: int
-    counts: tuple
+    counts: tuple[int, ...]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,17 +111,18 @@ class Command:
     enable: bool
 
 
-def _with_crc(body):
+def _with_crc(body: bytes) -> bytes:
     return body + _CRC.pack(zlib.crc32(body))
 
 
-def _check_crc(data):
+def _check_crc(data: bytes) -> None:
     (crc,) = _CRC.unpack_from(data, len(data) - _CRC.size)
     if zlib.crc32(data[:-_CRC.size]) != crc:
         raise ProtocolError(BAD_CRC)
 
 
-def encode_measurement(sequence, device_time_ns, status, command_echo, counts):
+def encode_measurement(sequence: int, device_time_ns: int, status: int, command_echo: int,
+                       counts: Sequence[int]) -> bytes:
     """Return the bytes of a measurement packet."""
     head = _MEASUREMENT_HEAD.pack(MEASUREMENT_MAGIC, VERSION, CHANNEL_COUNT,
                                   sequence % SEQUENCE_MODULUS, device_time_ns, status,
@@ -126,7 +130,7 @@ def encode_measurement(sequence, device_time_ns, status, command_echo, counts):
     return _with_crc(head + _COUNTS.pack(*counts))
 
 
-def decode_measurement(data):
+def decode_measurement(data: bytes | bytearray | memoryview) -> Measurement:
     """
     Return the Measurement of a datagram.
 
@@ -149,7 +153,7 @@ def decode_measurement(data):
                        _COUNTS.unpack_from(data, _MEASUREMENT_HEAD.size))
 
 
-def encode_command(sequence, measurement_echo, voltage, enable):
+def encode_command(sequence: int, measurement_echo: int, voltage: float, enable: bool) -> bytes:
     """Return the bytes of a command packet; refuses a non-finite or out-of-range voltage."""
     _check_voltage(voltage)
     body = _COMMAND_BODY.pack(COMMAND_MAGIC, VERSION, COMMAND_ENABLE if enable else 0,
@@ -158,7 +162,7 @@ def encode_command(sequence, measurement_echo, voltage, enable):
     return _with_crc(body)
 
 
-def decode_command(data):
+def decode_command(data: bytes | bytearray | memoryview) -> Command:
     """
     Return the Command of a datagram.
 
@@ -179,24 +183,24 @@ def decode_command(data):
     return Command(sequence, echo, float(voltage), bool(flags & COMMAND_ENABLE))
 
 
-def _check_header(magic, version, expected):
+def _check_header(magic: bytes, version: int, expected: bytes) -> None:
     if magic != expected:
         raise ProtocolError(WRONG_MAGIC)
     if version != VERSION:
         raise ProtocolError(WRONG_VERSION, f'version {version}, {VERSION} expected')
 
 
-def _check_voltage(voltage):
+def _check_voltage(voltage: float) -> None:
     if not math.isfinite(voltage) or abs(voltage) > MAX_VOLTAGE:
         raise ProtocolError(BAD_VOLTAGE, f'beyond +-{MAX_VOLTAGE:g} V or not finite')
 
 
-def status_names(status):
+def status_names(status: int) -> list[str]:
     """Return the names of the flags set in ``status``."""
     return [name for flag, name in STATUS_NAMES.items() if status & flag]
 
 
-def sequence_ahead(sequence, last):
+def sequence_ahead(sequence: int, last: int) -> int:
     """Return how far ``sequence`` is ahead of ``last`` (serial arithmetic, RFC 1982)."""
     ahead = (sequence - last) % SEQUENCE_MODULUS
     return ahead if ahead < SEQUENCE_MODULUS // 2 else ahead - SEQUENCE_MODULUS
@@ -217,16 +221,16 @@ class SequenceTracker:
 
     """
 
-    def __init__(self):
-        self.last = None
+    def __init__(self) -> None:
+        self.last: int | None = None
         self.lost = 0
         self.gaps = 0
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the stream (a new session)."""
         self.last = None
 
-    def take(self, sequence):
+    def take(self, sequence: int) -> int:
         """
         Return how many packets were lost before ``sequence`` and take it.
 
@@ -270,21 +274,22 @@ class ChannelScale:
     low: int
     high: int
 
-    def to_si(self, counts):
+    def to_si(self, counts: int) -> float:
         """Return the SI value of ``counts``."""
         return self.offset + self.scale * counts
 
-    def to_counts(self, value):
+    def to_counts(self, value: float) -> int:
         """Return the counts of an SI value, rounded and held within the converter's range."""
         counts = round((value - self.offset) / self.scale)
         return int(min(max(counts, self.low), self.high))
 
-    def in_range(self, counts):
+    def in_range(self, counts: int) -> bool:
         """Return whether ``counts`` lies within the converter's range."""
         return self.low <= counts <= self.high
 
 
-def full_scale(low_value, high_value, bits, signed=False):
+def full_scale(low_value: float, high_value: float, bits: int,
+               signed: bool = False) -> ChannelScale:
     """Return the ChannelScale of a converter of ``bits`` spanning [low_value, high_value]."""
     levels = (1 << bits) - 1
     low, high = (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) if signed else (0, levels)

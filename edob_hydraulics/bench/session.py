@@ -22,13 +22,19 @@ meanwhile answers it at once (``late_answers``). The safe value is the valve's n
 (``valve.safe_command``, 0 V by default), what the supervisor holds.
 """
 
+from __future__ import annotations
+
 import threading
 import time
+from typing import Any, Callable, Iterable, TYPE_CHECKING
 
 from edob_hydraulics.bench import bridge, protocol
 from edob_hydraulics.bench import supervisor as safety
 from edob_hydraulics.sequencing import gate
 import numpy as np
+
+if TYPE_CHECKING:
+    from edob_hydraulics.bench.transport import Transport
 
 LATENCY_LIMIT = 3_600_000   # latencies kept per path: an hour at 1 kHz
 WAKE_PERIOD = 0.01          # [s] the handshake sends a safe command this often
@@ -42,22 +48,24 @@ FINISHED = 'finished'       # the run reached its length: disarmed, the node sto
 class SessionListener:
     """What a BridgeSession tells its node (every method may be called under its lock)."""
 
-    def publish_sample(self, sample):
+    def publish_sample(self, sample: bridge.Sample) -> None:
         """Publish one Sample (measurement, joint state)."""
 
-    def publish_record(self, sample, applied, requested, enabled, mask):
+    def publish_record(self, sample: bridge.Sample, applied: float, requested: float,
+                       enabled: bool, mask: int) -> None:
         """Publish the safety record of ``sample``: what reached the valve and why."""
 
-    def trips_changed(self, trips, started, cleared):
+    def trips_changed(self, trips: tuple[safety.Trip, ...], started: frozenset[str],
+                      cleared: frozenset[str]) -> None:
         """Report the trips of the last answer (Trip tuple), those that started and ended."""
 
-    def device_status_changed(self, status):
+    def device_status_changed(self, status: int) -> None:
         """Report the target's new status flags (protocol.STATUS_*)."""
 
-    def target_restarted(self, sample, replayed):
+    def target_restarted(self, sample: bridge.Sample, replayed: int) -> None:
         """Report that the target restarted; ``replayed``: datagrams dropped as replays."""
 
-    def datagram_dropped(self, reason, text):
+    def datagram_dropped(self, reason: str, text: str) -> None:
         """Count a datagram that was no valid measurement (ProtocolError reason)."""
 
 
@@ -80,8 +88,9 @@ class BridgeSession:
 
     """
 
-    def __init__(self, core_settings, supervisor_settings, listener, run_samples=0,
-                 clock=time.monotonic):
+    def __init__(self, core_settings: bridge.BridgeSettings,
+                 supervisor_settings: safety.SupervisorSettings, listener: SessionListener,
+                 run_samples: int = 0, clock: Callable[[], float] = time.monotonic) -> None:
         self.core = bridge.BridgeCore(core_settings)
         self.supervisor = safety.SafetySupervisor(supervisor_settings)
         self.listener = listener
@@ -89,25 +98,26 @@ class BridgeSession:
         self.clock = clock
         self.lock = threading.RLock()
         self.responder = bridge.Responder()
-        self.transport = None
+        self.transport: Transport | None = None
         self.active = False
         self.finished = False
         self.answered = 0
         self.device_status = 0
-        self.last_packet_at = None
-        self.trips = frozenset()
+        self.last_packet_at: float | None = None
+        self.trips: frozenset[str] = frozenset()
         # [ns] the latency the bridge adds: datagram in to measurement published, valve
         # command in to its packet sent.
-        self.latency_ns = {'measurement': [], 'command': []}
+        self.latency_ns: dict[str, list[int]] = {'measurement': [], 'command': []}
 
     @property
-    def safe_command(self):
+    def safe_command(self) -> float:
         """Return the safe value [V] (the valve's null)."""
         return self.supervisor.settings.safe_command
 
     # -- the link -----------------------------------------------------------------------------
 
-    def handshake(self, transport, timeout, stop_requested, where='the target'):
+    def handshake(self, transport: Transport, timeout: float, stop_requested: threading.Event,
+                  where: str = 'the target') -> str | None:
         """
         Return None once ``transport`` brought a valid measurement packet, else why not.
 
@@ -116,7 +126,7 @@ class BridgeSession:
         ``where`` names the target in the reason.
         """
         deadline = self.clock() + timeout
-        refused = {}
+        refused: dict[str, int] = {}
         version = None
         while True:
             left = deadline - self.clock()
@@ -143,10 +153,12 @@ class BridgeSession:
         if refused:
             reasons = ', '.join(f'{reason} {count}' for reason, count in sorted(refused.items()))
             return f'no valid measurement from {where} within {timeout:g} s ({reasons})'
-        foreign = f' ({transport.foreign} from other hosts)' if transport.foreign else ''
+        # Only UdpTransport counts ``foreign``; another Transport has no such count.
+        others = getattr(transport, 'foreign', 0)
+        foreign = f' ({others} from other hosts)' if others else ''
         return f'no answer from {where} within {timeout:g} s{foreign}'
 
-    def start(self, transport):
+    def start(self, transport: Transport) -> None:
         """Take ``transport`` (handshake done): disarmed, the stream starts over."""
         with self.lock:
             self.core.reset()
@@ -155,7 +167,7 @@ class BridgeSession:
             self.transport = transport
             self.last_packet_at = self.clock()
 
-    def arm(self, device_timeout):
+    def arm(self, device_timeout: float) -> str | None:
         """Arm: the run starts at sample 0; return None, or why not (one line)."""
         with self.lock:
             if self.supervisor.latched_cause is not None:
@@ -175,19 +187,19 @@ class BridgeSession:
             self.active = True
             return None
 
-    def disarm(self):
+    def disarm(self) -> bool:
         """Answer the newest sample with the safe value now, enable 0; return if sent."""
         with self.lock:
             self.active = False
             answers = self.responder.clear() or self.core.last
             sent = self.transport is not None
             if sent:
-                self.transport.send(self.core.command_packet(self.supervisor.safe(), False,
-                                                             answers))
+                self.transport.send(  # type: ignore[union-attr]  # sent: it is not None
+                    self.core.command_packet(self.supervisor.safe(), False, answers))
             self._clear_trips()
             return sent
 
-    def close(self):
+    def close(self) -> bool:
         """Disarm and close the transport; return whether one was open."""
         self.disarm()
         with self.lock:
@@ -197,14 +209,15 @@ class BridgeSession:
         transport.close()
         return True
 
-    def silent_for(self):
+    def silent_for(self) -> float | None:
         """Return how long [s] the target has been silent (None before its first packet)."""
         since = self.last_packet_at
         return None if since is None else self.clock() - since
 
     # -- the target's datagrams ---------------------------------------------------------------
 
-    def take_batch(self, datagrams, now_ns, arrived_ns=None):
+    def take_batch(self, datagrams: Iterable[bytes], now_ns: int,
+                   arrived_ns: int | None = None) -> str:
         """
         Take the datagrams queued at one wake-up: publish every sample, answer the newest.
 
@@ -249,7 +262,8 @@ class BridgeSession:
 
     # -- the controller's commands, the e-stop ------------------------------------------------
 
-    def command(self, sample, value, arrived_ns=None):
+    def command(self, sample: int, value: float,
+                arrived_ns: int | None = None) -> tuple[str, str] | None:
         """
         Take the controller's valve command ``value`` [V] for ``sample``; return a refusal.
 
@@ -278,7 +292,7 @@ class BridgeSession:
                     self._keep('command', time.monotonic_ns() - arrived_ns)
             return None
 
-    def estop(self, cause):
+    def estop(self, cause: str) -> bool:
         """Latch the e-stop (the pending sample is answered disarmed); False if it was."""
         with self.lock:
             latched = self.supervisor.estop(cause)
@@ -289,7 +303,7 @@ class BridgeSession:
                 self.trips = self.trips | {safety.ESTOP}
             return latched
 
-    def reset(self):
+    def reset(self) -> bool:
         """Release the e-stop latch; return whether it was latched."""
         with self.lock:
             released = self.supervisor.reset()
@@ -298,12 +312,13 @@ class BridgeSession:
 
     # -- what goes out ------------------------------------------------------------------------
 
-    def _send_safe(self, sample):
+    def _send_safe(self, sample: bridge.Sample) -> None:
         voltage = self.supervisor.safe()
-        self.transport.send(self.core.command_packet(voltage, False, sample))
+        self.transport.send(  # type: ignore[union-attr]  # a batch comes after start
+            self.core.command_packet(voltage, False, sample))
         self.listener.publish_record(sample, voltage, voltage, False, 0)
 
-    def _answer(self, sample):
+    def _answer(self, sample: bridge.Sample) -> None:
         """
         Answer ``sample`` with the supervised command (armed).
 
@@ -312,7 +327,8 @@ class BridgeSession:
         """
         decision = self.supervisor.step(sample.sample, sample.measurement)
         enabled = self.supervisor.latched_cause is None
-        self.transport.send(self.core.command_packet(decision.voltage, enabled, sample))
+        self.transport.send(  # type: ignore[union-attr]  # armed: started
+            self.core.command_packet(decision.voltage, enabled, sample))
         self.answered += 1
         self.listener.publish_record(sample, decision.voltage, decision.requested, enabled,
                                      decision.mask)
@@ -322,40 +338,40 @@ class BridgeSession:
             self.trips = names
             self.listener.trips_changed(decision.trips, started, cleared)
 
-    def _clear_trips(self):
+    def _clear_trips(self) -> None:
         """Forget the trips (disarmed), but the latched e-stop's."""
         kept = frozenset(name for name in self.trips if name == safety.ESTOP)
         cleared, self.trips = self.trips - kept, kept
         if cleared:
             self.listener.trips_changed((), frozenset(), cleared)
 
-    def _status(self, status):
+    def _status(self, status: int) -> None:
         self.device_status = status
         self.listener.device_status_changed(status)
 
-    def _keep(self, path, nanoseconds):
+    def _keep(self, path: str, nanoseconds: int) -> None:
         kept = self.latency_ns[path]
         if len(kept) < LATENCY_LIMIT:
             kept.append(nanoseconds)
 
     # -- figures ------------------------------------------------------------------------------
 
-    def stream_text(self):
+    def stream_text(self) -> str:
         """Return the measurements taken, skipped and answered late, as one phrase."""
         return (f'{self.core.samples} measurements taken, {self.core.skipped} skipped (a newer '
                 f'one was queued behind them), {self.responder.late} answered late with the '
                 'held command')
 
-    def latency_text(self):
+    def latency_text(self) -> str:
         """Return the added latencies as ``path p50/p99 [ms]`` text (empty before any)."""
-        parts = []
+        parts: list[str] = []
         for path, kept in self.latency_ns.items():
             if kept:
                 p50, p99 = np.percentile(np.asarray(kept) / 1e6, [50, 99])
                 parts.append(f'{path} in to out p50 {p50:.3f} ms, p99 {p99:.3f} ms')
         return '; '.join(parts)
 
-    def figures(self):
+    def figures(self) -> dict[str, Any]:
         """Return the stream's and the supervisor's figures ``{name: value}``."""
         core, supervisor = self.core, self.supervisor
         values = {'sample': core.sample, 'samples': core.samples, 'packets_lost': core.lost,

@@ -34,9 +34,16 @@ changes at most 3.3 V/s (slow sinusoid), 1.1e3 V/s (fast) and 2.7e3 V/s (point-t
 move), so a bench run behaves as a plant_sim run until something is wrong.
 """
 
+from __future__ import annotations
+
 import collections
 import dataclasses
 import math
+from typing import Sequence, TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
 
 ESTOP = 'estop'
 STROKE_LIMIT = 'stroke_limit'
@@ -81,7 +88,7 @@ class SupervisorSettings:
     """
 
     sample_time: float
-    stroke: object = None
+    stroke: float | None = None
     stroke_margin: float = 0.01
     approach_margin: float = 0.02
     pressure_max: float = math.inf
@@ -90,7 +97,7 @@ class SupervisorSettings:
     max_command: float = 10.0
     safe_command: float = 0.0
 
-    def check(self):
+    def check(self) -> None:
         """Raise ValueError where the limits contradict each other (the message says which)."""
         if self.stroke is not None:
             inner = self.stroke - 2.0 * (self.stroke_margin + self.approach_margin)
@@ -129,10 +136,10 @@ class Decision:
 
     voltage: float
     requested: float
-    trips: tuple = ()
+    trips: tuple[Trip, ...] = ()
 
     @property
-    def mask(self):
+    def mask(self) -> int:
         """Return the sum of the TRIP_BITS of the trips of this sample."""
         return sum(TRIP_BITS[trip.name] for trip in self.trips)
 
@@ -150,17 +157,17 @@ class SafetySupervisor:
 
     """
 
-    def __init__(self, settings):
+    def __init__(self, settings: SupervisorSettings) -> None:
         settings.check()
         self.settings = settings
-        self.onsets = collections.Counter()
-        self.latched_cause = None
+        self.onsets: collections.Counter[str] = collections.Counter()
+        self.latched_cause: str | None = None
         self.commands = 0
         self.watchdog_commands = 0
-        self._active = frozenset()
+        self._active: frozenset[str] = frozenset()
         self.arm(0)
 
-    def arm(self, sample):
+    def arm(self, sample: int) -> None:
         """Start supervising at ``sample``: no command held, the timeout runs from here."""
         self._held = self.settings.safe_command
         self._fresh_sample = sample
@@ -171,7 +178,7 @@ class SafetySupervisor:
 
     # -- inputs ---------------------------------------------------------------------------
 
-    def command(self, value, sample):
+    def command(self, value: float, sample: int) -> bool:
         """
         Take a fresh controller command ``value`` [V] that arrived at rig sample ``sample``.
 
@@ -184,19 +191,19 @@ class SafetySupervisor:
         self._fresh_sample = sample
         return True
 
-    def watchdog_command(self):
+    def watchdog_command(self) -> None:
         """Take a controller's watchdog command: safe value at once, but no fresh command."""
         self.watchdog_commands += 1
         self._held = self.settings.safe_command
 
-    def estop(self, cause):
+    def estop(self, cause: str) -> bool:
         """Latch the e-stop with ``cause``; return False if it was latched already."""
         if self.latched_cause is not None:
             return False
         self.latched_cause = cause
         return True
 
-    def reset(self):
+    def reset(self) -> bool:
         """Release the e-stop latch; the command then ramps up from the safe value."""
         was = self.latched_cause is not None
         self.latched_cause = None
@@ -204,7 +211,8 @@ class SafetySupervisor:
 
     # -- one sample -----------------------------------------------------------------------
 
-    def step(self, sample, measurement):
+    def step(self, sample: int,
+             measurement: npt.NDArray[np.float64] | Sequence[float]) -> Decision:
         """
         Return what goes to the valve at rig sample ``sample`` (``measurement``: x1 .. Ps).
 
@@ -248,7 +256,8 @@ class SafetySupervisor:
                                   f'{settings.approach_margin:g} m of the soft limit {lower:g} m'
                                   f': command {value:.3g} V (retracting) refused'))
                 value = settings.safe_command
-            elif position > upper - settings.approach_margin and value > 0.0:
+            elif (position > upper - settings.approach_margin  # type: ignore[operator]
+                  and value > 0.0):   # upper is set with lower
                 trips.append(Trip(STROKE_APPROACH, WARN, f'rod at {position:.4f} m, within '
                                   f'{settings.approach_margin:g} m of the soft limit {upper:g} m'
                                   f': command {value:.3g} V (extending) refused'))
@@ -262,7 +271,7 @@ class SafetySupervisor:
             value = limited
         return self._decide(value, requested, trips)
 
-    def _decide(self, voltage, requested, trips):
+    def _decide(self, voltage: float, requested: float, trips: list[Trip]) -> Decision:
         names = frozenset(trip.name for trip in trips)
         for name in names - self._active:
             self.onsets[name] += 1
@@ -270,12 +279,12 @@ class SafetySupervisor:
         self._last_output = voltage
         return Decision(float(voltage), float(requested), tuple(trips))
 
-    def safe(self):
+    def safe(self) -> float:
         """Return the safe value and note it as applied (the ramp restarts from it)."""
         self._last_output = self._ramp_from = self.settings.safe_command
         return self.settings.safe_command
 
     @property
-    def active(self):
+    def active(self) -> frozenset[str]:
         """Return the names of the trips active in the last step."""
         return self._active

@@ -14,10 +14,17 @@ Right after each send the loop tells the emulator when the measurement went out
 apart from the bridge's deadline misses, and the round trip counts from there.
 """
 
+from __future__ import annotations
+
 import ctypes
 import dataclasses
 import sys
 import time
+from typing import Callable, TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from edob_hydraulics.bench.emulator import RigEmulator
+    from edob_hydraulics.bench.transport import Transport
 
 PR_SET_TIMERSLACK = 29    # prctl(2)
 TIMER_SLACK_NS = 1000     # [ns] Linux's default 50 us delays every wake-up by that much
@@ -44,7 +51,7 @@ class LoopFigures:
     max_lateness_ns: int = 0
 
 
-def fine_timer_slack(slack_ns=TIMER_SLACK_NS):
+def fine_timer_slack(slack_ns: int = TIMER_SLACK_NS) -> bool:
     """
     Let this process's timed waits end within ``slack_ns`` of their time (Linux); return if so.
 
@@ -66,7 +73,9 @@ class TargetLoop:
     ``clock`` returns nanoseconds of a monotonic clock (``time.monotonic_ns``).
     """
 
-    def __init__(self, emulator, transport, period_ns, clock=time.monotonic_ns, report=None):
+    def __init__(self, emulator: RigEmulator, transport: Transport, period_ns: int,
+                 clock: Callable[[], int] = time.monotonic_ns,
+                 report: Callable[[str], object] | None = None) -> None:
         self.emulator = emulator
         self.report = report      # called with one line when the valve is armed or trips
         self._armed = False
@@ -78,11 +87,11 @@ class TargetLoop:
         self._stopping = False
         self._foreign = 0
 
-    def stop(self):
+    def stop(self) -> None:
         """Ask the loop to end after the current wait (safe from a signal handler)."""
         self._stopping = True
 
-    def run(self, duration=0.0):
+    def run(self, duration: float = 0.0) -> None:
         """Run for ``duration`` [s] of wall clock (0: until stopped)."""
         period = self.period_ns
         start = self.clock()
@@ -106,7 +115,7 @@ class TargetLoop:
             deadline += period
         self._count_foreign()
 
-    def _report_changes(self):
+    def _report_changes(self) -> None:
         """Say when the valve is armed or disarmed, and every watchdog trip."""
         if self.report is None:
             return
@@ -122,7 +131,7 @@ class TargetLoop:
             self.report(f'valve {"armed" if self._armed else "disarmed (0 V)"} at sample '
                         f'{emulator.sequence}')
 
-    def _wait_until(self, deadline):
+    def _wait_until(self, deadline: int) -> int:
         """Take commands until ``deadline``; return the time then."""
         now = self.clock()
         while now < deadline and not self._stopping:
@@ -141,7 +150,7 @@ class TargetLoop:
         self._count_foreign()
         return now
 
-    def _count_foreign(self):
+    def _count_foreign(self) -> None:
         # The transport drops datagrams of other senders itself; the emulator counts them.
         foreign = getattr(self.transport, 'foreign', 0)
         if foreign > self._foreign:

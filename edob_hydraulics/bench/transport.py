@@ -10,12 +10,18 @@ untouched. UDP uses the standard library's socket: one datagram per packet, no c
 and a peer that goes silent costs nothing but the watchdogs' time.
 """
 
+from __future__ import annotations
+
 import abc
 import errno
 import math
 import select
 import socket
 import time
+from typing import Any, Optional, Tuple
+
+Address = Tuple[str, int]   # (host, port)
+Received = Optional[Tuple[bytes, Any]]   # (packet, sender), or None
 
 
 class TransportError(OSError):
@@ -26,24 +32,24 @@ class Transport(abc.ABC):
     """One packet stream to a peer."""
 
     @abc.abstractmethod
-    def open(self):  # noqa: A003 - the interface's word, as in socket and file objects
+    def open(self) -> None:  # noqa: A003 - the interface's word, as in socket and file objects
         """Open the stream; raise TransportError if it cannot be."""
 
     @abc.abstractmethod
-    def send(self, packet):
+    def send(self, packet: bytes) -> None:
         """Send one packet (bytes); a peer that is not there is no error."""
 
     @abc.abstractmethod
-    def receive(self, timeout):
+    def receive(self, timeout: float | None) -> Received:
         """Return ``(packet, sender)`` of the next packet, or None after ``timeout`` [s]."""
 
     @abc.abstractmethod
-    def close(self):
+    def close(self) -> None:
         """Close the stream; closing twice is harmless."""
 
-    def drain(self, limit):
+    def drain(self, limit: int) -> list[tuple[bytes, Any]]:
         """Return the ``(packet, sender)`` pairs queued now, oldest first, at most ``limit``."""
-        queued = []
+        queued: list[tuple[bytes, Any]] = []
         while len(queued) < limit:
             got = self.receive(0.0)
             if got is None:
@@ -51,12 +57,12 @@ class Transport(abc.ABC):
             queued.append(got)
         return queued
 
-    def __enter__(self):
+    def __enter__(self) -> Transport:
         """Open on entry."""
         self.open()
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         """Close on exit."""
         self.close()
 
@@ -71,15 +77,16 @@ class UdpTransport(Transport):
 
     MAX_DATAGRAM = 2048   # [bytes] larger than any packet: a longer one is read truncated
 
-    def __init__(self, local, remote, accept_from=None):
+    def __init__(self, local: Address, remote: Address,
+                 accept_from: Address | None = None) -> None:
         self.local = local
         self.remote = remote
         self.accept_from = accept_from
         self.foreign = 0
-        self._socket = None
-        self._remote_host = None
+        self._socket: socket.socket | None = None
+        self._remote_host: str | None = None
 
-    def open(self):  # noqa: A003 - the interface's word, as in socket and file objects
+    def open(self) -> None:  # noqa: A003 - the interface's word, as in socket and file objects
         """Bind the local address."""
         # No SO_REUSEADDR: on Linux it lets a second process bind the same UDP port and take
         # the datagrams silently; UDP has no TIME_WAIT that would need it.
@@ -102,23 +109,23 @@ class UdpTransport(Transport):
         self._socket = sock
 
     @property
-    def address(self):
+    def address(self) -> Address:
         """Return the bound ``(host, port)`` (the port the system chose for port 0)."""
         return self._socket.getsockname() if self._socket is not None else self.local
 
-    def send(self, packet):
+    def send(self, packet: bytes) -> None:
         """Send one datagram to ``remote``."""
         try:
-            self._socket.sendto(packet, self.remote)
+            self._socket.sendto(packet, self.remote)  # type: ignore[union-attr]  # opened
         except OSError as error:
             # Nobody listening (ICMP port unreachable) is the peer's absence, not our fault.
             if error.errno not in (errno.ECONNREFUSED, errno.EHOSTUNREACH, errno.ENETUNREACH):
                 raise TransportError(f'cannot send to {self.remote[0]}:{self.remote[1]} '
                                      f'({error.strerror})') from None
 
-    def receive(self, timeout):
+    def receive(self, timeout: float | None) -> Received:
         """Return ``(datagram, sender)`` or None after ``timeout``; foreign ones are skipped."""
-        sock = self._socket
+        sock: socket.socket = self._socket  # type: ignore[assignment]  # opened first
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
             # The timeout bounds the whole call, however many foreign datagrams come.
@@ -139,19 +146,19 @@ class UdpTransport(Transport):
                 return data, sender
             self.foreign += 1
 
-    def _accepted(self, sender):
+    def _accepted(self, sender: Any) -> bool:
         if self.accept_from is not None:
             return sender == self.accept_from
         return sender[0] == self._remote_host or self._remote_host in ('0.0.0.0', '')
 
-    def close(self):
+    def close(self) -> None:
         """Close the socket."""
         if self._socket is not None:
             self._socket.close()
             self._socket = None
 
 
-def _readable(sock, timeout):
+def _readable(sock: socket.socket, timeout: float | None) -> bool:
     """
     Return whether ``sock`` has a datagram within ``timeout`` [s] (None: wait for one).
 

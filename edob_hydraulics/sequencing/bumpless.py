@@ -27,11 +27,18 @@ BumplessStart keeps them consistent with what the valve does:
 No rclpy: the node feeds it the safety records and asks it for each sample's reference.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 from edob_hydraulics.bench import supervisor
 from edob_hydraulics.core import trajectory
+
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
 
 # The supervisor's trips that send the safe value instead of the controller's command.
 HELD_TRIPS = (supervisor.ESTOP, supervisor.STROKE_LIMIT, supervisor.PRESSURE_LIMIT,
@@ -40,7 +47,7 @@ HELD_MASK = sum(supervisor.TRIP_BITS[name] for name in HELD_TRIPS)
 VALVE_ENABLED = 1   # the target's status bit valve_enabled (bench.protocol.STATUS_*)
 
 
-def valve_held(enabled, trip_mask, device_status):
+def valve_held(enabled: float, trip_mask: float, device_status: float) -> bool:
     """
     Return whether the valve did not follow the controller's command in this sample.
 
@@ -85,7 +92,7 @@ class Step:
 
     """
 
-    reference: object
+    reference: npt.NDArray[np.float64]
     held: bool
 
 
@@ -108,21 +115,22 @@ class BumplessStart:
 
     """
 
-    def __init__(self, blend_time):
+    def __init__(self, blend_time: float) -> None:
         self.blend_time = check_blend_time(blend_time)
-        self.anchor = None
+        self.anchor: tuple[float, tuple[float, float]] | None = None
         self.rearms = 0
         self.start_over()
 
-    def start_over(self):
+    def start_over(self) -> None:
         """Start a new run: the next sample is a first one, no safety record known."""
         self.anchor = None
         self.held = False
         self._started = False
-        self._record_sample = None
+        self._record_sample: int | None = None
         self._was_held = False
 
-    def on_safety(self, sample, enabled, trip_mask, device_status, last_computed):
+    def on_safety(self, sample: int, enabled: float, trip_mask: float, device_status: float,
+                  last_computed: int | None) -> bool:
         """
         Take the bridge's safety record of ``sample``; return False when it is ignored.
 
@@ -138,11 +146,12 @@ class BumplessStart:
         return True
 
     @property
-    def record_sample(self):
+    def record_sample(self) -> int | None:
         """Return the sample of the newest safety record taken, None before any."""
         return self._record_sample
 
-    def step(self, time, position, velocity, reference):
+    def step(self, time: float, position: float, velocity: float,
+             reference: npt.NDArray[np.float64]) -> Step:
         """
         Return the Step of the sample at ``time`` [s]: the rod's measured state, the reference.
 
@@ -168,12 +177,12 @@ class BumplessStart:
         return Step(trajectory.blend_reference(reference, self.anchor[1], elapsed,
                                                self.blend_time), self.held)
 
-    def set_blend_time(self, blend_time):
+    def set_blend_time(self, blend_time: float) -> None:
         """Take a new ``blend_time`` (a parameter change); the present blend uses it."""
         self.blend_time = check_blend_time(blend_time)
 
 
-def check_blend_time(blend_time):
+def check_blend_time(blend_time: float) -> float:
     """Return ``blend_time`` as a float; ValueError unless it is finite and >= 0."""
     value = float(blend_time)
     if not (math.isfinite(value) and value >= 0.0):

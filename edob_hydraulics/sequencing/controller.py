@@ -22,7 +22,19 @@ order. ControllerSequencer pairs them:
 No rclpy: the node feeds it messages and publishes what ``next_ready`` returns.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from edob_hydraulics.sequencing import gate
+
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
+
+    Vector = npt.NDArray[np.float64]
+    # next_ready's ``(sample, stamp_ns, measurement, estimates, age)``.
+    Ready = tuple[int, int, Vector, Vector | None, int]
 
 SKIPPED_NO_ESTIMATES = 'skipped_no_estimates'
 ESTIMATES_OLDER = 'estimates_older'
@@ -53,20 +65,21 @@ class ControllerSequencer(gate.GatedSequence):
 
     """
 
-    def __init__(self, settings, needs_estimates, estimate_age=0):
+    def __init__(self, settings: gate.GateSettings, needs_estimates: bool,
+                 estimate_age: int = 0) -> None:
         super().__init__(settings)
         self.needs_estimates = needs_estimates
         self.estimate_age = 0 if settings.lockstep else estimate_age
-        self.last_computed = None
-        self._estimates = {}                           # sample -> (stamp_ns, estimates)
+        self.last_computed: int | None = None
+        self._estimates: dict[int, tuple[int, Vector]] = {}   # sample -> (stamp_ns, estimates)
 
-    def start_over(self, sample):
+    def start_over(self, sample: int) -> None:
         """Void the old run's estimates (those of the new sample may be in already)."""
         self._estimates = {key: value for key, value in self._estimates.items()
                            if key == sample}
         self.last_computed = None
 
-    def on_estimates(self, sample, stamp_ns, estimates):
+    def on_estimates(self, sample: int, stamp_ns: int, estimates: Vector) -> bool:
         """Take the observer's estimates of a sample; return False when they are stale."""
         oldest = next(iter(self._pending), None)
         if (self.last_computed is not None and sample <= self.last_computed
@@ -79,7 +92,7 @@ class ControllerSequencer(gate.GatedSequence):
             del self._estimates[min(self._estimates)]
         return True
 
-    def next_ready(self):
+    def next_ready(self) -> Ready | None:
         """
         Return the next sample to compute: ``(sample, stamp_ns, measurement, estimates, age)``.
 
@@ -110,7 +123,7 @@ class ControllerSequencer(gate.GatedSequence):
             return sample, stamp_ns, measurement, estimates, age
         return None
 
-    def _usable_estimates(self, sample):
+    def _usable_estimates(self, sample: int) -> tuple[Vector, int] | None:
         """Return ``(estimates, age)`` for ``sample``, or None while there are none."""
         stamp_ns, _ = self._pending[sample]
         paired = self._estimates.get(sample)
@@ -127,6 +140,6 @@ class ControllerSequencer(gate.GatedSequence):
         return self._estimates[newest][1], sample - newest
 
     @property
-    def waiting_for_estimates(self):
+    def waiting_for_estimates(self) -> bool:
         """Return whether a measurement waits for its estimates."""
         return self.needs_estimates and bool(self._pending)

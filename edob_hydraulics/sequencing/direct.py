@@ -25,9 +25,32 @@ process on a loop topic (``ros2 topic pub`` of a valve command) does not reach t
 No rclpy here: publishers and callbacks are opaque objects.
 """
 
+from __future__ import annotations
+
 import collections
+from typing import Any, Callable, Protocol
 
 QUEUE_CAPACITY = 20_000   # messages, ~2.5 s of the loop's ~8 per sample at 1 kHz
+
+
+class Publishing(Protocol):
+    """What DirectRouter's ``publishing`` does (nodes.direct_publisher.PublishingProcess)."""
+
+    dropped: int
+    after_close: int
+    broken: bool
+
+    def publish(self, publisher: Any, message: Any) -> None:
+        """Frame ``message`` of ``publisher`` into this sample's batch."""
+
+    def end_batch(self) -> None:
+        """Hand the sample's messages on."""
+
+    def start(self, namespace: str = '/') -> None:
+        """Start the publishing process."""
+
+    def close(self) -> None:
+        """Hand the last messages on and end the publishing process."""
 
 
 class Outbox:
@@ -43,7 +66,8 @@ class Outbox:
 
     """
 
-    def __init__(self, publish, capacity=QUEUE_CAPACITY):
+    def __init__(self, publish: Callable[[Any, Any], object],
+                 capacity: int = QUEUE_CAPACITY) -> None:
         if capacity < 1:
             raise ValueError('the outbox capacity must be at least 1')
         self.publish = publish
@@ -51,9 +75,10 @@ class Outbox:
         self.queued = 0
         self.dropped = 0
         self.published = 0
+        self._messages: collections.deque[tuple[Any, Any]]
         self._messages = collections.deque()
 
-    def put(self, publisher, message):
+    def put(self, publisher: Any, message: Any) -> None:
         """Queue ``message`` for ``publisher``; drop the oldest when full."""
         self.queued += 1
         if len(self._messages) >= self.capacity:
@@ -61,7 +86,7 @@ class Outbox:
             self.dropped += 1
         self._messages.append((publisher, message))
 
-    def flush(self):
+    def flush(self) -> int:
         """Publish every queued message, oldest first; return how many."""
         messages, count = self._messages, 0
         while messages:
@@ -71,7 +96,7 @@ class Outbox:
         self.published += count
         return count
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self._messages)
 
 
@@ -88,63 +113,66 @@ class DirectRouter:
 
     """
 
-    def __init__(self, publish, capacity=QUEUE_CAPACITY, publishing=None):
+    def __init__(self, publish: Callable[[Any, Any], object], capacity: int = QUEUE_CAPACITY,
+                 publishing: Publishing | None = None) -> None:
         self.publishing = publishing
         self.outbox = Outbox(publishing.publish if publishing else publish, capacity)
+        self._consumers: collections.defaultdict[Any, list[Callable[[Any], object]]]
+        self._topics: dict[int, str]
         self._consumers = collections.defaultdict(list)   # topic -> callbacks, in order
         self._topics = {}                                   # id(publisher) -> topic
 
-    def publisher(self, topic, publisher):
+    def publisher(self, topic: str, publisher: Any) -> Any:
         """Register ``publisher`` of ``topic``: what it sends is delivered in-process too."""
         self._topics[id(publisher)] = topic
         return publisher
 
-    def subscribe(self, topic, callback):
+    def subscribe(self, topic: str, callback: Callable[[Any], object]) -> None:
         """Deliver every message sent on ``topic`` to ``callback``, after earlier ones."""
         self._consumers[topic].append(callback)
 
-    def consumers(self, publisher):
+    def consumers(self, publisher: Any) -> int:
         """Return how many in-process subscribers get what ``publisher`` sends."""
         return len(self._consumers.get(self._topics.get(id(publisher)), ()))
 
-    def topics(self):
+    def topics(self) -> list[str]:
         """Return the topics delivered in-process."""
         return sorted(self._consumers)
 
-    def send(self, publisher, message):
+    def send(self, publisher: Any, message: Any) -> None:
         """Queue the ROS publish of ``message``, then hand it to the topic's consumers."""
         self.outbox.put(publisher, message)
         for callback in self._consumers.get(self._topics.get(id(publisher)), ()):
             callback(message)
 
-    def flush(self):
+    def flush(self) -> int:
         """Publish what the samples queued (the driving thread, once a command is out)."""
         count = self.outbox.flush()
         if self.publishing is not None:
             self.publishing.end_batch()
         return count
 
-    def start(self, namespace='/'):
+    def start(self, namespace: str = '/') -> None:
         """Start the publishing process, if there is one (before the first sample)."""
         if self.publishing is not None:
             self.publishing.start(namespace)
 
-    def close(self):
+    def close(self) -> None:
         """Hand the last messages on and end the publishing process, if there is one."""
         if self.publishing is not None:
             self.publishing.close()
 
     @property
-    def broken(self):
+    def broken(self) -> bool:
         """Return True once the publishing process, if there is one, has gone."""
         return bool(self.publishing is not None and self.publishing.broken)
 
     @property
-    def dropped(self):
+    def dropped(self) -> int:
         """Return the messages dropped: the queue's, and on the way to the publisher."""
         return self.outbox.dropped + (self.publishing.dropped if self.publishing else 0)
 
-    def summary(self):
+    def summary(self) -> str:
         """Return the line a run reports at its end (edob-run reads it)."""
         outbox = self.outbox
         text = (f'direct loop: {outbox.queued} messages queued for publishing, '

@@ -19,8 +19,15 @@ One forged message with an absurd counter can therefore not freeze the loop: it 
 and the real samples that follow are taken as before.
 """
 
+from __future__ import annotations
+
 import collections
 import dataclasses
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
 
 NEXT = 'next'
 GAP = 'gap'
@@ -67,19 +74,20 @@ class GateSettings:
 class SampleGate:
     """Classify incoming samples (module docstring); remembers the last one taken."""
 
-    def __init__(self, settings):
+    def __init__(self, settings: GateSettings) -> None:
         self.settings = settings
-        self.last_sample = None
-        self.last_stamp_ns = None
-        self._candidate = None   # (first sample beyond the window, run length)
+        self.last_sample: int | None = None
+        self.last_stamp_ns: int | None = None
+        # (first sample beyond the window, run length)
+        self._candidate: tuple[int, int] | None = None
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the last sample: the next one starts a new run."""
         self.last_sample = None
         self.last_stamp_ns = None
         self._candidate = None
 
-    def judge(self, sample, stamp_ns, now_ns=None):
+    def judge(self, sample: int, stamp_ns: int, now_ns: int | None = None) -> str:
         """
         Return what sample ``sample`` stamped ``stamp_ns`` is, and take it if it is new.
 
@@ -109,13 +117,13 @@ class SampleGate:
             return self._take(START, sample, stamp_ns)
         if sample == last and stamp_ns == self.last_stamp_ns:
             return REPEAT
-        if sample <= last or stamp_ns <= self.last_stamp_ns:
+        if sample <= last or stamp_ns <= self.last_stamp_ns:  # type: ignore[operator]  # set
             return self._take(RESTART, sample, stamp_ns)
         if sample - last <= settings.window:
             return self._take(NEXT if sample == last + 1 else GAP, sample, stamp_ns)
         return self._beyond_window(sample, stamp_ns)
 
-    def _beyond_window(self, sample, stamp_ns):
+    def _beyond_window(self, sample: int, stamp_ns: int) -> str:
         candidate = self._candidate
         if candidate is not None and sample == candidate[0] + candidate[1]:
             self._candidate = (candidate[0], candidate[1] + 1)
@@ -125,7 +133,7 @@ class SampleGate:
             return self._take(RESYNC, sample, stamp_ns)
         return SAMPLE_JUMP
 
-    def _take(self, verdict, sample, stamp_ns):
+    def _take(self, verdict: str, sample: int, stamp_ns: int) -> str:
         self.last_sample = sample
         self.last_stamp_ns = stamp_ns
         self._candidate = None
@@ -146,13 +154,16 @@ class GatedSequence:
 
     """
 
-    def __init__(self, settings):
+    def __init__(self, settings: GateSettings) -> None:
         self.gate = SampleGate(settings)
         self.lockstep = settings.lockstep
-        self.counts = collections.Counter()
-        self._pending = collections.OrderedDict()   # sample -> (stamp_ns, measurement)
+        self.counts: collections.Counter[str] = collections.Counter()
+        # sample -> (stamp_ns, measurement)
+        self._pending: collections.OrderedDict[int, tuple[int, npt.NDArray[np.float64]]] = \
+            collections.OrderedDict()
 
-    def on_measurement(self, sample, stamp_ns, measurement, now_ns=None):
+    def on_measurement(self, sample: int, stamp_ns: int, measurement: npt.NDArray[np.float64],
+                       now_ns: int | None = None) -> str:
         """
         Take the measurement of a sample; return the gate's verdict.
 
@@ -169,11 +180,11 @@ class GatedSequence:
             self._pending[sample] = (stamp_ns, measurement)
         return verdict
 
-    def start_over(self, sample):
+    def start_over(self, sample: int) -> None:
         """Forget what belongs to the old run; ``sample`` starts the new one."""
 
 
-def command_label_fresh(sample, present, window):
+def command_label_fresh(sample: int, present: int, window: int) -> bool:
     """
     Return whether a command labelled ``sample`` may be taken at sample ``present``.
 

@@ -17,12 +17,15 @@ names a topic (JSON: topic, type, QoS) before its first DATA frame. No rclpy her
 serializer and the publisher's description are the caller's.
 """
 
+from __future__ import annotations
+
 import errno
 import fcntl
 import json
 import os
 import struct
 import threading
+from typing import Any, Callable
 
 DECLARE = 1
 DATA = 2
@@ -37,13 +40,13 @@ class FrameError(ValueError):
     """A frame that is not one (its kind or its length): the stream is not the loop's."""
 
 
-def declare_frame(index, description):
+def declare_frame(index: int, description: dict[str, Any]) -> bytes:
     """Return the DECLARE frame of topic ``index``: ``description`` is a JSON-able dict."""
     payload = json.dumps(description, sort_keys=True).encode()
     return HEADER.pack(DECLARE, index, len(payload)) + payload
 
 
-def data_frame(index, payload):
+def data_frame(index: int, payload: bytes) -> bytes:
     """Return the DATA frame of one serialized message of topic ``index``."""
     return HEADER.pack(DATA, index, len(payload)) + payload
 
@@ -51,12 +54,13 @@ def data_frame(index, payload):
 class FrameReader:
     """Frames from a byte stream fed in pieces of any size (the publishing process's side)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._buffer = bytearray()
 
-    def feed(self, data):
+    def feed(self, data: bytes) -> list[tuple[int, int, bytes]]:
         """Add ``data``; return the frames now complete, as (kind, index, payload)."""
         self._buffer += data
+        frames: list[tuple[int, int, bytes]]
         frames, at = [], 0
         buffer = self._buffer
         while len(buffer) - at >= HEADER.size:
@@ -72,7 +76,7 @@ class FrameReader:
         return frames
 
     @property
-    def pending(self):
+    def pending(self) -> int:
         """Return the bytes of an incomplete frame held (0 at a clean end of stream)."""
         return len(self._buffer)
 
@@ -90,7 +94,8 @@ class PipeWriter:
 
     """
 
-    def __init__(self, fd, pending_limit=PENDING_LIMIT):
+    def __init__(self, fd: int, pending_limit: int = PENDING_LIMIT) -> None:
+        self.fd: int | None
         self.fd = fd
         self.pending_limit = pending_limit
         self.pending = bytearray()
@@ -103,7 +108,7 @@ class PipeWriter:
         except OSError:
             pass                  # the kernel's limit is lower: its default size stays
 
-    def write(self, data, count=1):
+    def write(self, data: bytes, count: int = 1) -> bool:
         """Write ``data`` (``count`` messages) or hold it; return False if it was dropped."""
         if self.fd is None:
             self.after_close += count
@@ -131,9 +136,9 @@ class PipeWriter:
             self.pending += data[written:]
         return True
 
-    def _write_pending(self):
+    def _write_pending(self) -> None:
         try:
-            written = os.write(self.fd, self.pending)
+            written = os.write(self.fd, self.pending)  # type: ignore[arg-type]  # open: write
         except BlockingIOError:
             return
         except BrokenPipeError:
@@ -141,7 +146,7 @@ class PipeWriter:
             return
         del self.pending[:written]
 
-    def finish(self):
+    def finish(self) -> None:
         """Write what is held, blocking now (the end of the run); then close the pipe."""
         if self.fd is None:
             return
@@ -162,6 +167,9 @@ class MirroredPublishing:
     """
     The Outbox's ``publish`` for the direct loop: serialize, frame, and write per sample.
 
+    ``publish`` only frames; ``end_batch`` writes the sample's frames at once. Until
+    ``attach`` gives the pipe, messages are dropped and counted (``dropped``).
+
     Parameters
     ----------
     serialize : callable
@@ -169,15 +177,18 @@ class MirroredPublishing:
     describe : callable
         ``describe(publisher) -> dict``: its topic, type and QoS, JSON-able.
 
-    ``publish`` only frames; ``end_batch`` writes the sample's frames at once. Until
-    ``attach`` gives the pipe, messages are dropped and counted (``dropped``).
     """
 
-    def __init__(self, serialize, describe):
+    def __init__(self, serialize: Callable[[Any], bytes],
+                 describe: Callable[[Any], dict[str, Any]]) -> None:
         self.serialize = serialize
         self.describe = describe
+        self.writer: PipeWriter | None
         self.writer = None
         self.messages = 0          # framed
+        self._indices: dict[int, int]
+        self._batch: list[bytes]
+        self._batch_declared: list[int]
         self._indices = {}         # id(publisher) -> topic index, once declared
         self._next_index = 0
         self._batch = []
@@ -186,16 +197,16 @@ class MirroredPublishing:
         self._unattached_drops = 0
         self._lock = threading.Lock()   # the sample thread, and the end of the run's
 
-    def attach(self, writer):
+    def attach(self, writer: PipeWriter) -> None:
         """Write to ``writer`` (a PipeWriter) from now on."""
         self.writer = writer
 
-    def publish(self, publisher, message):
+    def publish(self, publisher: Any, message: Any) -> None:
         """Frame ``message`` of ``publisher`` into this sample's batch."""
         with self._lock:
             self._frame(publisher, message)
 
-    def _frame(self, publisher, message):
+    def _frame(self, publisher: Any, message: Any) -> None:
         index = self._indices.get(id(publisher))
         if index is None:
             index = self._indices[id(publisher)] = self._next_index
@@ -206,12 +217,12 @@ class MirroredPublishing:
         self._batch_messages += 1
         self.messages += 1
 
-    def end_batch(self):
+    def end_batch(self) -> None:
         """Write the sample's frames in one write (none held back, none blocking)."""
         with self._lock:
             self._end_batch()
 
-    def _end_batch(self):
+    def _end_batch(self) -> None:
         if not self._batch:
             return
         data, count = b''.join(self._batch), self._batch_messages
@@ -227,16 +238,16 @@ class MirroredPublishing:
                 del self._indices[key]
 
     @property
-    def dropped(self):
+    def dropped(self) -> int:
         """Return the messages dropped: pipe full, publishing process gone, or no pipe yet."""
         return self._unattached_drops + (self.writer.dropped if self.writer else 0)
 
     @property
-    def broken(self):
+    def broken(self) -> bool:
         """Return True once the publishing process has gone (its end of the pipe closed)."""
         return bool(self.writer and self.writer.broken)
 
-    def finish(self):
+    def finish(self) -> None:
         """Write what is left and close the pipe (the publishing process then ends)."""
         with self._lock:
             self._end_batch()
@@ -244,6 +255,6 @@ class MirroredPublishing:
                 self.writer.finish()
 
     @property
-    def after_close(self):
+    def after_close(self) -> int:
         """Return the messages sent once the pipe was closed (not published, not dropped)."""
         return self.writer.after_close if self.writer else 0

@@ -16,7 +16,20 @@ these steps as measurements and sliding variables arrive:
 ``('output', sample, stamp_ns, measurement)``; the node runs the core call of each. No rclpy.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from edob_hydraulics.sequencing import gate
+
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
+
+    Vector = npt.NDArray[np.float64]
+    # next_step's ``('update', sample, measurement, s)`` or
+    # ``('output', sample, stamp_ns, measurement)``.
+    Step = tuple[str, int, Vector, float] | tuple[str, int, int, Vector]
 
 UPDATE = 'update'
 OUTPUT = 'output'
@@ -37,20 +50,20 @@ class ObserverSequencer(gate.GatedSequence):
 
     """
 
-    def __init__(self, settings):
+    def __init__(self, settings: gate.GateSettings) -> None:
         super().__init__(settings)
-        self.current = None
+        self.current: tuple[int, int, Vector] | None = None
         self.advanced = True
-        self._sliding = {}                          # sample -> s
+        self._sliding: dict[int, float] = {}        # sample -> s
         self._latest_sliding = 0.0
 
-    def start_over(self, sample):
+    def start_over(self, sample: int) -> None:
         """Void the old run's sliding variables and the current sample."""
         self._sliding = {key: value for key, value in self._sliding.items() if key == sample}
         self._latest_sliding = 0.0
         self.forget_current()
 
-    def on_sliding_variable(self, sample, value):
+    def on_sliding_variable(self, sample: int, value: float) -> bool:
         """Take s of a sample from the controller; return False when it is stale."""
         if self.current is not None and (sample < self.current[0] or (
                 sample == self.current[0] and self.advanced)):
@@ -62,7 +75,7 @@ class ObserverSequencer(gate.GatedSequence):
             del self._sliding[min(self._sliding)]
         return True
 
-    def next_step(self):
+    def next_step(self) -> Step | None:
         """Return the next step to run (module docstring), or None while waiting."""
         if self.current is not None and not self.advanced:
             sample, _, measurement = self.current
@@ -82,7 +95,7 @@ class ObserverSequencer(gate.GatedSequence):
         self.advanced = False
         return OUTPUT, sample, stamp_ns, measurement
 
-    def forget_current(self):
+    def forget_current(self) -> None:
         """Drop the current sample without advancing (its estimates were not finite)."""
         self.current = None
         self.advanced = True

@@ -16,8 +16,11 @@ Two clock modes, two classes, no rclpy:
 Times are seconds of a monotonic clock, passed in by the caller.
 """
 
+from __future__ import annotations
+
 import collections
 import dataclasses
+from typing import Any
 
 from edob_hydraulics.sequencing.gate import command_label_fresh
 import numpy as np
@@ -41,12 +44,12 @@ class StartGate:
     observer to controller) complete too. Subscribers going away restart the delay.
     """
 
-    def __init__(self, min_subscribers, start_delay):
+    def __init__(self, min_subscribers: int, start_delay: float) -> None:
         self.min_subscribers = min_subscribers
         self.start_delay = start_delay
-        self._since = None
+        self._since: float | None = None
 
-    def ready(self, now, subscribers):
+    def ready(self, now: float, subscribers: int) -> bool:
         """Return whether the first sample may go out now."""
         if subscribers < self.min_subscribers:
             self._since = None
@@ -86,17 +89,17 @@ class LockstepSettings:
 class LockstepPlant:
     """Lockstep sequencing of the plant (module docstring) with LockstepSettings."""
 
-    def __init__(self, settings):
+    def __init__(self, settings: LockstepSettings) -> None:
         self.settings = settings
         self.sample = 0
         self.started = False
         self.finished = False
         self.resends = 0
         self._start = StartGate(settings.min_subscribers, settings.start_delay)
-        self._sent_at = None
-        self._waiting_since = None
+        self._sent_at: float | None = None
+        self._waiting_since: float | None = None
 
-    def poll(self, now, subscribers):
+    def poll(self, now: float, subscribers: int) -> str | None:
         """Return START (send sample 0), RESEND (send the current sample again) or None."""
         if self.finished:
             return None
@@ -106,13 +109,13 @@ class LockstepPlant:
             self.started = True
             self._sent_at = self._waiting_since = now
             return START
-        if now - self._sent_at > self.settings.resend_period:
+        if now - self._sent_at > self.settings.resend_period:  # type: ignore[operator]  # started
             self._sent_at = now
             self.resends += 1
             return RESEND
         return None
 
-    def on_command(self, sample, now):
+    def on_command(self, sample: int | None, now: float) -> str:
         """
         Return ADVANCE when the command answers the current sample, else why not.
 
@@ -133,7 +136,7 @@ class LockstepPlant:
         self._sent_at = self._waiting_since = now
         return ADVANCE
 
-    def stalled_for(self, now):
+    def stalled_for(self, now: float) -> float:
         """Return [s] the current sample has waited for its command beyond ``stall_after``."""
         if not self.started or self.finished or self._waiting_since is None:
             return 0.0
@@ -184,14 +187,14 @@ class RealtimeSettings:
 class RealtimePlant:
     """Realtime sequencing of the plant (module docstring) with RealtimeSettings."""
 
-    def __init__(self, settings):
+    def __init__(self, settings: RealtimeSettings) -> None:
         self.settings = settings
         self.sample = 0
         self.started = False
         self.finished = False
         self._start = StartGate(settings.min_subscribers, settings.start_delay)
-        self.started_at = None
-        self.last_tick = None
+        self.started_at: float | None = None
+        self.last_tick: float | None = None
         self.deadline_misses = 0
         self.overruns = 0
         self.commands = 0
@@ -200,15 +203,17 @@ class RealtimePlant:
         self.watchdog_commands = 0
         self.stale_commands = 0
         self._stale_window = int(np.ceil(settings.command_timeout / settings.sample_time))
-        self.latencies = collections.deque(maxlen=settings.latency_window)
+        self.latencies: collections.deque[float] = collections.deque(
+            maxlen=settings.latency_window)
         self.latency_max = 0.0
         self.answered = 0
         self._command = settings.safe_command
-        self._command_at = None
+        self._command_at: float | None = None
         self._answered = True
-        self._sent = collections.OrderedDict()   # sample -> time its measurement went out
+        # sample -> time its measurement went out
+        self._sent: collections.OrderedDict[int, float] = collections.OrderedDict()
 
-    def tick(self, now, subscribers=0):
+    def tick(self, now: float, subscribers: int = 0) -> tuple[bool, float] | None:
         """
         Return ``(advance, command)`` for a tick of the sample timer, None before the start.
 
@@ -221,7 +226,8 @@ class RealtimePlant:
             self.started = True
             self.started_at = self.last_tick = now
             return False, self.settings.safe_command
-        if now - self.last_tick > self.settings.overrun_factor * self.settings.sample_time:
+        if (now - self.last_tick  # type: ignore[operator]  # started
+                > self.settings.overrun_factor * self.settings.sample_time):
             self.overruns += 1
         self.last_tick = now
         if not self._answered:
@@ -232,13 +238,13 @@ class RealtimePlant:
             self.finished = True
         return True, self.command(now)
 
-    def sent(self, sample, now):
+    def sent(self, sample: int, now: float) -> None:
         """Note that the measurement of ``sample`` went out at ``now``."""
         self._sent[sample] = now
         while len(self._sent) > self.settings.latency_horizon:
             self._sent.popitem(last=False)
 
-    def on_command(self, sample, value, now):
+    def on_command(self, sample: int | None, value: float, now: float) -> str:
         """
         Take a valve command (``sample`` None: one without a sample, held as well).
 
@@ -271,11 +277,11 @@ class RealtimePlant:
         return ADVANCE
 
     @property
-    def held(self):
+    def held(self) -> float:
         """Return the command held before any timeout: the newest, or the safe value."""
         return self._command
 
-    def command(self, now):
+    def command(self, now: float) -> float:
         """Return the command to hold now: the newest, or the safe value after the timeout."""
         since = self._command_at if self._command_at is not None else self.started_at
         if since is not None and now - since > self.settings.command_timeout:
@@ -285,7 +291,7 @@ class RealtimePlant:
             return self.settings.safe_command
         return self._command
 
-    def figures(self):
+    def figures(self) -> dict[str, Any]:
         """
         Return the realtime statistics: samples, misses, overruns, latency percentiles.
 
@@ -299,8 +305,11 @@ class RealtimePlant:
                    'commands_answering_a_sample': self.answered,
                    'sample_overruns': self.overruns, 'command_timeouts': self.timeouts,
                    'watchdog_commands': self.watchdog_commands}
-        if self.started_at is not None and self.last_tick > self.started_at:
-            figures['achieved_sample_rate_hz'] = self.sample / (self.last_tick - self.started_at)
+        # last_tick is set with started_at.
+        if (self.started_at is not None
+                and self.last_tick > self.started_at):  # type: ignore[operator]
+            figures['achieved_sample_rate_hz'] = self.sample / (
+                self.last_tick - self.started_at)  # type: ignore[operator]
         if self.latencies:
             latencies = np.asarray(self.latencies) * 1e3
             figures.update({'latency_p50_ms': float(np.percentile(latencies, 50)),

@@ -18,6 +18,8 @@ the zero valve command. The conditions, each with its own name and level:
   line of defence.
 """
 
+from __future__ import annotations
+
 import dataclasses
 
 OK = 'OK'
@@ -48,7 +50,7 @@ class Verdict:
 
     """
 
-    condition: object = None
+    condition: str | None = None
     level: str = OK
     message: str = ''
     send_zero: bool = False
@@ -70,30 +72,31 @@ class CommandWatchdog:
 
     """
 
-    def __init__(self, lockstep, sample_time):
+    def __init__(self, lockstep: bool, sample_time: float) -> None:
         self.lockstep = lockstep
         self.sample_time = sample_time
-        self.last_measurement = None   # wall time [s] of the newest measurement taken
-        self.last_command = None       # wall time [s] of the newest command sent
+        self.last_measurement: float | None = None   # wall time [s] of the newest measurement
+        self.last_command: float | None = None       # wall time [s] of the newest command sent
         self.zero_commands = 0
 
-    def measured(self, now):
+    def measured(self, now: float) -> None:
         """Note a measurement taken at ``now``."""
         self.last_measurement = now
 
-    def commanded(self, now):
+    def commanded(self, now: float) -> None:
         """Note a command sent at ``now``."""
         self.last_command = now
 
-    def timeout(self, timeout_samples):
+    def timeout(self, timeout_samples: int) -> float:
         """Return the realtime timeout [s] of ``timeout_samples`` sample times."""
         return timeout_samples * self.sample_time
 
-    def period(self, timeout_samples):
+    def period(self, timeout_samples: int) -> float:
         """Return how often [s] to poll: twice per timeout, so it follows a changed timeout."""
         return self.timeout(timeout_samples) / 2.0
 
-    def poll(self, now, timeout_samples, waiting_for_estimates, dropped=0):
+    def poll(self, now: float, timeout_samples: int, waiting_for_estimates: bool,
+             dropped: int = 0) -> Verdict:
         """
         Return the Verdict at ``now``.
 
