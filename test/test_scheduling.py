@@ -19,15 +19,30 @@ def test_a_refusal_says_how_to_allow_it(monkeypatch):
     assert 'rtprio' in text and '/etc/security/limits.conf' in text
 
 
-def test_the_critical_path_gets_sched_fifo_on_every_thread(monkeypatch):
+def test_the_critical_path_gets_sched_fifo_the_middlewares_threads_one_below(monkeypatch):
     calls = []
-    monkeypatch.setattr(scheduling, '_threads', lambda: [11, 12])
+    monkeypatch.setattr(scheduling, '_threads', lambda: [11, 12, 13])
+    monkeypatch.setattr(scheduling.threading, 'get_native_id', lambda: 12)
     monkeypatch.setattr(scheduling.os, 'sched_setscheduler',
                         lambda tid, policy, parameters: calls.append(
                             (tid, policy, parameters.sched_priority)))
     assert scheduling.apply(20, [scheduling.CRITICAL]) == (
-        'SCHED_FIFO priority 20 on every thread', True)
-    assert calls == [(11, scheduling.os.SCHED_FIFO, 20), (12, scheduling.os.SCHED_FIFO, 20)]
+        'SCHED_FIFO priority 20 on the executor and the sample threads, 19 on every other '
+        'thread', True)
+    fifo = scheduling.os.SCHED_FIFO
+    assert sorted(calls) == [(11, fifo, 19), (12, fifo, 20), (13, fifo, 19)]
+    assert calls[-1] == (12, fifo, 20)       # the calling thread last: it starts the rest
+
+
+def test_priority_one_keeps_every_thread_realtime(monkeypatch):
+    calls = []
+    monkeypatch.setattr(scheduling, '_threads', lambda: [11, 12])
+    monkeypatch.setattr(scheduling.threading, 'get_native_id', lambda: 11)
+    monkeypatch.setattr(scheduling.os, 'sched_setscheduler',
+                        lambda tid, policy, parameters: calls.append(
+                            (tid, parameters.sched_priority)))
+    scheduling.apply(1, [scheduling.CRITICAL])
+    assert sorted(calls) == [(11, 1), (12, 1)]
 
 
 def test_the_others_only_get_a_lower_niceness(monkeypatch):

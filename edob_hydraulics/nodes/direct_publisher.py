@@ -26,6 +26,9 @@ from rclpy.serialization import serialize_message
 NODE_NAME = 'direct_publisher'
 READ_SIZE = 1 << 16
 ACK_TIMEOUT = 5.0           # [s] for the reliable subscribers, at the end
+# [messages] kept per topic for a subscriber that lags (the recorder, at normal priority
+# beside a busy process): 10 s at 1 kHz, where the loop's nodes keep 1 s (base.DATA_QOS).
+HISTORY_DEPTH = 10000
 END_TIMEOUT = 10.0          # [s] the container waits this long for it to end, then kills it
 
 
@@ -53,8 +56,8 @@ def message_class(type_name):
 
 
 def qos_of(description):
-    """Return the QoSProfile a DECLARE frame describes."""
-    return QoSProfile(depth=description['depth'],
+    """Return the QoSProfile a DECLARE frame describes, its history HISTORY_DEPTH at least."""
+    return QoSProfile(depth=max(description['depth'], HISTORY_DEPTH),
                       history=HistoryPolicy(description['history']),
                       reliability=ReliabilityPolicy(description['reliability']),
                       durability=DurabilityPolicy(description['durability']))

@@ -3,14 +3,16 @@ Realtime priority of the loop's processes (Linux), set by ``realtime_priority``.
 
 On a shared machine a 1 ms loop across processes misses deadlines whenever a node on its
 path waits for a core. With ``realtime_priority`` above 0, the processes on the command's
-path (the plant or bridge, the controller; a composed process holds them all) run every
-thread, the middleware's included, with SCHED_FIFO at that priority; the others (observer,
-recorder) stay at normal priority, at a lower niceness. That needs root, CAP_SYS_NICE or
+path (the plant or bridge, the controller; a composed process holds them all) run with
+SCHED_FIFO: the executor's thread and the threads it starts (the bridge's receive thread)
+at that priority, the middleware's threads one below; the others (observer, recorder) stay
+at normal priority, at a lower niceness. That needs root, CAP_SYS_NICE or
 an rtprio limit; a process that may not gets one warning that says how to allow it, and
 runs on unchanged. 0 (the default) leaves all scheduling alone.
 """
 
 import os
+import threading
 
 CRITICAL = 'critical'       # on the command's path: the plant (or bridge), the controller
 BACKGROUND = 'background'   # the observer (realtime uses its newest estimates), the recorder
@@ -49,10 +51,19 @@ def apply(priority, roles):
         return None
     try:
         if CRITICAL in set(roles):
-            parameters = os.sched_param(priority)
+            # The calling thread (the executor's, and every thread it starts later: the
+            # bridge's receive thread) at ``priority``; the threads already there (the
+            # middleware's) one below, still above every normal process: FIFO does not
+            # share a core among equal priorities, so a middleware thread that works through
+            # a burst of discovery must not hold the sample's core.
+            below = os.sched_param(max(priority - 1, 1))
+            own = threading.get_native_id()
             for tid in _threads():
-                os.sched_setscheduler(tid, os.SCHED_FIFO, parameters)
-            return f'SCHED_FIFO priority {priority} on every thread', True
+                if tid != own:
+                    os.sched_setscheduler(tid, os.SCHED_FIFO, below)
+            os.sched_setscheduler(own, os.SCHED_FIFO, os.sched_param(priority))
+            return (f'SCHED_FIFO priority {priority} on the executor and the sample threads, '
+                    f'{max(priority - 1, 1)} on every other thread'), True
         for tid in _threads():
             os.setpriority(os.PRIO_PROCESS, tid, BACKGROUND_NICENESS)
         return f'niceness {BACKGROUND_NICENESS} on every thread', True
