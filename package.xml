@@ -28,7 +28,8 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- rosbags (pure Python, pip) reads and writes the bags: README, "Installing on Jazzy". -->
+  <!-- rosbags and mcap (pure Python, pip) read and write the bags: README, "Installing on
+       Jazzy"; optional extras (pip): parquet (pyarrow), cluster (dask), tuning (optuna). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

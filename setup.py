@@ -30,9 +30,11 @@ setup(
         ('share/' + PACKAGE + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'matplotlib', 'rosbags',
-                      'tqdm', 'dask', 'distributed', 'mcap'],
-    # A sweep's runs.parquet (edob-sim sweep); without it a sweep runs and says so.
-    extras_require={'parquet': ['pyarrow'], 'tuning': ['optuna']},
+                      'tqdm', 'mcap'],
+    # Optional features, each with one line saying how to install it where it is missing:
+    # a sweep's runs.parquet; a study on a Dask cluster (--scheduler); a search: section.
+    extras_require={'parquet': ['pyarrow'], 'cluster': ['dask', 'distributed'],
+                    'tuning': ['optuna']},
     zip_safe=False,
     maintainer='edob_hydraulics maintainers',
     maintainer_email='maintainers@edob-hydraulics.example.org',

@@ -251,7 +251,7 @@ obcc_controller:
       initial_disturbance: 0.0        # D^(0)
       flow_gain_floor: 5.0e3          # guard of u = F_L'd / g near pressure saturation
 
-# hardware_bridge: section owned by the bridge (issue 11)
+# hardware_bridge: section owned by the bridge
 hardware_bridge:
   ros__parameters:
     bridge:
@@ -297,7 +297,7 @@ hardware_bridge:
       safe_command: 0.0               # [V] the valve's null: sent with enable 0 whenever the valve
                                       # must not follow (0 V holds the rod only without null bias)
 
-# bench_emulator: section owned by the emulator, read by the bench_emulator process (issue 11)
+# bench_emulator: section owned by the emulator, read by the bench_emulator process
 # Not a ROS node: the bench_emulator process (edob_hydraulics/bench/emulator.py) reads it; the
 # physics comes from plant_sim's section above, so the bench plays the same plant.
 bench_emulator:

@@ -389,7 +389,7 @@ controller.f3_floor:
    description: Lower bound of f3 in u = ub / f3 (Remark 3), near pressure saturation}
 controller.a3_rate_terms:
   {type: string, choices: [eq29, slow_estimates], read_only: true, section: cascade_controller,
-   description: 'Estimate rates in a3 dot: eq29 (b1^, b2^, d^ rates as backward differences, as eq. 29) or slow_estimates (left out, the form before issue 13)'}
+   description: 'Estimate rates in a3 dot: eq29 (b1^, b2^, d^ rates as backward differences, as eq. 29) or slow_estimates (left out: the earlier form, without them)'}
 estimate_age:
   {type: integer, unit: samples, range: [0, 100], read_only: true, section: shared,
    used_by: [observed_controllers],
@@ -522,7 +522,7 @@ obcc.flow_gain_floor:
   {type: double, unit: N/(s V), range: [1.0, 1.0e12], read_only: false, section: obcc_controller,
    description: Lower bound of the force gain g in u = F_L'd / g, near pressure saturation}
 
-# hardware_bridge: the lifecycle node between the loop and a rig's realtime target (issue 11)
+# hardware_bridge: the lifecycle node between the loop and a rig's realtime target
 bridge.transport:
   {type: string, choices: [udp], read_only: true, section: hardware_bridge,
    description: 'How packets reach the rig''s realtime target (bench protocol v1, docs/BENCH_PROTOCOL.md); udp: one datagram per packet. A CAN or EtherCAT transport would be another choice'}
@@ -615,7 +615,7 @@ topics.bridge_safety:
    used_by: [hardware_bridge, bag_recorder, controllers],
    description: 'Float64MultiArray per sample of the hardware bridge: applied and requested command, enable, trip mask, target status, packets lost (for the recording)'}
 
-# bench_emulator: the rig's realtime target played by a plain process (no ROS, issue 11)
+# bench_emulator: the rig's realtime target played by a plain process (no ROS)
 # Not a ROS node: read by the bench_emulator process through core.config. The physics is that
 # of plant_sim's section (cylinder, load, valve_dynamics.natural_frequency and damping_ratio,
 # integration_step, initial_position); these are the target's own converters, transducer

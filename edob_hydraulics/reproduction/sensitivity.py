@@ -42,7 +42,7 @@ A3_FORMS = ('eq29', 'slow_estimates')
 CASCADE_CONTROLLERS = ('edobnc', 'dobnc', 'nc')
 TRAJECTORIES = ('slow', 'fast')
 SOLENOID = (False, True)
-# Bounds of the sensitivity study [N] (issue 13; docs/MODEL_CHOICES.md): symmetric, +-value.
+# Bounds of the sensitivity study [N] (docs/MODEL_CHOICES.md): symmetric, +-value.
 SENSITIVITY_BOUNDS = (5.0e3, 7.5e3, 1.0e4, 1.5e4, 2.0e4, 3.0e4, 3.5e4, 5.0e4)
 # Opened bounds for the demand study [N]: no run reaches them.
 OPEN_BOUND = 1.0e6

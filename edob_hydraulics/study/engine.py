@@ -410,8 +410,8 @@ def _dask_connect(address):
     try:
         from distributed import Client
     except ImportError:
-        raise SchedulerError('--scheduler needs the distributed package '
-                             '(pip install distributed)') from None
+        raise SchedulerError('--scheduler needs dask and distributed: '
+                             'pip install .[cluster]') from None
     try:
         return Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as error:
@@ -450,8 +450,8 @@ class DaskCluster:
         try:
             import distributed  # noqa: F401 - configures its loggers, which _Quiet then silences
         except ImportError:
-            raise SchedulerError('--scheduler needs the distributed package '
-                                 '(pip install distributed)') from None
+            raise SchedulerError('--scheduler needs dask and distributed: '
+                                 'pip install .[cluster]') from None
         self._quiet = _Quiet('distributed')
         try:
             self.client = _dask_connect(self.address)
