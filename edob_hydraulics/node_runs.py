@@ -1,3 +1,17 @@
+# Copyright 2026 edob_hydraulics maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Runs of a scenario through the ROS nodes as separate processes: start, watch, stop, record.
 
@@ -316,7 +330,8 @@ def run_controller(values, controller, duration, clock_mode, storage, directory,
     entry = loop.plant(plant)
     ports = free_udp_ports(len(entry.port_parameters)) if entry.far_end else None
     write_overlay(run_params, overlay(values, controller, duration, bag, storage, plant, ports))
-    params_files = [config.default_params_file()] + ([params] if params else []) + [run_params]
+    given = [params] if isinstance(params, str) else list(params or ())
+    params_files = [config.default_params_file()] + given + [run_params]
     *others, (last, arguments) = processes(controller, composed, plant, loop_mode)
     summary = os.path.join(logs, f'{entry.far_end}.json') if entry.far_end else None
     started = []

@@ -1,3 +1,17 @@
+# Copyright 2026 edob_hydraulics maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 edob-run: run scenarios through the ROS nodes as separate processes, record, evaluate.
 
@@ -56,7 +70,9 @@ def _parser():
                         help='plant profile params/profiles/NAME.yaml, applied before --params '
                              'and --set, as edob-sim run --profile ('
                              + ', '.join(config.profile_names()) + ')')
-    parser.add_argument('--params', help='extra params file (ROS format) for every node')
+    parser.add_argument('--params', action='append', default=[],
+                        help='extra params file (ROS format) for every node (repeatable: '
+                             'later files win)')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                         help='override a parameter (repeatable)')
     parser.add_argument('--composed', action='store_true',
@@ -159,8 +175,7 @@ def main(argv=None):
                      f'load.solenoid_on={arguments.solenoid == "on"}',
                      f'clock_mode={arguments.clock_mode}'] + arguments.set
         files = [config.profile_file(arguments.profile)] if arguments.profile else []
-        values = config.load_parameters(files + ([arguments.params] if arguments.params
-                                                 else []), overrides)
+        values = config.load_parameters(files + arguments.params, overrides)
         trajectory_from_parameters(values)
         # The evaluation holds the bags' samples as a simulation holds its results.
         sim.check_duration(arguments.duration, values, controllers)

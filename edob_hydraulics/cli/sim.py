@@ -1,3 +1,17 @@
+# Copyright 2026 edob_hydraulics maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 edob-sim: offline closed-loop simulation, figures and the paper's comparison matrix.
 
@@ -40,6 +54,7 @@ from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config, laws, margins, metrics, observer, simulation
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
 from edob_hydraulics.reproduction import matrix, runs, variants
+from edob_hydraulics.study import tuning
 
 PROG = 'edob-sim'
 EXIT_NOT_FINITE = 1
@@ -313,14 +328,36 @@ def command_sweep(args):
                   'resumes', file=sys.stderr)
             return EXIT_STOPPED
         path = study.write_report(loaded, runs_planned, rows, args.out)
+        tuned_path = write_tuned(loaded, rows, args.out)
     except study.DirectoryError as error:
         raise UsageError(f'--out {error}') from None
     if outcome.parquet is None:
         print(f'{PROG}: {study.PARQUET_HINT}', file=sys.stderr)
     print(f'{PROG}: study {loaded.name}: {outcome.planned} runs ({outcome.done_before} done '
           f'before, {outcome.computed} now): {outcome.ok} ok, {outcome.failed} failed; wrote '
-          f'{path}')
+          f'{path}' + (f' and {tuned_path}' if tuned_path else ''))
     return 0
+
+
+TUNED_FILE = 'tuned.yaml'
+
+
+def write_tuned(loaded, rows, out):
+    """
+    Write each controller's best gains as a params file, ``out``/tuned.yaml; return its path.
+
+    Only for a study with a ``best`` criterion (None otherwise): the file edob-run,
+    ``ros2 run ... --params-file`` and ``edob-sim run --params`` take, so that a study on a
+    rig's twin (``--profile DIR/profile.yaml`` of edob-sim identify) hands its gains on.
+    """
+    if loaded.best is None:
+        return None
+    tuned = tuning.tuned_gains(loaded, rows.values())
+    path = os.path.join(out, TUNED_FILE)
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write(tuning.overlay_text(loaded, tuned, f'Gains tuned by the study '
+                                         f'{loaded.name}', writer='edob-sim sweep'))
+    return path
 
 
 MARGINS_FILE = 'margins.json'

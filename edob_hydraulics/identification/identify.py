@@ -1,3 +1,17 @@
+# Copyright 2026 edob_hydraulics maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 From one or more recordings to a plant profile: the fits, their validation, the files.
 
@@ -97,8 +111,8 @@ def identify(paths, out, base_files=None, controller=None, holdout=HOLDOUT, repl
     """
     base = config.load_parameters(base_files)
     geometry = geometry_of(base)
-    segments = [recordings.check(recordings.read(path, geometry['supply_pressure']))
-                for path in paths]
+    segments = [recordings.check(part) for path in paths
+                for part in recordings.read_parts(path, geometry['supply_pressure'])]
     rates = {segment.sample_time for segment in segments}
     if len(rates) > 1:
         raise recordings.RefusedRecording('the bags have different sample times: '
@@ -148,6 +162,8 @@ def identify(paths, out, base_files=None, controller=None, holdout=HOLDOUT, repl
     result = Result(hydraulics=hydraulics, loads=loads, chosen=chosen, validation=validation,
                     files={'profile': profile_path}, summary={})
     result.summary = summary(result, paths, solenoid, overrides)
+    # samples the bags lacked (a few lost on the way to the recorder), filled in linearly
+    result.summary['samples_filled'] = {segment.path: segment.filled for segment in segments}
     result.summary['_geometry'] = geometry
     result.files.update(report.write(result, held_out, out))
     with open(os.path.join(out, JSON_FILE), 'w', encoding='utf-8') as stream:

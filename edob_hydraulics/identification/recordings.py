@@ -1,3 +1,17 @@
+# Copyright 2026 edob_hydraulics maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Recordings as the identification reads them: one Segment of aligned samples per bag.
 
@@ -23,6 +37,7 @@ from edob_hydraulics.identification.errors import RefusedRecording
 import numpy as np
 
 MIN_DURATION = 2.0            # [s] of aligned samples a bag must have
+MAX_FILLED = 5                # [samples] a gap filled in at most (a rig's bag loses a few)
 MIN_TRAVEL = 2.0e-3           # [m] peak-to-peak rod travel that counts as moving
 MIN_COMMAND_SPAN = 0.05       # [V] peak-to-peak valve command that counts as exciting
 SATURATION_MARGIN = 1.0e-6    # [V] a command this close to the limit is saturated
@@ -56,6 +71,8 @@ class Segment:
         The measurement's x2, only to tell how it was measured.
     true_load_force : numpy.ndarray or None
         plant_sim's true load force, where the bag has it (never used by a fit).
+    filled : int
+        Samples missing from the bag (gaps of at most MAX_FILLED), filled in linearly.
 
     """
 
@@ -73,6 +90,7 @@ class Segment:
     max_command: float
     recorded_velocity: np.ndarray
     true_load_force: object = None
+    filled: int = 0
 
     def __len__(self):
         """Return the number of samples."""
@@ -108,22 +126,100 @@ def read(path, nominal_supply_pressure):
         raise RefusedRecording(' '.join(str(error).split())) from None
     info = run.info
     time = np.asarray(run.time, dtype=float)
+    dt = float(info.sample_time)
+    grid = time
     if time.size >= 2:
-        steps = np.diff(time)
-        if np.any(np.abs(steps - info.sample_time) > 0.01 * info.sample_time):
-            gaps = int(np.count_nonzero(np.abs(steps - info.sample_time)
-                                        > 0.01 * info.sample_time))
-            raise RefusedRecording(f'{path}: {gaps} gaps in the sample counter: the '
-                                   'identification needs evenly spaced samples')
-    supply = (np.asarray(run['supply_pressure'], dtype=float) if 'supply_pressure' in run
-              else np.full(time.size, nominal_supply_pressure))
+        missing = np.rint(np.diff(time) / dt) - 1.0
+        if np.any(np.abs(np.diff(time) - dt * (missing + 1.0)) > 0.01 * dt) or np.any(
+                missing < 0.0):
+            raise RefusedRecording(f'{path}: the sample times are not a multiple of the '
+                                   f'sample time ({dt:g} s): the identification needs '
+                                   'evenly spaced samples')
+        if np.any(missing > MAX_FILLED):
+            raise RefusedRecording(
+                f'{path}: {int(np.count_nonzero(missing > MAX_FILLED))} gaps of more than '
+                f'{MAX_FILLED} samples in the sample counter: the identification needs '
+                'evenly spaced samples (read_parts cuts the bag at them)')
+        grid = time[0] + dt * np.arange(int(round((time[-1] - time[0]) / dt)) + 1)
+
+    def signal(name):
+        # a few samples lost on the way to the bag: filled in linearly (held for the
+        # command), counted in ``filled``
+        values = np.asarray(run[name], dtype=float)
+        if grid is time:
+            return values
+        if name == 'valve_command':
+            return values[np.searchsorted(time, grid, side='right') - 1]
+        return np.interp(grid, time, values)
+
+    supply = (signal('supply_pressure') if 'supply_pressure' in run
+              else np.full(grid.size, nominal_supply_pressure))
     supply = np.where(np.isfinite(supply), supply, nominal_supply_pressure)
-    reference = np.column_stack([run[name] for name in (
+    reference = np.column_stack([signal(name) for name in (
         'reference_position', 'reference_velocity', 'reference_acceleration',
         'reference_jerk')])
     return Segment(
-        path=str(path), time=time - time[0] if time.size else time,
-        position=np.asarray(run['rod_position'], dtype=float),
+        path=str(path), time=grid - grid[0] if grid.size else grid,
+        position=signal('rod_position'), piston_pressure=signal('piston_pressure'),
+        rod_pressure=signal('rod_pressure'), supply_pressure=supply,
+        command=signal('valve_command'), reference=reference,
+        sample_time=dt, controller=info.controller,
+        solenoid_on=info.solenoid_on, max_command=float(info.max_command),
+        recorded_velocity=signal('rod_velocity'),
+        true_load_force=(signal('true_load_force') if 'true_load_force' in run else None),
+        filled=int(grid.size - time.size))
+
+
+def read_parts(path, nominal_supply_pressure, min_duration=MIN_DURATION):
+    """
+    Return the Segments of the bag ``path``, cut where more than MAX_FILLED samples are lost.
+
+    A bag recorded from a loop over topics on a loaded host loses runs of samples; each
+    stretch between such gaps that lasts at least ``min_duration`` is a Segment of its own
+    (``path`` names its part); the shorter ones are left out.
+
+    Raises
+    ------
+    RefusedRecording
+        As ``read``, or no stretch between gaps lasts ``min_duration``.
+
+    """
+    try:
+        recording = read_bag(path)
+        run, _ = align(recording)
+    except (BagError, EvaluationError) as error:
+        raise RefusedRecording(' '.join(str(error).split())) from None
+    time = np.asarray(run.time, dtype=float)
+    dt = float(run.info.sample_time)
+    if time.size < 2:
+        return [read(path, nominal_supply_pressure)]
+    cuts = np.flatnonzero(np.rint(np.diff(time) / dt) - 1.0 > MAX_FILLED) + 1
+    if cuts.size == 0:
+        return [read(path, nominal_supply_pressure)]
+    whole = read_unfilled(path, nominal_supply_pressure, run)
+    parts = []
+    for number, (start, stop) in enumerate(zip(np.r_[0, cuts], np.r_[cuts, time.size])):
+        if (stop - start) * dt >= min_duration:
+            part = _filled(whole.part(start, stop), time[start:stop], dt)
+            parts.append(dataclasses.replace(part, path=f'{path} (part {number + 1})'))
+    if not parts:
+        raise RefusedRecording(f'{path}: {cuts.size} gaps of more than {MAX_FILLED} samples '
+                               f'leave no stretch of {min_duration:g} s between them')
+    return parts
+
+
+def read_unfilled(path, nominal_supply_pressure, run):
+    """Return the aligned samples of ``run`` as one Segment, gaps left as they are."""
+    info = run.info
+    time = np.asarray(run.time, dtype=float)
+    supply = (np.asarray(run['supply_pressure'], dtype=float) if 'supply_pressure' in run
+              else np.full(time.size, nominal_supply_pressure))
+    supply = np.where(np.isfinite(supply), supply, nominal_supply_pressure)
+    reference = np.column_stack([np.asarray(run[name], dtype=float) for name in (
+        'reference_position', 'reference_velocity', 'reference_acceleration',
+        'reference_jerk')])
+    return Segment(
+        path=str(path), time=time, position=np.asarray(run['rod_position'], dtype=float),
         piston_pressure=np.asarray(run['piston_pressure'], dtype=float),
         rod_pressure=np.asarray(run['rod_pressure'], dtype=float), supply_pressure=supply,
         command=np.asarray(run['valve_command'], dtype=float), reference=reference,
@@ -132,6 +228,22 @@ def read(path, nominal_supply_pressure):
         recorded_velocity=np.asarray(run['rod_velocity'], dtype=float),
         true_load_force=(np.asarray(run['true_load_force'], dtype=float)
                          if 'true_load_force' in run else None))
+
+
+def _filled(segment, time, dt):
+    """Return ``segment`` on an even grid: its few lost samples filled in (``read``)."""
+    grid = time[0] + dt * np.arange(int(round((time[-1] - time[0]) / dt)) + 1)
+    held = np.searchsorted(time, grid, side='right') - 1
+
+    def fill(values):
+        return values if values is None else np.interp(grid, time, values)
+    return dataclasses.replace(
+        segment, time=grid - grid[0], position=fill(segment.position),
+        piston_pressure=fill(segment.piston_pressure), rod_pressure=fill(segment.rod_pressure),
+        supply_pressure=fill(segment.supply_pressure), command=segment.command[held],
+        reference=np.column_stack([fill(column) for column in segment.reference.T]),
+        recorded_velocity=fill(segment.recorded_velocity),
+        true_load_force=fill(segment.true_load_force), filled=int(grid.size - time.size))
 
 
 def check(segment, min_duration=MIN_DURATION):

@@ -1,3 +1,17 @@
+# Copyright 2026 edob_hydraulics maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The closed-loop replay, REPORT.md and the figures of an identification.
 
@@ -28,7 +42,9 @@ FIGURES = {'prediction': 'prediction.png', 'replay': 'replay.png', 'load': 'load
 def replay(segments, held_out, values, out, controller=None):
     """Return the replay's RMS against the recording (module docstring) and the run."""
     target = held_out[0]
-    whole = next(s for s in segments if s.path == target.path)
+    # the held-out part itself where it is one of the segments (a bag cut at its gaps)
+    whole = next((s for s in segments if s is target),
+                 next(s for s in segments if s.path == target.path))
     dt = whole.sample_time
     compared = len(whole) - len(target) if target is not whole else 0
     # The window replayed: the held-out part and a lead-in before it (the controller and

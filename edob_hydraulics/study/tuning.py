@@ -1,3 +1,17 @@
+# Copyright 2026 edob_hydraulics maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Tuning with a study: each controller's best run, saved as a params overlay.
 
@@ -82,7 +96,7 @@ def _yaml_lines(tree, indent):
     return lines
 
 
-def overlay_text(study, tuned, title):
+def overlay_text(study, tuned, title, writer='tools/tune_rig.py'):
     """
     Return a params file (YAML text) with the gains of ``tuned`` (TunedGains).
 
@@ -94,10 +108,12 @@ def overlay_text(study, tuned, title):
         One entry per controller; each goes under its node's section.
     title : str
         The first comment line.
+    writer : str
+        What wrote it (the comment says to run it again rather than edit the file).
 
     """
     lines = [f'# {title}', '#',
-             f'# Written by tools/tune_rig.py from the study {study.name} '
+             f'# Written by {writer} from the study {study.name} '
              f'({study.duration:g} s per run):',
              '# do not edit by hand, run the tool again.',
              f'# Criterion: {study.best.describe()}.']
