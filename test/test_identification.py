@@ -261,3 +261,33 @@ def test_maxwell_truth_is_told_from_bouc_wen(tmp_path, capsys):
             < loads['bouc_wen']['validation']['force_balance_rms_n'])
     assert loads['maxwell']['values']['maxwell_time_constant']['value'] == pytest.approx(
         0.008, rel=0.2)
+
+
+def test_a_few_lost_samples_are_filled_the_command_held():
+    from edob_hydraulics.identification import recordings
+    time = np.array([0.0, 0.001, 0.002, 0.005, 0.006])      # samples 3 and 4 lost
+    ramp = np.array([0.0, 1.0, 2.0, 5.0, 6.0])
+    segment = recordings.Segment(
+        path='bag', time=time, position=ramp, piston_pressure=ramp, rod_pressure=ramp,
+        supply_pressure=ramp, command=np.array([1.0, 2.0, 3.0, 4.0, 5.0]),
+        reference=np.column_stack([ramp] * 4), sample_time=0.001, controller=None,
+        solenoid_on=None, max_command=10.0, recorded_velocity=ramp)
+    filled = recordings._filled(segment, time, 0.001)
+    assert filled.filled == 2 and len(filled) == 7
+    np.testing.assert_allclose(filled.position, np.arange(7.0))     # linear across the gap
+    np.testing.assert_allclose(filled.time, np.arange(7) * 0.001)
+    assert list(filled.command) == [1.0, 2.0, 3.0, 3.0, 3.0, 4.0, 5.0]   # held, as a valve
+
+
+@pytest.mark.slow
+def test_two_bags_fit_on_the_first_and_validate_on_the_second(tmp_path, capsys):
+    first, _ = _bag(tmp_path, 'first', 'ideal', 'bouc_wen', 12.0)
+    second, _ = _bag(tmp_path, 'second', 'ideal', 'bouc_wen', 8.0)
+    out = tmp_path / 'both'
+    assert sim.main(['identify', first, second, '--out', str(out), '--no-replay']) == 0
+    capsys.readouterr()
+    summary = json.loads((out / 'identification.json').read_text())
+    assert summary['bags'] == [first, second]
+    assert summary['samples_filled'] == {first: 0, second: 0}
+    _check_load(summary['load']['bouc_wen']['values'],
+                {'damping_extend': 0.02, 'damping_retract': 0.02})

@@ -201,6 +201,7 @@ def _wait(condition, what, processes, logs):
 
 
 @pytest.mark.ros
+@pytest.mark.ros_any_worker   # lockstep, and the loss is printed, not asserted: nothing timed
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_sigkill_of_the_recorder_mid_run_leaves_a_recoverable_bag_of_the_run(
         tmp_path, storage, lease_domain):

@@ -70,8 +70,10 @@ def _bag(out):
 def test_record_identify_tune_run_evaluate(tmp_path, ros_domain):
     bench = [os.path.join(BIN, 'edob-run'), '--plant', 'bench', '--profile', 'rig',
              '--params', RIG_PARAMS, '--domain-id', str(ros_domain)]
-    # 1-2. record an excitation on the (emulated) rig
-    _run(bench + ['--trajectory', 'multisine', '--duration', str(RECORD_SECONDS),
+    # 1-2. record an excitation on the (emulated) rig: the direct loop, whose bag is whole
+    # on a loaded host (a topic loop's loses runs of samples there)
+    _run(bench + ['--loop', 'direct', '--trajectory', 'multisine', '--duration',
+                  str(RECORD_SECONDS),
                   '--out', str(tmp_path / 'record')], allowed=(0, 1))
     recorded = _bag(tmp_path / 'record')
     # 3. its twin

@@ -35,7 +35,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.ros_any_worker]   # lockstep: nothing is timed
 
 EQUIVALENCE_TOLERANCE = 1e-9   # [m] issue 3: the same error trace within 1e-9 m
 SLOW_ON_MAX_ERROR = 2.0e-4     # [m] issue 2's bound for EDOBNC, slow, solenoid on

@@ -328,7 +328,7 @@ def command_sweep(args):
                   'resumes', file=sys.stderr)
             return EXIT_STOPPED
         path = study.write_report(loaded, runs_planned, rows, args.out)
-        tuned_path = write_tuned(loaded, rows, args.out)
+        tuned_path = tuning.write_tuned(loaded, rows, args.out)
     except study.DirectoryError as error:
         raise UsageError(f'--out {error}') from None
     if outcome.parquet is None:
@@ -337,27 +337,6 @@ def command_sweep(args):
           f'before, {outcome.computed} now): {outcome.ok} ok, {outcome.failed} failed; wrote '
           f'{path}' + (f' and {tuned_path}' if tuned_path else ''))
     return 0
-
-
-TUNED_FILE = 'tuned.yaml'
-
-
-def write_tuned(loaded, rows, out):
-    """
-    Write each controller's best gains as a params file, ``out``/tuned.yaml; return its path.
-
-    Only for a study with a ``best`` criterion (None otherwise): the file edob-run,
-    ``ros2 run ... --params-file`` and ``edob-sim run --params`` take, so that a study on a
-    rig's twin (``--profile DIR/profile.yaml`` of edob-sim identify) hands its gains on.
-    """
-    if loaded.best is None:
-        return None
-    tuned = tuning.tuned_gains(loaded, rows.values())
-    path = os.path.join(out, TUNED_FILE)
-    with open(path, 'w', encoding='utf-8') as stream:
-        stream.write(tuning.overlay_text(loaded, tuned, f'Gains tuned by the study '
-                                         f'{loaded.name}', writer='edob-sim sweep'))
-    return path
 
 
 MARGINS_FILE = 'margins.json'

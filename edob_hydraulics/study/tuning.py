@@ -27,8 +27,12 @@ edge is a bound of the range).
 
 import dataclasses
 
+import os
+
 from edob_hydraulics.core import laws
-from edob_hydraulics.study import report
+from edob_hydraulics.study import execute, report
+
+TUNED_FILE = 'tuned.yaml'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -152,3 +156,24 @@ def overlay_text(study, tuned, title, writer='tools/tune_rig.py'):
             branch[key] = value
         lines += _yaml_lines(tree, '    ')
     return '\n'.join(lines) + '\n'
+
+
+def write_tuned(study, rows, out):
+    """
+    Write each controller's best gains as a params file, ``out``/tuned.yaml; return its path.
+
+    Only for a study with a ``best`` criterion (None otherwise): the file edob-run,
+    ``ros2 run ... --params-file`` and ``edob-sim run --params`` take, so that a study on a
+    rig's twin (``--profile DIR/profile.yaml`` of edob-sim identify) hands its gains on.
+    ``rows`` is ``run_study``'s ``{run_id: row}``; the file is named in the output's
+    manifest (a resume rewrites it).
+    """
+    if study.best is None:
+        return None
+    tuned = tuned_gains(study, rows.values())
+    execute.Output(study, out).add(TUNED_FILE)
+    path = os.path.join(out, TUNED_FILE)
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write(overlay_text(study, tuned, f'Gains tuned by the study {study.name}',
+                                  writer='edob-sim sweep'))
+    return path
