@@ -206,8 +206,8 @@ def test_ideal_plant_known_answers(tmp_path, capsys):
     assert hydraulics['bulk_modulus']['value'] == pytest.approx(1.0e9, rel=0.03)
     assert hydraulics['flow_gain_piston']['value'] == pytest.approx(8.91e-8, rel=0.03)
     # no leakage, no valve dynamics, no bias in the truth: none is reported as a number
-    assert summary['hydraulics']['leakage_coefficient'].get('identified') is False or abs(
-        hydraulics['leakage_coefficient']['value']) < 5e-14
+    assert summary['hydraulics']['leakage_coefficient'].get('identified') is False
+    assert summary['valve']['null_bias'].get('identified') is False
     assert abs(summary['valve']['null_bias']['value']) < 0.02
     assert (out / 'REPORT.md').is_file() and (out / 'prediction.png').is_file()
 

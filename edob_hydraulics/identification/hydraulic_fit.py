@@ -47,10 +47,10 @@ equations do not hold). The instruments are the regressors one
 window earlier (numerics.least_squares), as for the load.
 
 Identifiability, judged from the data and reported instead of a number: leakage Ct when its
-estimate is within two standard errors of zero (with the valve centred or a small pressure
-difference its flow is below the noise), the valve's bandwidth when the best w_n is at the
-bound of the search (the valve is faster than the data resolve), bias and deadband when
-below their standard errors.
+estimate is within two standard errors of zero or below zero (with the valve centred or a
+small pressure difference its flow is below the noise), the valve's bandwidth when the best
+w_n is at the bound of the search (the valve is faster than the data resolve), the null
+bias within two standard errors of zero, the deadband below one.
 """
 
 import dataclasses
@@ -302,10 +302,11 @@ def fit(prepared_list, geometry, hac_lag, static_list=None):
     for name in values:
         errors[name] = max(errors[name], batch.get(name, 0.0))
     identified = dict.fromkeys(values, True)
-    if abs(values['leakage_coefficient']) < 2.0 * errors['leakage_coefficient']:
+    # a leakage below two standard errors, or below zero (no physical leak flows uphill)
+    if values['leakage_coefficient'] < 2.0 * errors['leakage_coefficient']:
         identified['leakage_coefficient'] = (
-            'not identifiable from this recording: within two standard errors of zero '
-            '(its flow is below what the pressures resolve)')
+            'not identifiable from this recording: within two standard errors of zero or '
+            'below it (its flow is below what the pressures resolve)')
     values['computation_delay_samples'] = valve.delay
     errors['computation_delay_samples'] = 0.0
     rms = main.residual_rms
