@@ -56,8 +56,8 @@ import yaml
 SAMPLE_TIME = 0.001
 FLUSH_PERIOD = config.load_parameters()['bag.flush_period']   # the params file's
 FLUSH_SAMPLES = int(round(FLUSH_PERIOD / SAMPLE_TIME))
-RUN_DURATION = 12.0                 # [s] of simulated time
-KILL_AFTER_SAMPLE = 5000            # the recorder is killed once the plant is past this
+RUN_DURATION = 8.0                  # [s] of simulated time
+KILL_AFTER_SAMPLE = 4000            # the recorder is killed once the plant is past this
 EQUIVALENCE_TOLERANCE = 1e-9        # [m] a lockstep run equals edob-sim
 WAIT = 300.0                        # [s] a generous deadline for each event
 BIN = os.path.dirname(sys.executable)
@@ -201,7 +201,6 @@ def _wait(condition, what, processes, logs):
 
 
 @pytest.mark.ros
-@pytest.mark.ros_any_worker   # lockstep, and the loss is printed, not asserted: nothing timed
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_sigkill_of_the_recorder_mid_run_leaves_a_recoverable_bag_of_the_run(
         tmp_path, storage, lease_domain):

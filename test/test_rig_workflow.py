@@ -38,8 +38,8 @@ BIN = os.path.dirname(sys.executable)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RIG_PARAMS = os.path.join(ROOT, 'params', 'rig.yaml')
 TIMEOUT = 240.0          # [s] of any one step
-RECORD_SECONDS = 12.0    # [s] of multisine on the bench
-RUN_SECONDS = 4.0        # [s] of the tuned run
+RECORD_SECONDS = 9.0     # [s] of multisine on the bench
+RUN_SECONDS = 3.0        # [s] of the tuned run
 STUDY = {
     'name': 'twin_tuning',
     'description': 'EDOBNC k on the identified twin (the workflow test: two short runs).',

@@ -35,7 +35,9 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
-pytestmark = [pytest.mark.ros, pytest.mark.ros_any_worker]   # lockstep: nothing is timed
+pytestmark = pytest.mark.ros
+# [s] simulated: past the first cycle of the slow reference (10 s), the part the tests judge
+EDOBNC_SECONDS = 12.0
 
 EQUIVALENCE_TOLERANCE = 1e-9   # [m] issue 3: the same error trace within 1e-9 m
 SLOW_ON_MAX_ERROR = 2.0e-4     # [m] issue 2's bound for EDOBNC, slow, solenoid on
@@ -67,17 +69,18 @@ def offline(controller, duration):
 
 @pytest.fixture(scope='module')
 def edobnc_run(tmp_path_factory, ros_domain):
-    """20 s of simulated time of EDOBNC, slow trajectory, solenoid on, through the nodes."""
-    return run_nodes(tmp_path_factory.mktemp('edobnc'), 'edobnc', 20.0, ros_domain)
+    """EDOBNC_SECONDS of EDOBNC, slow trajectory, solenoid on, through the nodes."""
+    return run_nodes(tmp_path_factory.mktemp('edobnc'), 'edobnc', EDOBNC_SECONDS, ros_domain)
 
 
 def test_every_sample_is_recorded(edobnc_run):
-    """20 s at 1 ms: 20000 samples on every topic, none missing, none paired across samples."""
+    """Every sample at 1 ms on every topic, none missing, none paired across samples."""
     _, aligned, report = edobnc_run
-    assert report['aligned_samples'] == 20000
+    samples = int(round(EDOBNC_SECONDS / 0.001))
+    assert report['aligned_samples'] == samples
     assert report['missing_samples'] == 0
     assert report['stamps_with_another_sample_counter'] == 0
-    np.testing.assert_array_equal(aligned['sample'], np.arange(20000))
+    np.testing.assert_array_equal(aligned['sample'], np.arange(samples))
 
 
 def recorded_statuses(bag):
@@ -108,7 +111,7 @@ def test_a_healthy_run_reports_ok(edobnc_run):
 
 
 def test_tracking_error_from_the_bag(edobnc_run):
-    """The recorded run tracks as the paper's controller should (issue 2's bound)."""
+    """The recorded run tracks as the paper's controller should (the 0.2 mm bound)."""
     recording, aligned, _ = edobnc_run
     error = aligned['tracking_error']
     assert np.all(np.isfinite(error))
@@ -120,7 +123,7 @@ def test_tracking_error_from_the_bag(edobnc_run):
 def test_lockstep_equals_the_offline_simulator(edobnc_run):
     """Same error trace as edob-sim within 1e-9 m at every sample, and the same estimates."""
     _, aligned, _ = edobnc_run
-    reference = offline('edobnc', 20.0)
+    reference = offline('edobnc', EDOBNC_SECONDS)
     difference = np.abs(aligned['tracking_error'] - reference.error)
     assert np.max(difference) <= EQUIVALENCE_TOLERANCE
     np.testing.assert_allclose(aligned['valve_command'], reference['valve_command'], rtol=0.0,
