@@ -56,6 +56,7 @@ from typing import NamedTuple
 from edob_hydraulics.bag import run_info
 from edob_hydraulics.core import config, laws, simulation
 from edob_hydraulics.core.laws import loop
+from edob_hydraulics.errors import EdobError
 import yaml
 
 STOP_GRACE = 10.0             # [s] wall time a node gets to exit after SIGINT
@@ -76,7 +77,7 @@ RECORDING_COMPLETE = 'recording complete'
 MAX_SUMMARY_BYTES = 1 << 20   # [bytes] a far end's summary file larger than this is not one
 
 
-class RunError(Exception):
+class RunError(EdobError):
     """A run cannot be done; the message says why in one line."""
 
 

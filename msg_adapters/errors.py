@@ -14,8 +14,10 @@
 
 """The error every decoder raises: a short reason to count drops by, and a detail."""
 
+from edob_hydraulics.errors import EdobError
 
-class MessageError(ValueError):
+
+class MessageError(EdobError, ValueError):
     """A message does not fit its layout; ``reason`` is a short key to count drops by."""
 
     def __init__(self, reason, detail=''):

@@ -45,6 +45,7 @@ import math
 import re
 import struct
 
+from edob_hydraulics.errors import EdobError
 from msg_adapters import codec
 from msg_adapters.errors import MessageError
 from msg_adapters.layouts import NANOSECONDS, split_ns
@@ -69,7 +70,7 @@ OUT_OF_RANGE = 'out_of_range'
 STALE_LABEL = 'stale_label'
 
 
-class CdrError(ValueError):
+class CdrError(EdobError, ValueError):
     """CDR bytes that end inside a field, or a length that runs beyond them."""
 
 

@@ -19,8 +19,10 @@ A message never holds the bag's contents (no YAML snippet, no message bytes), on
 a topic or key name and what is wrong with it.
 """
 
+from edob_hydraulics.errors import EdobError
 
-class BagError(Exception):
+
+class BagError(EdobError):
     """A bag cannot be read or does not hold the topic contract; one line naming why."""
 
 

@@ -72,6 +72,7 @@ from typing import Any, Mapping
 from edob_hydraulics.bench import protocol
 from edob_hydraulics.core import plant
 from edob_hydraulics.core.errors import ParameterError
+from edob_hydraulics.errors import EdobError
 import numpy as np
 import numpy.typing as npt
 
@@ -88,7 +89,7 @@ LATE_FRACTION = 0.5
 OWN_LATE_BOUND = 0.001   # late itself in more than 0.1 % of the armed samples: not valid
 
 
-class EmulatorError(RuntimeError):
+class EmulatorError(EdobError, RuntimeError):
     """The emulated plant cannot go on (its state is no longer finite); one line."""
 
 

@@ -56,6 +56,8 @@ import struct
 from typing import Sequence
 import zlib
 
+from edob_hydraulics.errors import EdobError
+
 VERSION = 1
 MEASUREMENT_MAGIC = b'EDBM'
 COMMAND_MAGIC = b'EDBC'
@@ -96,7 +98,7 @@ BAD_VOLTAGE = 'bad_voltage'
 REPLAYED = 'replayed'
 
 
-class ProtocolError(ValueError):
+class ProtocolError(EdobError, ValueError):
     """A datagram is not a packet of this protocol; ``reason`` is the key to count it by."""
 
     def __init__(self, reason: str, detail: str = '') -> None:

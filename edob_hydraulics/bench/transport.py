@@ -34,11 +34,13 @@ import socket
 import time
 from typing import Any, Optional, Tuple
 
+from edob_hydraulics.errors import EdobError
+
 Address = Tuple[str, int]   # (host, port)
 Received = Optional[Tuple[bytes, Any]]   # (packet, sender), or None
 
 
-class TransportError(OSError):
+class TransportError(EdobError, OSError):
     """The transport cannot be opened or used; the message says why in one line."""
 
 

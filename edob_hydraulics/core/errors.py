@@ -19,10 +19,12 @@ Both are ValueErrors, so a caller that does not care which kind of input was bad
 ValueError. A message never holds the contents of a file, only its name and what is wrong.
 """
 
+from edob_hydraulics.errors import EdobError
 
-class ParameterError(ValueError):
+
+class ParameterError(EdobError, ValueError):
     """A parameter file, name or value is invalid; the message names the culprit."""
 
 
-class TrajectoryError(ValueError):
+class TrajectoryError(EdobError, ValueError):
     """A trajectory cannot be built; the message names the culprit."""

@@ -43,6 +43,7 @@ import tempfile
 from edob_hydraulics import plotting
 from edob_hydraulics.bag.reader import read_bag, STORAGE_SUFFIXES
 from edob_hydraulics.core import rundata
+from edob_hydraulics.errors import EdobError
 from edob_hydraulics.evaluation import report
 from edob_hydraulics.evaluation.evaluate import comparison, evaluate
 
@@ -61,7 +62,7 @@ REPORTS = ('.json', '.md')
 _SAFE_NAME = re.compile(r'[^A-Za-z0-9._-]+')
 
 
-class OutputError(Exception):
+class OutputError(EdobError):
     """The output directory cannot be used; the message is one line."""
 
 

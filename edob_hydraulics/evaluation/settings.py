@@ -41,6 +41,7 @@ from edob_hydraulics.bag.errors import CustomDataError
 from edob_hydraulics.core import config, laws, simulation, trajectory
 from edob_hydraulics.core.errors import ParameterError, TrajectoryError
 from edob_hydraulics.core.rundata import RunInfo
+from edob_hydraulics.errors import EdobError
 import msg_adapters
 
 NOT_RECORDED = 'not recorded in the bag'
@@ -52,7 +53,7 @@ COMPUTED_FORCE = 'A1 P1 - A2 P2'
 UNKNOWN_OBSERVER = 'unknown'
 
 
-class EvaluationError(Exception):
+class EvaluationError(EdobError):
     """A bag cannot be evaluated with these settings; the message is one line."""
 
 

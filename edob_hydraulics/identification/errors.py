@@ -18,8 +18,10 @@ The errors of plant identification: each message is one line naming what is miss
 A message never holds a file's contents, only its path and what is wrong with it.
 """
 
+from edob_hydraulics.errors import EdobError
 
-class IdentificationError(ValueError):
+
+class IdentificationError(EdobError, ValueError):
     """A recording cannot be identified from; the message names what is missing."""
 
 

@@ -51,6 +51,7 @@ import re
 
 from edob_hydraulics.core import config
 from edob_hydraulics.core.errors import ParameterError
+from edob_hydraulics.errors import EdobError
 
 ROS_ARGS = '--ros-args'
 END_OF_ROS_ARGS = '--'
@@ -75,7 +76,7 @@ SECURITY_ENABLED = 'true'
 ENFORCE = 'Enforce'
 
 
-class StartupError(ValueError):
+class StartupError(EdobError, ValueError):
     """The command line or the environment cannot start a node; the message is one line."""
 
 

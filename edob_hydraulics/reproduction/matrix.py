@@ -47,6 +47,7 @@ import os
 from edob_hydraulics import plotting
 from edob_hydraulics.core import capacity, config, laws, metrics, observer
 from edob_hydraulics.core.rundata import RunData
+from edob_hydraulics.errors import EdobError
 from edob_hydraulics.reproduction import (report, robustness, runs, sensitivity, variants,
                                           verdict)
 from edob_hydraulics.study import engine
@@ -76,7 +77,7 @@ SUMMARY_FILE = 'summary.json'
 REPORT_FILE = 'REPORT.md'
 
 
-class ScenarioError(ValueError):
+class ScenarioError(EdobError, ValueError):
     """A scenario name, or the matrix it asks for, is invalid; the message names it."""
 
 

@@ -41,6 +41,8 @@ import struct
 import threading
 from typing import Any, Callable
 
+from edob_hydraulics.errors import EdobError
+
 DECLARE = 1
 DATA = 2
 HEADER = struct.Struct('<BHI')          # kind, topic index, payload length
@@ -50,7 +52,7 @@ MAX_PAYLOAD = 1 << 24                   # [bytes] a frame longer than this is no
 F_SETPIPE_SZ = getattr(fcntl, 'F_SETPIPE_SZ', 1031)
 
 
-class FrameError(ValueError):
+class FrameError(EdobError, ValueError):
     """A frame that is not one (its kind or its length): the stream is not the loop's."""
 
 

@@ -19,18 +19,20 @@ Each message names the study file and the key at fault (``study.yaml: vary.grid.
 ...``), never the file's contents beyond the key and a short value.
 """
 
+from edob_hydraulics.errors import EdobError
 
-class StudyError(ValueError):
+
+class StudyError(EdobError, ValueError):
     """A study file, or the plan it asks for, is invalid; the message names the key."""
 
 
-class DirectoryError(ValueError):
+class DirectoryError(EdobError, ValueError):
     """The output directory is not a sweep's own, of this study; the message names it, why."""
 
 
-class SchedulerError(RuntimeError):
+class SchedulerError(EdobError, RuntimeError):
     """The Dask scheduler of ``--scheduler`` cannot be reached; the message names it."""
 
 
-class SchedulerLostError(RuntimeError):
+class SchedulerLostError(EdobError, RuntimeError):
     """The Dask scheduler went away during a study; the rows written so far are kept."""
