@@ -362,11 +362,16 @@ def json_ready(value):
     return value
 
 
-# The scalar metrics of ``summary`` that ``scalar_summary`` computes alone.
-SCALAR_METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
-                  'last_cycle_rms_error_m', 'valve_saturated_fraction',
-                  'max_abs_valve_command_v', 'valve_command_hf_rms_v', 'min_pressure_pa',
-                  'max_pressure_pa')
+# The tracking-error metrics of ``summary`` (each has a ``true_`` twin on the true error).
+ERROR_METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
+                 'last_cycle_rms_error_m')
+# The scalar metrics of ``summary`` that ``scalar_summary`` computes alone: the one list of
+# what a study can collect (SI units in the names; valve_saturated_fraction is the fraction
+# of samples at the valve limit, 0..1; valve_command_hf_rms_v the valve command's RMS above
+# CHATTER_FREQUENCY: chatter).
+SCALAR_METRICS = ERROR_METRICS + ('valve_saturated_fraction', 'max_abs_valve_command_v',
+                                  'valve_command_hf_rms_v', 'min_pressure_pa',
+                                  'max_pressure_pa')
 
 
 def scalar_summary(run, names=SCALAR_METRICS):
