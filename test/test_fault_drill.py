@@ -19,7 +19,7 @@ Each case starts the loop (bag_recorder, edob_observer, cascade_controller, plan
 separate processes in realtime, each in its own process group, on a leased ROS_DOMAIN_ID with
 localhost discovery, injects one fault of
 ``edob_hydraulics.fault_drill`` and reads the nodes' logs. It asserts what happens, never
-how fast: the README quotes the times that ``tools/fault_drill.py`` prints.
+how fast: docs/SAFETY.md quotes the times that ``tools/fault_drill.py`` prints.
 """
 
 from edob_hydraulics import fault_drill, node_runs

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-A rig's whole workflow, end to end on the emulator (README, "From a rig's recording to its twin").
+A rig's whole workflow, end to end on the emulator (docs/RIG_WORKFLOW.md).
 
 Record an excitation on the bench (edob-run --plant bench: bench_emulator plays the rig),
 fit its twin (edob-sim identify), tune on the twin (edob-sim sweep --profile
