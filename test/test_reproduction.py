@@ -14,6 +14,8 @@
 
 """The reproduction package without simulating: claims as data, verdicts, scenarios, report."""
 
+import dataclasses
+
 from edob_hydraulics.core import config, laws
 from edob_hydraulics.core.metrics import json_ready
 from edob_hydraulics.reproduction import claims, matrix, report, variants, verdict
@@ -539,3 +541,48 @@ def test_a_configuration_refuses_crossed_bounds():
                                                'observer.edob.disturbance_max=0.0'])
     with pytest.raises(ValueError, match='observer.edob.disturbance_min .* must be below'):
         observer.with_configuration_bounds(values, 'edob')
+
+
+def _seeded_item(tmp_path, noise):
+    item = _matrix_items(tmp_path, [('edobnc', 0.3)])[0]
+    return dataclasses.replace(item, values=dict(item.values, **{
+        'sensors.noise': noise, 'sensors.noise_seed': 7}))
+
+
+def test_a_run_with_noise_runs_again_on_the_following_seeds(tmp_path):
+    item = _seeded_item(tmp_path, True)
+    again = matrix.seed_runs(item, 3)
+    assert [run.values['sensors.noise_seed'] for run in again] == [8, 9]
+    assert [run.run_id for run in again] == ['on_fast_edobnc@seed8', 'on_fast_edobnc@seed9']
+    assert all(not run.with_figures for run in again)
+    assert len({run.directory for run in again} | {item.directory}) == 3
+    for run in again:   # only the seed differs
+        assert {name for name in item.values if run.values[name] != item.values[name]} == {
+            'sensors.noise_seed'}
+
+
+def test_a_run_without_noise_has_no_seed_runs(tmp_path):
+    assert matrix.seed_runs(_seeded_item(tmp_path, False), 5) == []
+
+
+def test_each_claim_counts_the_seeds_it_holds_on(tmp_path):
+    noisy = dataclasses.replace(_seeded_item(tmp_path, True), case='on_slow')
+    noisy = dataclasses.replace(noisy, controller='edobnc')
+    seeded = [matrix.seed_runs(noisy, 3)]
+    # the headline: EDOBNC 1e-4 < DOBNC 2e-4; seed 8 holds too, seed 9 does not
+    results = {seeded[0][0].run_id: (metrics(1.5e-4), None),
+               seeded[0][1].run_id: (metrics(3.0e-4), None)}
+    checked = [beats('edobnc', 'dobnc'), beats('edobnc', 'dobnc', 'off_slow')]
+    decided = verdict.evaluate_claims(RUNS, checked)
+    seeds = matrix._noise_seeds(decided, [noisy], seeded, RUNS, results, checked)
+    assert seeds['seeds'] == [8, 9]
+    assert decided[0]['noise_seeds'] == {'independent': False, 'held': 2, 'decided': 3}
+    assert decided[1]['noise_seeds']['independent']    # off_slow's runs have no seed runs
+    assert 'Holds on 2 of 3 noise seeds' in report._seeds_text(decided[0])
+    assert 'no sensor noise' in report._seeds_text(decided[1])
+
+
+def test_one_seed_counts_nothing(tmp_path):
+    decided = verdict.evaluate_claims(RUNS, [beats('edobnc', 'dobnc')])
+    assert matrix._noise_seeds(decided, [], [], RUNS, {}) is None
+    assert report._seeds_text(decided[0]) == ''

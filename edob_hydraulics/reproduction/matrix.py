@@ -41,6 +41,7 @@ those of a serial run: each run is the same simulation wherever it runs.
 """
 
 import dataclasses
+import functools
 import json
 import os
 
@@ -72,6 +73,12 @@ SCENARIO_PARAMETERS = ('load.solenoid_on', 'trajectory.kind')
 BOUND_CHOICES = ('per_configuration', 'common')
 HEADLINE_BOUNDS = 'per_configuration'
 OTHER_BOUNDS_DIRECTORY = 'common_bounds'
+
+# The rig's sensor noise is one draw of a random sequence: every run of a case with noise
+# runs again on the seeds after the params' ``sensors.noise_seed`` (figures off, under
+# SEEDS_DIRECTORY), and each claim says on how many of NOISE_SEEDS it holds.
+NOISE_SEEDS = 5
+SEEDS_DIRECTORY = 'noise_seeds'
 
 SUMMARY_FILE = 'summary.json'
 REPORT_FILE = 'REPORT.md'
@@ -290,6 +297,53 @@ def _bound_choices(planned, other_claims, results):
             'directory': OTHER_BOUNDS_DIRECTORY}
 
 
+def seed_runs(item, seeds):
+    """Return the runs of ``item`` on the noise seeds after its own, or none without noise."""
+    if not item.values.get('sensors.noise'):
+        return []
+    first = int(item.values['sensors.noise_seed'])
+    return [dataclasses.replace(item, run_id=f'{item.run_id}@seed{seed}',
+                                values=dict(item.values, **{'sensors.noise_seed': seed}),
+                                directory=os.path.join(os.path.dirname(item.directory),
+                                                       SEEDS_DIRECTORY, f'seed{seed}',
+                                                       item.run_id),
+                                with_figures=False)
+            for seed in range(first + 1, first + seeds)]
+
+
+def _noise_seeds(claims, planned, seeded, measured, results, definitions=None):
+    """
+    Decide the claims again on each other noise seed; mark each claim with its count.
+
+    ``claims`` are ``verdict.evaluate_claims``'s results of ``definitions`` (default: the
+    paper's) on the headline's runs ``measured``.
+
+    A claim whose numbers are the same on every seed (its runs have no noise) is marked
+    ``independent``; the others get ``held`` of ``decided`` seeds, the headline's included.
+    Return summary.json's ``noise_seeds``.
+    """
+    per_seed = {}
+    for item, runs_of_item in zip(planned, seeded):
+        for position, run in enumerate(runs_of_item):
+            seed = int(run.values['sensors.noise_seed'])
+            per_seed.setdefault(seed, dict(measured))[(item.case, item.controller)] = \
+                results[run.run_id][0]
+    decide = functools.partial(verdict.evaluate_claims, claims=definitions or verdict.CLAIMS)
+    decided = {seed: decide(runs) for seed, runs in sorted(per_seed.items())}
+    if not decided:
+        return None   # one seed only: nothing to count
+    for index, claim in enumerate(claims):
+        others = [found[index] for found in decided.values()]
+        verdicts = [claim['held']] + [other['held'] for other in others]
+        claim['noise_seeds'] = {
+            'independent': all(other['numbers'] == claim['numbers'] for other in others),
+            'held': sum(held is True for held in verdicts),
+            'decided': sum(held is not None for held in verdicts)}
+    return {'seeds': sorted(per_seed), 'directory': SEEDS_DIRECTORY,
+            'held': {str(seed): [claim['held'] for claim in found]
+                     for seed, found in decided.items()}}
+
+
 def run_name(scenario, controller):
     """Return the directory name of one run of the matrix, e.g. ``on_slow_edobnc``."""
     return f'{scenario}_{controller}'
@@ -425,7 +479,8 @@ def run_matrix(items, workers=None, scheduler=None, running=None):
 
 
 def reproduce(common, duration, out, chosen=None, defaults=None, params_file=None,
-              with_figures=True, with_robustness=True, workers=None, scheduler=None):
+              with_figures=True, with_robustness=True, workers=None, scheduler=None,
+              noise_seeds=NOISE_SEEDS):
     """
     Run the matrix; write the runs, the overlays, summary.json and REPORT.md into ``out``.
 
@@ -456,6 +511,8 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         Local worker processes of the engine (default: every core; 0: in this process).
     scheduler : str, optional
         A Dask scheduler's address, instead of the local pool.
+    noise_seeds : int
+        The noise seeds each claim is decided on (1: only the params' own).
 
     Returns
     -------
@@ -465,7 +522,8 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         figures, ``cases`` with their ``plants`` and ``case_durations_s``, ``robustness``
         (``robustness.to_json`` and its figure, or None), ``disturbance_bounds``
         (``sensitivity.report_data``, or None), ``bound_choices`` (the claims decided again
-        with the other choice of BOUND_CHOICES, ``_bound_choices``), and the settings.
+        with the other choice of BOUND_CHOICES, ``_bound_choices``), ``noise_seeds``
+        (``_noise_seeds``; each claim has its count), and the settings.
 
     """
     chosen = scenarios() if chosen is None else list(chosen)
@@ -501,9 +559,11 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
                     directory=os.path.join(out, OTHER_BOUNDS_DIRECTORY, name),
                     with_figures=False)
             planned.append((item, alternative))
+    seeded = [seed_runs(item, noise_seeds) for item, _ in planned]
     robust = bounds = None
     with matrix_engine(workers, scheduler) as running:   # one pool for all the runs
-        results = run_matrix([item for pair in planned for item in pair if item is not None],
+        results = run_matrix([item for pair in planned for item in pair if item is not None]
+                             + [run for runs_of_item in seeded for run in runs_of_item],
                              running=running)
         if with_robustness:
             result = robustness.run(out, duration=max(duration, LIMIT_CYCLE_DURATION),
@@ -535,6 +595,8 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         if alternative is not None:
             other_measured[(item.case, item.controller)] = results[alternative.run_id][0]
     choices = _bound_choices(planned, verdict.evaluate_claims(other_measured), results)
+    claims = verdict.evaluate_claims(measured)
+    seeds = _noise_seeds(claims, [item for item, _ in planned], seeded, measured, results)
     names = [scenario.name for scenario in chosen]
     summary = metrics.json_ready({
         'duration_s': duration, 'sample_time_s': common['sample_time'],
@@ -546,7 +608,7 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         'parameters_differing_from_defaults': runs.differing_parameters(
             {name: value for name, value in common.items()
              if name not in SCENARIO_PARAMETERS}, defaults),
-        'runs': named, 'capacity': capacities, 'claims': verdict.evaluate_claims(measured),
+        'runs': named, 'capacity': capacities, 'claims': claims, 'noise_seeds': seeds,
         'comparison_figures': figures, 'extra_comparisons': extra_comparisons,
         'robustness': robust, 'disturbance_bounds': bounds, 'bound_choices': choices})
     with open(os.path.join(out, SUMMARY_FILE), 'w', encoding='utf-8') as stream:

@@ -209,6 +209,16 @@ def _claim_margin_text(claim):
     return f' Margin {value * 100.0:+.3g} % (the farthest failing check, from holding).'
 
 
+def _seeds_text(claim):
+    """Return on how many noise seeds the claim holds, or that its runs have no noise."""
+    seeds = claim.get('noise_seeds')
+    if not seeds or claim['held'] is None:
+        return ''
+    if seeds['independent']:
+        return ' The same on every noise seed (its runs have no sensor noise).'
+    return f' Holds on {seeds["held"]} of {seeds["decided"]} noise seeds of the sensors.'
+
+
 def _claims_section(summary):
     lines = ['', "## The paper's claims, as measured", '',
              "A claim's margin is how far its numbers are from flipping its verdict, relative "
@@ -216,7 +226,7 @@ def _claims_section(summary):
              "reverse for '>'; a check on a flag has none.", '']
     for index, claim in enumerate(summary['claims'], start=1):
         lines.append(f'{index}. **{verdict(claim["held"])}**: {claim["text"]} '
-                     f'({claim["source"]}).{_claim_margin_text(claim)}')
+                     f'({claim["source"]}).{_claim_margin_text(claim)}{_seeds_text(claim)}')
         for check in claim['checks']:
             lines.append(f'    - {check["check"]}: {"yes" if check["holds"] else "no"}'
                          + _margin_text(check.get('margin')))
