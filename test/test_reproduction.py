@@ -586,3 +586,52 @@ def test_one_seed_counts_nothing(tmp_path):
     decided = verdict.evaluate_claims(RUNS, [beats('edobnc', 'dobnc')])
     assert matrix._noise_seeds(decided, [], [], RUNS, {}) is None
     assert report._seeds_text(decided[0]) == ''
+
+
+@pytest.mark.parametrize('cause', claims.CAUSES, ids=lambda cause: f'claim{cause.claim}')
+def test_a_cause_changes_runs_its_claim_reads(cause):
+    claim = claims.CLAIMS[cause.claim - 1]
+    read = {(quantity.scenario, quantity.controller) for quantity in claims.quantities(claim)}
+    for case, label in cause.runs:
+        assert (case, label) in read
+        assert label in matrix.scenario_controllers(case)
+    assert cause.change and cause.text.endswith('.')
+    defaults = config.load_parameters()
+    for name, value in cause.overrides:
+        assert name in defaults and type(value) is type(defaults[name])
+
+
+def test_a_cause_run_changes_only_its_cause(tmp_path):
+    item = _matrix_items(tmp_path, [('edobnc', 0.3)])[0]
+    base = item.values    # as the matrix plans it: the tuned values, then the bounds
+    item = dataclasses.replace(item, values=matrix.bounds_for(base, 'edobnc'))
+    cause = claims.Cause(1, 'A faster observer.', (('on_fast', 'edobnc'),),
+                         (('observer.w1', 4.0e4),))
+    changed = matrix.cause_run(cause, item, base, str(tmp_path))
+    assert changed.run_id == 'on_fast_edobnc@claim1' and not changed.with_figures
+    assert changed.directory == str(tmp_path / matrix.CAUSES_DIRECTORY / 'claim1' /
+                                    'on_fast_edobnc')
+    assert {name for name in item.values if changed.values[name] != item.values[name]} == {
+        'observer.w1'}
+
+
+def test_a_cause_is_shown_only_where_the_verdict_flips(tmp_path):
+    item = dataclasses.replace(_matrix_items(tmp_path, [('edobnc', 0.3)])[0], case='on_slow')
+    checked = [beats('edobnc', 'dobnc'), beats('dobnc', 'edobnc')]
+    decided = verdict.evaluate_claims(RUNS, checked)     # held, not held
+    flips = claims.Cause(2, 'Flips.', (('on_slow', 'edobnc'),))
+    stays = claims.Cause(1, 'Stays.', (('on_slow', 'edobnc'),))
+    changed = {'flips': (metrics(3.0e-4), None), 'stays': (metrics(0.5e-4), None)}
+    runs = [(flips, item, dataclasses.replace(item, run_id='flips')),
+            (stays, item, dataclasses.replace(item, run_id='stays'))]
+    matrix._causes(decided, runs, RUNS, changed, checked)
+    assert decided[1]['cause']['shown'] and decided[1]['cause']['held']
+    assert not decided[0]['cause']['shown']
+    assert 'Flips. Changed alone' in report._cause_text(decided[1])
+    assert 'the claim holds' in report._cause_text(decided[1])
+    assert report._cause_text(decided[0]) == ''            # a claim that holds needs none
+
+
+def test_a_claim_that_fails_without_a_cause_says_so():
+    decided = verdict.evaluate_claims(RUNS, [beats('dobnc', 'edobnc')])
+    assert report._cause_text(decided[0]) == '    - cause: not measured.'

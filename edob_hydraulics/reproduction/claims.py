@@ -355,6 +355,58 @@ CLAIMS = (
 )
 
 
+@dataclasses.dataclass(frozen=True)
+class Cause:
+    """
+    The suspected cause of a claim's verdict, and the runs that change that cause alone.
+
+    ``edob-sim reproduce`` runs ``runs`` (``(case, run label)``) again with the change and
+    decides claim number ``claim`` (1-based) on them: the cause is shown only where the
+    verdict flips. The change: the ``bounds`` choice of the matrix (None: the headline's),
+    the gains without the rig's tuning (``untuned``), and ``overrides`` of parameters.
+    """
+
+    claim: int
+    text: str
+    runs: tuple
+    overrides: tuple = ()       # ((parameter, value), ...)
+    bounds: object = None
+    untuned: bool = False
+
+    @property
+    def change(self):
+        """Return the change in words, e.g. ``sensors.velocity_from_difference = False``."""
+        words = [f'{name} = {value:g}' if isinstance(value, float) else f'{name} = {value}'
+                 for name, value in self.overrides]
+        if self.bounds:
+            words.append(f'the {self.bounds} disturbance bound')
+        if self.untuned:
+            words.append("the parameters' default gains instead of the rig's tuned ones")
+        return '; '.join(words)
+
+
+_FASTER_EDOB = (('observer.w1', 4.0e4), ('observer.k13', 4.0e8))   # poles near 100 rad/s
+CAUSES = (
+    Cause(3, "EDOBNC's own disturbance bound (Assumption 2 of the EDOB) holds d^ back in the "
+          'first cycle, while b^ is still far from the damping: its first-cycle error peak '
+          "exceeds DOBNC's.", (('on_slow', 'edobnc'),), bounds='common'),
+    Cause(7, "With EDOBNC's own, narrower disturbance bound b1^ settles: d^ at its bound "
+          'takes the part of the load that would keep b^ moving.', (('on_slow', 'edobnc'),),
+          bounds='common'),
+    Cause(13, "EDOBNC's own disturbance bound clips d^ at the fast reference's reversals, "
+          "where the load is largest: its error peak there exceeds DOBNC's.",
+          ((FEASIBLE_FAST, 'edobnc'),), bounds='common'),
+    Cause(14, "ARC's adaptation and robust term act on the backward-differenced velocity, "
+          'whose count noise drives its valve command into saturation.',
+          (('rig_on_slow', 'arc'),), (('sensors.velocity_from_difference', False),)),
+    Cause(15, 'OBCC runs with gains tuned on this rig (the paper gives none), which makes it '
+          'the best of the three here.', (('rig_on_slow', 'obcc'),), untuned=True),
+    Cause(19, 'The EDOB as printed has error poles near 10 and 15 rad/s, too slow to follow '
+          "the load force's jump at a velocity reversal.", (('rig_off_slow', 'edobnc'),),
+          _FASTER_EDOB),
+)
+
+
 def quantities(claim):
     """Return every Quantity a claim names: both sides of its conditions, then its context."""
     named = []

@@ -49,8 +49,8 @@ from edob_hydraulics import plotting
 from edob_hydraulics.core import capacity, config, laws, metrics, observer
 from edob_hydraulics.core.rundata import RunData
 from edob_hydraulics.errors import EdobError
-from edob_hydraulics.reproduction import (report, robustness, runs, sensitivity, variants,
-                                          verdict)
+from edob_hydraulics.reproduction import (claims as claim_list, report, robustness, runs,
+                                          sensitivity, variants, verdict)
 from edob_hydraulics.study import engine
 
 SOLENOID_STATES = {'off': False, 'on': True}
@@ -79,6 +79,9 @@ OTHER_BOUNDS_DIRECTORY = 'common_bounds'
 # SEEDS_DIRECTORY), and each claim says on how many of NOISE_SEEDS it holds.
 NOISE_SEEDS = 5
 SEEDS_DIRECTORY = 'noise_seeds'
+
+# The runs that change one suspected cause of a verdict (claims.CAUSES), figures off.
+CAUSES_DIRECTORY = 'causes'
 
 SUMMARY_FILE = 'summary.json'
 REPORT_FILE = 'REPORT.md'
@@ -344,6 +347,39 @@ def _noise_seeds(claims, planned, seeded, measured, results, definitions=None):
                      for seed, found in decided.items()}}
 
 
+def cause_run(cause, item, base, out):
+    """Return ``item`` run again with ``cause``'s change on ``base`` (its untuned values)."""
+    values = dict(bounds_for(base, item.controller, cause.bounds or HEADLINE_BOUNDS),
+                  **dict(cause.overrides))
+    return dataclasses.replace(item, run_id=f'{item.run_id}@claim{cause.claim}', values=values,
+                               directory=os.path.join(out, CAUSES_DIRECTORY,
+                                                      f'claim{cause.claim}', item.run_id),
+                               with_figures=False)
+
+
+def _causes(claims, cause_runs, measured, results, definitions=None):
+    """
+    Decide each cause's claim again on its changed runs; give the claim its ``cause``.
+
+    ``cause_runs``: ``[(Cause, item, changed item), ...]``; ``claims``: the headline's
+    decisions of ``definitions`` (default: the paper's claims). A cause is ``shown`` when
+    the changed runs flip the verdict.
+    """
+    definitions = definitions or verdict.CLAIMS
+    changed = {}
+    for cause, item, run in cause_runs:
+        changed.setdefault(cause, dict(measured))[(item.case, item.controller)] = \
+            results[run.run_id][0]
+    for cause, runs_of_cause in changed.items():
+        claim = claims[cause.claim - 1]
+        again = verdict.evaluate_claim(definitions[cause.claim - 1], runs_of_cause)
+        claim['cause'] = {
+            'text': cause.text, 'change': cause.change,
+            'runs': [f'{case} {variants.label(label)}' for case, label in cause.runs],
+            'held': again['held'], 'margin': again['margin'],
+            'shown': again['held'] is not None and again['held'] != claim['held']}
+
+
 def run_name(scenario, controller):
     """Return the directory name of one run of the matrix, e.g. ``on_slow_edobnc``."""
     return f'{scenario}_{controller}'
@@ -523,7 +559,8 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         (``robustness.to_json`` and its figure, or None), ``disturbance_bounds``
         (``sensitivity.report_data``, or None), ``bound_choices`` (the claims decided again
         with the other choice of BOUND_CHOICES, ``_bound_choices``), ``noise_seeds``
-        (``_noise_seeds``; each claim has its count), and the settings.
+        (``_noise_seeds``; each claim has its count), each claim's ``cause`` where
+        claims.CAUSES names one (``_causes``), and the settings.
 
     """
     chosen = scenarios() if chosen is None else list(chosen)
@@ -537,6 +574,7 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
     figures = []
     extra_comparisons = []
     planned = []
+    cause_runs = []
     other_choice = [choice for choice in BOUND_CHOICES if choice != HEADLINE_BOUNDS][0]
     for case in cases(chosen):
         values = case.apply(common)
@@ -559,11 +597,16 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
                     directory=os.path.join(out, OTHER_BOUNDS_DIRECTORY, name),
                     with_figures=False)
             planned.append((item, alternative))
+            cause_runs.extend((cause, item, cause_run(cause, item, values if cause.untuned
+                                                      else tuned, out))
+                              for cause in claim_list.CAUSES if (case.name, controller) in
+                              cause.runs)
     seeded = [seed_runs(item, noise_seeds) for item, _ in planned]
     robust = bounds = None
     with matrix_engine(workers, scheduler) as running:   # one pool for all the runs
         results = run_matrix([item for pair in planned for item in pair if item is not None]
-                             + [run for runs_of_item in seeded for run in runs_of_item],
+                             + [run for runs_of_item in seeded for run in runs_of_item]
+                             + [run for _, _, run in cause_runs],
                              running=running)
         if with_robustness:
             result = robustness.run(out, duration=max(duration, LIMIT_CYCLE_DURATION),
@@ -597,6 +640,7 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
     choices = _bound_choices(planned, verdict.evaluate_claims(other_measured), results)
     claims = verdict.evaluate_claims(measured)
     seeds = _noise_seeds(claims, [item for item, _ in planned], seeded, measured, results)
+    _causes(claims, cause_runs, measured, results)
     names = [scenario.name for scenario in chosen]
     summary = metrics.json_ready({
         'duration_s': duration, 'sample_time_s': common['sample_time'],

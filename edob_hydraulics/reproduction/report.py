@@ -219,6 +219,20 @@ def _seeds_text(claim):
     return f' Holds on {seeds["held"]} of {seeds["decided"]} noise seeds of the sensors.'
 
 
+def _cause_text(claim):
+    """Return the claim's measured cause (``matrix._causes``), or that it has none yet."""
+    if claim['held'] is not False:
+        return ''
+    cause = claim.get('cause')
+    if cause is None:
+        return '    - cause: not measured.'
+    outcome = 'holds' if cause['held'] else 'still does not hold'
+    shown = '' if cause['shown'] else '; the cause is not shown'
+    return (f'    - cause: {cause["text"]} Changed alone ({cause["change"]}; '
+            f'{", ".join(cause["runs"])}), the claim {outcome}'
+            f'{_margin_text(cause.get("margin"))}{shown}.')
+
+
 def _claims_section(summary):
     lines = ['', "## The paper's claims, as measured", '',
              "A claim's margin is how far its numbers are from flipping its verdict, relative "
@@ -246,6 +260,9 @@ def _claims_section(summary):
         caveat = _caveat(claim, summary)
         if caveat:
             lines.append(caveat)
+        cause = _cause_text(claim)
+        if cause:
+            lines.append(cause)
     return lines
 
 
