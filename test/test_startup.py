@@ -58,34 +58,52 @@ def test_ros_arguments_are_read_as_rcl_reads_them():
         '--params-file', 'a.yaml', '-p', 'sample_time:=0.001', '--param',
         'plant_sim:run_duration:=1.0', '-r', '__node:=plant_b', '--remap',
         'rostopic://chatter:=other', '--log-level', 'warn', '--enable-rosout-logs', '--',
-        '--params-file', 'user.yaml', '--ros-args', '--params-file', 'b.yaml', '-e', '/edob'])
-    assert arguments.params_files == ('a.yaml', 'b.yaml')
+        '--params-file', 'user.yaml', '--ros-args', '--params-file', 'b.yaml', '-e', '/edob',
+        '--log-file-name', '-p'])
+    assert arguments.params_files == ('a.yaml', 'b.yaml')   # not read by rcl: absent here
     assert arguments.parameters == (startup.Rule(None, 'sample_time', '0.001'),
                                     startup.Rule('plant_sim', 'run_duration', '1.0'))
     assert arguments.remaps == (startup.Rule(None, '__node', 'plant_b'),
                                 startup.Rule(None, 'rostopic://chatter', 'other'))
-    assert arguments.enclave == '/edob'
-    assert arguments.log_levels == ('warn',)
 
 
 def test_no_ros_arguments():
     assert startup.ros_arguments([PROGRAM, '--params-file', 'x.yaml']) == startup.RosArguments()
 
 
+def test_without_ros_arguments():
+    assert startup.without_ros_arguments([
+        PROGRAM, '--loop', 'direct', '--ros-args', '-p', 'a:=1', '--', '--recorder',
+        '--ros-args', '--params-file', 'absent.yaml']) == [PROGRAM, '--loop', 'direct',
+                                                           '--recorder']
+
+
 @pytest.mark.parametrize('ros_args, culprit', [
     (['--params-file'], '--params-file'),
     (['-p'], '-p'),
-    (['-p', 'sample_time'], 'sample_time'),
-    (['-p', ':=1.0'], ':=1.0'),
+    (['-p', 'sample_time'], "'-p sample_time'"),
+    (['-p', ':=1.0'], "'-p :=1.0'"),
     (['-p', '/plant_sim:x:=1'], '/plant_sim:x'),
-    (['-r', 'bad'], 'bad'),
-    (['--params-file', '--', 'x.yaml'], '--params-file'),
+    (['-r', 'bad'], "'-r bad'"),
+    (['-r', '__ns:=relative'], "'-r __ns:=relative'"),
+    (['--no-such-ros-flag'], "unknown ROS arguments: ['--no-such-ros-flag']"),
 ])
-def test_malformed_ros_arguments_are_refused(ros_args, culprit):
+def test_what_rcl_refuses_is_one_line(ros_args, culprit):
     with pytest.raises(startup.StartupError) as error:
         startup.ros_arguments([PROGRAM, '--ros-args', *ros_args])
     assert culprit in str(error.value)
-    assert '\n' not in str(error.value)
+    assert '\n' not in str(error.value) and '.c:' not in str(error.value)
+
+
+def test_a_params_file_is_ours_to_refuse_not_rcls(tmp_path, schema):
+    """The value after --params-file is the file, as for rcl; read here, never by rcl first."""
+    with pytest.raises(ParameterError, match='^cannot read --: No such file'):
+        check(['plant_sim'], '--params-file', '--', schema=schema)
+    fifo = tmp_path / 'fifo.yaml'
+    os.mkfifo(fifo)   # rcl would wait on it for ever
+    with pytest.raises(ParameterError, match='not a regular file'):
+        startup.check(['plant_sim'], [PROGRAM, '--ros-args', '--params-file', str(fifo)],
+                      environ={}, schema=schema)
 
 
 @pytest.mark.parametrize('remaps, fqn', [

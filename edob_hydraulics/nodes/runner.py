@@ -27,13 +27,14 @@ TEARDOWN_TIMEOUT the stacks of every thread are written to stderr and the proces
 A bad parameter (file or command line) ends it with one line naming the parameter and exit
 code 2, not a traceback.
 
-Before rclpy.init, ``startup.check`` reads the ROS arguments in plain Python: a params file
-that is missing, unreadable or malformed, or a key in it (or a ``-p``) that the node would
-silently ignore, ends the process the same way, as does ROS 2 security asked for (Enforce)
-without a keystore. What rcl itself refuses in ``rclpy.init`` or when a node is created (a
-bad ``-r`` rule, security the middleware cannot provide) is one line and exit code 2 too:
-what rcl writes to stderr meanwhile is held, and dropped when it fails (it is written out
-when it succeeds). A node never starts without security when Enforce was asked for.
+Before rclpy.init, ``startup.check`` has rcl parse the ROS arguments and reads the params
+files: ROS arguments rcl refuses (a bad ``-r`` rule), a params file that is missing,
+unreadable or malformed, or a key in it (or a ``-p``) that the node would silently ignore,
+end the process the same way, as does ROS 2 security asked for (Enforce) without a
+keystore. What rcl refuses in ``rclpy.init`` or when a node is created (security the
+middleware cannot provide) is one line and exit code 2 too: what rcl writes to stderr
+meanwhile is held, and dropped when it fails (it is written out when it succeeds). A node
+never starts without security when Enforce was asked for.
 
 The executor is the ``executor`` parameter (read-only):
 
@@ -63,7 +64,6 @@ import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
@@ -187,8 +187,6 @@ def start_failure(error, environ=None):
     """Return the one line of an rcl error in rclpy.init or node creation."""
     environ = os.environ if environ is None else environ
     reason = startup.rcl_reason(error) or type(error).__name__
-    if isinstance(error, getattr(rclpy_implementation, 'UnknownROSArgsError', ())):
-        reason = f'unknown ROS arguments: {reason}'
     if startup.security_requested(environ)[0]:
         return startup.security_unavailable(environ, reason)
     return reason
@@ -230,8 +228,9 @@ def main_for(name, factories, args=None, node_names=None):
         node_names = [node_name_of(factory) or (name if len(factories) == 1 else None)
                       for factory in factories]
     try:
-        startup.check([node for node in node_names if node],
-                      sys.argv if args is None else list(args))
+        with held_stderr(dropped_on=STARTUP_ERRORS):   # rcl warns as it refuses a -r rule
+            startup.check([node for node in node_names if node],
+                          sys.argv if args is None else list(args))
     except STARTUP_ERRORS as error:
         print(f'{name}: error: {one_line(error)}', file=sys.stderr)
         return EXIT_BAD_PARAMETER

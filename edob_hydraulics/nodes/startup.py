@@ -13,21 +13,18 @@
 # limitations under the License.
 
 """
-Start-up checks of a node's command line and environment, before rclpy.init: no rclpy.
+Start-up checks of a node's command line and environment, before rclpy.init.
 
 rclpy takes a params file key it has no parameter for without a word, and the node runs
-with the default; a file it cannot read or parse ends in an RCLError traceback. So every
-``main`` (``runner.main_for``) first reads the ROS arguments here, in plain Python, as rcl
-reads them:
+with the default; the overrides it merges for a node no longer say which file a key came
+from. So every ``main`` (``runner.main_for``) first checks here:
 
-- the ``--ros-args`` sections (up to ``--`` or the end; there may be several) with their
-  ``--params-file FILE``, ``-p [node:]name:=value`` and ``-r [node:]from:=to`` rules;
-- each node's fully qualified name after the ``__node`` (``__name``) and ``__ns`` remaps
-  (the first rule that applies wins, as in rcl);
-- each params file, through ``config.read_params_file``: a missing, unreadable or malformed
-  file, or one that is not a mapping of node sections, is refused;
-- the sections that apply to a node, matched as rcl matches them (``/**`` any namespace
-  depth, ``/*`` one name; a name without a leading ``/`` is absolute), and ``-p`` rules:
+- the ROS arguments, parsed and refused by rcl itself (rclpy's ``remove_ros_args``): a bad
+  ``-p`` or ``-r`` rule, a flag without its value, an unknown ``--ros-args`` flag;
+- each ``--params-file``, through ``config.read_params_file``, before rcl reads it: a
+  missing, unreadable, oversized or malformed file, or one that is not a mapping of node
+  sections, is refused (and a FIFO or ``/dev/zero`` is not read forever);
+- each key of a section that applies to one of the package's nodes, and each ``-p`` rule:
   - a section that names the node (its last name is not a wildcard: ``cascade_controller``,
     ``/**/cascade_controller``) may only hold that node's parameters (``node_parameters``)
     and those ROS declares itself (``use_sim_time``, ``start_type_description_service``,
@@ -39,6 +36,11 @@ reads them:
 - ROS 2 security: ``ROS_SECURITY_ENABLE=true`` with the Enforce strategy needs a keystore
   directory. Whether the middleware can provide security shows only when the node is
   created; ``runner.main_for`` reports that failure with ``security_unavailable``.
+
+rcl shows what it parsed only through a created node (rclpy.init has read the files by
+then): its merged overrides, which name no file, and its remapped name. So this module keeps
+the part that ties a key to its file: the ``--params-file``, ``-p`` and ``-r`` values of
+arguments rcl accepted, the remapped name (``node_fqn``) and rcl's section matching.
 
 Values are not checked here: the node declares its parameters and refuses a bad value
 itself, with one line and exit code 2. Each error here is one line naming the argument, the
@@ -52,21 +54,24 @@ import re
 from edob_hydraulics.core import config
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.errors import EdobError
+from rclpy.impl.implementation_singleton import rclpy_implementation
+from rclpy.time_source import USE_SIM_TIME_NAME
+from rclpy.type_description_service import START_TYPE_DESCRIPTION_SERVICE_PARAM
+from rclpy.utilities import remove_ros_args
 
 ROS_ARGS = '--ros-args'
 END_OF_ROS_ARGS = '--'
 PARAMS_FILE_FLAG = '--params-file'
 PARAM_FLAGS = ('-p', '--param')
 REMAP_FLAGS = ('-r', '--remap')
-ENCLAVE_FLAGS = ('-e', '--enclave')
-LOG_LEVEL_FLAG = '--log-level'
-# The other rcl options that take a value; the rest of rcl's are flags.
-VALUE_FLAGS = ('--log-config-file', '--log-file-name')
+# rcl's options that take a value (the rest are flags): a value is never read as an option.
+VALUE_FLAGS = (PARAMS_FILE_FLAG, *PARAM_FLAGS, *REMAP_FLAGS, '-e', '--enclave', '--log-level',
+               '--log-config-file', '--log-file-name')
 NODE_NAME_REMAPS = ('__node', '__name')
 NAMESPACE_REMAP = '__ns'
 SHARED = config.SHARED_SECTION
 # Parameters rclpy's Node declares itself, and the QoS overrides a publisher may declare.
-ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+ROS_PARAMETERS = (USE_SIM_TIME_NAME, START_TYPE_DESCRIPTION_SERVICE_PARAM)
 ROS_PARAMETER_PREFIXES = ('qos_overrides.',)
 # rcl's security variables, read as rcl reads them (exact words).
 SECURITY_ENABLE = 'ROS_SECURITY_ENABLE'
@@ -91,85 +96,71 @@ class Rule:
 
 @dataclasses.dataclass(frozen=True)
 class RosArguments:
-    """The ROS arguments of a command line, in order."""
+    """The ROS arguments of a command line that rcl accepted, in order."""
 
     params_files: tuple = ()
     parameters: tuple = ()    # Rule of each -p
     remaps: tuple = ()        # Rule of each -r
-    enclave: str = None
-    log_levels: tuple = ()
 
 
+# A node prefix, not a scheme (rostopic://): rcl has checked the rule's form already.
 _NODE_PREFIX = re.compile(r'([A-Za-z_][A-Za-z0-9_]*):(?!//)(.*)')
 
 
-def _rule(flag, text):
-    name, assign, value = text.partition(':=')
-    if not assign or not name:
-        raise StartupError(f'{ROS_ARGS} {flag} {text!r}: expected [node:]name:=value')
-    prefixed = _NODE_PREFIX.fullmatch(name)
-    if prefixed:
-        return Rule(prefixed.group(1), prefixed.group(2), value)
-    if flag in PARAM_FLAGS and ':' in name:
-        raise StartupError(f'{ROS_ARGS} {flag} {text!r}: expected [node:]name:=value')
-    return Rule(None, name, value)
+def _rule(text):
+    target, _, value = text.partition(':=')
+    prefixed = _NODE_PREFIX.fullmatch(target)
+    return Rule(*prefixed.groups(), value) if prefixed else Rule(None, target, value)
 
 
 def ros_arguments(argv):
     """
     Return the RosArguments of ``argv`` (a whole command line, program name included).
 
+    rcl parses and validates the ROS arguments (rclpy's ``remove_ros_args``), without the
+    params files: rcl would read each of them, and they are ``config.read_params_file``'s
+    to refuse, in a line of its own.
+
     Raises
     ------
     StartupError
-        An option that takes a value has none, or a ``-p``/``-r`` rule has no ``:=``.
+        rcl refuses the ROS arguments (rcl's reason, on one line).
 
     """
-    params_files, parameters, remaps, log_levels = [], [], [], []
-    enclave = None
+    params_files, rules, for_rcl = [], [], []
     inside = False
-    items = list(argv)[1:]
-    index = 0
-    while index < len(items):
-        item = items[index]
-        index += 1
+    items = iter(argv)
+    for item in items:
+        if inside and item in VALUE_FLAGS:
+            value = next(items, None)
+            if value is None:
+                for_rcl.append(item)   # rcl refuses the trailing flag
+            elif item == PARAMS_FILE_FLAG:
+                params_files.append(value)
+            else:
+                for_rcl += [item, value]
+                rules.append((item, _rule(value)))
+            continue
+        for_rcl.append(item)
         if item == ROS_ARGS:
             inside = True
-            continue
-        if not inside:
-            continue
-        if item == END_OF_ROS_ARGS:
+        elif item == END_OF_ROS_ARGS:
             inside = False
-            continue
-        takes_value = (item == PARAMS_FILE_FLAG or item in PARAM_FLAGS or item in REMAP_FLAGS
-                       or item in ENCLAVE_FLAGS or item == LOG_LEVEL_FLAG
-                       or item in VALUE_FLAGS)
-        if not takes_value:
-            continue  # a flag; an unknown one is rcl's to refuse
-        if index >= len(items) or items[index] in (ROS_ARGS, END_OF_ROS_ARGS):
-            raise StartupError(f'{ROS_ARGS} {item}: no value given')
-        value = items[index]
-        index += 1
-        if item == PARAMS_FILE_FLAG:
-            params_files.append(value)
-        elif item in PARAM_FLAGS:
-            parameters.append(_rule(item, value))
-        elif item in REMAP_FLAGS:
-            remaps.append(_rule(item, value))
-        elif item in ENCLAVE_FLAGS:
-            enclave = value
-        elif item == LOG_LEVEL_FLAG:
-            log_levels.append(value)
-    return RosArguments(tuple(params_files), tuple(parameters), tuple(remaps), enclave,
-                        tuple(log_levels))
+    try:
+        remove_ros_args(for_rcl)
+    except RuntimeError as error:   # rclpy's RCLInvalidROSArgsError, UnknownROSArgsError
+        raise StartupError(rcl_reason(error)) from None
+    return RosArguments(tuple(params_files),
+                        tuple(rule for flag, rule in rules if flag in PARAM_FLAGS),
+                        tuple(rule for flag, rule in rules if flag in REMAP_FLAGS))
 
 
 def without_ros_arguments(argv):
     """
     Return ``argv`` without its ``--ros-args`` sections, as rclpy's ``remove_ros_args`` does.
 
-    In plain Python: rcl's own would parse every params file to do it, and end in an
-    RCLError whose message quotes what it could not parse, before the checks here ran.
+    In plain Python, for a command line parsed before the start-up checks (container.py):
+    rcl's own would read every params file to do it, and end in an RCLError.
     """
     kept = []
     inside = False
@@ -185,10 +176,12 @@ def without_ros_arguments(argv):
 
 def node_fqn(node_name, arguments, namespace=''):
     """
-    Return the fully qualified name of the node ``node_name`` after the remaps.
+    Return the fully qualified name of the node ``node_name`` after the remaps, as rcl does.
 
-    For each of the node name and the namespace, the first ``-r`` rule that applies wins: one
-    without a node prefix, or one whose prefix is the node's own (not remapped) name.
+    rclpy gives rcl's remapped name only of a node it has created (after rclpy.init, which
+    reads the params files); so here, for each of the node name and the namespace, the first
+    ``-r`` rule that applies wins: one without a node prefix, or one whose prefix is the
+    node's own (not remapped) name.
     """
     name, space = node_name, namespace
     renamed = respaced = False
@@ -209,20 +202,8 @@ def _absolute(section):
 
 def _pattern(section):
     """Return the regular expression of a section name (rcl's wildcards)."""
-    parts = []
-    text = _absolute(section)
-    index = 0
-    while index < len(text):
-        if text.startswith('/**', index):
-            parts.append('(?:/[^/]+)*')
-            index += 3
-        elif text.startswith('/*', index):
-            parts.append('/[^/]+')
-            index += 2
-        else:
-            parts.append(re.escape(text[index]))
-            index += 1
-    return re.compile(''.join(parts))
+    text = re.escape(_absolute(section))
+    return re.compile(text.replace(r'/\*\*', '(?:/[^/]+)*').replace(r'/\*', '/[^/]+'))
 
 
 def section_applies(section, fqn):
@@ -372,5 +353,7 @@ _RCL_WHERE = re.compile(r',? at /?[\w./-]+:\d+')
 
 def rcl_reason(error):
     """Return an rcl error message on one line, without its source locations."""
-    text = _RCL_WHERE.sub('', str(error))
-    return ' '.join(text.split())
+    text = ' '.join(_RCL_WHERE.sub('', str(error)).split())
+    if isinstance(error, getattr(rclpy_implementation, 'UnknownROSArgsError', ())):
+        return f'unknown ROS arguments: {text}'
+    return text
