@@ -22,8 +22,8 @@ rclpy carries its wall-clock stamp, so the time from the fault to the line that 
 (the plant closing the valve, the controller commanding zero, the loop starting over) is
 read off the logs of one run, on one clock.
 
-``tools/fault_drill.py`` runs every fault of FAULTS and prints the table that the README's
-Safety section quotes; the tests run a few of them for their outcome (never their times).
+``tools/fault_drill.py`` runs every fault of FAULTS and prints the table that docs/SAFETY.md
+quotes; the tests run a few of them for their outcome (never their times).
 """
 
 import dataclasses

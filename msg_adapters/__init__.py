@@ -15,7 +15,7 @@
 """
 Conversions between ROS messages and the core's arrays: the one place that knows a layout.
 
-The topic contract is in the README ("Topic contract"); ``layouts`` says which field sits
+The topic contract is in docs/TOPICS.md; ``layouts`` says which field sits
 where, ``codec`` encodes and decodes message objects, ``wire`` the same messages as CDR
 bytes (what the nodes publish and read), ``errors`` holds MessageError. The nodes and the
 offline tools share all of it.

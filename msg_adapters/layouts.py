@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The layouts of the topic contract: which field sits where (README, "Topic contract").
+The layouts of the topic contract: which field sits where (docs/TOPICS.md).
 
 A *stamped* Float64MultiArray starts with ``sample`` (the plant's sample counter k),
 ``stamp_sec``, ``stamp_nanosec`` (the sample stamp), then its payload fields; ``layout.dim``

@@ -37,8 +37,8 @@ Python). Per configuration and condition it prints the median of the runs beside
 - whether SCHED_FIFO was granted.
 
 Figures only, no assertion. Check ``uptime`` first: the load average at the start is
-printed. Commit the output (``--out docs/benchmarks/bench_<date>.md``) so the README's
-figures can be traced.
+printed. Commit the output (``--out docs/benchmarks/bench_<date>.md``) so the figures of
+docs/BENCH.md can be traced.
 """
 
 import argparse

@@ -27,9 +27,9 @@ deadline misses, the state-to-command latency p50 / p99 / max, the timer overrun
 sample rate the plant achieved (its realtime summary), and the CPU each process used
 (/proc, over its life). Ratios are against the old path.
 
-- ``old``: the code at ``--old-rev`` (the README's figures: the per-message structure of
-  2026-12-13, SingleThreadedExecutor, the measurement in two messages, message objects,
-  every node on /clock), checked out into a temporary git worktree; left out without
+- ``old``: the code at ``--old-rev`` (the figures of docs/BENCHMARKS.md: the per-message
+  structure of 2026-12-13, SingleThreadedExecutor, the measurement in two messages, message
+  objects, every node on /clock), checked out into a temporary git worktree; left out without
   ``--old-rev``;
 - ``separate-single``: today's topics and bytes, SingleThreadedExecutor, separate processes;
 - ``separate``: the same with the EventsExecutor (the default);

@@ -84,7 +84,7 @@ class BagRecorder(base.EdobNode):
 
     Raw subscriptions, the delivered CDR stored as ``ros2 bag record`` stores it, flushed
     every ``bag.flush_period`` so that a SIGKILL loses at most that much; the bag is closed
-    on every way out. README, "Nodes" and "Topic contract".
+    on every way out. README, "Nodes"; docs/TOPICS.md.
     """
 
     def __init__(self, **kwargs):

@@ -15,7 +15,7 @@
 """
 hardware_bridge: the loop's plant side on a real test bench, a lifecycle node.
 
-It takes plant_sim's place (the same topics, layouts and stamps: README, "Topic contract")
+It takes plant_sim's place (the same topics, layouts and stamps: docs/TOPICS.md)
 and speaks the bench protocol (docs/BENCH_PROTOCOL.md) with the rig's realtime target over
 a Transport (``bridge.transport``: udp). The session with the target, its handshake, the
 pending sample, the held command, the trips and the safe-value send, is
@@ -33,7 +33,7 @@ plumbing between them and ROS: parameters, the lifecycle, topics, services, /dia
   counted; a worker thread that raises sends the safe value, reports an ERROR and ends the
   node through ErrorProcessing, exit 1.
 
-README, "Running on a bench", has the lifecycle in full, autostart, the safety figures and
+docs/BENCH.md has the lifecycle in full, autostart, the safety figures and
 the rig's params file.
 """
 
@@ -140,7 +140,7 @@ class HardwareBridge(base.EdobNode, LifecycleNode, session.SessionListener):
     The rig behind plant_sim's topics: a lifecycle node, the plumbing of a BridgeSession.
 
     Parameters, lifecycle transitions, the e-stop services and /diagnostics are here; the
-    session with the target is ``bench.session``. README, "Running on a bench".
+    session with the target is ``bench.session``. docs/BENCH.md.
     """
 
     SCHEDULING_ROLE = 'critical'
