@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-A bumpless start and re-arm (issue 17, item 3): the blend, the re-arm decision, anti-windup.
+A bumpless start and re-arm: the blend, the re-arm decision, anti-windup.
 
 The closed-loop tests run the plant, the observer and a law sample by sample as the bench
 does, with the valve held at 0 V for a while (an e-stop, a target watchdog trip) and the
@@ -28,7 +28,7 @@ from edob_hydraulics.sequencing import bumpless
 import numpy as np
 import pytest
 
-TOLERANCE = 1.0e-3   # [m] issue 17: no overshoot of more than 1 mm beyond the blend path
+TOLERANCE = 1.0e-3   # [m] no overshoot of more than 1 mm beyond the blend path
 ESTOP = supervisor.TRIP_BITS[supervisor.ESTOP]
 ARMED = 1   # the target's status: valve_enabled
 
@@ -277,7 +277,7 @@ def test_a_reset_after_a_9_s_estop_follows_the_blend(controller):
 
 
 def test_without_the_blend_the_reset_lurches():
-    """The defect of issue 17, reproduced: the check above would catch it."""
+    """The wound-up restart at full valve, reproduced: the check above would catch it."""
     values = config.load_parameters()
     held = holding(ESTOP_AT, RESET_AT, mask=ESTOP)
     position, reference, _ = run_held(values, 'edobnc', 12.0, held, use_bumpless=False)

@@ -122,7 +122,7 @@ def test_observer_acceleration_source_is_selectable(values):
     assert observed != desired
 
 
-# Eq. 29's a3' with the estimate rates (controller.a3_rate_terms, issue 13).
+# Eq. 29's a3' with the estimate rates (controller.a3_rate_terms).
 
 RATE_VELOCITY = 0.05                              # extending: the b1^ term
 RATE_MEASUREMENT = [0.2, RATE_VELOCITY, 7.2e6, 1.0e7]   # near force balance: small u

@@ -141,7 +141,7 @@ def test_summary_judges_the_true_pressures_where_there_are_any():
                           true_pressures=true))['max_pressure_pa'] == 2.0e7
 
 
-# Figures of the reproduction's claims (issue 13).
+# Figures of the reproduction's claims.
 
 def test_true_error_figures_use_the_true_position():
     time = np.arange(20000) * SAMPLE_TIME

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Plant options and profiles of issue 13: each option changes the result the expected way.
+Plant options and profiles: each option changes the result the expected way.
 
 Short runs (4 s simulated, the slow reference, solenoid on: the defaults) of each option
 against the same run without it; the profiles' files; and the invariants the options must

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The controller node's bumpless re-arm: it reads the bridge's safety records (issue 17, 3).
+The controller node's bumpless re-arm: it reads the bridge's safety records.
 
 pi_controller runs in-process (own Context, a leased ROS_DOMAIN_ID, localhost discovery);
 the probe plays the plant and the bridge: it publishes each sample's measurement and, once
