@@ -13,7 +13,9 @@
 # limitations under the License.
 
 """
-Type hints: mypy over the annotated packages (bench and sequencing), setup.cfg's [mypy].
+Type hints: mypy over the annotated packages, as setup.cfg's [mypy] says.
+
+The packages: bench, sequencing, core, bag and study.
 
 mypy runs in the venv's interpreter, with its cache in the test's tmp_path: a fresh clone
 needs nothing, and nothing is written into the repository. Without mypy the test skips.
@@ -27,7 +29,10 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CHECKED = ('edob_hydraulics/bench', 'edob_hydraulics/sequencing')
+# study's spec, engine, execute and table are checked with their errors ignored for now
+# (setup.cfg: a to-do for their owners).
+CHECKED = ('edob_hydraulics/bench', 'edob_hydraulics/sequencing', 'edob_hydraulics/core',
+           'edob_hydraulics/bag', 'edob_hydraulics/study')
 
 
 def test_mypy(coverage_paused, tmp_path):

@@ -29,7 +29,10 @@ A sample's measurement comes in one of two forms (MEASUREMENT_FORMS):
   has no supply pressure.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from typing import Any, Callable, Collection, Mapping, Sequence
 
 from edob_hydraulics.core import config
 import msg_adapters
@@ -75,7 +78,7 @@ VALVE_SIGNAL = 'valve_command'
 DERIVED_STATE_FIELDS = ('valve_command', 'tracking_error')
 
 
-def topic_signals(key, fields=None):
+def topic_signals(key: str, fields: Sequence[str] | None = None) -> tuple[str, ...]:
     """
     Return the RunData signal names of topic ``key``'s value fields, in field order.
 
@@ -96,7 +99,7 @@ def topic_signals(key, fields=None):
     return tuple(fields)
 
 
-def measurement_form(keys):
+def measurement_form(keys: Collection[str]) -> tuple[str, ...] | None:
     """
     Return the measurement form (a tuple of MEASUREMENT_FORMS) that ``keys`` hold, or None.
 
@@ -108,7 +111,7 @@ def measurement_form(keys):
     return None
 
 
-def measurement_requirement(name):
+def measurement_requirement(name: Callable[[str], str]) -> str:
     """
     Return how an error names the measurement a bag lacks, in both forms.
 
@@ -134,21 +137,21 @@ class Contract:
 
     """
 
-    topics: dict
+    topics: dict[str, str]
     joint_name: str
-    valve_names: tuple
+    valve_names: tuple[str, ...]
 
     @classmethod
-    def from_parameters(cls, values):
+    def from_parameters(cls, values: Mapping[str, Any]) -> Contract:
         """Return the contract of flat validated parameters (config.load_parameters)."""
         return cls(topics={key: values[f'topics.{key}'] for key in TOPIC_KEYS},
                    joint_name=values['joint_name'], valve_names=tuple(values['valve_names']))
 
 
-_DEFAULT = []
+_DEFAULT: list[Contract] = []
 
 
-def default_contract():
+def default_contract() -> Contract:
     """Return the contract of the package's params file (read once)."""
     if not _DEFAULT:
         _DEFAULT.append(Contract.from_parameters(config.load_parameters()))

@@ -33,13 +33,17 @@ path; anything else is still decoded, slowly. A template's layout is walked with
 :class:`msg_adapters.wire.CdrCursor`, the package's one CDR decoder of fields.
 """
 
+from __future__ import annotations
+
 import collections
 import dataclasses
+from typing import Any, cast, Iterable, Sequence
 
 from edob_hydraulics.bag.contract import FLOAT64_MULTI_ARRAY, JOINT_STATE
 from msg_adapters import (decode_joint_state, decode_stamped, decode_valve_command,
                           MessageError, NANOSECONDS, STAMP_FIELDS, StampedLayout, wire)
 import numpy as np
+import numpy.typing as npt
 from rosbags.serde import SerdeError
 
 JOINT_STATE_FIELDS = ('position', 'velocity', 'effort')
@@ -70,7 +74,7 @@ _MAX_SECOND_DIGITS = 10
 _MAX_SECONDS = (INT64_LIMIT - NANOSECONDS) // NANOSECONDS
 
 
-def _valve_samples(labels):
+def _valve_samples(labels: np.ndarray) -> tuple[np.ndarray, Any, Any]:
     """
     Parse equal-length valve sample labels at once.
 
@@ -108,7 +112,7 @@ def _valve_samples(labels):
     ok &= np.all(digit | ~(in_sample | in_second | in_nanosecond), axis=1)
     value = labels.astype(np.int64) - _ZERO
 
-    def number(mask, last):
+    def number(mask: np.ndarray, last: np.ndarray | int) -> np.ndarray:
         power = np.clip(last - column, 0, _MAX_SAMPLE_DIGITS)
         return np.where(mask & ok[:, None], value * 10 ** power, 0).sum(axis=1)
 
@@ -149,9 +153,9 @@ class Decoded:
     stamp_ns: np.ndarray
     sample: np.ndarray
     values: np.ndarray
-    fields: tuple
-    rejected: collections.Counter
-    first_rejection: dict
+    fields: tuple[str, ...]
+    rejected: collections.Counter[str]
+    first_rejection: dict[str, str]
     messages: int
 
 
@@ -164,11 +168,11 @@ class _Plan:
     """Where the values of every message that matches a template sit."""
 
     template: bytes
-    variable: list          # [(start, end)] byte ranges that differ between messages
-    values: list            # [(offset, count)] float64 runs, concatenated into the row
-    label: tuple = None     # (start, end) of the valve command's sample label
+    variable: list[tuple[int, int]]   # [(start, end)] byte ranges that differ between messages
+    values: list[tuple[int, int]]     # [(offset, count)] float64 runs, concatenated into the row
+    label: tuple[int, int] | None = None   # (start, end) of the valve command's sample label
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         edges = [0]
         for start, end in sorted(self.variable):
             edges.extend((start, end))
@@ -176,7 +180,7 @@ class _Plan:
         self.fixed = [(edges[i], edges[i + 1]) for i in range(0, len(edges), 2)
                       if edges[i + 1] > edges[i]]
 
-    def matches(self, raws):
+    def matches(self, raws: Sequence[bytes]) -> np.ndarray:
         """Return a boolean mask of the messages ``raws`` whose layout bytes match."""
         mask = np.ones(len(raws), dtype=bool)
         for start, end in self.fixed:
@@ -185,14 +189,14 @@ class _Plan:
                                 count=len(raws))
         return mask
 
-    def floats(self, rows):
+    def floats(self, rows: np.ndarray) -> np.ndarray:
         """Return the ``(n, m)`` float64 values of matching rows."""
         parts = [np.ascontiguousarray(rows[:, offset:offset + FLOAT64_SIZE * count])
                  .view('<f8') for offset, count in self.values]
         return np.concatenate(parts, axis=1) if len(parts) > 1 else parts[0].copy()
 
 
-def _float64_multi_array_plan(raw, label_dim=None):
+def _float64_multi_array_plan(raw: bytes, label_dim: int | None = None) -> _Plan:
     """Return the plan of a Float64MultiArray; ``label_dim`` marks a label as variable."""
     cursor = wire.CdrCursor(raw)
     label = None
@@ -210,7 +214,7 @@ def _float64_multi_array_plan(raw, label_dim=None):
     return _Plan(bytes(raw), variable, [(start, count)], label)
 
 
-def _joint_state_plan(raw, index):
+def _joint_state_plan(raw: bytes, index: int) -> _Plan:
     """Return the plan of a JointState: the stamp and joint ``index``'s three values."""
     cursor = wire.CdrCursor(raw)
     cursor.uint32()
@@ -229,7 +233,7 @@ def _joint_state_plan(raw, index):
     return _Plan(bytes(raw), variable, runs)
 
 
-def _take(items, indices):
+def _take(items: Sequence[Any], indices: np.ndarray) -> Sequence[Any]:
     """Return ``[items[i] for i in indices]``, or ``items`` itself when that is all of them."""
     if len(indices) == len(items):
         return items
@@ -257,8 +261,9 @@ class TopicDecoder:
 
     """
 
-    def __init__(self, kind, typestore, layout=None, joint_name=None, valve_names=None,
-                 fast=True):
+    def __init__(self, kind: str, typestore: Any, layout: StampedLayout | None = None,
+                 joint_name: str | None = None, valve_names: Sequence[str] | None = None,
+                 fast: bool = True) -> None:
         self.kind = kind
         self.typestore = typestore
         self.layout = layout
@@ -266,14 +271,14 @@ class TopicDecoder:
         self.valve_names = tuple(valve_names or ())
         self.fast = fast
         self.msgtype = JOINT_STATE if kind == 'joint_state' else FLOAT64_MULTI_ARRAY
-        self.plans = []
-        self.rejected = collections.Counter()
-        self.first_rejection = {}
+        self.plans: list[_Plan] = []
+        self.rejected: collections.Counter[str] = collections.Counter()
+        self.first_rejection: dict[str, str] = {}
         self.messages = 0
-        self._chunks = []
+        self._chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
 
     @property
-    def fields(self):
+    def fields(self) -> tuple[str, ...]:
         """Return the names of the value columns."""
         if self.kind == 'joint_state':
             return JOINT_STATE_FIELDS
@@ -283,11 +288,11 @@ class TopicDecoder:
 
     # The reference path: rosbags, then msg_adapters.
 
-    def _reject(self, reason, detail):
+    def _reject(self, reason: str, detail: str) -> None:
         self.rejected[reason] += 1
         self.first_rejection.setdefault(reason, detail)
 
-    def _slow(self, raw):
+    def _slow(self, raw: bytes) -> tuple[int, int, Any] | None:
         """Return ``(stamp_ns, sample, values)`` of one message, or None (rejected)."""
         result = self._slow_decode(raw)
         if result is not None and not (-INT64_LIMIT <= result[0] < INT64_LIMIT
@@ -296,7 +301,7 @@ class TopicDecoder:
             return None
         return result
 
-    def _slow_decode(self, raw):
+    def _slow_decode(self, raw: bytes) -> tuple[int, int, Any] | None:
         try:
             message = self.typestore.deserialize_cdr(raw, self.msgtype)
         except SerdeError as error:
@@ -320,7 +325,7 @@ class TopicDecoder:
             self._reject(error.reason, str(error))
             return None
 
-    def _check_controller_labels(self, labels):
+    def _check_controller_labels(self, labels: Iterable[str]) -> None:
         """Fix the controller-state layout from its labels; it must not change in a bag."""
         labels = tuple(labels)
         if labels[:len(STAMP_FIELDS)] != STAMP_FIELDS:
@@ -333,7 +338,7 @@ class TopicDecoder:
 
     # The fast path.
 
-    def _plan(self, raw):
+    def _plan(self, raw: bytes) -> _Plan | None:
         """Return the plan of template ``raw`` (already accepted by the slow path), or None."""
         if raw[1] != CDR_LITTLE_ENDIAN:
             return None
@@ -347,7 +352,7 @@ class TopicDecoder:
         except (_NoTemplate, wire.CdrError):
             return None
 
-    def _apply(self, plan, raws, order):
+    def _apply(self, plan: _Plan, raws: Sequence[bytes], order: np.ndarray) -> np.ndarray:
         """Decode messages that match ``plan``; return the orders left to the slow path."""
         if not raws:
             return order
@@ -363,7 +368,7 @@ class TopicDecoder:
                        np.full(int(good.sum()), -1, dtype=np.int64), values[good])
             return order[~good]
         if self.kind == 'valve_command':
-            start, end = plan.label
+            start, end = cast('tuple[int, int]', plan.label)   # a valve command's plan
             good, sample, stamp_ns = _valve_samples(np.ascontiguousarray(rows[:, start:end]))
             good &= np.all(np.isfinite(values), axis=1)
             if good.any():
@@ -379,24 +384,25 @@ class TopicDecoder:
                    values[good][:, len(STAMP_FIELDS):])
         return order[~good]
 
-    def _keep(self, order, stamp_ns, sample, values):
+    def _keep(self, order: Sequence[int] | np.ndarray, stamp_ns: Sequence[int] | np.ndarray,
+              sample: Sequence[int] | np.ndarray, values: npt.ArrayLike) -> None:
         if len(order):
             self._chunks.append((np.asarray(order, dtype=np.int64),
                                  np.asarray(stamp_ns, dtype=np.int64),
                                  np.asarray(sample, dtype=np.int64),
                                  np.asarray(values, dtype=float).reshape(len(order), -1)))
 
-    def _decode_slowly(self, raws, orders):
-        kept = []
-        for raw, order in zip(raws, orders):
+    def _decode_slowly(self, raws: Sequence[bytes], orders: Iterable[int]) -> None:
+        kept: list[tuple[Any, ...]] = []
+        for raw, index in zip(raws, orders):
             result = self._slow(raw)
             if result is not None:
-                kept.append((order,) + result)
+                kept.append((index,) + result)
         if kept:
             order, stamp_ns, sample, values = zip(*kept)
             self._keep(order, stamp_ns, sample, np.asarray(values, dtype=float))
 
-    def add(self, raws):
+    def add(self, raws: list[Any]) -> None:
         """Decode a batch of raw messages (bytes-like)."""
         base = self.messages
         self.messages += len(raws)
@@ -413,21 +419,21 @@ class TopicDecoder:
             self._add_same_length([raws[i] for i in indices] if indices.size < len(raws)
                                   else raws, indices, base)
 
-    def _add_same_length(self, group, indices, base):
+    def _add_same_length(self, group: Sequence[Any], indices: np.ndarray, base: int) -> None:
         """Decode messages ``group`` of one length; ``indices`` are their batch indices."""
         left = np.ones(len(group), dtype=bool)
-        slow = []
+        slow: list[int] = []
 
-        def match(plan):
+        def match(plan: _Plan) -> None:
             candidates = np.flatnonzero(left)
             chosen = candidates[plan.matches(_take(group, candidates))]
             left[chosen] = False
             slow.extend(self._apply(plan, _take(group, chosen), base + indices[chosen]) - base)
 
-        for plan in [plan for plan in self.plans if len(plan.template) == len(group[0])]:
+        for known in [plan for plan in self.plans if len(plan.template) == len(group[0])]:
             if not left.any():
                 break
-            match(plan)
+            match(known)
         while left.any():
             first = int(np.flatnonzero(left)[0])
             left[first] = False
@@ -449,7 +455,7 @@ class TopicDecoder:
             self._decode_slowly([group[int(np.searchsorted(indices, i))] for i in slow],
                                 [base + i for i in slow])
 
-    def result(self):
+    def result(self) -> Decoded:
         """Return the :class:`Decoded` samples of every batch added so far, in message order."""
         width = len(self.fields)
         if self._chunks:

@@ -42,9 +42,12 @@ even than the public fallback. The scanner stays on rosbags' internals, behind t
 above (``test_evaluation`` also pins the fallback to a changed rosbags).
 """
 
+from __future__ import annotations
+
 import importlib.metadata
 import inspect
 import struct
+from typing import Any, Callable, Collection, Iterator, Mapping, Sequence
 
 from rosbags.rosbag2 import ReaderError, storage_mcap
 
@@ -71,7 +74,7 @@ class Mismatch(Exception):
     """rosbags' internals are not what the scanner reads; the message says which."""
 
 
-def check_module():
+def check_module() -> type[Any]:
     """
     Return rosbags' McapReader class after checking the module functions the scanner uses.
 
@@ -98,7 +101,7 @@ def check_module():
     return reader_class
 
 
-def _check_storage(storage):
+def _check_storage(storage: Any) -> None:
     missing = [name for name in READER_ATTRIBUTES if not hasattr(storage, name)]
     if missing:
         raise Mismatch(f'McapReader has no {", ".join(missing)}')
@@ -110,7 +113,7 @@ def _check_storage(storage):
             raise Mismatch(f'mcap chunk index entries have no {", ".join(missing)}')
 
 
-def _mcap_storages(reader):
+def _mcap_storages(reader: Any) -> list[tuple[Any, dict[int, int]]] | None:
     """
     Return ``[(mcap storage, {storage connection id: reader connection id})]``, or None.
 
@@ -129,7 +132,7 @@ def _mcap_storages(reader):
         pairs = [(storage, {c.id: c.id for c in storage.connections})]
     else:
         storages = getattr(storage, 'storages', None)
-        metadata = getattr(storage, 'metadata', None)
+        metadata: Any = getattr(storage, 'metadata', None)
         if not isinstance(storages, list) or not hasattr(metadata, 'compression_mode'):
             raise Mismatch('the bag directory reader has no storages or compression_mode')
         if metadata.compression_mode == 'message':
@@ -139,7 +142,7 @@ def _mcap_storages(reader):
             if not isinstance(item, reader_class):
                 raise Mismatch(f'an mcap bag opened with {type(item).__name__}')
             _check_storage(item)
-            mapping = {}
+            mapping: dict[int, int] = {}
             for own in item.connections:
                 for connection in reader.connections:
                     if (connection.topic == own.topic and connection.msgtype == own.msgtype
@@ -152,7 +155,8 @@ def _mcap_storages(reader):
     return pairs
 
 
-def chunk_reader(reader, connection_ids, storage):
+def chunk_reader(reader: Any, connection_ids: Collection[int],
+                 storage: str) -> tuple[Iterator[dict[int, list[bytes]]] | None, str | None]:
     """
     Return the chunk scanner over an open bag, or None and why, when it cannot be used.
 
@@ -190,7 +194,8 @@ def chunk_reader(reader, connection_ids, storage):
     return _chunk_messages(pairs, set(connection_ids)), None
 
 
-def _chunk_messages(pairs, wanted):
+def _chunk_messages(pairs: Sequence[tuple[Any, Mapping[int, int]]],
+                    wanted: Collection[int]) -> Iterator[dict[int, list[bytes]]]:
     """
     Yield ``{reader connection id: [raw, ...]}`` of every chunk that holds a wanted one.
 
@@ -211,12 +216,12 @@ def _chunk_messages(pairs, wanted):
             bio.seek(chunk.chunk_start_offset + MCAP_CHUNK_DATA_OFFSET + len(chunk.compression))
             data = storage_mcap.decompress(storage_mcap.read_exact(bio, chunk.compressed_size),
                                            chunk.compression, chunk.uncompressed_size, crc)
-            lists = {own: [] for own in channels}
+            lists: dict[int, list[bytes]] = {own: [] for own in channels}
             split_chunk(data, {own: found.append for own, found in lists.items()})
             yield {channels[own]: found for own, found in lists.items() if found}
 
 
-def split_chunk(data, appenders):
+def split_chunk(data: bytes, appenders: Mapping[int, Callable[[bytes], Any]]) -> None:
     """
     Pass the data of each message record in a decompressed chunk to its channel's appender.
 

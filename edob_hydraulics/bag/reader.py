@@ -29,16 +29,19 @@ read the file, and only there. A decoder bug is not one of them, so it surfaces 
 is instead of passing for a corrupt bag.
 """
 
+from __future__ import annotations
+
 import contextlib
 import dataclasses
 import os
 import sqlite3
 import struct
 import sys
+from typing import Any, cast, Collection, Iterable, Iterator, Mapping, Sequence, TypeGuard
 
 from edob_hydraulics.bag import contract as topic_contract
 from edob_hydraulics.bag import mcap_chunks, recovery as unclosed_bags
-from edob_hydraulics.bag.decode import LAYOUT_REASONS, TopicDecoder
+from edob_hydraulics.bag.decode import Decoded, LAYOUT_REASONS, TopicDecoder
 from edob_hydraulics.bag.errors import BagError
 from edob_hydraulics.bag.recording import load_bag_yaml
 import msg_adapters
@@ -54,7 +57,7 @@ else:
 try:  # rosbags reads sqlite3 bags with apsw
     from apsw import Error as ApswError
 except ImportError:
-    ApswError = sqlite3.Error
+    ApswError = sqlite3.Error   # type: ignore[misc, assignment]   # the other module's
 
 METADATA_FILE = 'metadata.yaml'
 METADATA_ROOT = 'rosbag2_bagfile_information'
@@ -72,6 +75,8 @@ READ_ERRORS = (ReaderError, ApswError, sqlite3.Error, OSError, EOFError, ZstdErr
 # Opening also parses the mcap header, where rosbags' McapReader calls ord() on the byte
 # after the magic: a TypeError for a file that ends there.
 OPEN_ERRORS = READ_ERRORS + (TypeError,)
+# What reading a bag's storage finds: ``(decoders, diagnostics, notes)``.
+_Found = tuple[dict[str, TopicDecoder], dict[str, Any] | None, list[str]]
 
 
 @dataclasses.dataclass(eq=False)
@@ -102,13 +107,13 @@ class Topic:
     stamp_ns: np.ndarray
     sample: np.ndarray
     values: np.ndarray
-    fields: tuple
+    fields: tuple[str, ...]
     messages: int
-    rejected: dict
-    first_rejection: dict
+    rejected: dict[str, int]
+    first_rejection: dict[str, str]
     duplicates: int
 
-    def column(self, field):
+    def column(self, field: str) -> np.ndarray:
         """Return the values of ``field``."""
         return self.values[:, self.fields.index(field)]
 
@@ -149,30 +154,30 @@ class Recording:
     storage: str
     metadata_version: object
     ros_distro: object
-    custom: dict
-    topics: dict
-    contract: object
-    law: object
-    diagnostics: object
-    notes: list
-    recovery: object = None
+    custom: dict[str, str]
+    topics: dict[str, Topic]
+    contract: Any
+    law: str | None
+    diagnostics: dict[str, Any] | None
+    notes: list[str]
+    recovery: dict[str, Any] | None = None
 
 
-def _one_line(error):
+def _one_line(error: BaseException) -> str:
     """Return the first line of a reader's message: later lines quote the file."""
     lines = str(error).strip().splitlines()
     text = ' '.join(lines[0].split()) if lines else ''
     return (text[:MESSAGE_LIMIT] or type(error).__name__).rstrip('.')
 
 
-def _corrupt(path, error):
+def _corrupt(path: str, error: BaseException) -> BagError:
     if isinstance(error, MemoryError):
         return BagError(f'{path}: truncated or corrupt bag: a record claims more bytes than '
                         'there is memory for')
     return BagError(f'{path}: truncated or corrupt bag: {_one_line(error)}')
 
 
-def _check_path(path):
+def _check_path(path: str) -> None:
     """
     Raise BagError unless ``path`` looks like a bag rosbags can open, or one to recover.
 
@@ -192,7 +197,7 @@ def _check_path(path):
                        f'{" or ".join(STORAGE_SUFFIXES)} file)')
 
 
-def _bag_metadata(path):
+def _bag_metadata(path: str) -> tuple[Any, Any]:
     """
     Return ``(version, storage)`` of a bag from metadata.yaml, checked.
 
@@ -218,11 +223,11 @@ METADATA_STORAGES = ('mcap', 'sqlite3')
 COMPRESSION_MODES = ('', 'none', 'file', 'message')
 
 
-def _is_integer(value):
+def _is_integer(value: object) -> TypeGuard[int]:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def _is_topic(entry):
+def _is_topic(entry: Any) -> bool:
     """Return whether ``entry`` of topics_with_message_count has what rosbags reads."""
     topic = entry.get('topic_metadata') if isinstance(entry, dict) else None
     return (isinstance(topic, dict) and _is_integer(entry.get('message_count'))
@@ -232,7 +237,7 @@ def _is_topic(entry):
             and isinstance(topic.get('type_description_hash', ''), str))
 
 
-def _metadata_problem(path, info):
+def _metadata_problem(path: str, info: Mapping[str, Any]) -> str | None:
     """
     Return what is wrong with the ``rosbag2_bagfile_information`` of a bag, or None.
 
@@ -274,7 +279,7 @@ def _metadata_problem(path, info):
 
 
 @contextlib.contextmanager
-def _open_reader(path):
+def _open_reader(path: str) -> Iterator[Any]:
     """Yield an open rosbags Reader; a file it cannot open is a BagError."""
     try:
         reader = Reader(path)
@@ -288,7 +293,7 @@ def _open_reader(path):
             reader.close()
 
 
-def _guarded(path, iterator):
+def _guarded(path: str, iterator: Iterator[Any]) -> Iterator[Any]:
     """Yield from a reader's iterator; what it raises for a damaged file is a BagError."""
     while True:
         try:
@@ -300,7 +305,8 @@ def _guarded(path, iterator):
         yield item
 
 
-def read_bag(path, contract=None, typestore=None, fast=True):
+def read_bag(path: str | os.PathLike[str], contract: Any = None, typestore: Any = None,
+             fast: bool = True) -> Recording:
     """
     Read and decode the contract's topics of one bag.
 
@@ -344,7 +350,8 @@ def read_bag(path, contract=None, typestore=None, fast=True):
             ros_distro = reader.ros_distro
             found = _read_storage(path, reader, storage, contract, typestore, fast)
     decoders, diagnostics, notes = found
-    topics, empty = {}, {}
+    topics: dict[str, Topic] = {}
+    empty: dict[str, str] = {}
     law = None
     for key, decoder in decoders.items():
         decoded = decoder.result()
@@ -361,19 +368,21 @@ def read_bag(path, contract=None, typestore=None, fast=True):
                              'in time) left out of the samples')
         topics[key] = _topic(contract.topics[key], decoded)
         if key == 'controller_state':
-            law = msg_adapters.law_of_labels(decoder.layout.labels)
+            layout = cast(msg_adapters.StampedLayout, decoder.layout)   # fixed by its labels
+            law = msg_adapters.law_of_labels(layout.labels)
     _require(path, contract, topics, empty)
     return Recording(path=path, storage=storage, metadata_version=version,
                      ros_distro=ros_distro, custom=custom, topics=topics, contract=contract,
                      law=law, diagnostics=diagnostics, notes=notes, recovery=recovered)
 
 
-def _custom(reader):
+def _custom(reader: Any) -> dict[str, str]:
     return {str(key): '' if value is None else str(value)
             for key, value in (reader.storage.metadata.custom or {}).items()}
 
 
-def _read_storage(path, reader, storage, contract, typestore, fast):
+def _read_storage(path: str, reader: Any, storage: str, contract: Any, typestore: Any,
+                  fast: bool) -> _Found:
     """Return ``(decoders, diagnostics, notes)`` of an open rosbags reader."""
     connections = reader.connections
     selected, decoders, notes = _select(path, connections, contract, typestore, fast)
@@ -387,7 +396,8 @@ def _read_storage(path, reader, storage, contract, typestore, fast):
     return decoders, diagnostics, notes
 
 
-def _read_unclosed(path, contract, typestore, fast):
+def _read_unclosed(path: str, contract: Any, typestore: Any,
+                   fast: bool) -> tuple[Any, Any, Any, dict[str, str], _Found, Any]:
     """
     Read a bag its recorder never closed, as far as it is whole (``bag.recovery``).
 
@@ -396,7 +406,8 @@ def _read_unclosed(path, contract, typestore, fast):
     """
     with contextlib.ExitStack() as stack:
         try:  # the scan decompresses the complete chunks with rosbags
-            recovered = stack.enter_context(unclosed_bags.open_unclosed(path))
+            # McapRecovery or SqliteRecovery, told apart by its storage below.
+            recovered: Any = stack.enter_context(unclosed_bags.open_unclosed(path))
         except READ_ERRORS as error:
             raise _corrupt(path, error) from None
         if recovered.storage == 'sqlite3':
@@ -413,12 +424,15 @@ def _read_unclosed(path, contract, typestore, fast):
             (decoders, diagnostics, notes), recovered.summary)
 
 
-def _select(path, connections, contract, typestore, fast):
+def _select(path: str, connections: Iterable[Any], contract: Any, typestore: Any,
+            fast: bool) -> tuple[dict[int, str], dict[str, TopicDecoder], list[str]]:
     """Return ``{connection id: topic key}`` to read, a decoder per present topic, notes."""
-    by_topic = {}
+    by_topic: dict[str, list[Any]] = {}
     for connection in connections:
         by_topic.setdefault(connection.topic, []).append(connection)
-    selected, decoders, notes = {}, {}, []
+    selected: dict[int, str] = {}
+    decoders: dict[str, TopicDecoder] = {}
+    notes: list[str] = []
     for key in topic_contract.TOPIC_KEYS:
         name = contract.topics[key]
         found = by_topic.get(name, [])
@@ -441,7 +455,7 @@ def _select(path, connections, contract, typestore, fast):
     return selected, decoders, notes
 
 
-def _decoder(key, contract, typestore, fast):
+def _decoder(key: str, contract: Any, typestore: Any, fast: bool) -> TopicDecoder:
     if key == topic_contract.JOINT_STATES_KEY:
         return TopicDecoder('joint_state', typestore, joint_name=contract.joint_name, fast=fast)
     if key == 'valve_command':
@@ -453,10 +467,12 @@ def _decoder(key, contract, typestore, fast):
                         fast=fast)
 
 
-def _message_batches(reader, connections, selected):
+def _message_batches(reader: Any, connections: Iterable[Any],
+                     selected: Collection[int]) -> Iterator[dict[int, list[bytes]]]:
     """Yield ``{connection id: [raw, ...]}`` of the selected connections, BATCH at a time."""
     wanted = [connection for connection in connections if connection.id in selected]
-    batch, count = {}, 0
+    batch: dict[int, list[bytes]] = {}
+    count = 0
     for connection, _, raw in reader.messages(connections=wanted):
         batch.setdefault(connection.id, []).append(raw)
         count += 1
@@ -467,12 +483,14 @@ def _message_batches(reader, connections, selected):
         yield batch
 
 
-def _read_messages(path, batches, selected, decoders, typestore, names):
+def _read_messages(path: str, batches: Iterable[Mapping[int, Sequence[bytes]]],
+                   selected: Mapping[int, str], decoders: dict[str, TopicDecoder], typestore: Any,
+                   names: Mapping[str, str]) -> dict[str, Any] | None:
     """Feed every selected message to its decoder; return the last realtime status."""
     if not selected:
         return None
-    buffers = {key: [] for key in decoders}
-    diagnostics = []
+    buffers: dict[str, list[bytes]] = {key: [] for key in decoders}
+    diagnostics: list[bytes] = []
     targets = {cid: diagnostics if key == topic_contract.DIAGNOSTICS_TOPIC else buffers[key]
                for cid, key in selected.items()}
     count = 0
@@ -487,7 +505,8 @@ def _read_messages(path, batches, selected, decoders, typestore, names):
     return _last_realtime_status(diagnostics, typestore)
 
 
-def _flush(path, names, buffers, decoders):
+def _flush(path: str, names: Mapping[str, str], buffers: Mapping[str, list[bytes]],
+           decoders: dict[str, TopicDecoder]) -> None:
     for key, raws in buffers.items():
         if raws:
             decoders[key].add(raws)
@@ -495,19 +514,19 @@ def _flush(path, names, buffers, decoders):
             _check_rejections(path, names[key], decoders[key])
 
 
-def _check_rejections(path, name, decoded):
+def _check_rejections(path: str, name: str, decoded: Decoded | TopicDecoder) -> None:
     """Raise BagError when a topic holds messages of the wrong layout."""
     for reason in sorted(LAYOUT_REASONS & set(decoded.rejected)):
         raise BagError(f'{path}: topic {name}: messages of the wrong layout '
                        f'({decoded.first_rejection[reason]})')
 
 
-def _reasons_text(rejected):
+def _reasons_text(rejected: Mapping[str, int]) -> str:
     return ', '.join(f'{count} {reason}' for reason, count in sorted(rejected.items())) \
         or 'no messages'
 
 
-def _topic(name, decoded):
+def _topic(name: str, decoded: Decoded) -> Topic:
     """Sort by stamp (stable: the first of duplicate stamps stays) and drop duplicates."""
     order = np.argsort(decoded.stamp_ns, kind='stable')
     stamp_ns = decoded.stamp_ns[order]
@@ -521,7 +540,7 @@ def _topic(name, decoded):
                  duplicates=int((~keep).sum()))
 
 
-def _without_watchdog_commands(decoded):
+def _without_watchdog_commands(decoded: Decoded) -> tuple[Decoded, int]:
     """
     Return the decoded valve commands without the controller watchdog's zero commands.
 
@@ -539,7 +558,8 @@ def _without_watchdog_commands(decoded):
                                values=decoded.values[keep]), zeros
 
 
-def _require(path, contract, topics, empty=None):
+def _require(path: str, contract: Any, topics: Mapping[str, Any],
+             empty: Mapping[str, str] | None = None) -> None:
     """
     Raise BagError naming every required topic without a usable sample.
 
@@ -550,11 +570,11 @@ def _require(path, contract, topics, empty=None):
     """
     empty = empty or {}
 
-    def name(key):
+    def name(key: str) -> str:
         found = contract.topics[key]
         return f'{found} (no valid sample: {empty[key]})' if key in empty else found
 
-    missing = []
+    missing: list[str] = []
     if topic_contract.measurement_form(topics) is None:
         missing.append(topic_contract.measurement_requirement(name))
     missing += [name(key) for key in topic_contract.REQUIRED_KEYS if key not in topics]
@@ -570,7 +590,7 @@ def _require(path, contract, topics, empty=None):
         raise BagError(f'{path}: {what}: {", ".join(missing)}')
 
 
-def _last_realtime_status(raws, typestore):
+def _last_realtime_status(raws: Iterable[bytes], typestore: Any) -> dict[str, Any] | None:
     """Return ``{key: value}`` of the last 'plant_sim: realtime' status, or None."""
     last = None
     for raw in raws:
@@ -586,7 +606,7 @@ def _last_realtime_status(raws, typestore):
     return {key: _number(value) for key, value in last.items()}
 
 
-def _number(text):
+def _number(text: str) -> int | float | str:
     for kind in (int, float):
         try:
             return kind(text)

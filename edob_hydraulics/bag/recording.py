@@ -41,16 +41,19 @@ to 1 MiB, for mcap, and everything for sqlite3).
 The reading side, which recovers such a bag, is :mod:`edob_hydraulics.bag.recovery`.
 """
 
+from __future__ import annotations
+
 import inspect
 import os
 import time
+from typing import Any, Callable, Final, Mapping
 
 from edob_hydraulics.bag.errors import BagError
 from edob_hydraulics.core import config
 from rosbags.rosbag2 import StoragePlugin, Writer
 import yaml
 
-BAG_VERSION = 9                 # the metadata version Jazzy's rosbag2 writes
+BAG_VERSION: Final = 9          # the metadata version Jazzy's rosbag2 writes
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 SIDECAR = 'edob_recording.yaml'
 SIDECAR_ROOT = 'edob_hydraulics_recording'
@@ -60,7 +63,7 @@ SIDECAR_TOPIC_KEYS = ('name', 'type', 'serialization_format', 'type_description_
 MAX_YAML_SIZE = 1024 * 1024    # [bytes] of a bag's metadata.yaml or sidecar; real ones: kB
 
 
-def load_bag_yaml(directory, file_name):
+def load_bag_yaml(directory: str | os.PathLike[str], file_name: str) -> Any:
     """
     Return the YAML content of ``file_name`` in the bag ``directory`` (metadata, sidecar).
 
@@ -96,14 +99,14 @@ def load_bag_yaml(directory, file_name):
             from None
 
 
-def _takes_no_arguments(function):
+def _takes_no_arguments(function: Callable[..., Any]) -> bool:
     try:
         return not inspect.signature(function).parameters
     except (TypeError, ValueError):
         return False
 
 
-def flusher(storage):
+def flusher(storage: Any) -> tuple[Callable[[], bool] | None, str | None]:
     """
     Return ``(flush, None)`` for an open rosbags storage writer, or ``(None, why)``.
 
@@ -123,7 +126,7 @@ def flusher(storage):
         if not callable(getattr(bio, 'flush', None)):
             return None, 'McapWriter has no file to flush'
 
-        def flush_mcap():
+        def flush_mcap() -> bool:
             if not storage.chunk.msgs:
                 return False
             storage.close_chunk()
@@ -131,11 +134,11 @@ def flusher(storage):
             return True
         return flush_mcap, None
     if kind == 'Sqlite3Writer':
-        connection = getattr(storage, 'conn', None)
+        connection: Any = getattr(storage, 'conn', None)
         if not callable(getattr(connection, 'commit', None)):
             return None, 'Sqlite3Writer has no connection to commit'
 
-        def flush_sqlite():
+        def flush_sqlite() -> bool:
             if not connection.in_transaction:
                 return False
             connection.commit()
@@ -170,13 +173,17 @@ class RecoverableWriter:
 
     """
 
-    def __init__(self, path, storage, custom_data, flush_period, clock=time.monotonic):
+    def __init__(self, path: str | os.PathLike[str], storage: str,
+                 custom_data: Mapping[str, Any] | None, flush_period: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.path = os.fspath(path)
         self.storage = storage
         self.custom_data = {str(key): str(value) for key, value in (custom_data or {}).items()}
         self.flush_period = float(flush_period)
         self.clock = clock
-        self.writer = Writer(self.path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
+        # Any: its storage and connections are read below, rosbags' internals among them.
+        self.writer: Any = Writer(self.path, version=BAG_VERSION,
+                                  storage_plugin=STORAGES[storage])
         for key, value in self.custom_data.items():
             self.writer.set_custom_data(key, value)
         self.writer.open()
@@ -189,30 +196,30 @@ class RecoverableWriter:
         self._started = False
         self._last_flush = self.clock()
 
-    def add_connection(self, topic, msgtype, **kwargs):
+    def add_connection(self, topic: str, msgtype: str, **kwargs: Any) -> Any:
         """Add a connection (rosbags' ``Writer.add_connection``); return it."""
         connection = self.writer.add_connection(topic, msgtype, **kwargs)
         if self._started:
             self._write_sidecar()
         return connection
 
-    def start(self):
+    def start(self) -> None:
         """Write the sidecar and commit what is there (every connection added so far)."""
         self._started = True
         self._write_sidecar()
         self.flush()
 
-    def write(self, connection, timestamp, data):
+    def write(self, connection: Any, timestamp: int, data: bytes | memoryview) -> None:
         """Write one message (rosbags' ``Writer.write``)."""
         self.writer.write(connection, timestamp, data)
 
-    def tick(self):
+    def tick(self) -> bool:
         """Flush when ``flush_period`` has passed since the last flush; return True if so."""
         if self.clock() - self._last_flush < self.flush_period:
             return False
         return self.flush()
 
-    def flush(self):
+    def flush(self) -> bool:
         """End what has been written (see :func:`flusher`); return True when it wrote."""
         self._last_flush = self.clock()
         if self._flush is None or not self._flush():
@@ -220,7 +227,7 @@ class RecoverableWriter:
         self.flushes += 1
         return True
 
-    def close(self):
+    def close(self) -> None:
         """Close the bag (metadata.yaml is written), then remove the sidecar."""
         self.writer.close()
         try:
@@ -228,7 +235,7 @@ class RecoverableWriter:
         except FileNotFoundError:
             pass
 
-    def sidecar(self):
+    def sidecar(self) -> dict[str, Any]:
         """Return the sidecar's content: what metadata.yaml will say, without the counts."""
         return {SIDECAR_ROOT: {
             'format': SIDECAR_FORMAT,
@@ -244,14 +251,14 @@ class RecoverableWriter:
             'ros_distro': ROS_DISTRO,
         }}
 
-    def _write_sidecar(self):
+    def _write_sidecar(self) -> None:
         name = os.path.join(self.path, SIDECAR)
         with open(name + '.tmp', 'w', encoding='utf-8') as stream:
             yaml.safe_dump(self.sidecar(), stream, sort_keys=False)
         os.replace(name + '.tmp', name)
 
 
-def read_sidecar(directory):
+def read_sidecar(directory: str | os.PathLike[str]) -> dict[str, Any] | None:
     """
     Return the sidecar of a bag directory, checked, or None when it has none.
 
@@ -274,7 +281,7 @@ def read_sidecar(directory):
     content = load_bag_yaml(directory, SIDECAR)
     info = content.get(SIDECAR_ROOT) if isinstance(content, dict) else None
 
-    def refuse(what):
+    def refuse(what: str) -> BagError:
         return BagError(f'{directory}: corrupt bag: {SIDECAR} {what}')
 
     if not isinstance(info, dict):

@@ -54,6 +54,8 @@ Each recovery has a :attr:`summary` (JSON-ready: what was read, what was dropped
 so the evaluation says that the bag was recovered and how much of its end is missing.
 """
 
+from __future__ import annotations
+
 import collections
 import contextlib
 import io
@@ -62,6 +64,7 @@ import shutil
 import sqlite3
 import struct
 import tempfile
+from typing import Any, BinaryIO, Callable, cast, Collection, IO, Iterable, Iterator, Mapping
 
 from edob_hydraulics.bag import mcap_chunks
 from edob_hydraulics.bag.errors import BagError
@@ -85,9 +88,10 @@ UINT32 = struct.Struct('<I')
 UINT64 = struct.Struct('<Q')
 NANOSECONDS = 1e9
 # The top-level records the scan reads, by mcap's readers (a message's takes its length).
-MCAP_RECORDS = {OP_HEADER: Header.read, OP_SCHEMA: Schema.read, OP_CHANNEL: McapChannel.read,
-                OP_MESSAGE: Message.read, OP_CHUNK: Chunk.read, OP_DATA_END: DataEnd.read,
-                OP_FOOTER: Footer.read}
+MCAP_RECORDS: dict[int, Callable[..., Any]] = {
+    OP_HEADER: Header.read, OP_SCHEMA: Schema.read, OP_CHANNEL: McapChannel.read,
+    OP_MESSAGE: Message.read, OP_CHUNK: Chunk.read, OP_DATA_END: DataEnd.read,
+    OP_FOOTER: Footer.read}
 # What a record that mcap cannot read raises: its own errors, short fields, bad strings.
 MCAP_READ_ERRORS = (McapError, struct.error, UnicodeDecodeError, ValueError)
 
@@ -100,7 +104,7 @@ class _Damaged(Exception):
 Channel = collections.namedtuple('Channel', ('id', 'topic', 'msgtype'))
 
 
-def unclosed(path):
+def unclosed(path: str | os.PathLike[str]) -> bool:
     """Return True when the bag at ``path`` was never closed (see the module docstring)."""
     path = os.fspath(path)
     if os.path.isdir(path):
@@ -120,12 +124,12 @@ def unclosed(path):
     return False
 
 
-def _hot_journal(database):
+def _hot_journal(database: str) -> bool:
     journal = database + JOURNAL_SUFFIX
     return os.path.isfile(journal) and os.path.getsize(journal) > 0
 
 
-def _storage_file(path, sidecar):
+def _storage_file(path: str, sidecar: Mapping[str, Any] | None) -> str:
     """Return the storage file of an unclosed bag at ``path`` (a directory or a file)."""
     if not os.path.isdir(path):
         return path
@@ -145,7 +149,7 @@ def _storage_file(path, sidecar):
 
 
 @contextlib.contextmanager
-def open_unclosed(path):
+def open_unclosed(path: str | os.PathLike[str]) -> Iterator[McapRecovery | SqliteRecovery]:
     """
     Yield the recovery of an unclosed bag: :class:`McapRecovery` or :class:`SqliteRecovery`.
 
@@ -170,9 +174,9 @@ def open_unclosed(path):
 class _Recovery:
     """What both recoveries have: the bag, its storage file and the sidecar's metadata."""
 
-    storage = None
+    storage: str | None = None
 
-    def __init__(self, path, storage_file, sidecar):
+    def __init__(self, path: str, storage_file: str, sidecar: Mapping[str, Any] | None) -> None:
         self.path = path
         self.storage_file = storage_file
         self.sidecar = sidecar
@@ -183,15 +187,15 @@ class _Recovery:
             version, bool) else None
         distro = info.get('ros_distro')
         self.ros_distro = distro if isinstance(distro, str) else None
-        self.summary = {'storage': self.storage, 'storage_file': os.path.basename(storage_file),
-                        'sidecar': sidecar is not None,
-                        'flush_period_s': info.get('flush_period')}
+        self.summary: dict[str, Any] = {
+            'storage': self.storage, 'storage_file': os.path.basename(storage_file),
+            'sidecar': sidecar is not None, 'flush_period_s': info.get('flush_period')}
 
-    def _span(self):
+    def _span(self) -> float:
         first, last = self.summary['first_receive_ns'], self.summary['last_receive_ns']
         return 0.0 if first is None else (last - first) / NANOSECONDS
 
-    def _sidecar_text(self):
+    def _sidecar_text(self) -> str:
         return '' if self.sidecar is not None else f'; no {SIDECAR}, so no custom_data'
 
 
@@ -217,10 +221,11 @@ class McapRecovery(_Recovery):
 
     storage = 'mcap'
 
-    def __init__(self, path, storage_file, sidecar):
+    def __init__(self, path: str, storage_file: str, sidecar: Mapping[str, Any] | None) -> None:
         super().__init__(path, storage_file, sidecar)
         self.decompress = _decompressor()
-        self._schemas, self._channels = {}, {}
+        self._schemas: dict[int, str] = {}
+        self._channels: dict[int, tuple[int, str]] = {}
         try:
             with open(storage_file, 'rb') as stream:
                 self._scan(stream)
@@ -241,7 +246,7 @@ class McapRecovery(_Recovery):
 
     # -- the scan ------------------------------------------------------------------------
 
-    def _records(self, stream, end):
+    def _records(self, stream: BinaryIO, end: int) -> Iterator[tuple[Any, int]]:
         """
         Yield ``(record, finish)`` of each complete top-level record before ``end``.
 
@@ -265,7 +270,7 @@ class McapRecovery(_Recovery):
             stream.seek(offset + RECORD_HEAD.size)
             yield _read_record(stream, finish, opcode, length), finish
 
-    def _scan(self, stream):
+    def _scan(self, stream: BinaryIO) -> None:
         """Read the channels and count the messages; find where the complete records end."""
         size = stream.seek(0, os.SEEK_END)
         stream.seek(0)
@@ -284,7 +289,7 @@ class McapRecovery(_Recovery):
         if first[0] != OP_HEADER:
             raise BagError(f'{self.path}: incomplete bag: {name} is not an mcap file of '
                            'rosbag2 (no header record)')
-        counts = {'chunks': 0, 'messages': 0, 'first': None, 'last': None}
+        counts: dict[str, Any] = {'chunks': 0, 'messages': 0, 'first': None, 'last': None}
         position, complete = len(MAGIC), False
         for record, position in self._records(stream, size):
             if isinstance(record, (Footer, DataEnd)):
@@ -298,7 +303,7 @@ class McapRecovery(_Recovery):
         self._end = position
         tail_messages, tail_last = (0, None) if complete else \
             self._tail(stream, size, position)
-        dropped = None
+        dropped: float | None = None
         if tail_last is not None and counts['last'] is not None:
             dropped = max(0.0, (tail_last - counts['last']) / NANOSECONDS)
         elif tail_messages == 0:
@@ -309,12 +314,12 @@ class McapRecovery(_Recovery):
             'dropped_bytes': 0 if complete else size - position,
             'dropped_messages': tail_messages, 'dropped_seconds': dropped})
 
-    def _chunk_data(self, chunk):
+    def _chunk_data(self, chunk: Chunk) -> bytes:
         """Return the decompressed records of a complete mcap chunk record, checked."""
         return self.decompress(chunk.data, chunk.compression, chunk.uncompressed_size,
                                chunk.uncompressed_crc)
 
-    def _scan_records(self, data, counts):
+    def _scan_records(self, data: bytes, counts: dict[str, Any]) -> None:
         """Count the messages of a chunk's records; define its schemas and channels."""
         position, end = 0, len(data)
         while position < end:
@@ -339,7 +344,7 @@ class McapRecovery(_Recovery):
                 self._scan_record(record, counts)
             position = start + length
 
-    def _scan_record(self, record, counts):
+    def _scan_record(self, record: Any, counts: dict[str, Any]) -> None:
         """Define a schema or channel, count a message (mcap records); skip the others."""
         if isinstance(record, Message):
             self._count(record.channel_id, record.log_time, counts)
@@ -349,7 +354,7 @@ class McapRecovery(_Recovery):
             self._define(self._channels, record.id, (record.schema_id, record.topic),
                          'channel')
 
-    def _count(self, channel, log_time, counts):
+    def _count(self, channel: int, log_time: int, counts: dict[str, Any]) -> None:
         if channel not in self._channels:
             raise _Damaged(f'a message of channel {channel} before the channel')
         counts['messages'] += 1
@@ -357,11 +362,12 @@ class McapRecovery(_Recovery):
                                                                        log_time)
         counts['last'] = log_time if counts['last'] is None else max(counts['last'], log_time)
 
-    def _define(self, table, key, value, what):
+    def _define(self, table: dict[int, Any], key: int, value: Any, what: str) -> None:
         if table.setdefault(key, value) != value:
             raise _Damaged(f'{what} {key} is defined twice, differently')
 
-    def _tail(self, stream, size, position):
+    def _tail(self, stream: BinaryIO, size: int,
+              position: int) -> tuple[int | None, int | None]:
         """
         Return ``(messages, last log time)`` the incomplete tail still shows.
 
@@ -388,7 +394,7 @@ class McapRecovery(_Recovery):
 
     # -- reading ---------------------------------------------------------------------------
 
-    def batches(self, wanted):
+    def batches(self, wanted: Iterable[int]) -> Iterator[dict[int, list[bytes]]]:
         """
         Yield ``{channel id: [raw, ...]}`` of the wanted channels, chunk by chunk.
 
@@ -402,13 +408,13 @@ class McapRecovery(_Recovery):
             raise BagError(f'{self.path}: truncated or corrupt bag: {name} is damaged before '
                            f'its end ({damage})') from None
 
-    def _batches(self, wanted):
+    def _batches(self, wanted: Collection[int]) -> Iterator[dict[int, list[bytes]]]:
         with open(self.storage_file, 'rb') as stream:
-            loose = {}
+            loose: dict[int, list[bytes]] = {}
             for record, _ in self._records(stream, self._end):
                 if isinstance(record, Chunk):
                     data = self._chunk_data(record)
-                    lists = {cid: [] for cid in wanted}
+                    lists: dict[int, list[bytes]] = {cid: [] for cid in wanted}
                     mcap_chunks.split_chunk(data, {cid: found.append
                                                    for cid, found in lists.items()})
                     found = {cid: raws for cid, raws in lists.items() if raws}
@@ -422,7 +428,7 @@ class McapRecovery(_Recovery):
             if loose:
                 yield loose
 
-    def _note(self):
+    def _note(self) -> str:
         found = self.summary
         name = found['storage_file']
         read = (f'{found["chunks"]} complete chunks read, {found["messages"]} messages over '
@@ -454,12 +460,12 @@ class _Bounded:
 
     """
 
-    def __init__(self, stream, end):
+    def __init__(self, stream: BinaryIO, end: int) -> None:
         self.stream = stream
         self.end = end
         self.overrun = False
 
-    def read(self, size=-1):
+    def read(self, size: int | None = -1) -> bytes:
         """Read at most ``size`` bytes (all, for a negative size) before ``end``."""
         left = max(0, self.end - self.stream.tell())
         if size is None or size < 0:
@@ -469,7 +475,7 @@ class _Bounded:
         return self.stream.read(min(size, left))
 
 
-def _frames(stream, end, position):
+def _frames(stream: BinaryIO, end: int, position: int) -> Iterator[tuple[Any, int, Any, bool]]:
     """
     Yield ``(opcode, offset, length, complete)`` of the record frames from ``position``.
 
@@ -490,7 +496,7 @@ def _frames(stream, end, position):
         position += RECORD_HEAD.size + length
 
 
-def _read_record(stream, finish, opcode, length):
+def _read_record(stream: BinaryIO, finish: int, opcode: int, length: int) -> Any:
     """
     Return mcap's record of opcode ``opcode`` read from ``stream`` up to ``finish``.
 
@@ -501,7 +507,7 @@ def _read_record(stream, finish, opcode, length):
 
     """
     bounded = _Bounded(stream, finish)
-    content = ReadDataStream(bounded)
+    content = ReadDataStream(cast('IO[bytes]', bounded))   # it only reads
     try:
         record = (Message.read(content, length) if opcode == OP_MESSAGE
                   else MCAP_RECORDS[opcode](content))
@@ -512,7 +518,7 @@ def _read_record(stream, finish, opcode, length):
     return record
 
 
-def _damage(opcode, error=None):
+def _damage(opcode: int, error: Exception | None = None) -> _Damaged:
     """Return the _Damaged of a complete record that mcap cannot read (``error``)."""
     if opcode != OP_CHUNK:
         return _Damaged('a schema, channel or message record does not parse')
@@ -521,9 +527,10 @@ def _damage(opcode, error=None):
     return _Damaged('a chunk header does not parse')
 
 
-def _message_heads(data, at):
+def _message_heads(data: bytes, at: int) -> tuple[int, int | None]:
     """Return ``(messages, last log time)`` of the message records from ``at`` that show."""
-    messages, last = 0, None
+    messages = 0
+    last: int | None = None
     while at + RECORD_HEAD.size + MESSAGE_HEAD.size <= len(data):
         opcode, length = RECORD_HEAD.unpack_from(data, at)
         start = at + RECORD_HEAD.size
@@ -535,7 +542,7 @@ def _message_heads(data, at):
     return messages, last
 
 
-def _decompressor():
+def _decompressor() -> Callable[[bytes, str, int, int], bytes]:
     """Return rosbags' ``decompress``, or a stand-in for uncompressed chunks when it changed."""
     try:
         mcap_chunks.check_module()
@@ -544,7 +551,7 @@ def _decompressor():
     return mcap_chunks.storage_mcap.decompress
 
 
-def _plain_chunk(data, compression, size, crc):
+def _plain_chunk(data: bytes, compression: str, size: int, crc: int) -> bytes:
     """Return an uncompressed chunk's records (rosbags' ``decompress`` is not usable)."""
     del crc   # rosbags writes none; without its decompress only the size is checked
     if compression:
@@ -555,7 +562,7 @@ def _plain_chunk(data, compression, size, crc):
 
 
 @contextlib.contextmanager
-def _committed_database(path, database):
+def _committed_database(path: str, database: str) -> Iterator[tuple[str, int]]:
     """Yield ``(database as last committed, hot journal bytes)``, rolled back in a copy."""
     name = os.path.basename(database)
     journal = database + JOURNAL_SUFFIX
@@ -604,7 +611,8 @@ class SqliteRecovery(_Recovery):
 
     storage = 'sqlite3'
 
-    def __init__(self, path, storage_file, sidecar, database, journal_bytes):
+    def __init__(self, path: str, storage_file: str, sidecar: Mapping[str, Any] | None,
+                 database: str, journal_bytes: int) -> None:
         super().__init__(path, storage_file, sidecar)
         self.database = database
         name = self.summary['storage_file']

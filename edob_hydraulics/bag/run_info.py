@@ -34,10 +34,14 @@ The keys (values are strings, floats written with ``repr``):
   the observer's d^ projection (eq. 15), both or neither.
 """
 
+from __future__ import annotations
+
 import math
+from typing import Any, Mapping
 
 from edob_hydraulics.bag.errors import CustomDataError
 from edob_hydraulics.core import laws
+from edob_hydraulics.core.rundata import RunInfo
 
 PREFIX = 'edob_hydraulics.'
 KEYS = ('controller', 'trajectory', 'solenoid_on', 'sample_time', 'max_command',
@@ -47,19 +51,20 @@ TRUE, FALSE = 'true', 'false'
 DISTURBANCE = ('d', 'disturbance_estimate')
 
 
-def key(name):
+def key(name: str) -> str:
     """Return the custom_data key of ``name``: ``edob_hydraulics.<name>``."""
     return PREFIX + name
 
 
-def source(*names):
+def source(*names: str) -> str:
     """Return how settings name a value taken from the custom_data keys ``names``."""
     return 'bag custom_data ' + '/'.join(key(name) for name in names)
 
 
-def _observer_bounds(info):
+def _observer_bounds(info: RunInfo) -> Any:
     """Return the bounds of the observer's d^ in ``info``, or None (no observer)."""
-    entry = laws.CONTROLLERS.get(info.controller)
+    entry = (laws.CONTROLLERS.get(info.controller) if info.controller is not None
+             else None)
     if entry is None or entry.observer is None:
         return None
     for name, signal, bounds in info.estimates:
@@ -68,7 +73,7 @@ def _observer_bounds(info):
     return None
 
 
-def to_custom_data(info):
+def to_custom_data(info: RunInfo) -> dict[str, str]:
     """
     Return the custom_data entries ``{key: str}`` that record ``info``.
 
@@ -85,7 +90,7 @@ def to_custom_data(info):
         The disturbance bounds are written for a controller that runs the observer.
 
     """
-    custom = {}
+    custom: dict[str, str] = {}
     if info.controller:
         custom[key('controller')] = str(info.controller)
     if info.trajectory:
@@ -104,7 +109,7 @@ def to_custom_data(info):
     return custom
 
 
-def _number(given, name, sign=None):
+def _number(given: Mapping[str, str], name: str, sign: str | None = None) -> float:
     """Return the float of ``given[name]``; ``sign`` is None, 'positive' or 'not negative'."""
     try:
         value = float(given[name].strip())
@@ -119,7 +124,7 @@ def _number(given, name, sign=None):
     return value
 
 
-def from_custom_data(custom):
+def from_custom_data(custom: Mapping[Any, Any]) -> tuple[dict[str, Any], list[str]]:
     """
     Return what a bag's custom_data says about its run, checked.
 
@@ -150,10 +155,10 @@ def from_custom_data(custom):
            if str(name).startswith(PREFIX)}
     given = {name: text for name, text in own.items() if name in KEYS}
 
-    def said(name):
+    def said(name: str) -> bool:
         return bool(given.get(name, '').strip())
 
-    recorded = {}
+    recorded: dict[str, Any] = {}
     for name in ('controller', 'trajectory'):
         if said(name):
             recorded[name] = given[name].strip()

@@ -33,7 +33,12 @@ templates (the package's one CDR codec), which ``test_evaluation`` and ``test_on
 check byte for byte against ``serialize_cdr`` (and rclpy's ``serialize_message``).
 """
 
+from __future__ import annotations
+
+import pathlib
 import struct
+from typing import (Any, Callable, cast, Collection, Final, Iterable, Iterator, Literal,
+                    Mapping, Sequence, TYPE_CHECKING)
 
 from edob_hydraulics.bag import contract as topic_contract
 from edob_hydraulics.bag import run_info
@@ -41,10 +46,14 @@ from edob_hydraulics.core import laws
 import msg_adapters
 from msg_adapters import wire
 import numpy as np
+import numpy.typing as npt
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                 QosReliability, QosTime)
 from rosbags.rosbag2 import CompressionFormat, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
+
+if TYPE_CHECKING:
+    from edob_hydraulics.core.rundata import RunData
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 JOINT_STATE = topic_contract.JOINT_STATE
@@ -52,7 +61,7 @@ ARRAY = topic_contract.FLOAT64_MULTI_ARRAY
 DIAGNOSTICS = topic_contract.DIAGNOSTICS_MSGTYPE
 STRING = 'std_msgs/msg/String'
 CLOCK = 'rosgraph_msgs/msg/Clock'
-BAG_VERSION = 9   # what Jazzy's rosbag2 writes
+BAG_VERSION: Final = 9   # what Jazzy's rosbag2 writes
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 CDR_LITTLE_ENDIAN_HEADER = wire.LITTLE_ENDIAN_HEADER
 FLOAT64_SIZE = wire.FLOAT64_SIZE
@@ -60,43 +69,47 @@ FLOAT64_SIZE = wire.FLOAT64_SIZE
 
 # Messages built from the typestore's classes.
 
-def _dimension(label, size=1, stride=1):
+def _dimension(label: str, size: int = 1, stride: int = 1) -> Any:
     dimension = TYPESTORE.types['std_msgs/msg/MultiArrayDimension']
     return dimension(label=label, size=size, stride=stride)
 
 
-def array_message(dims, data):
+def array_message(dims: Sequence[tuple[str, int, int]], data: npt.ArrayLike) -> Any:
     """Return a Float64MultiArray of ``dims`` ``[(label, size, stride)]`` and ``data``."""
     layout = TYPESTORE.types['std_msgs/msg/MultiArrayLayout'](
         dim=[_dimension(*dim) for dim in dims], data_offset=0)
     return TYPESTORE.types[ARRAY](layout=layout, data=np.asarray(data, dtype=np.float64))
 
 
-def stamped_message(labels, sample, stamp_ns, values):
+def stamped_message(labels: Sequence[str], sample: int, stamp_ns: int,
+                    values: Iterable[float]) -> Any:
     """Return a stamped Float64MultiArray as msg_adapters.encode_stamped builds it."""
     sec, nanosec = msg_adapters.split_ns(stamp_ns)
     return array_message([(label, 1, 1) for label in labels],
                          [float(sample), float(sec), float(nanosec)] + [float(v) for v in values])
 
 
-def _valve_dims(valve_names, sample, stamp_ns):
+def _valve_dims(valve_names: Sequence[str], sample: int,
+                stamp_ns: int) -> list[tuple[str, int, int]]:
     sec, nanosec = msg_adapters.split_ns(stamp_ns)
     return [(','.join(valve_names), len(valve_names), len(valve_names)),
             (f'sample={int(sample)};stamp={sec}.{nanosec:09d}', 1, 1)]
 
 
-def valve_message(sample, stamp_ns, commands, valve_names=('servo_valve',)):
+def valve_message(sample: int, stamp_ns: int, commands: npt.ArrayLike,
+                  valve_names: Sequence[str] = ('servo_valve',)) -> Any:
     """Return a valve command as msg_adapters.encode_valve_command builds it."""
     return array_message(_valve_dims(valve_names, sample, stamp_ns), commands)
 
 
-def _time(stamp_ns):
+def _time(stamp_ns: int) -> Any:
     sec, nanosec = msg_adapters.split_ns(stamp_ns)
     return TYPESTORE.types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec)
 
 
-def joint_state_message(stamp_ns, position, velocity, effort, names=('rod',), frame_id='',
-                        stamp=None):
+def joint_state_message(stamp_ns: int, position: npt.ArrayLike, velocity: npt.ArrayLike,
+                        effort: npt.ArrayLike, names: Sequence[str] = ('rod',),
+                        frame_id: str = '', stamp: tuple[int, int] | None = None) -> Any:
     """
     Return a JointState; scalar values are repeated for every name.
 
@@ -106,7 +119,7 @@ def joint_state_message(stamp_ns, position, velocity, effort, names=('rod',), fr
         sec=stamp[0], nanosec=stamp[1])
     header = TYPESTORE.types['std_msgs/msg/Header'](stamp=time, frame_id=frame_id)
 
-    def column(value):
+    def column(value: npt.ArrayLike) -> np.ndarray:
         return np.broadcast_to(np.asarray(value, dtype=np.float64), (len(names),)).copy()
 
     return TYPESTORE.types[JOINT_STATE](header=header, name=list(names),
@@ -114,7 +127,8 @@ def joint_state_message(stamp_ns, position, velocity, effort, names=('rod',), fr
                                         effort=column(effort))
 
 
-def diagnostics_message(stamp_ns, values, name=topic_contract.REALTIME_STATUS):
+def diagnostics_message(stamp_ns: int, values: Mapping[str, Any],
+                        name: str = topic_contract.REALTIME_STATUS) -> Any:
     """Return a DiagnosticArray with one status ``name`` of ``values`` {key: value}."""
     types = TYPESTORE.types
     header = types['std_msgs/msg/Header'](stamp=_time(stamp_ns), frame_id='')
@@ -125,17 +139,17 @@ def diagnostics_message(stamp_ns, values, name=topic_contract.REALTIME_STATUS):
     return types[DIAGNOSTICS](header=header, status=[status])
 
 
-def serialize(message):
+def serialize(message: Any) -> bytes:
     """Return the CDR bytes of a typestore message."""
     return bytes(TYPESTORE.serialize_cdr(message, message.__msgtype__))
 
 
-def string_message(text):
+def string_message(text: str) -> bytes:
     """Return the CDR bytes of a std_msgs/String."""
     return serialize(TYPESTORE.types[STRING](data=text))
 
 
-def clock_message(stamp_ns):
+def clock_message(stamp_ns: int) -> bytes:
     """Return the CDR bytes of a rosgraph_msgs/Clock."""
     return serialize(TYPESTORE.types[CLOCK](clock=_time(stamp_ns)))
 
@@ -144,35 +158,36 @@ def clock_message(stamp_ns):
 # msg_adapters.wire, the package's one CDR codec, without its checks (a bag may hold values a
 # node would refuse to publish).
 
-_TEMPLATES = {}
+_TEMPLATES: dict[Any, Any] = {}
 
 
-def encode_array(dims, data):
+def encode_array(dims: Sequence[tuple[str, int, int]], data: Sequence[float]) -> bytes:
     """Return the little-endian CDR of a Float64MultiArray (``msg_adapters.wire``'s)."""
     return wire.array_bytes(dims, data)
 
 
-def _stamped_template(labels):
+def _stamped_template(labels: tuple[str, ...]) -> tuple[bytes, Callable[..., bytes]]:
     if labels not in _TEMPLATES:
         _TEMPLATES[labels] = (wire.array_prefix(labels),
                               struct.Struct(f'<{len(labels)}d').pack)
     return _TEMPLATES[labels]
 
 
-def _valve_wire(valve_names):
+def _valve_wire(valve_names: tuple[str, ...]) -> Callable[..., bytes]:
     if ('valve', valve_names) not in _TEMPLATES:
         _TEMPLATES['valve', valve_names] = wire.ValveCommandWire(valve_names).pack
     return _TEMPLATES['valve', valve_names]
 
 
-def _joint_wire(joint_name):
+def _joint_wire(joint_name: str) -> Callable[..., bytes]:
     if ('joint', joint_name) not in _TEMPLATES:
         _TEMPLATES['joint', joint_name] = wire.JointStateWire((joint_name,)).pack
     return _TEMPLATES['joint', joint_name]
 
 
-def fast_raw(kind, sample, stamp_ns, values, labels=None, joint_name='rod',
-             valve_names=('servo_valve',)):
+def fast_raw(kind: str, sample: int, stamp_ns: int, values: Sequence[float],
+             labels: Sequence[str] | None = None, joint_name: str = 'rod',
+             valve_names: Sequence[str] = ('servo_valve',)) -> bytes:
     """
     Return the CDR bytes of one message, patched into a serialised template.
 
@@ -184,21 +199,21 @@ def fast_raw(kind, sample, stamp_ns, values, labels=None, joint_name='rod',
         return _joint_wire(joint_name)(sec, nanosec, values[0:1], values[1:2], values[2:3])
     if kind == 'valve':
         return _valve_wire(tuple(valve_names))(values, sample, stamp_ns)
-    prefix, pack = _stamped_template(tuple(labels))
+    prefix, pack = _stamped_template(tuple(cast('Sequence[str]', labels)))   # stamped: given
     return prefix + pack(sample, sec, nanosec, *values)
 
 
 # A RunData as contract topics.
 
-def state_layout(run):
+def state_layout(run: RunData) -> Any:
     """Return the controller-state layout of ``run.info.controller``'s law, or None."""
-    entry = laws.CONTROLLERS.get(run.info.controller)
+    entry = _entry(run)
     if entry is None:
         return None
     return msg_adapters.controller_state_layout(msg_adapters.law_name(entry.law))
 
 
-def supply_pressure(run):
+def supply_pressure(run: RunData) -> np.ndarray | None:
     """
     Return the supply pressure Ps [Pa] of each sample of ``run``, for the measurement topic.
 
@@ -212,11 +227,17 @@ def supply_pressure(run):
     return None
 
 
-def _streams(run, older=False):
+def _entry(run: RunData) -> laws.Controller | None:
+    """Return the controller table's entry of ``run.info.controller``, or None."""
+    controller = run.info.controller
+    return laws.CONTROLLERS.get(controller) if controller is not None else None
+
+
+def _streams(run: RunData, older: bool = False) -> list[tuple[str, str, str, Any, np.ndarray]]:
     """Return ``[(key, msgtype, kind, labels, values (n, m))]`` of the topics ``run`` has."""
-    entry = laws.CONTROLLERS.get(run.info.controller)
+    entry = _entry(run)
     state = state_layout(run)
-    wanted = [
+    wanted: list[tuple[str, str, str, Any, Any]] = [
         ('joint_states', JOINT_STATE, 'joint_state', None,
          topic_contract.topic_signals('joint_states')),
         ('valve_command', ARRAY, 'valve', None, (topic_contract.VALVE_SIGNAL,)),
@@ -231,7 +252,7 @@ def _streams(run, older=False):
         if key == 'sliding_variable' and (entry is None or entry.observer is None):
             continue  # only a controller that runs the observer publishes it
         wanted.append((key, ARRAY, 'stamped', layout.labels, topic_contract.topic_signals(key)))
-    columns = {}   # signals the run may lack, from its info
+    columns: dict[str, np.ndarray] = {}   # signals the run may lack, from its info
     if not older:
         supply = supply_pressure(run)
         if supply is not None:
@@ -241,7 +262,7 @@ def _streams(run, older=False):
             raise ValueError('the run has no supply_pressure signal and its info no '
                              'pressure_limits, so the measurement topic cannot be written '
                              '(older=True writes the joint states and chamber pressures)')
-    streams = []
+    streams: list[tuple[str, str, str, Any, np.ndarray]] = []
     for key, msgtype, kind, labels, signals in wanted:
         if signals and all(name in run or name in columns for name in signals):
             values = np.column_stack([np.asarray(columns[name] if name in columns
@@ -252,8 +273,11 @@ def _streams(run, older=False):
     return sorted(streams, key=lambda stream: order[stream[0]])
 
 
-def run_messages(run, contract=None, only=None, fast=False, drop=None, diagnostics=(),
-                 older=False):
+def run_messages(run: RunData, contract: topic_contract.Contract | None = None,
+                 only: Collection[str] | None = None, fast: bool = False,
+                 drop: Mapping[str, Any] | None = None,
+                 diagnostics: Iterable[tuple[int, Mapping[str, Any]]] = (),
+                 older: bool = False) -> Iterator[tuple[str, str, int, bytes]]:
     """
     Yield ``(topic, msgtype, stamp_ns, raw)`` of every sample of ``run``, sample-interleaved.
 
@@ -303,8 +327,8 @@ def run_messages(run, contract=None, only=None, fast=False, drop=None, diagnosti
                 raw = fast_raw(kind, sample, stamp_ns, row, labels, contract.joint_name,
                                contract.valve_names)
             elif kind == 'joint_state':
-                raw = serialize(joint_state_message(stamp_ns, *row,
-                                                    names=(contract.joint_name,)))
+                raw = serialize(joint_state_message(  # type: ignore[misc]   # row: x, v, F
+                    stamp_ns, *row, names=(contract.joint_name,)))
             elif kind == 'valve':
                 raw = serialize(valve_message(sample, stamp_ns, row, contract.valve_names))
             else:
@@ -315,8 +339,10 @@ def run_messages(run, contract=None, only=None, fast=False, drop=None, diagnosti
                serialize(diagnostics_message(stamp_ns, values)))
 
 
-def write_bag(path, messages, storage='mcap', custom_data=None, extra=(), compression=None,
-              qos=None):
+def write_bag(path: str | pathlib.Path, messages: Iterable[tuple[str, str, int, bytes]],
+              storage: str = 'mcap', custom_data: Mapping[str, Any] | None = None,
+              extra: Iterable[tuple[str, str]] = (), compression: Any = None,
+              qos: Mapping[str, Any] | None = None) -> str | pathlib.Path:
     """
     Write ``messages`` ``(topic, msgtype, stamp_ns, raw)`` to a version-9 rosbag2 bag.
 
@@ -345,7 +371,7 @@ def write_bag(path, messages, storage='mcap', custom_data=None, extra=(), compre
 
     """
     qos = qos or {}
-    connections = {}
+    connections: dict[str, Any] = {}
     writer = Writer(path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
     if compression is not None:
         writer.set_compression(compression, CompressionFormat.ZSTD)
@@ -363,8 +389,12 @@ def write_bag(path, messages, storage='mcap', custom_data=None, extra=(), compre
     return path
 
 
-def write_run(path, run, storage='mcap', contract=None, custom_data=True, fast=True,
-              compression=None, diagnostics=(), older=False):
+def write_run(path: str | pathlib.Path, run: RunData, storage: str = 'mcap',
+              contract: topic_contract.Contract | None = None,
+              custom_data: Mapping[str, Any] | Literal[True] | None = True, fast: bool = True,
+              compression: Any = None,
+              diagnostics: Iterable[tuple[int, Mapping[str, Any]]] = (),
+              older: bool = False) -> str | pathlib.Path:
     """
     Write ``run`` (a RunData) as a contract bag, as the package's recorder would record it.
 
@@ -379,7 +409,7 @@ def write_run(path, run, storage='mcap', contract=None, custom_data=True, fast=T
                      storage=storage, custom_data=custom_data, compression=compression)
 
 
-def qos_profile(reliable=True, transient_local=False, depth=10):
+def qos_profile(reliable: bool = True, transient_local: bool = False, depth: int = 10) -> Any:
     """Return one offered QoS profile as rosbags stores it in the metadata."""
     zero = QosTime(0, 0)
     return Qos(QosHistory.KEEP_LAST, depth,

@@ -34,14 +34,21 @@ The parameter tuple ``p`` is any NamedTuple with the fields of model.NOMINAL_MOD
 gains, max_command) and ``flow_gain_floor``.
 """
 
+from __future__ import annotations
+
 import math
+from typing import Any
 
 from edob_hydraulics.core import model
 from edob_hydraulics.core.jit import jit
+import numpy as np
+import numpy.typing as npt
 
 
 @jit
-def force(piston_pressure, rod_pressure, p):
+def force(piston_pressure: float | npt.NDArray[np.float64],
+          rod_pressure: float | npt.NDArray[np.float64],
+          p: Any) -> float | npt.NDArray[np.float64]:
     """
     Return the actuator (driving) force ``A1 P1 - A2 P2`` [N]: the one place it is computed.
 
@@ -52,7 +59,8 @@ def force(piston_pressure, rod_pressure, p):
 
 
 @jit
-def force_drift(position, velocity, piston_pressure, rod_pressure, p):
+def force_drift(position: float, velocity: float, piston_pressure: float,
+                rod_pressure: float, p: Any) -> float:
     """Return ``f``, the valve-independent part of the force rate [N/s] (nominal model)."""
     h1, h2 = model.chamber_stiffness(position, p)
     a1 = p.piston_area
@@ -62,7 +70,8 @@ def force_drift(position, velocity, piston_pressure, rod_pressure, p):
 
 
 @jit
-def force_gain(position, piston_pressure, rod_pressure, direction, supply_pressure, p):
+def force_gain(position: float, piston_pressure: float, rod_pressure: float,
+               direction: float, supply_pressure: float, p: Any) -> float:
     """
     Return ``g(x, sg(direction))`` [N/(s V)], the force rate per volt of valve command.
 
@@ -79,7 +88,8 @@ def force_gain(position, piston_pressure, rod_pressure, direction, supply_pressu
 
 
 @jit
-def invert(required_rate, position, piston_pressure, rod_pressure, supply_pressure, p):
+def invert(required_rate: float, position: float, piston_pressure: float,
+           rod_pressure: float, supply_pressure: float, p: Any) -> float:
     """
     Return the valve command [V] that gives ``g u = required_rate`` [N/s], saturated.
 

@@ -19,10 +19,14 @@ A reference the plant cannot follow decides a comparison by the plant's capacity
 controllers: the reproduction report flags such scenarios.
 """
 
+from __future__ import annotations
+
+from typing import Any, Mapping
+
 from edob_hydraulics.core import trajectory
 
 
-def capacity(values):
+def capacity(values: Mapping[str, Any]) -> dict[str, Any] | None:
     """
     Return what a sinusoid scenario demands of the cylinder at its peak speed, and what it has.
 
@@ -42,7 +46,7 @@ def capacity(values):
     tank = values['hydraulics.tank_pressure']
     piston = values['cylinder.piston_area']
     annulus = values['cylinder.annulus_area']
-    result = {'peak_speed_m_s': speed}
+    result: dict[str, Any] = {'peak_speed_m_s': speed}
     for direction, damping, available in (
             ('extend', values[solenoid + 'damping_extend'], supply * piston - tank * annulus),
             ('retract', values[solenoid + 'damping_retract'], supply * annulus - tank * piston)):

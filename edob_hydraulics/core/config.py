@@ -24,6 +24,8 @@ Parameter names are the dotted ROS names (``cylinder.mass``). A parameter lives 
 ``/**`` section (``section: shared``) or in the section of the one node that declares it.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import difflib
 import math
@@ -31,6 +33,7 @@ import os
 import re
 import stat
 import sys
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from edob_hydraulics.core.errors import ParameterError
 import yaml
@@ -50,7 +53,7 @@ MAX_YAML_DEPTH = 64   # [levels] of nested mappings and lists a YAML file may ha
 class _Refused(yaml.YAMLError):
     """What the loader refuses before composing a node: ``problem``, at ``problem_mark``."""
 
-    def __init__(self, problem, mark):
+    def __init__(self, problem: str, mark: Any) -> None:
         super().__init__(problem)
         self.problem = problem
         self.problem_mark = mark
@@ -68,7 +71,7 @@ class _Yaml12Loader(yaml.SafeLoader):
     composer would end in a RecursionError.
     """
 
-    def compose_node(self, parent, index):
+    def compose_node(self, parent: Any, index: Any) -> Any:
         """Refuse an alias, an anchor or one level too deep; compose the node otherwise."""
         event = self.peek_event()
         if isinstance(event, yaml.AliasEvent) or getattr(event, 'anchor', None) is not None:
@@ -111,7 +114,7 @@ class ParameterSpec:
     range: tuple = ()  # noqa: A003 - the schema's own word
     choices: tuple = ()
 
-    def describe(self):
+    def describe(self) -> str:
         """Return the description with unit and constraint, as shown by ``ros2 param describe``."""
         parts = [self.description]
         if self.unit:
@@ -123,14 +126,14 @@ class ParameterSpec:
         return ' '.join(parts)
 
 
-def params_dir():
+def params_dir() -> str:
     """
     Return the directory holding the installed parameter files.
 
     Looked up in order: ``$EDOB_HYDRAULICS_PARAMS_DIR``; the ament index (colcon install);
     ``<prefix>/share/edob_hydraulics/params`` (pip install); the source tree.
     """
-    candidates = []
+    candidates: list[str] = []
     if os.environ.get(PARAMS_DIR_ENV):
         candidates.append(os.environ[PARAMS_DIR_ENV])
     try:
@@ -146,7 +149,7 @@ def params_dir():
     raise ParameterError(f'cannot find {PARAMS_FILE_NAME} in any of: ' + ', '.join(candidates))
 
 
-def default_params_file():
+def default_params_file() -> str:
     """Return the path of the default parameter file."""
     return os.path.join(params_dir(), PARAMS_FILE_NAME)
 
@@ -154,7 +157,7 @@ def default_params_file():
 PROFILES_DIR_NAME = 'profiles'
 
 
-def profile_names():
+def profile_names() -> list[str]:
     """Return the names of the plant profiles (``params/profiles/NAME.yaml``), sorted."""
     directory = os.path.join(params_dir(), PROFILES_DIR_NAME)
     if not os.path.isdir(directory):
@@ -163,7 +166,7 @@ def profile_names():
                   if name.endswith('.yaml'))
 
 
-def profile_file(name):
+def profile_file(name: str) -> str:
     """
     Return the path of the plant profile ``name`` (an overlay params file).
 
@@ -188,7 +191,7 @@ def profile_file(name):
 TUNED_DIR_NAME = 'tuned'
 
 
-def tuned_file(name):
+def tuned_file(name: str) -> str:
     """
     Return the path of the tuned gains ``params/tuned/NAME.yaml`` (tools/tune_rig.py).
 
@@ -209,7 +212,7 @@ MAX_NAME_LENGTH = 80       # [characters] of a name a file gives (section, key, 
 MAX_STRING_LENGTH = 4096   # [characters] of a string value a file gives (a path: PATH_MAX)
 
 
-def size_text(size):
+def size_text(size: int) -> str:
     """Return a size in bytes as a message says it: ``1048576 bytes (1 MiB)``."""
     mib = size / (1024 * 1024)
     return f'{size} bytes' + (f' ({mib:g} MiB)' if size >= 1024 * 1024 else '')
@@ -225,7 +228,9 @@ class YamlFileError(ParameterError):
     it was refused by its size.
     """
 
-    def __init__(self, path, reason, line=None, column=None, read=True, limit=None):
+    def __init__(self, path: str | os.PathLike[str], reason: str, line: int | None = None,
+                 column: int | None = None, read: bool = True,
+                 limit: int | None = None) -> None:
         self.path, self.reason, self.line, self.column = path, reason, line, column
         self.read, self.limit = read, limit
         if not read:
@@ -234,13 +239,13 @@ class YamlFileError(ParameterError):
             super().__init__(f'{path}' + (f' line {line}' if line else '') + f': {reason}')
 
 
-def _too_large(path, size, limit):
+def _too_large(path: str | os.PathLike[str], size: int | None, limit: int) -> YamlFileError:
     shown_size = size_text(size) if size is not None else f'more than {limit} bytes'
     return YamlFileError(path, f'{shown_size}, larger than the bound of {size_text(limit)}',
                          read=False, limit=limit)
 
 
-def load_yaml_text(text, path='<text>'):
+def load_yaml_text(text: str, path: str | os.PathLike[str] = '<text>') -> Any:
     """
     Return the YAML ``text`` parsed with the loader of the params files (no aliases).
 
@@ -265,7 +270,7 @@ def load_yaml_text(text, path='<text>'):
         raise YamlFileError(path, 'not valid YAML: nested too deeply') from None
 
 
-def read_yaml_file(path, limit=None):
+def read_yaml_file(path: str | os.PathLike[str], limit: int | None = None) -> Any:
     """
     Return the content of the YAML file ``path``; raise YamlFileError naming it otherwise.
 
@@ -302,21 +307,21 @@ def read_yaml_file(path, limit=None):
     return load_yaml_text(text, path)
 
 
-def _read_yaml(path):
+def _read_yaml(path: str | os.PathLike[str]) -> Any:
     """Return the content of the YAML file ``path`` (``read_yaml_file``, the default bound)."""
     return read_yaml_file(path)
 
 
-_SCHEMA_CACHE = {}
+_SCHEMA_CACHE: dict[str | os.PathLike[str], dict[str, ParameterSpec]] = {}
 
 
-def load_schema(path=None):
+def load_schema(path: str | os.PathLike[str] | None = None) -> dict[str, ParameterSpec]:
     """Return ``{name: ParameterSpec}`` from schema.yaml."""
     path = path or os.path.join(params_dir(), SCHEMA_FILE_NAME)
     if path in _SCHEMA_CACHE:
         return _SCHEMA_CACHE[path]
     raw = _read_yaml(path)
-    schema = {}
+    schema: dict[str, ParameterSpec] = {}
     for name, entry in raw.items():
         used_by = entry.get('used_by', [entry['section']])
         schema[name] = ParameterSpec(
@@ -336,7 +341,7 @@ MODEL_CONTROLLERS_TOKEN = 'model_controllers'  # those whose law carries the nom
 OBSERVED_CONTROLLERS_TOKEN = 'observed_controllers'  # those that run with edob_observer
 
 
-def node_groups(node_name):
+def node_groups(node_name: str) -> set[str]:
     """Return the names a schema entry's ``used_by`` can give ``node_name`` under."""
     from edob_hydraulics.core import laws
     groups = {node_name}
@@ -350,7 +355,8 @@ def node_groups(node_name):
     return groups
 
 
-def node_parameters(schema, node_name):
+def node_parameters(schema: Mapping[str, ParameterSpec],
+                    node_name: str) -> dict[str, ParameterSpec]:
     """
     Return the specs a node declares.
 
@@ -363,8 +369,8 @@ def node_parameters(schema, node_name):
             if spec.section == node_name or groups & set(spec.used_by)}
 
 
-def _flatten(tree, prefix=''):
-    flat = {}
+def _flatten(tree: Mapping[Any, Any], prefix: str = '') -> dict[str, Any]:
+    flat: dict[str, Any] = {}
     for key, value in tree.items():
         name = f'{prefix}{key}'
         if isinstance(value, dict):
@@ -374,7 +380,8 @@ def _flatten(tree, prefix=''):
     return flat
 
 
-def check_value(spec, value, strict=True, quote=True):
+def check_value(spec: ParameterSpec, value: Any, strict: bool = True,
+                quote: bool = True) -> Any:
     """
     Return ``value`` checked against ``spec``; raise ParameterError naming it otherwise.
 
@@ -422,13 +429,13 @@ def check_value(spec, value, strict=True, quote=True):
     return value
 
 
-def _check_length(name, text):
+def _check_length(name: str, text: str) -> None:
     if len(text) > MAX_STRING_LENGTH:
         raise ParameterError(f'{name}: a string of {len(text)} characters, longer than the '
                              f'bound of {MAX_STRING_LENGTH}')
 
 
-def _unit(spec):
+def _unit(spec: ParameterSpec) -> str:
     return f' {spec.unit}' if spec.unit and spec.unit != '1' else ''
 
 
@@ -436,13 +443,13 @@ ROS_PARAMETERS = 'ros__parameters'
 _SHOWN_NAME = MAX_NAME_LENGTH   # [characters] of a name from a file shown in a message
 
 
-def shown(name):
+def shown(name: object) -> str:
     """Return ``name`` quoted for a message; a longer one than _SHOWN_NAME by its length."""
     name = str(name)
     return repr(name) if len(name) <= _SHOWN_NAME else f'<a name of {len(name)} characters>'
 
 
-def described(value, quote=True):
+def described(value: object, quote: bool = True) -> str:
     """
     Return ``value`` as a message shows it.
 
@@ -466,13 +473,13 @@ def described(value, quote=True):
     return f'a value of type {type(value).__name__}'
 
 
-def did_you_mean(name, known):
+def did_you_mean(name: object, known: Iterable[str]) -> str:
     """Return `` (did you mean 'x'?)`` for the closest of ``known`` to ``name``, or ''."""
     close = difflib.get_close_matches(str(name), sorted(known), n=1, cutoff=0.75)
     return f' (did you mean {close[0]!r}?)' if close else ''
 
 
-def read_params_file(path):
+def read_params_file(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
     """
     Return the node sections of a ROS params file: ``{section: {name: value}}``.
 
@@ -497,23 +504,24 @@ def read_params_file(path):
         raise ParameterError(f'{path}: expected node sections with {ROS_PARAMETERS}, '
                              f'not a {_yaml_kind(raw)}')
     _check_sections(path, raw, ())
-    sections = {}
+    sections: dict[str, dict[str, Any]] = {}
     _collect_sections(raw, '', sections)
     return sections
 
 
-def _yaml_kind(value):
+def _yaml_kind(value: object) -> str:
     return 'list' if isinstance(value, list) else 'single value'
 
 
-def _place(places):
+def _place(places: Sequence[int]) -> str:
     """Return where a key is, by position only: ``top-level key 2``, ``key 2.1``."""
     if len(places) == 1:
         return f'top-level key {places[0]}'
     return 'key ' + '.'.join(str(place) for place in places)
 
 
-def _check_sections(path, tree, places):
+def _check_sections(path: str | os.PathLike[str], tree: Mapping[Any, Any],
+                    places: tuple[int, ...]) -> None:
     """Refuse a tree that is not node sections (or namespaces of them), naming no key."""
     for number, body in enumerate(tree.values(), start=1):
         here = places + (number,)
@@ -532,7 +540,8 @@ def _check_sections(path, tree, places):
                                  'parameter names')
 
 
-def _collect_sections(tree, prefix, sections):
+def _collect_sections(tree: Mapping[Any, Any], prefix: str,
+                      sections: dict[str, dict[str, Any]]) -> None:
     """Collect the node sections of a tree ``_check_sections`` took."""
     for key, body in tree.items():
         section = f'{prefix}/{key}' if prefix else str(key)
@@ -542,7 +551,8 @@ def _collect_sections(tree, prefix, sections):
         sections.setdefault(section, {}).update(_flatten(body[ROS_PARAMETERS] or {}))
 
 
-def parse_params_file(path, schema=None):
+def parse_params_file(path: str | os.PathLike[str],
+                      schema: Mapping[str, ParameterSpec] | None = None) -> dict[str, Any]:
     """
     Return the flat ``{name: value}`` of a ROS params file, each value validated.
 
@@ -552,7 +562,7 @@ def parse_params_file(path, schema=None):
     """
     schema = schema or load_schema()
     sections = {SHARED_SECTION} | {spec.section for spec in schema.values()}
-    values = {}
+    values: dict[str, Any] = {}
     for section, parameters in read_params_file(path).items():
         if section not in sections:
             raise ParameterError(f'{path}: unknown node section {shown(section)} '
@@ -574,7 +584,7 @@ def parse_params_file(path, schema=None):
     return values
 
 
-def parse_assignment(text, schema):
+def parse_assignment(text: str, schema: Mapping[str, ParameterSpec]) -> tuple[str, Any]:
     """
     Parse a command-line ``name=value`` against the schema; return ``(name, value)``.
 
@@ -589,6 +599,7 @@ def parse_assignment(text, schema):
         close = [known for known in schema if known.endswith('.' + name) or known == name]
         hint = f' (did you mean {close[0]}?)' if close else ''
         raise ParameterError(f'--set: unknown parameter {shown(name)}{hint}')
+    value: Any
     if spec.type == 'string':
         value = literal
     else:
@@ -601,7 +612,9 @@ def parse_assignment(text, schema):
     return name, check_value(spec, value, strict=False)
 
 
-def load_parameters(path=None, overrides=(), schema=None):
+def load_parameters(path: str | Sequence[str | os.PathLike[str]] | None = None,
+                    overrides: Iterable[str] | dict[str, Any] = (),
+                    schema: Mapping[str, ParameterSpec] | None = None) -> dict[str, Any]:
     """
     Return the validated flat parameters: defaults, then ``path``, then ``overrides``.
 
@@ -643,7 +656,7 @@ def load_parameters(path=None, overrides=(), schema=None):
     return values
 
 
-def check_consistency(values):
+def check_consistency(values: Mapping[str, Any]) -> None:
     """
     Raise ParameterError where parameters are valid alone but not together.
 
@@ -654,7 +667,8 @@ def check_consistency(values):
             raise ParameterError(message(*(values[n] for n in names)))
 
 
-_CONSISTENCY_RULES = (
+_CONSISTENCY_RULES: tuple[tuple[tuple[str, ...], Callable[..., bool],
+                                Callable[..., str]], ...] = (
     (('hydraulics.tank_pressure', 'hydraulics.supply_pressure'), lambda pt, ps: pt < ps,
      lambda pt, ps: f'hydraulics.tank_pressure ({pt:g} Pa) must be below '
                     f'hydraulics.supply_pressure ({ps:g} Pa)'),

@@ -25,9 +25,12 @@ no absolute pressure at all; above, a single-rod cylinder would have to intensif
 by more than its area ratio (about 2 here).
 """
 
-from typing import NamedTuple
+from __future__ import annotations
+
+from typing import Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 OUT_OF_RANGE = 'out_of_range'
 PRESSURE_FACTOR = 2.0   # pressures within [0, 2 Ps]
@@ -42,7 +45,7 @@ class InputLimits(NamedTuple):
     max_sliding_variable: float  # [m/s] |s|
 
 
-def input_limits(values):
+def input_limits(values: Mapping[str, Any]) -> InputLimits:
     """Return the InputLimits of the flat parameters (those a node declares)."""
     return InputLimits(
         max_pressure=PRESSURE_FACTOR * values['hydraulics.supply_pressure'],
@@ -50,7 +53,8 @@ def input_limits(values):
         max_sliding_variable=values.get('input_limits.max_sliding_variable', np.inf))
 
 
-def measurement_fault(measurement, limits):
+def measurement_fault(measurement: npt.NDArray[np.float64] | Sequence[float],
+                      limits: InputLimits) -> str | None:
     """
     Return why a measurement (x1, x2, P1, P2, Ps) is implausible, or None.
 
@@ -65,7 +69,7 @@ def measurement_fault(measurement, limits):
     return None
 
 
-def sliding_variable_fault(value, limits):
+def sliding_variable_fault(value: float, limits: InputLimits) -> str | None:
     """Return why a sliding variable s (eq. 19) is implausible, or None."""
     if abs(value) > limits.max_sliding_variable:
         return (f'|s| above input_limits.max_sliding_variable '

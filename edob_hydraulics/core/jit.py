@@ -27,6 +27,8 @@ functions as plain Python; the benchmark uses that for its pure-Python reference
 that numba inlines into their callers; ``jit_uncached`` for the closed loops.
 """
 
+from __future__ import annotations
+
 import hashlib
 import os
 import pathlib
@@ -37,7 +39,7 @@ import numba
 _CORE = pathlib.Path(__file__).resolve().parent
 
 
-def _cache_directory():
+def _cache_directory() -> pathlib.Path | None:
     digest = hashlib.sha1()
     for source in sorted(_CORE.rglob('*.py')):
         digest.update(str(source.relative_to(_CORE)).encode())

@@ -28,6 +28,8 @@ adds what the design model lumps into ``d``:
   behaved (Section 4 uses 2500 sgn(x2) N).
 """
 
+from __future__ import annotations
+
 import math
 
 from edob_hydraulics.core.jit import jit
@@ -40,7 +42,8 @@ HYSTERESIS_MODELS = {'none': HYSTERESIS_NONE, 'bouc_wen': HYSTERESIS_BOUC_WEN,
 
 
 @jit
-def quadratic_damping(velocity, damping_extend, damping_retract):
+def quadratic_damping(velocity: float, damping_extend: float,
+                      damping_retract: float) -> float:
     """Return ``b1 sg(x2) x2^2 - b2 sg(-x2) x2^2`` (eq. 7 with sg of eq. 4)."""
     if velocity >= 0.0:
         return damping_extend * velocity * velocity
@@ -54,7 +57,7 @@ TANH_SATURATION = 20.0
 
 
 @jit
-def friction_force(velocity, coulomb_friction, velocity_band):
+def friction_force(velocity: float, coulomb_friction: float, velocity_band: float) -> float:
     """
     Return the smoothed Coulomb friction ``Fc tanh(x2 / v_band)``.
 
@@ -69,8 +72,9 @@ def friction_force(velocity, coulomb_friction, velocity_band):
 
 
 @jit
-def hysteresis_rate(model, hysteresis_state, velocity, damping_extend, damping_retract,
-                    hysteresis_length, maxwell_time_constant):
+def hysteresis_rate(model: int, hysteresis_state: float, velocity: float,
+                    damping_extend: float, damping_retract: float, hysteresis_length: float,
+                    maxwell_time_constant: float) -> float:
     """
     Return the time derivative of the hysteresis state.
 
@@ -86,8 +90,9 @@ def hysteresis_rate(model, hysteresis_state, velocity, damping_extend, damping_r
 
 
 @jit
-def load_force(model, hysteresis_state, velocity, damping_extend, damping_retract,
-               hysteresis_force, coulomb_friction, velocity_band):
+def load_force(model: int, hysteresis_state: float, velocity: float, damping_extend: float,
+               damping_retract: float, hysteresis_force: float, coulomb_friction: float,
+               velocity_band: float) -> float:
     """Return the true load force [N] on the rod (positive opposes extension)."""
     friction = friction_force(velocity, coulomb_friction, velocity_band)
     if model == HYSTERESIS_MAXWELL:

@@ -62,12 +62,16 @@ Assumptions (docs/MARGINS.md):
   point's own slow drift along the ramp (36 mm over a run) is not read as response.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import math
+from typing import Any, Callable, Mapping, Sequence
 
 from edob_hydraulics.core import laws, observer, plant, simulation, trajectory
 from edob_hydraulics.core.jit import jit_uncached
 import numpy as np
+import numpy.typing as npt
 
 ADMITTED_PHASE_MARGIN_DEG = 30.0   # [deg] a tuning with a smaller one is not admitted
 OPERATING_POINTS = 5               # spread over the visited stroke range
@@ -92,7 +96,8 @@ PASSING_SPEED = 0.02               # [m/s] of the rod through an operating point
 
 # -- The hydraulic natural frequency -------------------------------------------------------
 
-def hydraulic_natural_frequency(params, position):
+def hydraulic_natural_frequency(params: Any, position: float | npt.NDArray[np.float64]
+                                ) -> float | npt.NDArray[np.float64]:
     """
     Return the hydraulic natural frequency omega_h [rad/s] at rod ``position`` [m].
 
@@ -118,7 +123,7 @@ def hydraulic_natural_frequency(params, position):
     return np.sqrt(stiffness / params.mass)
 
 
-def natural_frequency_minimum(params):
+def natural_frequency_minimum(params: Any) -> tuple[float, float]:
     """
     Return ``(x, omega_h)``: where [m] in the stroke omega_h is least, and that least [rad/s].
 
@@ -134,8 +139,9 @@ def natural_frequency_minimum(params):
 
 # -- Excitation and the estimate of L ------------------------------------------------------
 
-def excited_bins(period, sample_time, lowest=LOWEST_FREQUENCY, highest=None,
-                 count=COMPONENTS):
+def excited_bins(period: int, sample_time: float, lowest: float = LOWEST_FREQUENCY,
+                 highest: float | None = None,
+                 count: int = COMPONENTS) -> npt.NDArray[np.int_]:
     """
     Return the DFT bins (integers, ascending, unique) of a log-spaced multisine.
 
@@ -149,7 +155,8 @@ def excited_bins(period, sample_time, lowest=LOWEST_FREQUENCY, highest=None,
     return np.unique(np.round(np.geomspace(low, high, count)).astype(int))
 
 
-def multisine(period, bins, amplitude=COMPONENT_AMPLITUDE, periods=1):
+def multisine(period: int, bins: npt.NDArray[np.int_] | Sequence[int],
+              amplitude: float = COMPONENT_AMPLITUDE, periods: int = 1) -> npt.NDArray[np.float64]:
     """
     Return ``periods`` periods of ``sum amplitude cos(2 pi b k / period + phi_b)`` [V].
 
@@ -163,7 +170,9 @@ def multisine(period, bins, amplitude=COMPONENT_AMPLITUDE, periods=1):
     return signal
 
 
-def loop_transfer(applied, returned, period, bins, periods=AVERAGED_PERIODS):
+def loop_transfer(applied: npt.ArrayLike, returned: npt.ArrayLike, period: int,
+                  bins: npt.NDArray[np.int_],
+                  periods: int = AVERAGED_PERIODS) -> npt.NDArray[np.complex128]:
     """
     Return ``L = -C / U`` at ``bins`` from the applied ``u`` and the returned ``c``.
 
@@ -189,13 +198,14 @@ def loop_transfer(applied, returned, period, bins, periods=AVERAGED_PERIODS):
     return -np.fft.rfft(c)[bins] / np.fft.rfft(u)[bins]
 
 
-def _crossing(f1, f2, y1, y2, level=0.0):
+def _crossing(f1: float, f2: float, y1: float, y2: float,
+              level: float = 0.0) -> tuple[float, float]:
     """Return where the line through (log f1, y1), (log f2, y2) takes ``level``."""
     weight = (level - y1) / (y2 - y1)
     return math.exp(math.log(f1) + weight * (math.log(f2) - math.log(f1))), weight
 
 
-def _wrap(angle):
+def _wrap(angle: float) -> float:
     """Return ``angle`` [rad] in (-pi, pi]."""
     return angle - 2.0 * math.pi * math.ceil((angle - math.pi) / (2.0 * math.pi))
 
@@ -233,12 +243,12 @@ class LoopMargins:
     peak_sensitivity: float
 
     @property
-    def gain_margin_db(self):
+    def gain_margin_db(self) -> float:
         """Return the gain margin in dB."""
         return 20.0 * math.log10(self.gain_margin) if self.gain_margin > 0.0 else -math.inf
 
 
-def margins_of(frequencies, response):
+def margins_of(frequencies: npt.ArrayLike, response: npt.ArrayLike) -> LoopMargins:
     """
     Return the LoopMargins of ``response`` L at ``frequencies`` [Hz] (ascending).
 
@@ -284,7 +294,7 @@ def margins_of(frequencies, response):
 
 # -- The empirical check -------------------------------------------------------------------
 
-def grows(response, pulse_index, window):
+def grows(response: npt.ArrayLike, pulse_index: int, window: int) -> bool:
     """
     Return whether a pulse's ``response`` grows: the loop is not stable.
 
@@ -304,8 +314,9 @@ def grows(response, pulse_index, window):
     return bool(late > earlier)
 
 
-def unstable(run, gain, added_delay, settle, watch, window, pulse=PULSE_AMPLITUDE,
-             limit=None):
+def unstable(run: Callable[..., tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]],
+             gain: float, added_delay: int, settle: int, watch: int, window: int,
+             pulse: float = PULSE_AMPLITUDE, limit: float | None = None) -> bool:
     """
     Return whether the loop ``run`` is unstable at command ``gain`` and ``added_delay``.
 
@@ -328,7 +339,8 @@ def unstable(run, gain, added_delay, settle, watch, window, pulse=PULSE_AMPLITUD
     return grows(pulsed - quiet, settle, window)
 
 
-def smallest_unstable_gain(is_unstable, high=MAX_GAIN, tolerance=GAIN_TOLERANCE):
+def smallest_unstable_gain(is_unstable: Callable[[float], bool], high: float = MAX_GAIN,
+                           tolerance: float = GAIN_TOLERANCE) -> float | None:
     """
     Return the smallest command gain above 1 for which ``is_unstable(gain)``, or None.
 
@@ -350,7 +362,8 @@ def smallest_unstable_gain(is_unstable, high=MAX_GAIN, tolerance=GAIN_TOLERANCE)
     return upper
 
 
-def smallest_unstable_delay(is_unstable, most=MAX_ADDED_DELAY):
+def smallest_unstable_delay(is_unstable: Callable[[int], bool],
+                            most: int = MAX_ADDED_DELAY) -> int | None:
     """Return the fewest whole samples of added delay for which ``is_unstable``, or None."""
     for samples in range(1, most + 1):
         if is_unstable(samples):
@@ -360,7 +373,7 @@ def smallest_unstable_delay(is_unstable, most=MAX_ADDED_DELAY):
 
 # -- The package's loop --------------------------------------------------------------------
 
-def _make_loops(control):
+def _make_loops(control: Any) -> tuple[Any, Any]:
     """
     Return the compiled loops of a law (with the observer, without), as core.simulation's.
 
@@ -369,9 +382,12 @@ def _make_loops(control):
     """
 
     @jit_uncached
-    def with_observer(law_p, law_state, law_size, observer_state, observer_p, sliding,
-                      plant_state, sensor_state, plant_p, references, injection, gain,
-                      added_delay, applied, returned):
+    def with_observer(law_p: Any, law_state: npt.NDArray[np.float64], law_size: int,
+                      observer_state: npt.NDArray[np.float64], observer_p: Any, sliding: int,
+                      plant_state: npt.NDArray[np.float64], sensor_state: npt.NDArray[np.float64],
+                      plant_p: Any, references: npt.NDArray[np.float64],
+                      injection: npt.NDArray[np.float64], gain: float, added_delay: int,
+                      applied: npt.NDArray[np.float64], returned: npt.NDArray[np.float64]) -> None:
         measurement = np.empty(plant.MEASUREMENT_SIZE)
         held = np.zeros(1)
         line = np.zeros(max(added_delay, 1))
@@ -392,8 +408,11 @@ def _make_loops(control):
             plant.step(plant_state, plant.hold_command(held, valve, plant_p), plant_p)
 
     @jit_uncached
-    def alone(law_p, law_state, law_size, plant_state, sensor_state, plant_p, references,
-              injection, gain, added_delay, applied, returned):
+    def alone(law_p: Any, law_state: npt.NDArray[np.float64], law_size: int,
+              plant_state: npt.NDArray[np.float64], sensor_state: npt.NDArray[np.float64],
+              plant_p: Any, references: npt.NDArray[np.float64],
+              injection: npt.NDArray[np.float64], gain: float, added_delay: int,
+              applied: npt.NDArray[np.float64], returned: npt.NDArray[np.float64]) -> None:
         measurement = np.empty(plant.MEASUREMENT_SIZE)
         held = np.zeros(1)
         line = np.zeros(max(added_delay, 1))
@@ -414,16 +433,16 @@ def _make_loops(control):
     return with_observer, alone
 
 
-_LOOPS = {}
+_LOOPS: dict[str, tuple[Any, tuple[Any, Any]]] = {}
 
 
-def _loops(law):
+def _loops(law: laws.Law) -> tuple[Any, Any]:
     if law.name not in _LOOPS or _LOOPS[law.name][0] is not law.control:
         _LOOPS[law.name] = (law.control, _make_loops(law.control))
     return _LOOPS[law.name][1]
 
 
-def ideal_values(values, keep_load=True):
+def ideal_values(values: Mapping[str, Any], keep_load: bool = True) -> dict[str, Any]:
     """
     Return a copy of ``values`` with the plant's noise and quantisation off.
 
@@ -442,7 +461,9 @@ def ideal_values(values, keep_load=True):
     return ideal
 
 
-def passing_loop(values, controller, position, speed=PASSING_SPEED):
+def passing_loop(values: Mapping[str, Any], controller: str, position: float,
+                 speed: float = PASSING_SPEED
+                 ) -> Callable[..., tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]:
     """
     Return ``run(injection, gain, added_delay, centre) -> (applied, returned)``.
 
@@ -461,7 +482,8 @@ def passing_loop(values, controller, position, speed=PASSING_SPEED):
     with_observer, alone = _loops(law)
     observer_p = observer.observer_params(values) if entry.observer is not None else None
 
-    def run(injection, gain=1.0, added_delay=0, centre=0):
+    def run(injection: npt.ArrayLike, gain: float = 1.0, added_delay: int = 0,
+            centre: int = 0) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         injection = np.ascontiguousarray(injection, dtype=float)
         times = (np.arange(injection.size) - centre) * sample_time
         references = np.zeros((injection.size, trajectory.REFERENCE_SIZE))
@@ -504,8 +526,8 @@ class PointMargins:
     margins: LoopMargins
     bandwidth_ratio: float
     stable: bool
-    empirical_gain: float
-    empirical_delay_samples: int
+    empirical_gain: float | None
+    empirical_delay_samples: int | None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -525,14 +547,14 @@ class Margins:
     sample_time_s: float
     added_delay_samples_of_profile: int
     points: tuple
-    frequencies_hz: np.ndarray
+    frequencies_hz: np.ndarray | None   # None without points
     responses: np.ndarray
     worst: dict
     admitted: bool
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """Return the figures as plain JSON types (NaN and inf as None)."""
-        def plain(value):
+        def plain(value: Any) -> Any:
             if isinstance(value, float) and not math.isfinite(value):
                 return None
             return value
@@ -553,7 +575,8 @@ class Margins:
                           for name, (value, position) in self.worst.items()}}
 
 
-def visited_positions(values, count=OPERATING_POINTS):
+def visited_positions(values: Mapping[str, Any],
+                      count: int = OPERATING_POINTS) -> tuple[float, ...]:
     """Return ``count`` positions [m] spread evenly over the range the reference visits."""
     lowest, highest = trajectory.trajectory_from_parameters(values).position_range()
     return tuple(float(x) for x in np.linspace(lowest, highest, count))
@@ -565,14 +588,14 @@ _WORST = (('phase_margin_deg', True), ('gain_margin', True), ('delay_margin_s', 
           ('empirical_gain', True), ('empirical_delay_samples', True))
 
 
-def _figure(point, name):
+def _figure(point: PointMargins, name: str) -> Any:
     if hasattr(point.margins, name):
         return getattr(point.margins, name)
     return getattr(point, name)
 
 
-def _worst(points):
-    worst = {}
+def _worst(points: Sequence[PointMargins]) -> dict[str, tuple[Any, Any]]:
+    worst: dict[str, tuple[Any, Any]] = {}
     for name, least in _WORST:
         known = [(_figure(p, name), p.position_m) for p in points
                  if _figure(p, name) is not None and not math.isnan(_figure(p, name))]
@@ -583,7 +606,9 @@ def _worst(points):
     return worst
 
 
-def point_margins(values, controller, position, empirical=True, speed=PASSING_SPEED):
+def point_margins(values: Mapping[str, Any], controller: str, position: float,
+                  empirical: bool = True, speed: float = PASSING_SPEED
+                  ) -> tuple[PointMargins, npt.NDArray[np.float64], npt.NDArray[np.complex128]]:
     """
     Return ``(PointMargins, frequencies [Hz], L)`` of ``controller`` passing ``position``.
 
@@ -610,11 +635,12 @@ def point_margins(values, controller, position, empirical=True, speed=PASSING_SP
     window = int(round(WINDOW_TIME / sample_time))
     limit = SATURATED * values['valve.max_command']
 
-    def at(gain, delay):
+    def at(gain: float, delay: int) -> bool:
         return unstable(run, gain, delay, settle, watch, window, limit=limit)
 
     stable = not at(1.0, 0)
-    gain = delay = None
+    gain: float | None = None
+    delay: int | None = None
     if empirical and stable:
         gain = smallest_unstable_gain(lambda g: at(g, 0))
         delay = smallest_unstable_delay(lambda n: at(1.0, n))
@@ -624,8 +650,9 @@ def point_margins(values, controller, position, empirical=True, speed=PASSING_SP
     return point, frequencies, response
 
 
-def loop_margins(values, controller, positions=None, empirical=True, keep_load=True,
-                 speed=PASSING_SPEED):
+def loop_margins(values: Mapping[str, Any], controller: str,
+                 positions: Sequence[float] | None = None, empirical: bool = True,
+                 keep_load: bool = True, speed: float = PASSING_SPEED) -> Margins:
     """
     Return the Margins of ``controller`` over ``positions`` (default: ``visited_positions``).
 
@@ -660,7 +687,7 @@ def loop_margins(values, controller, positions=None, empirical=True, keep_load=T
             raise ValueError(f'position {position:g} m is not inside the stroke '
                              f'(0, {values["cylinder.stroke"]:g}) m')
     points, responses = [], []
-    frequencies = None
+    frequencies: np.ndarray | None = None
     for position in positions:
         point, frequencies, response = point_margins(values, controller, position, empirical,
                                                      speed)

@@ -20,12 +20,19 @@ the same figures, computed the same way, in the same units (SI: m, Pa, V; fracti
 [0, 1]).
 """
 
+from __future__ import annotations
+
 import math
+from typing import Any, cast, Sequence, TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from edob_hydraulics.core.rundata import RunData
 
 
-def tracking_figures(error):
+def tracking_figures(error: npt.ArrayLike) -> tuple[float, float]:
     """Return ``(max |e|, RMS e)`` of an error trace [m]."""
     error = np.asarray(error, dtype=float)
     if error.size == 0:
@@ -33,7 +40,8 @@ def tracking_figures(error):
     return float(np.max(np.abs(error))), float(np.sqrt(np.mean(error * error)))
 
 
-def cycles(time, period, start_time=None):
+def cycles(time: npt.ArrayLike, period: float | None,
+           start_time: float | None = None) -> list[tuple[int, int]]:
     """
     Return ``[(start, end), ...]`` index ranges of the complete cycles of ``period``.
 
@@ -52,11 +60,12 @@ def cycles(time, period, start_time=None):
             if bounds[i + 1] > bounds[i]]
 
 
-def per_cycle_figures(time, error, period):
+def per_cycle_figures(time: npt.ArrayLike, error: npt.ArrayLike,
+                      period: float | None) -> list[dict[str, Any]]:
     """Return a list of per-cycle dicts: cycle index, start and end time, max |e|, RMS e."""
     time = np.asarray(time, dtype=float)
     error = np.asarray(error, dtype=float)
-    figures = []
+    figures: list[dict[str, Any]] = []
     for index, (first, last) in enumerate(cycles(time, period)):
         peak, rms = tracking_figures(error[first:last])
         figures.append({'cycle': index, 'start_s': float(time[first]),
@@ -65,7 +74,7 @@ def per_cycle_figures(time, error, period):
     return figures
 
 
-def saturated_fraction(valve_command, max_command):
+def saturated_fraction(valve_command: npt.ArrayLike, max_command: float) -> float:
     """Return the fraction of samples at the valve limit."""
     valve_command = np.asarray(valve_command, dtype=float)
     if valve_command.size == 0:
@@ -79,7 +88,8 @@ def saturated_fraction(valve_command, max_command):
 CHATTER_FREQUENCY = 50.0
 
 
-def high_frequency_rms(signal, sample_time, frequency=CHATTER_FREQUENCY):
+def high_frequency_rms(signal: npt.ArrayLike, sample_time: float,
+                       frequency: float = CHATTER_FREQUENCY) -> float:
     """
     Return the RMS of the part of ``signal`` above ``frequency`` [Hz] (the unit of signal).
 
@@ -103,7 +113,7 @@ def high_frequency_rms(signal, sample_time, frequency=CHATTER_FREQUENCY):
 PRESSURE_CLAMP_SIGNAL = 'pressure_clamp_active'
 
 
-def clamp_fraction(active):
+def clamp_fraction(active: npt.ArrayLike) -> float:
     """
     Return the fraction of samples whose plant step clamped a pressure at Pt or Ps.
 
@@ -116,7 +126,7 @@ def clamp_fraction(active):
     return float(np.mean(active > 0.0))
 
 
-def pressure_signals(run):
+def pressure_signals(run: RunData) -> tuple[np.ndarray, np.ndarray]:
     """
     Return ``(P1, P2)`` [Pa] for the pressure figures of a run.
 
@@ -128,7 +138,7 @@ def pressure_signals(run):
     return run['piston_pressure'], run['rod_pressure']
 
 
-def true_error_figures(run):
+def true_error_figures(run: RunData) -> dict[str, Any]:
     """
     Return the error figures of the true position, ``true_position - reference_position``.
 
@@ -151,7 +161,8 @@ def true_error_figures(run):
                                for cycle in per_cycle]}
 
 
-def pressure_margins(piston, rod, tank, supply):
+def pressure_margins(piston: npt.ArrayLike, rod: npt.ArrayLike, tank: float,
+                     supply: float) -> dict[str, float]:
     """
     Return the least distance of P1 and P2 [Pa] to the tank and supply pressures.
 
@@ -160,7 +171,7 @@ def pressure_margins(piston, rod, tank, supply):
     least, and that least relative to ``Ps - Pt``. Negative or zero: the pressure reached a
     limit (the plant clamps it there).
     """
-    margins = {}
+    margins: dict[str, float] = {}
     for name, pressure in (('p1', piston), ('p2', rod)):
         pressure = np.asarray(pressure, dtype=float)
         margins[f'{name}_above_tank_pa'] = float(np.min(pressure - tank)) if pressure.size \
@@ -173,7 +184,8 @@ def pressure_margins(piston, rod, tank, supply):
     return margins
 
 
-def sum_pressure_figures(time, piston, rod, period, tank, supply):
+def sum_pressure_figures(time: npt.ArrayLike, piston: npt.ArrayLike, rod: npt.ArrayLike,
+                         period: float | None, tank: float, supply: float) -> dict[str, Any]:
     """
     Return how the sum pressure P1 + P2 (x4 of Section 3.1, the internal dynamics) behaves.
 
@@ -191,7 +203,7 @@ def sum_pressure_figures(time, piston, rod, period, tank, supply):
                 'last_cycle_margin_fraction': math.nan, 'cycle_means_pa': [],
                 'last_drift_fraction': None}
 
-    def margin(values):
+    def margin(values: npt.ArrayLike) -> float:
         return (min(float(np.min(values)) - 2.0 * tank, 2.0 * supply - float(np.max(values)))
                 / (2.0 * (supply - tank)))
 
@@ -206,7 +218,8 @@ def sum_pressure_figures(time, piston, rod, period, tank, supply):
             else None}
 
 
-def reversal_windows(velocity, half_width):
+def reversal_windows(velocity: npt.ArrayLike,
+                     half_width: int) -> dict[str, list[tuple[int, int]]]:
     """
     Return the sample windows around the velocity reversals, by direction.
 
@@ -216,7 +229,8 @@ def reversal_windows(velocity, half_width):
     """
     velocity = np.asarray(velocity, dtype=float)
     sign = np.sign(velocity)
-    windows = {'positive_to_negative': [], 'negative_to_positive': []}
+    windows: dict[str, list[tuple[int, int]]] = {'positive_to_negative': [],
+                                                 'negative_to_positive': []}
     for index in np.flatnonzero(sign[:-1] * sign[1:] < 0) + 1:
         kind = 'positive_to_negative' if sign[index - 1] > 0 else 'negative_to_positive'
         windows[kind].append((max(0, int(index) - half_width),
@@ -224,7 +238,8 @@ def reversal_windows(velocity, half_width):
     return windows
 
 
-def reversal_errors(error, velocity, half_width):
+def reversal_errors(error: npt.ArrayLike, velocity: npt.ArrayLike,
+                    half_width: int) -> dict[str, dict[str, Any]]:
     """
     Return max |e| and RMS e [m] around the velocity reversals, by direction.
 
@@ -233,7 +248,7 @@ def reversal_errors(error, velocity, half_width):
     error larger at the positive-to-negative reversal (Section 4: friction).
     """
     error = np.asarray(error, dtype=float)
-    result = {}
+    result: dict[str, dict[str, Any]] = {}
     for kind, spans in reversal_windows(velocity, half_width).items():
         picked = np.concatenate([error[first:last] for first, last in spans]) if spans \
             else np.empty(0)
@@ -242,7 +257,8 @@ def reversal_errors(error, velocity, half_width):
     return result
 
 
-def reversal_jump(signal, velocity, half_width):
+def reversal_jump(signal: npt.ArrayLike, velocity: npt.ArrayLike,
+                  half_width: int) -> dict[str, float]:
     """
     Return the mean change of ``signal`` across the velocity reversals, by direction.
 
@@ -250,14 +266,14 @@ def reversal_jump(signal, velocity, half_width):
     a force that jumps at the reversal (friction, Fig. 17) changes by about twice the jump.
     """
     signal = np.asarray(signal, dtype=float)
-    result = {}
+    result: dict[str, float] = {}
     for kind, spans in reversal_windows(velocity, half_width).items():
         changes = [signal[last - 1] - signal[first] for first, last in spans]
         result[kind] = float(np.mean(changes)) if changes else math.nan
     return result
 
 
-def loop_width_at_zero_velocity(force, velocity):
+def loop_width_at_zero_velocity(force: npt.ArrayLike, velocity: npt.ArrayLike) -> float:
     """
     Return the width [N] of a force-velocity loop at v = 0 (Figs. 3, 5).
 
@@ -267,7 +283,7 @@ def loop_width_at_zero_velocity(force, velocity):
     """
     force = np.asarray(force, dtype=float)
     velocity = np.asarray(velocity, dtype=float)
-    crossings = {True: [], False: []}
+    crossings: dict[bool, list[float]] = {True: [], False: []}
     for index in np.flatnonzero(np.sign(velocity[:-1]) * np.sign(velocity[1:]) < 0):
         v0, v1 = velocity[index], velocity[index + 1]
         weight = v0 / (v0 - v1)
@@ -277,7 +293,7 @@ def loop_width_at_zero_velocity(force, velocity):
     return float(np.mean(crossings[True]) - np.mean(crossings[False]))
 
 
-def summary(run):
+def summary(run: RunData) -> dict[str, Any]:
     """
     Return the metrics dictionary of a run (the common keys of every metrics.json).
 
@@ -306,7 +322,7 @@ def summary(run):
     peak, rms = tracking_figures(error)
     per_cycle = per_cycle_figures(time, error, info.period)
     last = per_cycle[-1] if per_cycle else {'max_abs_error_m': peak, 'rms_error_m': rms}
-    result = {
+    result: dict[str, Any] = {
         'samples': int(time.size),
         'duration_s': float(time[-1] - time[0]) if time.size else 0.0,
         'max_abs_error_m': peak,
@@ -314,7 +330,8 @@ def summary(run):
         'last_cycle_max_abs_error_m': last['max_abs_error_m'],
         'last_cycle_rms_error_m': last['rms_error_m'],
         'per_cycle': per_cycle,
-        'valve_saturated_fraction': saturated_fraction(valve_command, info.max_command),
+        'valve_saturated_fraction': saturated_fraction(valve_command,
+                                                       cast(float, info.max_command)),
         'max_abs_valve_command_v': float(np.max(np.abs(valve_command))) if valve_command.size
         else math.nan,
         'valve_command_hf_rms_v': high_frequency_rms(
@@ -345,7 +362,7 @@ def summary(run):
     return result
 
 
-def json_ready(value):
+def json_ready(value: Any) -> Any:
     """Return ``value`` with numpy scalars as Python numbers and NaN or inf as None."""
     if isinstance(value, dict):
         return {str(key): json_ready(item) for key, item in value.items()}
@@ -374,7 +391,7 @@ SCALAR_METRICS = ERROR_METRICS + ('valve_saturated_fraction', 'max_abs_valve_com
                                   'max_pressure_pa')
 
 
-def scalar_summary(run, names=SCALAR_METRICS):
+def scalar_summary(run: RunData, names: Sequence[str] = SCALAR_METRICS) -> dict[str, Any]:
     """
     Return the scalar metrics ``names`` of ``summary``, and ``finite``, computed alone.
 
@@ -408,7 +425,7 @@ def scalar_summary(run, names=SCALAR_METRICS):
     error = np.asarray(run.error, dtype=float)
     valve_command = np.asarray(run['valve_command'], dtype=float)
     piston, rod = (np.asarray(signal, dtype=float) for signal in pressure_signals(run))
-    result = {}
+    result: dict[str, float] = {}
     wanted = set(names)
     if wanted & {'max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
                  'last_cycle_rms_error_m'}:
@@ -422,7 +439,8 @@ def scalar_summary(run, names=SCALAR_METRICS):
             result['last_cycle_max_abs_error_m'] = peak
             result['last_cycle_rms_error_m'] = rms
     if 'valve_saturated_fraction' in wanted:
-        result['valve_saturated_fraction'] = saturated_fraction(valve_command, info.max_command)
+        result['valve_saturated_fraction'] = saturated_fraction(valve_command,
+                                                                cast(float, info.max_command))
     if 'max_abs_valve_command_v' in wanted:
         result['max_abs_valve_command_v'] = (float(np.max(np.abs(valve_command)))
                                              if valve_command.size else math.nan)
@@ -435,7 +453,7 @@ def scalar_summary(run, names=SCALAR_METRICS):
     if 'max_pressure_pa' in wanted:
         result['max_pressure_pa'] = (float(max(np.max(piston), np.max(rod))) if piston.size
                                      else math.nan)
-    collected = {name: result[name] for name in names}
+    collected: dict[str, Any] = {name: result[name] for name in names}
     collected['finite'] = bool(np.isfinite(error).all() and np.isfinite(valve_command).all()
                                and np.isfinite(piston).all() and np.isfinite(rod).all())
     return collected

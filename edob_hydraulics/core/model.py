@@ -26,10 +26,14 @@ Two parts:
   NamedTuple from the flat parameters by the names its fields have there.
 """
 
+from __future__ import annotations
+
 import math
-from typing import NamedTuple
+from typing import Any, Mapping, NamedTuple, Sequence
 
 from edob_hydraulics.core.jit import jit
+import numpy as np
+import numpy.typing as npt
 
 # The fields of the nominal model (Table 1), named as their parameters end.
 NOMINAL_MODEL = ('mass', 'piston_area', 'annulus_area', 'stroke', 'dead_volume_piston',
@@ -40,7 +44,7 @@ NOMINAL_PREFIXES = ('cylinder.', 'hydraulics.', 'valve.')
 
 
 @jit
-def supply_pressure_of(measurement, p):
+def supply_pressure_of(measurement: npt.NDArray[np.float64], p: Any) -> float:
     """
     Return the Ps [Pa] the controller's model uses: measured or nominal.
 
@@ -55,7 +59,8 @@ def supply_pressure_of(measurement, p):
     return p.supply_pressure
 
 
-def params_type(name, doc, fields, module):
+def params_type(name: str, doc: str, fields: Sequence[tuple[str, type]],
+                module: str) -> Any:
     """
     Return a NamedTuple class of the nominal model's fields followed by ``fields``.
 
@@ -63,13 +68,15 @@ def params_type(name, doc, fields, module):
     disk cache keys compiled code on the class by its module and name, so a class that
     cannot be found there would make every process compile its laws anew.
     """
-    tuple_type = NamedTuple(name, [(field, float) for field in NOMINAL_MODEL] + list(fields))
+    tuple_type = NamedTuple(  # type: ignore[misc]   # a class made at run time
+        name, [(field, float) for field in NOMINAL_MODEL] + list(fields))
     tuple_type.__doc__ = doc
     tuple_type.__module__ = module
     return tuple_type
 
 
-def gather(values, tuple_type, prefixes, given=None):
+def gather(values: Mapping[str, Any], tuple_type: Any, prefixes: Sequence[str],
+           given: Mapping[str, Any] | None = None) -> Any:
     """
     Return a ``tuple_type`` whose fields are taken from the flat parameters ``values``.
 
@@ -85,7 +92,7 @@ def gather(values, tuple_type, prefixes, given=None):
 
     """
     given = given or {}
-    fields = {}
+    fields: dict[str, Any] = {}
     for field in tuple_type._fields:
         if field in given:
             fields[field] = given[field]
@@ -99,7 +106,8 @@ def gather(values, tuple_type, prefixes, given=None):
 
 
 @jit
-def flow_function_piston(command, piston_pressure, supply_pressure, tank_pressure):
+def flow_function_piston(command: float, piston_pressure: float, supply_pressure: float,
+                         tank_pressure: float) -> float:
     """Return g1 of eq. 9, with the square-root arguments clamped at 0."""
     if command >= 0.0:
         return math.sqrt(max(supply_pressure - piston_pressure, 0.0))
@@ -107,7 +115,8 @@ def flow_function_piston(command, piston_pressure, supply_pressure, tank_pressur
 
 
 @jit
-def flow_function_rod(command, rod_pressure, supply_pressure, tank_pressure):
+def flow_function_rod(command: float, rod_pressure: float, supply_pressure: float,
+                      tank_pressure: float) -> float:
     """Return g2 of eq. 9, with the square-root arguments clamped at 0."""
     if command >= 0.0:
         return math.sqrt(max(rod_pressure - tank_pressure, 0.0))
@@ -115,7 +124,7 @@ def flow_function_rod(command, rod_pressure, supply_pressure, tank_pressure):
 
 
 @jit
-def chamber_stiffness(position, p):
+def chamber_stiffness(position: float, p: Any) -> tuple[float, float]:
     """Return (h1, h2) of eq. 9, with the position kept within the stroke."""
     position = min(max(position, 0.0), p.stroke)
     return (p.bulk_modulus / (p.dead_volume_piston + p.piston_area * position),

@@ -27,11 +27,14 @@ data flow is the same offline and on ROS:
 EDOB, DOB (k11 = k12 = 0) and no observer (k11 = k12 = k13 = 0, the NC) differ only by gains.
 """
 
-from typing import NamedTuple
+from __future__ import annotations
+
+from typing import Any, Mapping, NamedTuple
 
 from edob_hydraulics.core import actuator, load, model
 from edob_hydraulics.core.jit import jit
 import numpy as np
+import numpy.typing as npt
 
 VELOCITY_ESTIMATE = 0
 DAMPING_EXTEND_ESTIMATE = 1
@@ -45,14 +48,14 @@ ESTIMATE_SIZE = 5
 LOAD_FORCE_ESTIMATE = 4
 
 # Gains that each configuration zeroes (Section 4).
-VARIANT_ZEROED_GAINS = {
+VARIANT_ZEROED_GAINS: dict[str | None, tuple[str, ...]] = {
     'edob': (),
     'dob': ('observer.k11', 'observer.k12'),
     'none': ('observer.k11', 'observer.k12', 'observer.k13'),
 }
 # dmin, dmax of eq. 15 per configuration: Assumption 2 bounds the d of each configuration's
 # own design model (docs/MODEL_CHOICES.md). 'none' has d^ = 0 (k13 = 0) and needs none.
-VARIANT_DISTURBANCE_BOUNDS = {
+VARIANT_DISTURBANCE_BOUNDS: dict[str | None, tuple[str, str]] = {
     'edob': ('observer.edob.disturbance_min', 'observer.edob.disturbance_max'),
     'dob': ('observer.dob.disturbance_min', 'observer.dob.disturbance_max'),
 }
@@ -79,12 +82,13 @@ class ObserverParams(NamedTuple):
     damping_max: float
 
 
-def observer_params(values):
+def observer_params(values: Mapping[str, Any]) -> ObserverParams:
     """Build ObserverParams from validated flat parameters (Table 2 gains)."""
     return model.gather(values, ObserverParams, ('', 'cylinder.', 'observer.', 'lyapunov.'))
 
 
-def with_configuration_bounds(values, configuration):
+def with_configuration_bounds(values: Mapping[str, Any],
+                              configuration: str | None) -> dict[str, Any]:
     """
     Return a copy of ``values`` whose dmin, dmax (eq. 15) are those of ``configuration``.
 
@@ -110,7 +114,8 @@ def with_configuration_bounds(values, configuration):
     return configured
 
 
-def configured_bounds(values, configuration):
+def configured_bounds(values: Mapping[str, Any],
+                      configuration: str | None) -> dict[str, float]:
     """
     Return ``{dmin key: value, dmax key: value}`` the observer of ``configuration`` runs with.
 
@@ -126,7 +131,8 @@ def configured_bounds(values, configuration):
     return {name: float(chosen[name]) for name in COMMON_DISTURBANCE_BOUNDS}
 
 
-def initial_state(values, initial_velocity=0.0):
+def initial_state(values: Mapping[str, Any],
+                  initial_velocity: float = 0.0) -> npt.NDArray[np.float64]:
     """Return the observer state from the initial estimates (Table 2)."""
     state = np.zeros(STATE_SIZE)
     state[VELOCITY_ESTIMATE] = initial_velocity
@@ -141,7 +147,8 @@ def initial_state(values, initial_velocity=0.0):
 
 
 @jit
-def output(state, measurement, p, out):
+def output(state: npt.NDArray[np.float64], measurement: npt.NDArray[np.float64], p: ObserverParams,
+           out: npt.NDArray[np.float64]) -> None:
     """
     Write the estimates of this sample (ESTIMATE_FIELDS order) into ``out``.
 
@@ -158,7 +165,8 @@ def output(state, measurement, p, out):
 
 
 @jit
-def reevaluate(estimates, measurement, out):
+def reevaluate(estimates: npt.NDArray[np.float64], measurement: npt.NDArray[np.float64],
+               out: npt.NDArray[np.float64]) -> None:
     """
     Write the estimates of an earlier sample, with F_l^ at this sample's velocity, into ``out``.
 
@@ -181,7 +189,8 @@ AT_BOUND = (('b1^', 'damping_min', B1_AT_MIN), ('b1^', 'damping_max', B1_AT_MAX)
 
 
 @jit
-def _project(value, low, high, low_flag, high_flag):
+def _project(value: float, low: float, high: float, low_flag: int,
+             high_flag: int) -> tuple[float, int]:
     """Return ``value`` within [low, high] and the flag of the bound it was held at (or 0)."""
     if value <= low:
         return low, low_flag
@@ -191,7 +200,8 @@ def _project(value, low, high, low_flag, high_flag):
 
 
 @jit
-def update(state, measurement, sliding_variable, p):
+def update(state: npt.NDArray[np.float64], measurement: npt.NDArray[np.float64],
+           sliding_variable: float, p: ObserverParams) -> int:
     """
     Integrate the observer from this sample to the next (eqs. 12, 14, 15, 26).
 

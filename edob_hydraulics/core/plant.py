@@ -47,12 +47,15 @@ ideal plant of Section 4 is unchanged to the bit:
 - ``computation_delay_samples``: the command of sample k acts over sample k+1 (``hold_command``).
 """
 
+from __future__ import annotations
+
 import math
-from typing import NamedTuple
+from typing import Any, Mapping, NamedTuple
 
 from edob_hydraulics.core import actuator, load, model
 from edob_hydraulics.core.jit import jit, jit_inline
 import numpy as np
+import numpy.typing as npt
 
 ROD_POSITION = 0
 ROD_VELOCITY = 1
@@ -114,7 +117,7 @@ class PlantParams(NamedTuple):
     computation_delay_samples: int
 
 
-def true_values(values):
+def true_values(values: Mapping[str, Any]) -> dict[str, float]:
     """
     Return the plant's true hydraulic values: the nominal ones with the ``mismatch.*`` applied.
 
@@ -128,7 +131,7 @@ def true_values(values):
     bulk_factor = values['mismatch.bulk_modulus_factor']
     flow_factor = values['mismatch.flow_gain_factor']
     extra_leakage = values['mismatch.leakage_coefficient']
-    true = {}
+    true: dict[str, float] = {}
     if bulk_factor != 1.0:
         true['bulk_modulus'] = bulk_factor * values['hydraulics.bulk_modulus']
     if flow_factor != 1.0:
@@ -142,11 +145,11 @@ def true_values(values):
     return true
 
 
-def plant_params(values):
+def plant_params(values: Mapping[str, Any]) -> PlantParams:
     """Build PlantParams from validated flat parameters (see config.load_parameters)."""
     solenoid = ('load.solenoid_on_values.' if values['load.solenoid_on']
                 else 'load.solenoid_off_values.')
-    given = {
+    given: dict[str, Any] = {
         'hysteresis_model': load.HYSTERESIS_MODELS[values['load.hysteresis_model']],
         'valve_dynamics': values['valve_dynamics.enabled'],
         'adc_levels': float(2 ** values['sensors.adc_bits'] - 1),
@@ -158,7 +161,7 @@ def plant_params(values):
         'sensors.'), given=given)
 
 
-def dac_lsb(max_command, bits):
+def dac_lsb(max_command: float, bits: int) -> float:
     """
     Return [V] one count of a two's-complement D/A of ``bits`` over +-``max_command``.
 
@@ -169,12 +172,12 @@ def dac_lsb(max_command, bits):
     return max_command / 2.0 ** (bits - 1)
 
 
-def substeps(sample_time, largest_step):
+def substeps(sample_time: float, largest_step: float) -> int:
     """Return the RK4 steps of one sample: the fewest that keep each at most ``largest_step``."""
     return max(1, math.ceil(sample_time / largest_step - 1e-9))
 
 
-def rest_pressures(params):
+def rest_pressures(params: PlantParams) -> tuple[float, float]:
     """
     Return (P1, P2) of the zero-load, zero-flow balance of a critically lapped valve.
 
@@ -187,7 +190,7 @@ def rest_pressures(params):
     return ratio * rod_pressure, rod_pressure
 
 
-def initial_state(params, position):
+def initial_state(params: PlantParams, position: float) -> npt.NDArray[np.float64]:
     """Return the plant state at rest at ``position`` with the rest pressures."""
     state = np.zeros(STATE_SIZE)
     state[ROD_POSITION] = position
@@ -195,7 +198,7 @@ def initial_state(params, position):
     return state
 
 
-def initial_sensor_state(state):
+def initial_sensor_state(state: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Return the sensor memory for a plant starting at ``state``."""
     sensor = np.zeros(SENSOR_STATE_SIZE)
     sensor[0] = state[ROD_POSITION]
@@ -203,7 +206,7 @@ def initial_sensor_state(state):
 
 
 @jit
-def true_load_force(state, p):
+def true_load_force(state: npt.NDArray[np.float64], p: PlantParams) -> float:
     """Return the true load force [N] of the state (ground truth, simulation only)."""
     return load.load_force(p.hysteresis_model, state[HYSTERESIS], state[ROD_VELOCITY],
                            p.damping_extend, p.damping_retract, p.hysteresis_force,
@@ -211,7 +214,9 @@ def true_load_force(state, p):
 
 
 @jit_inline
-def _rates(x1, x2, p1, p2, z, spool_state, spool_rate, command, p):
+def _rates(x1: float, x2: float, p1: float, p2: float, z: float, spool_state: float,
+           spool_rate: float, command: float,
+           p: PlantParams) -> tuple[float, float, float, float, float, float, float]:
     """
     Return the time derivative of the state given as scalars, a 7-tuple in state order.
 
@@ -246,7 +251,8 @@ def _rates(x1, x2, p1, p2, z, spool_state, spool_rate, command, p):
 
 
 @jit
-def derivatives(state, command, p, out):
+def derivatives(state: npt.NDArray[np.float64], command: float, p: PlantParams,
+                out: npt.NDArray[np.float64]) -> None:
     """Write the time derivative of ``state`` under the held valve ``command`` into ``out``."""
     rates = _rates(state[ROD_POSITION], state[ROD_VELOCITY], state[PISTON_PRESSURE],
                    state[ROD_PRESSURE], state[HYSTERESIS], state[SPOOL], state[SPOOL_RATE],
@@ -256,7 +262,8 @@ def derivatives(state, command, p, out):
 
 
 @jit
-def _limited(x1, x2, p1, p2, z, p):
+def _limited(x1: float, x2: float, p1: float, p2: float, z: float,
+             p: PlantParams) -> tuple[float, float, float, float, float]:
     """Return (x1, x2, P1, P2, z) within the physical limits (see ``apply_limits``)."""
     p1 = min(max(p1, p.tank_pressure), p.supply_pressure)
     p2 = min(max(p2, p.tank_pressure), p.supply_pressure)
@@ -272,7 +279,7 @@ def _limited(x1, x2, p1, p2, z, p):
 
 
 @jit
-def apply_limits(state, p):
+def apply_limits(state: npt.NDArray[np.float64], p: PlantParams) -> None:
     """Keep the state physical: pressures in [Pt, Ps], rod within its end stops."""
     (state[ROD_POSITION], state[ROD_VELOCITY], state[PISTON_PRESSURE], state[ROD_PRESSURE],
      state[HYSTERESIS]) = _limited(state[ROD_POSITION], state[ROD_VELOCITY],
@@ -281,7 +288,7 @@ def apply_limits(state, p):
 
 
 @jit
-def dac_output(valve_command, p):
+def dac_output(valve_command: float, p: PlantParams) -> float:
     """
     Return [V] what the valve receives for ``valve_command``: saturated, then D/A-quantised.
 
@@ -297,7 +304,7 @@ def dac_output(valve_command, p):
 
 
 @jit
-def hold_command(held, valve_command, p):
+def hold_command(held: npt.NDArray[np.float64], valve_command: float, p: PlantParams) -> float:
     """
     Return the command the plant applies over this sample; remember ``valve_command``.
 
@@ -314,7 +321,7 @@ def hold_command(held, valve_command, p):
 
 
 @jit
-def step(state, valve_command, p):
+def step(state: npt.NDArray[np.float64], valve_command: float, p: PlantParams) -> int:
     """
     Advance ``state`` in place by one sample under the held ``valve_command`` [V].
 
@@ -385,20 +392,21 @@ def step(state, valve_command, p):
 
 
 @jit
-def seed_noise(seed):
+def seed_noise(seed: int) -> None:
     """Seed the measurement-noise generator (numba's own, per process)."""
     np.random.seed(seed)
 
 
 @jit
-def _quantise(value, low, high, levels):
+def _quantise(value: float, low: float, high: float, levels: float) -> float:
     lsb = (high - low) / levels
     clipped = min(max(value, low), high)
     return low + round((clipped - low) / lsb) * lsb
 
 
 @jit
-def measure(state, sensor_state, p, out):
+def measure(state: npt.NDArray[np.float64], sensor_state: npt.NDArray[np.float64], p: PlantParams,
+            out: npt.NDArray[np.float64]) -> None:
     """
     Write the measurement of ``state`` into ``out`` (MEASUREMENT_FIELDS order).
 

@@ -24,8 +24,11 @@ A signal has one name everywhere (``tracking_error``, ``piston_pressure``); its 
 in a side table (``units``), never in the name. ``info`` (RunInfo) says what the run was.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import io
+from typing import Any, Iterable, Mapping, TextIO
 
 import numpy as np
 
@@ -96,22 +99,22 @@ class RunInfo:
 
     """
 
-    controller: str = None
-    observer: str = None
+    controller: str | None = None
+    observer: str | None = None
     label: str = ''
-    trajectory: str = None
-    solenoid_on: bool = None
-    sample_time: float = None
-    max_command: float = None
-    period: float = None
-    pressure_limits: tuple = None
+    trajectory: str | None = None
+    solenoid_on: bool | None = None
+    sample_time: float | None = None
+    max_command: float | None = None
+    period: float | None = None
+    pressure_limits: tuple[float, float] | None = None
     estimates: tuple = ()
     source: str = ''
 
     @property
-    def scenario(self):
+    def scenario(self) -> str | None:
         """Return ``<trajectory> trajectory, solenoid <on|off>`` as far as it is known."""
-        parts = []
+        parts: list[str] = []
         if self.trajectory:
             parts.append(f'{self.trajectory} trajectory')
         if self.solenoid_on is not None:
@@ -141,12 +144,12 @@ class RunData:
     """
 
     time: np.ndarray
-    signals: dict
+    signals: dict[str, np.ndarray]
     info: RunInfo
-    units: dict
-    parameters: dict = None
+    units: dict[str, str]
+    parameters: dict[str, Any] | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Check that every signal has a unit and the length of ``time``."""
         for name, values in self.signals.items():
             if name not in self.units:
@@ -155,34 +158,34 @@ class RunData:
                 raise ValueError(f'signal {name!r} has {len(values)} samples, time has '
                                  f'{len(self.time)}')
 
-    def __getitem__(self, name):
+    def __getitem__(self, name: str) -> np.ndarray:
         """Return the signal ``name``."""
         return self.signals[name]
 
-    def __contains__(self, name):
+    def __contains__(self, name: object) -> bool:
         """Return whether the run has signal ``name``."""
         return name in self.signals
 
-    def get(self, name, default=None):
+    def get(self, name: str, default: Any = None) -> Any:
         """Return the signal ``name``, or ``default`` when the run does not have it."""
         return self.signals.get(name, default)
 
     @property
-    def names(self):
+    def names(self) -> tuple[str, ...]:
         """Return the signal names, in order."""
         return tuple(self.signals)
 
     @property
-    def error(self):
+    def error(self) -> np.ndarray:
         """Return the tracking error x1 - xd [m] of the measured position."""
         return self.signals['tracking_error']
 
-    def unit(self, name):
+    def unit(self, name: str) -> str:
         """Return the SI unit of signal ``name``."""
         return self.units[name]
 
 
-def units_of(names, extra=None):
+def units_of(names: Iterable[str], extra: Mapping[str, str] | None = None) -> dict[str, str]:
     """
     Return ``{name: unit}`` of ``names`` from SIGNAL_UNITS and ``extra`` (a law's UNITS).
 
@@ -200,7 +203,7 @@ def units_of(names, extra=None):
     return {name: table[name] for name in names}
 
 
-def write_csv(run, stream):
+def write_csv(run: RunData, stream: TextIO) -> None:
     """
     Write the signals of ``run`` as CSV to a text stream: the header names the units.
 

@@ -41,10 +41,15 @@ Only the selected controller's parameters (and the observer's, where it runs one
 built, so an invalid parameter of another law does not stop this run.
 """
 
+from __future__ import annotations
+
+from typing import Any, Mapping
+
 from edob_hydraulics.core import actuator, laws, observer, plant, trajectory
 from edob_hydraulics.core.jit import jit_inline, jit_uncached
 from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
 import numpy as np
+import numpy.typing as npt
 
 MEASURED = plant.MEASUREMENT_FIELDS
 TRUE = ('true_position', 'true_velocity', 'true_piston_pressure', 'true_rod_pressure',
@@ -60,7 +65,7 @@ OBSERVER_ESTIMATES = (('b1', 'damping_extend_estimate'), ('b2', 'damping_retract
                       ('d', 'disturbance_estimate'))
 
 
-def configure(values, controller):
+def configure(values: Mapping[str, Any], controller: str) -> dict[str, Any]:
     """
     Return a copy of ``values`` with the observer gains of ``controller``'s configuration.
 
@@ -77,7 +82,10 @@ def configure(values, controller):
 
 
 @jit_inline
-def _record(record, k, measurement, plant_state, plant_p, law_out, reference, law_column):
+def _record(record: npt.NDArray[np.float64], k: int, measurement: npt.NDArray[np.float64],
+            plant_state: npt.NDArray[np.float64], plant_p: plant.PlantParams,
+            law_out: npt.NDArray[np.float64], reference: npt.NDArray[np.float64],
+            law_column: int) -> None:
     """Write row ``k`` of ``record``: measured, true, (estimates are written apart), law, ref."""
     for i in range(_MEASURED_SIZE):
         record[k, i] = measurement[i]
@@ -91,7 +99,7 @@ def _record(record, k, measurement, plant_state, plant_p, law_out, reference, la
         record[k, first_reference + i] = reference[i]
 
 
-def _make_loops(control):
+def _make_loops(control: Any) -> tuple[Any, Any]:
     """
     Return the compiled closed loops of a law: with the observer and without.
 
@@ -103,8 +111,12 @@ def _make_loops(control):
     """
 
     @jit_uncached
-    def with_observer(law_p, law_state, observer_state, observer_p, sliding, plant_state,
-                      sensor_state, plant_p, references, record, clamped):
+    def with_observer(law_p: Any, law_state: npt.NDArray[np.float64],
+                      observer_state: npt.NDArray[np.float64], observer_p: observer.ObserverParams,
+                      sliding: int, plant_state: npt.NDArray[np.float64],
+                      sensor_state: npt.NDArray[np.float64], plant_p: plant.PlantParams,
+                      references: npt.NDArray[np.float64], record: npt.NDArray[np.float64],
+                      clamped: npt.NDArray[np.float64]) -> None:
         measurement = np.empty(plant.MEASUREMENT_SIZE)
         held = np.zeros(1)
         estimates = np.empty(observer.ESTIMATE_SIZE)
@@ -124,8 +136,10 @@ def _make_loops(control):
                                     plant_p) > 0
 
     @jit_uncached
-    def alone(law_p, law_state, plant_state, sensor_state, plant_p, references, record,
-              clamped):
+    def alone(law_p: Any, law_state: npt.NDArray[np.float64], plant_state: npt.NDArray[np.float64],
+              sensor_state: npt.NDArray[np.float64], plant_p: plant.PlantParams,
+              references: npt.NDArray[np.float64], record: npt.NDArray[np.float64],
+              clamped: npt.NDArray[np.float64]) -> None:
         measurement = np.empty(plant.MEASUREMENT_SIZE)
         held = np.zeros(1)
         no_estimates = np.full(observer.ESTIMATE_SIZE, np.nan)
@@ -142,16 +156,17 @@ def _make_loops(control):
     return with_observer, alone
 
 
-_LOOPS = {}
+_LOOPS: dict[str, tuple[Any, tuple[Any, Any]]] = {}
 
 
-def _loops(law):
+def _loops(law: laws.Law) -> tuple[Any, Any]:
     if law.name not in _LOOPS or _LOOPS[law.name][0] is not law.control:
         _LOOPS[law.name] = (law.control, _make_loops(law.control))
     return _LOOPS[law.name][1]
 
 
-def run_info(values, controller, law=None, source='simulation'):
+def run_info(values: Mapping[str, Any], controller: str, law: laws.Law | None = None,
+             source: str = 'simulation') -> RunInfo:
     """Return the RunInfo of ``controller`` run with the flat parameters ``values``."""
     entry = laws.controller(controller)
     law = law or laws.law_module(entry)
@@ -171,7 +186,9 @@ def run_info(values, controller, law=None, source='simulation'):
                    estimates=tuple(estimates), source=source)
 
 
-def start_blend(references, times, plant_state, sensor_state, plant_p, values):
+def start_blend(references: npt.NDArray[np.float64], times: npt.NDArray[np.float64],
+                plant_state: npt.NDArray[np.float64], sensor_state: npt.NDArray[np.float64],
+                plant_p: plant.PlantParams, values: Mapping[str, Any]) -> npt.NDArray[np.float64]:
     """
     Return ``references`` with the controller's start blend, when the rod starts off them.
 
@@ -194,7 +211,7 @@ def start_blend(references, times, plant_state, sensor_state, plant_p, values):
     return blended
 
 
-def simulate(values, controller, duration):
+def simulate(values: Mapping[str, Any], controller: str, duration: float) -> RunData:
     """
     Run ``controller`` against the simulated plant for ``duration`` seconds.
 
@@ -251,8 +268,9 @@ def simulate(values, controller, duration):
     else:
         run_alone(law_p, law_state, plant_state, sensor_state, plant_p, references, record,
                   clamped)
-    signals = {'sample': np.arange(samples, dtype=np.int64),
-               'stamp': np.arange(samples, dtype=np.int64) * int(round(sample_time * 1e9))}
+    signals: dict[str, np.ndarray] = {
+        'sample': np.arange(samples, dtype=np.int64),
+        'stamp': np.arange(samples, dtype=np.int64) * int(round(sample_time * 1e9))}
     for index, name in enumerate(columns):
         signals[name] = record[:, index]
     # 1 where the pressure clamp acted in the step from this sample to the next.

@@ -38,15 +38,19 @@ rest: at rest), and joins xd with all four columns continuous. A rod that kept o
 reference (a hold of a few samples) gives g0, g1 near 0: the blend hardly departs from xd.
 """
 
+from __future__ import annotations
+
 import csv
 import dataclasses
 import io
 import math
 import os
 import stat
+from typing import Any, cast, Mapping, Sequence
 
 from edob_hydraulics.core.errors import TrajectoryError
 import numpy as np
+import numpy.typing as npt
 
 REFERENCE_FIELDS = ('position', 'velocity', 'acceleration', 'jerk')
 REFERENCE_SIZE = 4
@@ -69,19 +73,19 @@ class Trajectory:
     goal_position: float = 0.0
     move_start_time: float = 0.0
     move_duration: float = 1.0
-    table: np.ndarray = None
-    frequencies: tuple = ()       # [Hz] multisine components
+    table: np.ndarray | None = None   # csv: the (n, 5) table of read_csv_table
+    frequencies: tuple[float, ...] = ()       # [Hz] multisine components
     speed: float = 0.0            # [m/s] multisine: each component's velocity amplitude
     fade: float = 0.0             # [s] multisine: raised-cosine fade-in from rest
 
     @property
-    def period(self):
+    def period(self) -> float | None:
         """Return the period [s] of a sinusoid, or None for a non-periodic trajectory."""
         if self.kind in ('slow', 'fast') and self.angular_frequency > 0.0:
             return 2.0 * math.pi / self.angular_frequency
         return None
 
-    def reference(self, times):
+    def reference(self, times: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Return ``[xd, xd', xd'', xd''']`` for each time in ``times`` as an (n, 4) array."""
         times = np.atleast_1d(np.asarray(times, dtype=float))
         if self.kind in ('slow', 'fast'):
@@ -92,9 +96,9 @@ class Trajectory:
                                 self.move_start_time, self.move_duration)
         if self.kind == 'multisine':
             return multisine(times, self.offset, self.frequencies, self.speed, self.fade)
-        return _interpolate_table(times, self.table)
+        return _interpolate_table(times, cast(np.ndarray, self.table))
 
-    def reference_row(self, time):
+    def reference_row(self, time: float) -> npt.NDArray[np.float64]:
         """
         Return ``[xd, xd', xd'', xd''']`` at one ``time`` [s] (``reference`` of one sample).
 
@@ -109,7 +113,7 @@ class Trajectory:
         return np.array((self.offset + amplitude * sine, amplitude * omega * cosine,
                          -amplitude * omega ** 2 * sine, -amplitude * omega ** 3 * cosine))
 
-    def position_range(self):
+    def position_range(self) -> tuple[float, float]:
         """Return ``(lowest, highest)`` position [m] the reference takes, at any time."""
         if self.kind in ('slow', 'fast'):
             return self.offset - abs(self.amplitude), self.offset + abs(self.amplitude)
@@ -123,10 +127,12 @@ class Trajectory:
                 low -= amplitude * (1.0 + math.sin(phase))
                 high += amplitude * (1.0 - math.sin(phase))
             return self.offset + low, self.offset + high
-        return float(np.min(self.table[:, 1])), float(np.max(self.table[:, 1]))
+        table = cast(np.ndarray, self.table)
+        return float(np.min(table[:, 1])), float(np.max(table[:, 1]))
 
 
-def _sinusoid(times, offset, amplitude, omega, phase):
+def _sinusoid(times: npt.NDArray[np.float64], offset: float, amplitude: float, omega: float,
+              phase: float) -> npt.NDArray[np.float64]:
     angle = omega * times + phase
     sine = np.sin(angle)
     cosine = np.cos(angle)
@@ -138,20 +144,21 @@ def _sinusoid(times, offset, amplitude, omega, phase):
     return out
 
 
-def schroeder_phases(frequencies):
+def schroeder_phases(frequencies: Sequence[float] | npt.NDArray[Any]) -> list[float]:
     """Return the Schroeder phases of equal components: a low crest factor."""
     count = len(frequencies)
     return [-math.pi * k * (k + 1) / count for k in range(count)]
 
 
-def multisine_frequencies(lowest, highest, count):
+def multisine_frequencies(lowest: float, highest: float, count: int) -> tuple[float, ...]:
     """Return ``count`` frequencies [Hz] spread logarithmically over [lowest, highest]."""
     if count == 1:
         return (float(lowest),)
     return tuple(float(value) for value in np.geomspace(lowest, highest, count))
 
 
-def multisine(times, centre, frequencies, speed, fade=0.0, end=None):
+def multisine(times: npt.ArrayLike, centre: float, frequencies: Sequence[float], speed: float,
+              fade: float = 0.0, end: float | None = None) -> npt.NDArray[np.float64]:
     """
     Return ``(n, 4)`` position, velocity, acceleration and jerk of an excitation multisine.
 
@@ -181,7 +188,8 @@ def multisine(times, centre, frequencies, speed, fade=0.0, end=None):
     return result
 
 
-def _fade_window(times, fade, end=None):
+def _fade_window(times: npt.NDArray[np.float64], fade: float,
+                 end: float | None = None) -> npt.NDArray[np.float64]:
     """Return ``(n, 4)``: the raised-cosine fade window and its first three derivatives."""
     window = np.zeros((times.size, REFERENCE_SIZE))
     window[:, 0] = 1.0
@@ -202,7 +210,8 @@ def _fade_window(times, fade, end=None):
     return window
 
 
-def _septic_move(times, start, goal, start_time, duration):
+def _septic_move(times: npt.NDArray[np.float64], start: float, goal: float, start_time: float,
+                 duration: float) -> npt.NDArray[np.float64]:
     tau = np.clip((times - start_time) / duration, 0.0, 1.0)
     moving = (times > start_time) & (times < start_time + duration)
     height = goal - start
@@ -218,7 +227,7 @@ def _septic_move(times, start, goal, start_time, duration):
     return out
 
 
-def blend_weight(tau):
+def blend_weight(tau: float) -> tuple[float, float, float, float]:
     """
     Return ``(w, dw/dtau, d2w/dtau2, d3w/dtau3)`` of the blend weight at ``tau``.
 
@@ -236,12 +245,14 @@ def blend_weight(tau):
     return 1.0 - shape, -speed, -accel, -jerk
 
 
-def blend_gaps(reference, position, velocity):
+def blend_gaps(reference: npt.NDArray[np.float64] | Sequence[float], position: float,
+               velocity: float) -> tuple[float, float]:
     """Return ``(g0, g1)``: the rod's position and velocity less the reference row's."""
     return float(position) - float(reference[0]), float(velocity) - float(reference[1])
 
 
-def blend_reference(reference, gaps, elapsed, blend_time):
+def blend_reference(reference: npt.ArrayLike, gaps: tuple[float, float], elapsed: float,
+                    blend_time: float) -> npt.NDArray[np.float64]:
     """
     Return the reference row ``reference`` blended from the rod's state (module docstring).
 
@@ -288,7 +299,8 @@ def blend_reference(reference, gaps, elapsed, blend_time):
     return out
 
 
-def _interpolate_table(times, table):
+def _interpolate_table(times: npt.NDArray[np.float64],
+                       table: np.ndarray) -> npt.NDArray[np.float64]:
     out = np.empty((times.size, REFERENCE_SIZE))
     inside = (times >= table[0, 0]) & (times <= table[-1, 0])
     for column in range(REFERENCE_SIZE):
@@ -299,7 +311,7 @@ def _interpolate_table(times, table):
     return out
 
 
-def _csv_text(path):
+def _csv_text(path: str | os.PathLike[str]) -> str:
     """Return the text of a trajectory CSV: a regular file of at most CSV_LIMIT bytes."""
     try:
         # Non-blocking open: a FIFO would block the open itself until a writer comes.
@@ -319,7 +331,7 @@ def _csv_text(path):
         raise TrajectoryError(f'trajectory CSV {path}: not UTF-8 text') from None
 
 
-def read_csv_table(path):
+def read_csv_table(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]:
     """
     Read a trajectory CSV into an (n, 5) array ``[t, x, x', x'', x''']``.
 
@@ -351,18 +363,18 @@ def read_csv_table(path):
     for required in ('time', 'position'):
         if required not in header:
             raise TrajectoryError(f'trajectory CSV {path}: no {required!r} column')
-    data = []
+    numbers: list[list[float]] = []
     for number, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
             raise TrajectoryError(f'trajectory CSV {path} line {number}: expected '
                                   f'{len(header)} values, got {len(row)}')
         try:
-            data.append([float(value) for value in row])
+            numbers.append([float(value) for value in row])
         except ValueError:
             raise TrajectoryError(f'trajectory CSV {path} line {number}: not a number') from None
-    if len(data) < 2:
+    if len(numbers) < 2:
         raise TrajectoryError(f'trajectory CSV {path}: needs at least two rows')
-    data = np.asarray(data)
+    data = np.asarray(numbers)
     if not np.all(np.isfinite(data)):
         raise TrajectoryError(f'trajectory CSV {path}: non-finite value')
     time = data[:, header.index('time')]
@@ -370,7 +382,7 @@ def read_csv_table(path):
         raise TrajectoryError(f'trajectory CSV {path}: time must increase strictly')
     table = np.empty((time.size, REFERENCE_SIZE + 1))
     table[:, 0] = time
-    previous = None
+    previous: Any = None   # the position column first: every table has one
     for column, name in enumerate(REFERENCE_FIELDS, start=1):
         if name in header:
             table[:, column] = data[:, header.index(name)]
@@ -389,7 +401,7 @@ PLACED_BY = {'slow': 'trajectory.offset and trajectory.amplitude',
              'multisine': 'trajectory.offset and trajectory.multisine_speed'}
 
 
-def trajectory_from_parameters(values):
+def trajectory_from_parameters(values: Mapping[str, Any]) -> Trajectory:
     """
     Build the Trajectory that the flat parameters describe.
 
@@ -416,7 +428,7 @@ def trajectory_from_parameters(values):
     return built
 
 
-def _build(values):
+def _build(values: Mapping[str, Any]) -> Trajectory:
     kind = values['trajectory.kind']
     common = {'offset': values['trajectory.offset'], 'amplitude': values['trajectory.amplitude'],
               'phase': values['trajectory.phase']}

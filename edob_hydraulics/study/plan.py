@@ -29,16 +29,23 @@ again (``execute``). ``plan_runs`` returns the runs; ``Plan`` is the same runs m
 asked for, for a study of 10^5 or 10^6 runs.
 """
 
+from __future__ import annotations
+
 import collections.abc
 import dataclasses
 import hashlib
 import itertools
 import json
 import math
+from typing import Any, Iterable, Iterator, Mapping, overload, Sequence, TYPE_CHECKING
 
 from edob_hydraulics.core import config
 from edob_hydraulics.study.errors import StudyError
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from edob_hydraulics.study.spec import ControllerSpec, Distribution, MonteCarlo, Study
 
 RUN_ID_LENGTH = 20   # hex digits of the SHA-256 kept: 80 bits
 MAX_REDRAWS = 1000   # draws of one truncated normal value before the study is refused
@@ -78,17 +85,18 @@ class Run:
     run_id: str
     index: int
     controller: str
-    parameters: tuple
-    sample: object
+    parameters: tuple[tuple[str, Any], ...]
+    sample: int | None
     duration: float
-    params_file: object
-    overrides: tuple
-    metrics: tuple
-    trial: object = None
-    generation: object = None
+    params_file: str | tuple[str, ...] | None
+    overrides: tuple[tuple[str, Any], ...]
+    metrics: tuple[str, ...]
+    trial: int | None = None
+    generation: int | None = None
 
 
-def run_id(controller, duration, params_file_sha256, overrides):
+def run_id(controller: str, duration: float, params_file_sha256: str | None,
+           overrides: Iterable[tuple[str, Any]]) -> str:
     """Return the id of a run: a hash of its controller, duration, params file and overrides."""
     text = json.dumps({'controller': controller, 'duration_s': float(duration),
                        'params_file_sha256': params_file_sha256,
@@ -98,7 +106,7 @@ def run_id(controller, duration, params_file_sha256, overrides):
     return hashlib.sha256(text.encode()).hexdigest()[:RUN_ID_LENGTH]
 
 
-def monte_carlo_samples(monte_carlo):
+def monte_carlo_samples(monte_carlo: MonteCarlo | None) -> list[tuple[tuple[str, float], ...]]:
     """Return the draws of a study's Monte Carlo: a list of ``((name, value), ...)`` rows."""
     if monte_carlo is None:
         return [()]
@@ -106,7 +114,7 @@ def monte_carlo_samples(monte_carlo):
     return [tuple(zip(names, map(float, row))) for row in draw_table(monte_carlo)]
 
 
-def draw_table(monte_carlo):
+def draw_table(monte_carlo: MonteCarlo) -> npt.NDArray[np.float64]:
     """
     Return the draws of a study's Monte Carlo as an array, one row per sample.
 
@@ -120,7 +128,8 @@ def draw_table(monte_carlo):
     return table
 
 
-def _draw(generator, name, distribution):
+# ``distribution``: a Distribution, whose bounds, mean and std are set by its kind.
+def _draw(generator: np.random.Generator, name: str, distribution: Any) -> float:
     kind = distribution.kind
     if kind == 'uniform':
         return float(generator.uniform(distribution.low, distribution.high))
@@ -138,7 +147,7 @@ def _draw(generator, name, distribution):
                      f'[{low:g}, {high:g}]: widen the bounds or narrow std')
 
 
-def _bounded(distribution, schema_range):
+def _bounded(distribution: Distribution, schema_range: Sequence[float]) -> Distribution:
     """Return ``distribution`` with a normal's missing bounds set to the schema's range."""
     if distribution.kind != 'normal' or not schema_range:
         return distribution
@@ -148,7 +157,8 @@ def _bounded(distribution, schema_range):
         high=schema_range[1] if distribution.high is None else distribution.high)
 
 
-def _bounded_monte_carlo(study, schema):
+def _bounded_monte_carlo(study: Study,
+                         schema: Mapping[str, config.ParameterSpec]) -> MonteCarlo | None:
     monte_carlo = study.monte_carlo
     if monte_carlo is None:
         return None
@@ -157,14 +167,15 @@ def _bounded_monte_carlo(study, schema):
         for name, distribution in monte_carlo.parameters))
 
 
-def _json_value(value):
+def _json_value(value: Any) -> str:
     return json.dumps(list(value) if isinstance(value, tuple) else value, allow_nan=False)
 
 
 class _Block:
     """The runs of one controller: its grid points times the Monte Carlo samples."""
 
-    def __init__(self, study, entry, start, drawn_names, samples):
+    def __init__(self, study: Study, entry: ControllerSpec, start: int,
+                 drawn_names: Sequence[str], samples: int) -> None:
         self.entry = entry
         self.start = start
         self.overrides = study.overrides + entry.overrides
@@ -186,7 +197,8 @@ class _Block:
         # The same text as a template: the fixed values in it, a slot per varied value (the
         # grid's first, then the draws', picked in the sorted order of the names).
         varied = list(self.names) + list(drawn_names)
-        parts, self._pick = [], []
+        parts: list[str] = []
+        self._pick: list[int] = []
         for name in every:
             if name in self.fixed:
                 parts.append(f'[{self.quoted[name]}, {self.fixed[name]}]'.replace('%', '%%'))
@@ -197,26 +209,26 @@ class _Block:
         self._template = (self.head.replace('%', '%%') + ', '.join(parts) + ']}').replace(
             '\0', '%s')
 
-    def point(self, offset):
+    def point(self, offset: int) -> tuple[tuple[Any, ...], int]:
         """Return ``(grid values, sample)`` of the run ``offset`` of the block."""
         point_index, sample = divmod(offset, self.samples)
-        chosen = []
+        chosen: list[Any] = []
         for values in reversed(self.values):   # the last parameter fastest
             point_index, position = divmod(point_index, len(values))
             chosen.append(values[position])
         return tuple(reversed(chosen)), sample
 
-    def run_id(self, parameters):
+    def run_id(self, parameters: Iterable[tuple[str, Any]]) -> str:
         """Return ``run_id`` of the run with the varied ``parameters`` (equal to it)."""
         varied = dict(parameters)
-        items = []
+        items: list[str] = []
         for name in self.order:
             text = self.fixed[name] if name in self.fixed else _json_value(varied[name])
             items.append(f'[{self.quoted[name]}, {text}]')
         text = self.head + ', '.join(items) + ']}'
         return hashlib.sha256(text.encode()).hexdigest()[:RUN_ID_LENGTH]
 
-    def ids(self, sample_texts):
+    def ids(self, sample_texts: Sequence[tuple[str, ...]]) -> list[bytes]:
         """
         Return the run ids of the block, in order (bytes): ``run_id`` of each run, faster.
 
@@ -225,7 +237,7 @@ class _Block:
         grid_texts = [[_json_value(value) for value in values] for values in self.values]
         pick = self._pick
         template = self._template
-        ids = []
+        ids: list[bytes] = []
         for point in itertools.product(*grid_texts):   # the last parameter fastest
             for texts in sample_texts:
                 every = point + texts
@@ -243,28 +255,39 @@ class Plan(collections.abc.Sequence):
     the plan holds one at a time. ``positions(run_ids)`` looks many ids up at once.
     """
 
-    def __init__(self, study, schema=None):
+    def __init__(self, study: Study,
+                 schema: Mapping[str, config.ParameterSpec] | None = None) -> None:
         schema = schema or config.load_schema()
         self.study = study
         monte_carlo = _bounded_monte_carlo(study, schema)
         self._drawn = tuple(name for name, _ in monte_carlo.parameters) if monte_carlo else ()
         self._draws = draw_table(monte_carlo) if monte_carlo else np.empty((1, 0))
         samples = len(self._draws)
-        self._blocks = []
+        self._blocks: list[_Block] = []
         start = 0
         for entry in study.controllers:
             block = _Block(study, entry, start, self._drawn, samples)
             self._blocks.append(block)
             start += block.size
         self._size = start
-        self._ids = None       # id_table
-        self._order = self._sorted = None   # the ids sorted, for positions
+        self._ids: np.ndarray | None = None       # id_table
+        # The ids sorted, for positions: both arrays, set together.
+        self._order: Any = None
+        self._sorted: Any = None
 
-    def __len__(self):
+    def __len__(self) -> int:
         """Return the number of runs."""
         return self._size
 
-    def __getitem__(self, index):
+    @overload
+    def __getitem__(self, index: int) -> Run:
+        ...
+
+    @overload
+    def __getitem__(self, index: slice) -> list[Run]:
+        ...
+
+    def __getitem__(self, index: int | slice) -> Run | list[Run]:
         """Return the Run at ``index`` (a list of them for a slice)."""
         if isinstance(index, slice):
             return [self._run(position) for position in range(*index.indices(self._size))]
@@ -274,33 +297,33 @@ class Plan(collections.abc.Sequence):
             raise IndexError('plan index out of range')
         return self._run(index)
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Run]:
         """Yield every Run, in order."""
         for index in range(self._size):
             yield self._run(index)
 
-    def __eq__(self, other):
+    def __eq__(self, other: object) -> bool:
         """Return whether ``other`` (a Plan or a sequence of Run) has the same runs."""
         if not isinstance(other, collections.abc.Sequence):
             return NotImplemented
         return len(self) == len(other) and all(a == b for a, b in zip(self, other))
 
-    __hash__ = None
+    __hash__ = None   # type: ignore[assignment]   # unhashable, as a list
 
-    def _block(self, index):
+    def _block(self, index: int) -> _Block:
         """Return the block of the run ``index`` (0 <= index < len: the first starts at 0)."""
         return next(block for block in reversed(self._blocks) if index >= block.start)
 
-    def controller_at(self, index):
+    def controller_at(self, index: int) -> str:
         """Return the controller of the run ``index``."""
         return self._block(index).entry.name
 
-    def _parameters(self, block, offset):
+    def _parameters(self, block: _Block, offset: int) -> tuple[tuple[tuple[str, Any], ...], int]:
         point, sample = block.point(offset)
         drawn = tuple(zip(self._drawn, map(float, self._draws[sample])))
         return tuple(zip(block.names, point)) + drawn, sample
 
-    def _run(self, index):
+    def _run(self, index: int) -> Run:
         block = self._block(index)
         parameters, sample = self._parameters(block, index - block.start)
         identifier = (self._ids[index].decode() if self._ids is not None
@@ -312,7 +335,7 @@ class Plan(collections.abc.Sequence):
                    duration=study.duration, params_file=study.params_file,
                    overrides=block.overrides, metrics=study.metrics)
 
-    def id_table(self):
+    def id_table(self) -> np.ndarray:
         """
         Return the run ids of the plan as an array of RUN_ID_LENGTH bytes each (made once).
 
@@ -329,15 +352,15 @@ class Plan(collections.abc.Sequence):
             self._ids = table
         return self._ids
 
-    def ids(self):
+    def ids(self) -> list[str]:
         """Return the run ids of the plan, in order, as a list of str (made on each call)."""
         return [value.decode() for value in self.id_table()]
 
-    def run_id_at(self, index):
+    def run_id_at(self, index: int) -> str:
         """Return the run id of the run ``index``."""
         return self.id_table()[index].decode()
 
-    def positions(self, run_ids):
+    def positions(self, run_ids: Iterable[object]) -> npt.NDArray[np.int64]:
         """
         Return the positions of ``run_ids`` (a sequence of str) in the plan: -1 where none.
 
@@ -356,20 +379,20 @@ class Plan(collections.abc.Sequence):
         hit = (self._sorted[found] == keys) & (keys != b'')
         return np.where(hit, self._order[found], -1).astype(np.int64)
 
-    def index(self, run_id, *bounds):
+    def index(self, run_id: object, *bounds: Any) -> int:
         """Return the position of the run ``run_id``; raise ValueError if not planned."""
         position = int(self.positions([run_id])[0])
         if position < 0:
             raise ValueError(f'{run_id!r} is not a run of the plan')
         return position
 
-    def __contains__(self, run):
+    def __contains__(self, run: object) -> bool:
         """Return whether ``run`` (a Run or a run id) is a run of the plan."""
         identifier = run.run_id if isinstance(run, Run) else run
         return bool(self.positions([identifier])[0] >= 0)
 
 
-def plan_runs(study, schema=None):
+def plan_runs(study: Study, schema: Mapping[str, config.ParameterSpec] | None = None) -> list[Run]:
     """
     Return the runs of ``study``: a list of Run, in the plan's order.
 

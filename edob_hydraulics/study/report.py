@@ -39,8 +39,11 @@ named in the sweep's manifest before it is written (``execute.Output``): the rep
 only into a sweep's own output of the same study.
 """
 
+from __future__ import annotations
+
 import math
 import os
+from typing import Any, Callable, Iterable, Mapping, Sequence, TYPE_CHECKING
 
 from edob_hydraulics import display, plotting
 from edob_hydraulics.core import config, laws
@@ -48,6 +51,12 @@ from edob_hydraulics.study import execute, table as columns
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 import numpy as np
+
+if TYPE_CHECKING:
+    from edob_hydraulics.study.plan import Run
+    from edob_hydraulics.study.spec import Study
+    from edob_hydraulics.study.table import Table
+    from matplotlib.axes import Axes
 
 REPORT_FILE = 'REPORT.md'
 FIGURES_DIR = 'figures'
@@ -63,7 +72,7 @@ _DISPLAY = (('_m', display.MM_PER_M, 'mm'), ('_fraction', display.PERCENT, '%'),
             ('_pa', display.MPA_PER_PA, 'MPa'), ('_v', 1.0, 'V'))
 
 
-def metric_display(name):
+def metric_display(name: str) -> tuple[float, str]:
     """Return ``(scale, unit)`` with which the metric ``name`` (SI) is shown."""
     for suffix, scale, unit in _DISPLAY:
         if name.endswith(suffix):
@@ -71,21 +80,21 @@ def metric_display(name):
     return 1.0, '1'
 
 
-def _label(name):
+def _label(name: str) -> str:
     scale, unit = metric_display(name)
     return f'{name} [{unit}]'
 
 
-def _show(name, value):
+def _show(name: str, value: float | None) -> str:
     if value is None or not math.isfinite(value):
         return display.MISSING
     scale, _ = metric_display(name)
     return f'{value * scale:.4g}'
 
 
-def _shown_files(files):
+def _shown_files(files: str | Sequence[str]) -> str:
     """Return the params file(s) as text: relative to the working directory where below it."""
-    shown = []
+    shown: list[str] = []
     for path in (files,) if isinstance(files, str) else files:
         path = os.path.normpath(os.path.abspath(path))
         below = os.path.relpath(path)
@@ -93,28 +102,30 @@ def _shown_files(files):
     return ', then '.join(shown)
 
 
-def _parameter_label(name, schema):
+def _parameter_label(name: str, schema: Mapping[str, config.ParameterSpec]) -> str:
     unit = schema[name].unit if name in schema else ''
     return f'{name} [{unit}]' if unit and unit != '1' else name
 
 
-def _value(value):
+def _value(value: Any) -> str:
     if isinstance(value, bool):
         return str(value).lower()
     return f'{value:.6g}' if isinstance(value, float) else str(value)
 
 
-def _numeric(values):
+def _numeric(values: Iterable[Any]) -> bool:
     return all(isinstance(value, (int, float)) and not isinstance(value, bool)
                for value in values)
 
 
-def _ok(rows, controller=None):
+def _ok(rows: Iterable[Mapping[str, Any]],
+        controller: str | None = None) -> list[Mapping[str, Any]]:
     return [row for row in rows if row['status'] == 'ok'
             and (controller is None or row['controller'] == controller)]
 
 
-def best_run(study, rows, controller=None):
+def best_run(study: Study, rows: Iterable[Mapping[str, Any]],
+             controller: str | None = None) -> Mapping[str, Any] | None:
     """
     Return the best ok row under the study's ``best`` criterion, or None.
 
@@ -131,11 +142,12 @@ def best_run(study, rows, controller=None):
     if not candidates:
         return None
     sign = 1.0 if study.best.minimise else -1.0
-    return min(candidates, key=lambda row: (sign * row['metrics'][study.best.metric],
-                                            row['index']))
+    return min(candidates, key=lambda row: (
+        sign * row['metrics'][study.best.metric],  # type: ignore[union-attr]   # not None
+        row['index']))
 
 
-def best_position(study, table, controller=None):
+def best_position(study: Study, table: Table, controller: str | None = None) -> int | None:
     """
     Return the position in ``table`` of the best ok run under ``best`` (None: none).
 
@@ -167,10 +179,10 @@ def best_position(study, table, controller=None):
     return int(chosen)
 
 
-def _summary_table(study, table):
+def _summary_table(study: Study, table: Table) -> list[str]:
     header = ['controller', 'runs ok', 'failed'] + [
         f'{name} [{metric_display(name)[1]}] median (min .. max)' for name in study.metrics]
-    rows = []
+    rows: list[list[str]] = []
     for entry in study.controllers:
         mine = table.controller == entry.name
         ok = table.ok(entry.name)
@@ -186,10 +198,10 @@ def _summary_table(study, table):
     return display.markdown_table(header, rows)
 
 
-def _quantile_table(study, table):
+def _quantile_table(study: Study, table: Table) -> list[str]:
     """Return the 5/25/50/75/95 % quantiles per controller and metric (a large study)."""
     header = ['controller', 'metric', 'p5', 'p25', 'median', 'p75', 'p95']
-    rows = []
+    rows: list[list[str]] = []
     for entry in study.controllers:
         ok = table.ok(entry.name)
         for name in study.metrics:
@@ -206,14 +218,14 @@ def _quantile_table(study, table):
         header, rows, align=['l', 'l'] + ['r'] * 5)
 
 
-def _best_lines(study, table, rows):
+def _best_lines(study: Study, table: Table, rows: Mapping[str, Mapping[str, Any]]) -> list[str]:
     if study.best is None:
         return []
     # A search's best is its best feasible trial, named by its number (study.search).
     heading = 'Best feasible trial' if study.search is not None else 'Best run'
     lines = ['', f'## {heading}: {study.best.describe()}', '']
     header = ['of', 'run', 'controller', 'parameters'] + [_label(name) for name in study.metrics]
-    shown = []
+    shown: list[list[str]] = []
     for scope in [None] + [entry.name for entry in study.controllers]:
         position = best_position(study, table, scope)
         of = 'all' if scope is None else laws.label(scope)
@@ -233,12 +245,12 @@ def _best_lines(study, table, rows):
                                           + ['r'] * len(study.metrics))
 
 
-def _failed_lines(table, rows):
+def _failed_lines(table: Table, rows: Mapping[str, Mapping[str, Any]]) -> list[str]:
     failed = np.flatnonzero(table.status == 'failed')   # the table is in the plan's order
     if not failed.size:
         return []
     lines = ['', f'## Failed runs ({failed.size})', '']
-    shown = []
+    shown: list[list[str]] = []
     for position in failed[:MAX_FAILED_SHOWN]:
         row = rows[table.run_id[position]]
         shown.append([f'`{row["run_id"]}`', laws.label(row['controller']),
@@ -252,8 +264,8 @@ def _failed_lines(table, rows):
     return lines
 
 
-def _varied_lines(study, schema):
-    lines = []
+def _varied_lines(study: Study, schema: Mapping[str, config.ParameterSpec]) -> list[str]:
+    lines: list[str] = []
     for name, values in study.grid:
         lines.append(f'- grid, every controller: {_parameter_label(name, schema)} = '
                      + ', '.join(_value(value) for value in values))
@@ -277,41 +289,42 @@ def _varied_lines(study, schema):
     return lines or ['- nothing: one run per controller']
 
 
-def _new_figure():
+def _new_figure() -> tuple[Figure, Any]:
     figure = Figure(figsize=FIGURE_SIZE)
     FigureCanvasAgg(figure)
     return figure, figure.subplots()
 
 
-def _log_axis(values):
+def _log_axis(values: np.ndarray) -> bool:
     values = np.asarray(values, dtype=float)
     values = values[np.isfinite(values)]
     return bool(values.size) and bool(np.all(values > 0.0)) and (
         values.max() >= LOG_AXIS_RATIO * values.min())
 
 
-def _safe(name):
+def _safe(name: str) -> str:
     return ''.join(character if character.isalnum() or character in '-_' else '_'
                    for character in name)
 
 
-def _register(register, name):
+def _register(register: Callable[[str], object] | None, name: str) -> None:
     if register is not None:
         register(f'{FIGURES_DIR}/{name}')
 
 
-def _save(figure, directory, file_name, register):
+def _save(figure: Figure, directory: str, file_name: str,
+          register: Callable[[str], object] | None) -> None:
     figure.tight_layout()
     _register(register, file_name)
     figure.savefig(os.path.join(directory, file_name), dpi=plotting.DPI)
 
 
-def large(study, table):
+def large(study: Study, table: Table) -> bool:
     """Return whether a controller of the study has more than SCATTER_LIMIT ok runs."""
     return any(int(table.ok(entry.name).sum()) > SCATTER_LIMIT for entry in study.controllers)
 
 
-def _groups(x, log):
+def _groups(x: np.ndarray, log: bool) -> tuple[np.ndarray, list[np.ndarray]]:
     """Return ``(centres, [indices per group])``: per value of a grid, else per bin."""
     values = np.unique(x)
     if values.size <= QUANTILE_BINS:
@@ -323,7 +336,7 @@ def _groups(x, log):
     return centres, parts
 
 
-def _quantile_series(axis, x, y, label, log):
+def _quantile_series(axis: Axes, x: np.ndarray, y: np.ndarray, label: str, log: bool) -> None:
     """Draw the median of ``y`` over ``x`` and its 25-75 % and 5-95 % bands."""
     centres, groups = _groups(x, log)
     levels = np.array([np.quantile(y[group], (0.05, 0.25, 0.5, 0.75, 0.95)) for group in groups])
@@ -336,13 +349,15 @@ def _quantile_series(axis, x, y, label, log):
                       linewidth=0)
 
 
-def metric_figures(study, table, directory, schema, register=None):
+def metric_figures(study: Study, table: Table, directory: str,
+                   schema: Mapping[str, config.ParameterSpec],
+                   register: Callable[[str], object] | None = None) -> list[str]:
     """
     Write each metric against each varied parameter; return the file names.
 
     ``register`` (optional) is called with ``figures/<name>`` before each is written.
     """
-    written = []
+    written: list[str] = []
     for parameter in study.varied():
         if parameter not in table.parameters or not table.numeric(parameter):
             continue
@@ -386,9 +401,10 @@ def metric_figures(study, table, directory, schema, register=None):
     return written
 
 
-def histograms(study, table, directory, register=None):
+def histograms(study: Study, table: Table, directory: str,
+               register: Callable[[str], object] | None = None) -> list[str]:
     """Write the histogram of each metric over the ok runs, one per controller (a large study)."""
-    written = []
+    written: list[str] = []
     for name in study.metrics:
         scale, _ = metric_display(name)
         values = table.metrics[name]
@@ -413,9 +429,11 @@ def histograms(study, table, directory, register=None):
     return written
 
 
-def heatmaps(study, table, directory, schema, register=None):
+def heatmaps(study: Study, table: Table, directory: str,
+             schema: Mapping[str, config.ParameterSpec],
+             register: Callable[[str], object] | None = None) -> list[str]:
     """Write a heatmap per metric for each controller with a two-parameter grid (as above)."""
-    written = []
+    written: list[str] = []
     for entry in study.controllers:
         grid = study.grid + entry.grid
         if len(grid) != 2 or not all(_numeric(values) for _, values in grid):
@@ -456,7 +474,7 @@ def heatmaps(study, table, directory, schema, register=None):
     return written
 
 
-def study_table(study, rows):
+def study_table(study: Study, rows: Mapping[str, Mapping[str, Any]]) -> Table:
     """Return the Table of ``rows`` ({run_id: row}; a ``Rows`` keeps the one it read)."""
     cached = getattr(rows, 'table', None)
     if callable(cached):
@@ -464,7 +482,8 @@ def study_table(study, rows):
     return columns.read_table(study, rows.values())
 
 
-def write_report(study, runs, rows, out):
+def write_report(study: Study, runs: Sequence[Run], rows: Mapping[str, Mapping[str, Any]],
+                 out: str) -> str:
     """
     Write REPORT.md and the figures of a study into ``out``; return the report's path.
 

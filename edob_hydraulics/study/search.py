@@ -54,14 +54,22 @@ search's objective under its constraints). optuna is an optional extra (``pip in
 .[tuning]``), imported only when a search runs. Nothing here imports rclpy.
 """
 
+from __future__ import annotations
+
 import collections.abc
 import contextlib
 import os
+from typing import Any, Callable, cast, Iterable, Iterator, Mapping, overload, TYPE_CHECKING
 import warnings
 
 from edob_hydraulics.study import execute, plan, table as columns
 from edob_hydraulics.study.errors import DirectoryError, StudyError
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from edob_hydraulics.study.spec import ControllerSpec, Search, Study
+    from edob_hydraulics.study.table import Table
 
 OPTUNA_HINT = 'the search needs optuna: pip install .[tuning]'
 TRIAL_KEY = 'search.trial'      # the trial number, in a run's id (no parameter is named so)
@@ -74,7 +82,7 @@ TRIAL_COLUMN = 'trial'          # of runs.parquet
 GENERATION_COLUMN = 'generation'
 
 
-def import_optuna(study):
+def import_optuna(study: Study) -> Any:
     """Return the optuna module; a StudyError (one line, the hint) where it is missing."""
     try:
         import optuna
@@ -83,7 +91,8 @@ def import_optuna(study):
     return optuna
 
 
-def trial_run_id(study, controller, overrides, parameters, trial):
+def trial_run_id(study: Study, controller: str, overrides: Iterable[tuple[str, Any]],
+                 parameters: Iterable[tuple[str, Any]], trial: int) -> str:
     """Return the id of a trial's run: ``plan.run_id`` with the trial number in it."""
     return plan.run_id(controller, study.duration, study.params_file_sha256,
                        tuple(overrides) + tuple(parameters) + ((TRIAL_KEY, trial),))
@@ -100,27 +109,36 @@ class Trials(collections.abc.Sequence):
     study of each controller once the search ran.
     """
 
-    def __init__(self, study):
+    def __init__(self, study: Study) -> None:
         self.study = study
-        self.per_controller = study.search.trials
-        self._runs = [None] * (self.per_controller * len(study.controllers))
-        self._ids = {}
-        self.studies = {}
+        self.per_controller = cast('Search', study.search).trials   # a study with a search
+        self._runs: list[plan.Run | None] = [None] * (self.per_controller
+                                                      * len(study.controllers))
+        self._ids: dict[str, int] = {}
+        self.studies: dict[str, Any] = {}
 
-    def position(self, controller_index, trial):
+    def position(self, controller_index: int, trial: int) -> int:
         """Return the position of the trial ``trial`` of the ``controller_index``-th one."""
         return controller_index * self.per_controller + trial
 
-    def add(self, run):
+    def add(self, run: plan.Run) -> None:
         """Record the asked ``run`` at its position (``run.index``)."""
         self._runs[run.index] = run
         self._ids[run.run_id] = run.index
 
-    def __len__(self):
+    def __len__(self) -> int:
         """Return the runs of the whole budget."""
         return len(self._runs)
 
-    def __getitem__(self, index):
+    @overload
+    def __getitem__(self, index: int) -> plan.Run:
+        ...
+
+    @overload
+    def __getitem__(self, index: slice) -> list[plan.Run]:
+        ...
+
+    def __getitem__(self, index: int | slice) -> plan.Run | list[plan.Run]:
         """Return the Run at ``index`` (a list of the asked ones for a slice)."""
         if isinstance(index, slice):
             return [run for run in self._runs[index] if run is not None]
@@ -129,20 +147,20 @@ class Trials(collections.abc.Sequence):
             raise IndexError(f'trial at {index} not asked yet')
         return run
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[plan.Run]:
         """Yield the asked runs, in order."""
         return (run for run in self._runs if run is not None)
 
-    def asked(self):
+    def asked(self) -> int:
         """Return the count of asked trials."""
         return len(self._ids)
 
-    def positions(self, run_ids):
+    def positions(self, run_ids: Iterable[str]) -> npt.NDArray[np.int64]:
         """Return the positions of ``run_ids`` (-1 where not asked)."""
         return np.array([self._ids.get(identifier, -1) for identifier in run_ids],
                         dtype=np.int64)
 
-    def run_id_at(self, index):
+    def run_id_at(self, index: int) -> str:
         """Return the run id at ``index``."""
         return self[index].run_id
 
@@ -150,8 +168,9 @@ class Trials(collections.abc.Sequence):
 class _Searcher:
     """The optuna study of one controller: asks trials as Runs, tells rows."""
 
-    def __init__(self, optuna, study, position, entry, trials):
-        search = study.search
+    def __init__(self, optuna: Any, study: Study, position: int, entry: ControllerSpec,
+                 trials: Trials) -> None:
+        search = cast('Search', study.search)
         self.optuna = optuna
         self.study = study
         self.position = position
@@ -174,19 +193,19 @@ class _Searcher:
             sampler=sampler, direction='minimize', study_name=f'{study.name}/{entry.name}')
         trials.studies[entry.name] = self.optuna_study
 
-    def ask(self, generation):
+    def ask(self, generation: int) -> list[tuple[Any, plan.Run]]:
         """Return ``[(trial, Run)]``: a generation of trials asked."""
-        asked = []
-        for _ in range(self.study.search.generation):
+        asked: list[tuple[Any, plan.Run]] = []
+        for _ in range(cast('Search', self.study.search).generation):
             trial = self.optuna_study.ask()
-            parameters = []
+            chosen: list[tuple[str, Any]] = []
             for name, item in self.space:
                 if item.integer:
                     value = trial.suggest_int(name, int(item.low), int(item.high), log=item.log)
                 else:
                     value = trial.suggest_float(name, item.low, item.high, log=item.log)
-                parameters.append((name, value))
-            parameters = tuple(parameters)
+                chosen.append((name, value))
+            parameters = tuple(chosen)
             run = plan.Run(
                 run_id=trial_run_id(self.study, self.entry.name, self.overrides, parameters,
                                     trial.number),
@@ -198,12 +217,12 @@ class _Searcher:
             asked.append((trial, run))
         return asked
 
-    def tell(self, trial, row):
+    def tell(self, trial: Any, row: Mapping[str, Any]) -> None:
         """Tell ``trial`` the checked ``row`` of its run (see the module's docstring)."""
-        search = self.study.search
+        search = cast('Search', self.study.search)
         values = row['metrics']
         ok = row['status'] == 'ok' and values.get(search.objective) is not None
-        violations = {}
+        violations: dict[str, float] = {}
         for name, bound in search.constraints:
             value = values.get(name)
             violations[name] = value - bound if ok and value is not None else FAILED_VALUE
@@ -225,7 +244,7 @@ class _Searcher:
             self.optuna_study.tell(trial, told)
 
 
-def _warm_runs(study):
+def _warm_runs(study: Study) -> list[plan.Run]:
     """Return one run per controller at its base values: the workers compile its loop."""
     return [plan.Run(run_id=f'warm-{entry.name}', index=-1, controller=entry.name,
                      parameters=(), sample=None, duration=study.duration,
@@ -233,17 +252,17 @@ def _warm_runs(study):
                      metrics=study.metrics) for entry in study.controllers]
 
 
-def _recorded(path):
+def _recorded(path: str) -> tuple[dict[str, dict[str, Any]], dict[tuple[str, Any], str]]:
     """Return ``({run_id: row}, {(controller, trial): run_id})`` of the finished rows."""
     rows = execute.latest_rows(execute.read_rows(path)[0])
-    by_trial = {}
+    by_trial: dict[tuple[str, Any], str] = {}
     for run_id, row in rows.items():
         if isinstance(row.get('trial'), int) and isinstance(row.get('controller'), str):
             by_trial[(row['controller'], row['trial'])] = run_id
     return rows, by_trial
 
 
-def write_parquet(table, trials, path):
+def write_parquet(table: Table, trials: Trials, path: str) -> bool:
     """
     Write runs.parquet (``table.write_parquet``) with the ``trial`` and ``generation`` columns.
 
@@ -265,8 +284,11 @@ def write_parquet(table, trials, path):
     return True
 
 
-def run_search(study, out, workers=None, scheduler=None, progress=None, runner=None,
-               on_row=None, batches=None, running=None):
+def run_search(study: Study, out: str, workers: int | None = None, scheduler: str | None = None,
+               progress: bool | None = None, runner: Callable[..., Any] | None = None,
+               on_row: Callable[[dict[str, Any]], object] | None = None,
+               batches: Any = None,
+               running: Any = None) -> tuple[execute.Outcome, Trials, execute.Rows]:
     """
     Run the search of ``study`` into ``out``; return ``(Outcome, trials, rows)``.
 
@@ -306,10 +328,11 @@ def run_search(study, out, workers=None, scheduler=None, progress=None, runner=N
                      if shared else {})
             bar = execute._progress(len(trials), 0, progress)
             stack.callback(lambda: bar is not None and bar.close())
-            for generation in range(study.search.trials // study.search.generation):
+            search = cast('Search', study.search)
+            for generation in range(search.trials // search.generation):
                 asked = [item for searcher in searchers for item in
                          ((searcher, trial, run) for trial, run in searcher.ask(generation))]
-                rows = {}
+                told: dict[str, Any] = {}   # the rows of this generation
                 pending = []
                 for _, _, run in asked:
                     known = by_trial.get((run.controller, run.trial))
@@ -321,7 +344,7 @@ def run_search(study, out, workers=None, scheduler=None, progress=None, runner=N
                             'empty directory')
                     trials.add(run)
                     if run.run_id in recorded:
-                        rows[run.run_id] = execute.checked_row(run, recorded[run.run_id])
+                        told[run.run_id] = execute.checked_row(run, recorded[run.run_id])
                     else:
                         pending.append(run)
                 done_before += len(asked) - len(pending)
@@ -338,7 +361,7 @@ def run_search(study, out, workers=None, scheduler=None, progress=None, runner=N
                             if on_row is not None:
                                 on_row(row)
                         for _, row in batch:
-                            rows.setdefault(row['run_id'],
+                            told.setdefault(row['run_id'],
                                             execute.checked_row(by_id[row['run_id']], row))
                         if bar is not None:
                             bar.update(len(batch))
@@ -346,7 +369,7 @@ def run_search(study, out, workers=None, scheduler=None, progress=None, runner=N
                 # Told only now, in trial order: what is asked next is the same on any
                 # scheduler, in any order the batches returned.
                 for searcher, trial, run in asked:
-                    searcher.tell(trial, rows[run.run_id])
+                    searcher.tell(trial, told[run.run_id])
         with execute.ResultsFile(path, names=study.metrics, runs=trials) as results:
             rows = execute.Rows(path, trials, results)
     finally:

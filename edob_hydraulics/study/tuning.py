@@ -25,12 +25,18 @@ same way: its best row is the best feasible trial, and its ranges stand for the 
 edge is a bound of the range).
 """
 
+from __future__ import annotations
+
 import dataclasses
 
 import os
+from typing import Any, Collection, Iterable, Mapping, Sequence, TYPE_CHECKING
 
 from edob_hydraulics.core import laws
 from edob_hydraulics.study import execute, report
+
+if TYPE_CHECKING:
+    from edob_hydraulics.study.spec import ControllerSpec, Study
 
 TUNED_FILE = 'tuned.yaml'
 
@@ -40,24 +46,26 @@ class TunedGains:
     """The outcome of tuning one controller: its best row, or None where none qualifies."""
 
     controller: str
-    row: object            # the study's row (dict), or None
-    grid: tuple            # ((parameter, (value, ...)), ...) searched; a search's (low, high)
+    row: Mapping[str, Any] | None   # the study's row (dict), or None
+    # ((parameter, (value, ...)), ...) searched; a search's (low, high)
+    grid: tuple[tuple[str, tuple[Any, ...]], ...]
 
     @property
-    def gains(self):
+    def gains(self) -> dict[str, Any]:
         """Return ``{parameter: value}`` of the best run (empty: the defaults are kept)."""
         return dict(self.row['parameters']) if self.row is not None else {}
 
-    def at_grid_edge(self):
+    def at_grid_edge(self) -> list[str]:
         """Return the parameters whose best value is the smallest or largest of the grid."""
-        edge = []
+        edge: list[str] = []
         for name, values in self.grid:
             if name in self.gains and self.gains[name] in (min(values), max(values)):
                 edge.append(name)
         return edge
 
 
-def tuned_gains(study, rows, controllers=None):
+def tuned_gains(study: Study, rows: Iterable[Mapping[str, Any]],
+                controllers: Collection[str] | None = None) -> list[TunedGains]:
     """
     Return a TunedGains per controller of ``study`` (or of ``controllers``), in study order.
 
@@ -78,19 +86,19 @@ def tuned_gains(study, rows, controllers=None):
                        _searched(study, entry)) for entry in chosen]
 
 
-def _searched(study, entry):
+def _searched(study: Study, entry: ControllerSpec) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     """Return the grid of ``entry``, or for a search its ``((name, (low, high)), ...)``."""
     if study.search is None:
         return entry.grid
     return tuple((name, (item.low, item.high)) for name, item in study.search.of(entry.name))
 
 
-def _yaml_value(value):
+def _yaml_value(value: Any) -> str:
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def _yaml_lines(tree, indent):
-    lines = []
+def _yaml_lines(tree: Mapping[str, Any], indent: str) -> list[str]:
+    lines: list[str] = []
     for key, value in tree.items():
         if isinstance(value, dict):
             lines.append(f'{indent}{key}:')
@@ -100,7 +108,8 @@ def _yaml_lines(tree, indent):
     return lines
 
 
-def overlay_text(study, tuned, title, writer='tools/tune_rig.py'):
+def overlay_text(study: Study, tuned: Sequence[TunedGains], title: str,
+                 writer: str = 'tools/tune_rig.py') -> str:
     """
     Return a params file (YAML text) with the gains of ``tuned`` (TunedGains).
 
@@ -120,7 +129,7 @@ def overlay_text(study, tuned, title, writer='tools/tune_rig.py'):
              f'# Written by {writer} from the study {study.name} '
              f'({study.duration:g} s per run):',
              '# do not edit by hand, run the tool again.',
-             f'# Criterion: {study.best.describe()}.']
+             f'# Criterion: {study.best.describe()}.']  # type: ignore[union-attr]   # has best
     for entry in tuned:
         label = laws.label(entry.controller)
         if study.search is None:
@@ -140,14 +149,14 @@ def overlay_text(study, tuned, title, writer='tools/tune_rig.py'):
         edge = entry.at_grid_edge()
         if edge:
             lines.append(f'# {label}: at the edge of its grid: {", ".join(edge)}.')
-    sections = {}
+    sections: dict[str, dict[str, Any]] = {}
     for entry in tuned:
         if entry.gains:
             section = sections.setdefault(laws.controller(entry.controller).node, {})
             section.update(entry.gains)
     for node, gains in sections.items():
         lines += ['', f'{node}:', '  ros__parameters:']
-        tree = {}
+        tree: dict[str, Any] = {}
         for name, value in gains.items():
             *groups, key = name.split('.')
             branch = tree
@@ -158,7 +167,7 @@ def overlay_text(study, tuned, title, writer='tools/tune_rig.py'):
     return '\n'.join(lines) + '\n'
 
 
-def write_tuned(study, rows, out):
+def write_tuned(study: Study, rows: Mapping[str, Mapping[str, Any]], out: str) -> str | None:
     """
     Write each controller's best gains as a params file, ``out``/tuned.yaml; return its path.
 

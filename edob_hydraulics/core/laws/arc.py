@@ -78,12 +78,16 @@ Controller state (``STATE_SIZE`` floats, updated by ``control``): the four estim
 the four projected rates of the last sample.
 """
 
+from __future__ import annotations
+
 import math
+from typing import Any, Mapping
 
 from edob_hydraulics.core import actuator, model
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.core.jit import jit
 import numpy as np
+import numpy.typing as npt
 
 ACCELERATION_MODEL = 0
 ACCELERATION_DESIRED = 1
@@ -116,11 +120,11 @@ ARCParams = model.params_type(
     __name__)
 
 
-def _vector(values, group):
+def _vector(values: Mapping[str, Any], group: str) -> tuple[float, ...]:
     return tuple(float(values[f'arc.{group}.{name}']) for name in PARAMETER_NAMES)
 
 
-def build_params(values):
+def build_params(values: Mapping[str, Any]) -> Any:
     """
     Build ARCParams from validated flat parameters.
 
@@ -142,7 +146,8 @@ def build_params(values):
         'upper_bound': upper})
 
 
-def initial_state(values, initial_velocity=0.0):
+def initial_state(values: Mapping[str, Any],
+                  initial_velocity: float = 0.0) -> npt.NDArray[np.float64]:
     """
     Return the controller state: the initial estimates, clamped into their bounds, zero rates.
 
@@ -157,7 +162,7 @@ def initial_state(values, initial_velocity=0.0):
     return state
 
 
-def estimates(values):
+def estimates(values: Mapping[str, Any]) -> dict[str, tuple[str, tuple[float, float] | None]]:
     """Return the adapted parameters, each with its projection bounds."""
     return {name: (field, (values[f'arc.lower_bound.{parameter}'],
                            values[f'arc.upper_bound.{parameter}']))
@@ -166,14 +171,16 @@ def estimates(values):
 
 
 @jit
-def _robust(bound, error, kappa):
+def _robust(bound: float, error: float, kappa: float) -> tuple[float, float, float]:
     """Return ``h tanh(h z / kappa)``, ``(1 - tanh^2) / kappa`` and ``tanh(h z / kappa)``."""
     ratio = math.tanh(bound * error / kappa)
     return bound * ratio, (1.0 - ratio * ratio) / kappa, ratio
 
 
 @jit
-def control(measurement, estimates, reference, state, p, out):
+def control(measurement: npt.NDArray[np.float64], estimates: npt.NDArray[np.float64],
+            reference: npt.NDArray[np.float64], state: npt.NDArray[np.float64], p: Any,
+            out: npt.NDArray[np.float64]) -> float:
     """
     Compute the valve command of one sample, advance the estimates; write FIELDS.
 

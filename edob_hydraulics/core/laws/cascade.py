@@ -53,11 +53,15 @@ over the hold, and the first sample after the release has the previous estimates
 sample before it.
 """
 
+from __future__ import annotations
+
 import math
+from typing import Any, Mapping
 
 from edob_hydraulics.core import load, model
 from edob_hydraulics.core.jit import jit
 import numpy as np
+import numpy.typing as npt
 
 ACCELERATION_DESIRED = 0
 ACCELERATION_OBSERVER = 1
@@ -90,7 +94,7 @@ CascadeParams = model.params_type(
     __name__)
 
 
-def build_params(values):
+def build_params(values: Mapping[str, Any]) -> Any:
     """Build CascadeParams from validated flat parameters (Table 2 gains)."""
     source = ACCELERATION_SOURCES[values['controller.acceleration_source']]
     rate_terms = A3_RATE_TERMS[values['controller.a3_rate_terms']]
@@ -101,13 +105,15 @@ def build_params(values):
                                'supply_pressure_measured': values['supply_pressure_measured']})
 
 
-def initial_state(values, initial_velocity=0.0):
+def initial_state(values: Mapping[str, Any],
+                  initial_velocity: float = 0.0) -> npt.NDArray[np.float64]:
     """Return the law state at a start: no previous estimates, so eq. 29's rates are 0."""
     return np.zeros(STATE_SIZE)
 
 
 @jit
-def estimate_rate_terms(velocity, estimates, state, sample_time):
+def estimate_rate_terms(velocity: float, estimates: npt.NDArray[np.float64],
+                        state: npt.NDArray[np.float64], sample_time: float) -> float:
     """
     Return the estimate rates of eq. 29's a3': ``b1^' sg(x2) x2^2 - b2^' sg(-x2) x2^2 + d^'``.
 
@@ -133,7 +139,9 @@ def estimate_rate_terms(velocity, estimates, state, sample_time):
 
 
 @jit
-def control(measurement, estimates, reference, state, p, out):
+def control(measurement: npt.NDArray[np.float64], estimates: npt.NDArray[np.float64],
+            reference: npt.NDArray[np.float64], state: npt.NDArray[np.float64], p: Any,
+            out: npt.NDArray[np.float64]) -> float:
     """
     Compute the valve command of one sample; write FIELDS into ``out``.
 

@@ -41,12 +41,12 @@ ROLES = ('recorder', 'observer', 'controller', 'plant')
 FORCED_CLOCK_MODES = ('realtime',)
 
 
-def _check_text(owner, field, value):
+def _check_text(owner: str, field: str, value: object) -> None:
     if not isinstance(value, str) or value.split() != [value]:
         raise ValueError(f'{owner}: {field} {value!r} is not a name')
 
 
-def _check_class_path(owner, field, value):
+def _check_class_path(owner: str, field: str, value: object) -> None:
     module, colon, name = value.partition(':') if isinstance(value, str) else ('', '', '')
     if not (colon and module and name.isidentifier()
             and all(part.isidentifier() for part in module.split('.'))):
@@ -78,11 +78,11 @@ class LoopNode:
     role: str
     node: str
     node_class: str
-    arguments: tuple = ()
+    arguments: tuple[str, ...] = ()
     clocked: bool = True
-    observer: str = None
+    observer: str | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Refuse an entry that cannot work, naming the field."""
         if self.role not in ROLES:
             raise ValueError(f'loop node {self.node}: role {self.role!r} is not one of '
@@ -134,15 +134,15 @@ class Plant:
     name: str
     node: str
     node_class: str
-    clock_mode: str = None
+    clock_mode: str | None = None
     lifecycle: bool = False
-    far_end: str = None
+    far_end: str | None = None
     duration_parameter: str = 'run_duration'
     subscribers_parameter: str = 'start_subscribers'
-    autostart_parameter: str = None
-    port_parameters: tuple = ()
+    autostart_parameter: str | None = None
+    port_parameters: tuple[str, ...] = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Refuse an entry that cannot work, naming the field."""
         _check_text('plant', 'name', self.name)
         owner = f'plant {self.name}'
@@ -170,7 +170,7 @@ class Plant:
         for name in self.port_parameters:
             _check_text(owner, 'port_parameters', name)
 
-    def loop_node(self):
+    def loop_node(self) -> LoopNode:
         """Return the plant as a node of its loop."""
         return LoopNode('plant', self.node, self.node_class)
 
@@ -197,7 +197,7 @@ OBSERVER_CLASS = _NODES + 'edob_observer:EdobObserver'
 CONTROLLER_CLASS = _NODES + 'controller:ControllerNode'
 
 
-def register(entry):
+def register(entry: Plant) -> Plant:
     """
     Add the plant ``entry``; return it.
 
@@ -215,12 +215,12 @@ def register(entry):
     return entry
 
 
-def unregister(name):
+def unregister(name: str) -> None:
     """Remove a registered plant (tests)."""
     PLANTS.pop(name)
 
 
-def plant(name):
+def plant(name: str) -> Plant:
     """
     Return the entry of plant ``name``.
 
@@ -239,12 +239,12 @@ def plant(name):
 _plant = plant   # loop() takes a ``plant`` argument
 
 
-def plant_names():
+def plant_names() -> tuple[str, ...]:
     """Return the plant names in registration order (BUILTIN's first)."""
     return tuple(PLANTS)
 
 
-def summary():
+def summary() -> str:
     """Return one line of what each plant runs, for a ``--plant`` help."""
     return '; '.join(f'{entry.name}: {entry.node}'
                      + (f' ({entry.clock_mode})' if entry.clock_mode else '')
@@ -252,7 +252,9 @@ def summary():
                      for entry in PLANTS.values())
 
 
-def loop(controller, plant=DEFAULT_PLANT, recorder=False):
+# ``controller`` is a table.Controller, named by a string: this module imports nothing.
+def loop(controller: 'Controller',  # type: ignore[name-defined]  # noqa: F821
+         plant: str = DEFAULT_PLANT, recorder: bool = False) -> tuple[LoopNode, ...]:
     """
     Return the nodes of one loop, in the order a run starts them.
 

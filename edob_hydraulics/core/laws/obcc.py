@@ -49,11 +49,15 @@ Controller state (``STATE_SIZE`` floats, updated by ``control``): ``[xi1, xi2]``
 filter, then ``[xi1, xi2]`` of the velocity filter.
 """
 
+from __future__ import annotations
+
 import math
+from typing import Any, Mapping
 
 from edob_hydraulics.core import actuator, model
 from edob_hydraulics.core.jit import jit
 import numpy as np
+import numpy.typing as npt
 
 FORCE_FILTER = 0
 VELOCITY_FILTER = 2
@@ -74,12 +78,13 @@ OBCCParams = model.params_type(
     __name__)
 
 
-def build_params(values):
+def build_params(values: Mapping[str, Any]) -> Any:
     """Build OBCCParams from validated flat parameters."""
     return model.gather(values, OBCCParams, model.NOMINAL_PREFIXES + ('', 'obcc.'))
 
 
-def initial_state(values, initial_velocity=0.0):
+def initial_state(values: Mapping[str, Any],
+                  initial_velocity: float = 0.0) -> npt.NDArray[np.float64]:
     """
     Return the filter state at rest for the initial estimate D^(0).
 
@@ -93,19 +98,21 @@ def initial_state(values, initial_velocity=0.0):
     return state
 
 
-def estimates(values):
+def estimates(values: Mapping[str, Any]) -> dict[str, tuple[str, tuple[float, float] | None]]:
     """Return the lumped disturbance D^: it has no projection, so bounded means finite."""
     return {'d_lumped': ('disturbance_estimate', None)}
 
 
 @jit
-def _filter_rate(first, second, bandwidth, value):
+def _filter_rate(first: float, second: float, bandwidth: float, value: float) -> float:
     """Return xi2' of the binomial filter ``xi1' = xi2, xi2' = -w^2 xi1 - 2 w xi2 + r``."""
     return -bandwidth * bandwidth * first - 2.0 * bandwidth * second + value
 
 
 @jit
-def control(measurement, estimates, reference, state, p, out):
+def control(measurement: npt.NDArray[np.float64], estimates: npt.NDArray[np.float64],
+            reference: npt.NDArray[np.float64], state: npt.NDArray[np.float64], p: Any,
+            out: npt.NDArray[np.float64]) -> float:
     """
     Compute the valve command of one sample, advance the observer; write FIELDS.
 

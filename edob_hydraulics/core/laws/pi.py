@@ -23,12 +23,15 @@ command (e-stop, trip; sequencing/bumpless.py) the node runs the law on a copy o
 so the integral stays where the hold found it and does not wind up.
 """
 
+from __future__ import annotations
+
 import math
-from typing import NamedTuple
+from typing import Any, Mapping, NamedTuple
 
 from edob_hydraulics.core import model
 from edob_hydraulics.core.jit import jit
 import numpy as np
+import numpy.typing as npt
 
 FIELDS = ('valve_command', 'tracking_error', 'error_integral')
 UNITS = {'valve_command': 'V', 'tracking_error': 'm', 'error_integral': 'm s'}
@@ -45,18 +48,21 @@ class PIParams(NamedTuple):
     max_command: float
 
 
-def build_params(values):
+def build_params(values: Mapping[str, Any]) -> PIParams:
     """Build PIParams from validated flat parameters."""
     return model.gather(values, PIParams, ('', 'pi.', 'valve.'))
 
 
-def initial_state(values, initial_velocity=0.0):
+def initial_state(values: Mapping[str, Any],
+                  initial_velocity: float = 0.0) -> npt.NDArray[np.float64]:
     """Return the state: the integral of the error, zero at the start."""
     return np.zeros(1)
 
 
 @jit
-def control(measurement, estimates, reference, state, p, out):
+def control(measurement: npt.NDArray[np.float64], estimates: npt.NDArray[np.float64],
+            reference: npt.NDArray[np.float64], state: npt.NDArray[np.float64], p: PIParams,
+            out: npt.NDArray[np.float64]) -> float:
     """
     Compute the command of one sample; write FIELDS into ``out``.
 

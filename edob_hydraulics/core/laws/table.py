@@ -31,7 +31,10 @@ call (or a line in BUILTIN). This module imports nothing of the package, so setu
 read it before the package is installed.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from typing import Any, Callable, Mapping
 
 OBSERVER_CONFIGURATIONS = ('edob', 'dob', 'none')
 
@@ -63,9 +66,9 @@ class Controller:
     label: str
     law: str
     node: str
-    observer: str = None
+    observer: str | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Refuse an entry that cannot work, naming the field."""
         if self.observer is not None and self.observer not in OBSERVER_CONFIGURATIONS:
             raise ValueError(f'controller {self.name}: observer {self.observer!r} is not one '
@@ -86,7 +89,7 @@ BUILTIN = (
 CONTROLLERS = {entry.name: entry for entry in BUILTIN}
 
 
-def register(entry):
+def register(entry: Controller) -> Controller:
     """
     Add ``entry`` to the table; return it.
 
@@ -106,12 +109,12 @@ def register(entry):
     return entry
 
 
-def unregister(name):
+def unregister(name: str) -> None:
     """Remove a registered controller (tests)."""
     CONTROLLERS.pop(name)
 
 
-def controller(name):
+def controller(name: str) -> Controller:
     """
     Return the entry of controller ``name``.
 
@@ -128,17 +131,17 @@ def controller(name):
                          f'{", ".join(CONTROLLERS)})') from None
 
 
-def names():
+def names() -> tuple[str, ...]:
     """Return the controller names in table order."""
     return tuple(CONTROLLERS)
 
 
-def nodes():
+def nodes() -> tuple[str, ...]:
     """Return the controller node executables, each once, in table order."""
     return tuple(dict.fromkeys(entry.node for entry in CONTROLLERS.values()))
 
 
-def node_entry(node):
+def node_entry(node: str) -> Controller:
     """Return the first entry that ``node`` runs (they share law and observer need)."""
     for entry in CONTROLLERS.values():
         if entry.node == node:
@@ -146,7 +149,7 @@ def node_entry(node):
     raise ValueError(f'unknown controller node {node!r} (known: {", ".join(nodes())})')
 
 
-def label(name):
+def label(name: str) -> str:
     """Return the display label of a controller (the name itself when unknown)."""
     entry = CONTROLLERS.get(name)
     return entry.label if entry is not None else name
@@ -158,13 +161,13 @@ REQUIRED_ATTRIBUTES = ('FIELDS', 'UNITS', 'build_params', 'control')
 FIRST_FIELDS = ('valve_command', 'tracking_error')
 
 
-def _no_state(values, initial_velocity=0.0):
+def _no_state(values: Mapping[str, Any], initial_velocity: float = 0.0) -> Any:
     """Return an empty state: the law keeps none."""
     import numpy
     return numpy.zeros(0)
 
 
-def _no_estimates(values):
+def _no_estimates(values: Mapping[str, Any]) -> dict[str, Any]:
     """Return no estimates of the law's own."""
     return {}
 
@@ -173,9 +176,9 @@ def _no_estimates(values):
 # (sequencing/bumpless.py): start over from initial_state each sample, or stay frozen.
 HOLD_RESTART = 'restart'
 HOLD_FREEZE = 'freeze'
-OPTIONAL_ATTRIBUTES = {'SLIDING_VARIABLE': None, 'NOMINAL_MODEL': False,
-                       'initial_state': _no_state, 'estimates': _no_estimates,
-                       'WHILE_HELD': HOLD_RESTART}
+OPTIONAL_ATTRIBUTES: dict[str, Any] = {'SLIDING_VARIABLE': None, 'NOMINAL_MODEL': False,
+                                       'initial_state': _no_state, 'estimates': _no_estimates,
+                                       'WHILE_HELD': HOLD_RESTART}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,21 +187,21 @@ class Law:
 
     name: str
     module: object
-    FIELDS: tuple
-    UNITS: dict
-    SLIDING_VARIABLE: int
+    FIELDS: tuple[str, ...]
+    UNITS: dict[str, str]
+    SLIDING_VARIABLE: int | None
     NOMINAL_MODEL: bool
-    build_params: object
-    initial_state: object
-    control: object
-    estimates: object
+    build_params: Callable[[Mapping[str, Any]], Any]
+    initial_state: Callable[..., Any]
+    control: Any    # the compiled ``control`` (a numba dispatcher)
+    estimates: Callable[[Mapping[str, Any]], dict[str, Any]]
     WHILE_HELD: str
 
 
-_LOADED = {}
+_LOADED: dict[str, Law] = {}
 
 
-def law_module(entry):
+def law_module(entry: Controller) -> Law:
     """
     Return the Law of ``entry``: its module imported on first use and checked.
 
