@@ -85,6 +85,7 @@ plant_sim:
       solenoid_on: true               # shock absorber solenoid valve switched on (Figs. 9-11)
       hysteresis_model: bouc_wen      # none | bouc_wen | maxwell (docs/MODEL_CHOICES.md)
       hysteresis_length: 0.002        # Bouc-Wen travel constant delta
+      hysteresis_retract_factor: 1.0  # delta retracting / extending (1: symmetric, Section 4)
       maxwell_time_constant: 0.01     # first-order lag of the Maxwell variant
       coulomb_friction: 2500.0        # Section 4: 2500 sgn(x2) N
       friction_velocity_band: 0.001   # tanh smoothing band of the Coulomb friction

@@ -208,6 +208,10 @@ load.hysteresis_model:
 load.hysteresis_length:
   {type: double, unit: m, range: [1.0e-5, 1.0], read_only: false, section: plant_sim,
    description: Bouc-Wen travel constant delta (rod travel to saturate the hysteresis)}
+load.hysteresis_retract_factor:
+  {type: double, unit: '1', range: [0.01, 100.0], read_only: false, section: plant_sim,
+   description: 'Bouc-Wen travel in retraction over that in extension (1: symmetric, as
+     Section 4; asymmetric hysteresis as in Duym 2000)'}
 load.maxwell_time_constant:
   {type: double, unit: s, range: [1.0e-4, 10.0], read_only: false, section: plant_sim,
    description: Time constant of the Maxwell variant (damper force lag)}

@@ -68,6 +68,32 @@ def test_bouc_wen_is_rate_independent():
     assert finals[0] == pytest.approx(finals[1], rel=1e-9)
 
 
+def _turned(velocity, factor, travel=1.0e-3, steps=1000):
+    """Return z after ``travel`` from z = 0 at ``velocity`` with the retraction factor."""
+    z = 0.0
+    step = travel / abs(velocity) / steps
+    for _ in range(steps):
+        z += step * load.hysteresis_rate(load.HYSTERESIS_BOUC_WEN, z, velocity, B1, B2, DELTA,
+                                         0.01, factor)
+        assert -1.0 <= z <= 1.0     # the asymmetry keeps the state bounded
+    return z
+
+
+def test_the_symmetric_hysteresis_is_the_default_to_the_bit():
+    for velocity in (0.05, -0.05):
+        for z in (-0.7, 0.0, 0.3):
+            assert load.hysteresis_rate(load.HYSTERESIS_BOUC_WEN, z, velocity, B1, B2, DELTA,
+                                        0.01) == load.hysteresis_rate(
+                load.HYSTERESIS_BOUC_WEN, z, velocity, B1, B2, DELTA, 0.01, 1.0)
+
+
+def test_the_retraction_factor_scales_only_the_retracting_travel():
+    assert _turned(0.05, 0.25) == _turned(0.05, 1.0)              # extending: unchanged
+    # retracting over a quarter of the travel: 1 mm turns z as far as 4 mm would
+    assert _turned(-0.05, 0.25) == pytest.approx(_turned(-0.05, 1.0, travel=4.0e-3), rel=1e-6)
+    assert abs(_turned(-0.05, 0.25)) > abs(_turned(-0.05, 1.0))
+
+
 def test_maxwell_force_lags_to_the_static_curve():
     force = 0.0
     velocity = 0.1

@@ -26,6 +26,11 @@ adds what the design model lumps into ``d``:
   the real force lags, and from a lag of about 20 ms on the loop fails (docs/MODEL_CHOICES.md);
 - Coulomb friction ``Fc tanh(x2 / v_band)``, smoothed so the fixed-step integrator stays well
   behaved (Section 4 uses 2500 sgn(x2) N).
+
+The Bouc-Wen state may build up over a different travel in retraction (``delta`` times
+``hysteresis_retract_factor`` for x2 < 0): an asymmetric hysteresis, as a shock absorber's
+compression and rebound differ (Duym, Vehicle System Dynamics 33 (2000) 261-285). Section 4's
+load is symmetric (factor 1): at both reversals the force turns over the same travel.
 """
 
 from __future__ import annotations
@@ -74,14 +79,17 @@ def friction_force(velocity: float, coulomb_friction: float, velocity_band: floa
 @jit
 def hysteresis_rate(model: int, hysteresis_state: float, velocity: float,
                     damping_extend: float, damping_retract: float, hysteresis_length: float,
-                    maxwell_time_constant: float) -> float:
+                    maxwell_time_constant: float, retract_factor: float = 1.0) -> float:
     """
     Return the time derivative of the hysteresis state.
 
-    Bouc-Wen: the state is ``z`` (dimensionless). Maxwell: the state is the lagged damper
-    force [N].
+    Bouc-Wen: the state is ``z`` (dimensionless), over the travel ``hysteresis_length``
+    extending and ``retract_factor`` times it retracting. Maxwell: the state is the lagged
+    damper force [N].
     """
     if model == HYSTERESIS_BOUC_WEN:
+        if velocity < 0.0:
+            hysteresis_length = hysteresis_length * retract_factor   # 1: bit for bit the same
         return (velocity - abs(velocity) * hysteresis_state) / hysteresis_length
     if model == HYSTERESIS_MAXWELL:
         static = quadratic_damping(velocity, damping_extend, damping_retract)

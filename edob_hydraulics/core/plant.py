@@ -98,6 +98,7 @@ class PlantParams(NamedTuple):
     damping_retract: float
     hysteresis_force: float
     hysteresis_length: float
+    hysteresis_retract_factor: float
     maxwell_time_constant: float
     coulomb_friction: float
     friction_velocity_band: float
@@ -245,7 +246,7 @@ def _rates(x1: float, x2: float, p1: float, p2: float, z: float, spool_state: fl
     rod_rate = h2 * (p.annulus_area * x2 + leakage_flow - p.flow_gain_rod * spool * g2)
     hysteresis = load.hysteresis_rate(p.hysteresis_model, z, x2, p.damping_extend,
                                       p.damping_retract, p.hysteresis_length,
-                                      p.maxwell_time_constant)
+                                      p.maxwell_time_constant, p.hysteresis_retract_factor)
     return (x2, acceleration, piston_rate, rod_rate, hysteresis,                  # eq. 8
             spool_rate, spool_acceleration)
 

@@ -401,6 +401,9 @@ CAUSES = (
           (('rig_on_slow', 'arc'),), (('sensors.velocity_from_difference', False),)),
     Cause(15, 'OBCC runs with gains tuned on this rig (the paper gives none), which makes it '
           'the best of the three here.', (('rig_on_slow', 'obcc'),), untuned=True),
+    Cause(16, "Section 4's load is symmetric at the reversals: the Bouc-Wen hysteresis turns "
+          'over the same travel both ways, so nothing makes one reversal harder than the '
+          'other.', (('on_slow', 'edobnc'),), (('load.hysteresis_retract_factor', 0.25),)),
     Cause(19, 'The EDOB as printed has error poles near 10 and 15 rad/s, too slow to follow '
           "the load force's jump at a velocity reversal.", (('rig_off_slow', 'edobnc'),),
           _FASTER_EDOB),
