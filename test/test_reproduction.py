@@ -635,3 +635,25 @@ def test_a_cause_is_shown_only_where_the_verdict_flips(tmp_path):
 def test_a_claim_that_fails_without_a_cause_says_so():
     decided = verdict.evaluate_claims(RUNS, [beats('dobnc', 'edobnc')])
     assert report._cause_text(decided[0]) == '    - cause: not measured.'
+
+
+def test_the_report_gives_the_margins_of_the_fig22_loops():
+    common = config.load_parameters()
+    case = [found for found in matrix.cases() if found.name == matrix.MARGINS_CASE][0]
+    values = case.apply(common)
+    item = matrix.MatrixRun(run_id='x', case=case.name, controller='edobnc',
+                            values=matrix.bounds_for(values, 'edobnc'), duration=1.0,
+                            directory='unused', defaults=common, params_file=None,
+                            with_figures=False)
+    other = dataclasses.replace(item, case='on_slow')   # not the margins' case: left out
+    found = matrix.loop_margins([(item, None), (other, None)])
+    assert list(found['runs']) == ['edobnc']
+    edobnc = found['runs']['edobnc']
+    # docs/MARGINS.md: the paper's gains on the rig, admitted, worst phase margin 40 deg
+    assert edobnc['admitted'] and edobnc['stable']
+    assert 30.0 <= edobnc['worst']['phase_margin_deg']['value'] < 50.0
+    lines = report._margins_section({'margins': found})
+    assert any(line.startswith('| EDOBNC | 40.') and line.endswith('| yes | yes |')
+               for line in lines)
+    assert matrix.loop_margins([(other, None)]) is None
+    assert report._margins_section({'margins': None}) == []

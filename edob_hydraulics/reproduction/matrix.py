@@ -46,7 +46,7 @@ import json
 import os
 
 from edob_hydraulics import plotting
-from edob_hydraulics.core import capacity, config, laws, metrics, observer
+from edob_hydraulics.core import capacity, config, laws, margins, metrics, observer
 from edob_hydraulics.core.rundata import RunData
 from edob_hydraulics.errors import EdobError
 from edob_hydraulics.reproduction import (claims as claim_list, report, robustness, runs,
@@ -80,6 +80,8 @@ OTHER_BOUNDS_DIRECTORY = 'common_bounds'
 NOISE_SEEDS = 5
 SEEDS_DIRECTORY = 'noise_seeds'
 
+# The case whose loops' stability margins REPORT.md gives: Fig. 22's.
+MARGINS_CASE = 'rig_on_slow'
 # The runs that change one suspected cause of a verdict (claims.CAUSES), figures off.
 CAUSES_DIRECTORY = 'causes'
 
@@ -380,6 +382,30 @@ def _causes(claims, cause_runs, measured, results, definitions=None):
             'shown': again['held'] is not None and again['held'] != claim['held']}
 
 
+def loop_margins(planned, case=MARGINS_CASE):
+    """
+    Return summary.json's ``margins``: each run of ``case``'s loop margins, or None.
+
+    ``core.margins.loop_margins`` without the empirical search (docs/MARGINS.md): the worst
+    case over the stroke range the run visits, and whether a phase margin of at least
+    ``margins.ADMITTED_PHASE_MARGIN_DEG`` admits the loop.
+    """
+    found = {}
+    for item, _ in planned:
+        if item.case == case:
+            result = margins.loop_margins(item.values, variants.controller_of(item.controller),
+                                          empirical=False).to_dict()
+            found[item.controller] = {'label': variants.label(item.controller),
+                                      'admitted': result['admitted'],
+                                      'stable': all(point['stable']
+                                                    for point in result['points']),
+                                      'worst': result['worst']}
+    if not found:
+        return None
+    return {'case': case, 'admitted_phase_margin_deg': margins.ADMITTED_PHASE_MARGIN_DEG,
+            'runs': found}
+
+
 def run_name(scenario, controller):
     """Return the directory name of one run of the matrix, e.g. ``on_slow_edobnc``."""
     return f'{scenario}_{controller}'
@@ -560,7 +586,8 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
         (``sensitivity.report_data``, or None), ``bound_choices`` (the claims decided again
         with the other choice of BOUND_CHOICES, ``_bound_choices``), ``noise_seeds``
         (``_noise_seeds``; each claim has its count), each claim's ``cause`` where
-        claims.CAUSES names one (``_causes``), and the settings.
+        claims.CAUSES names one (``_causes``), ``margins`` (``loop_margins``), and the
+        settings.
 
     """
     chosen = scenarios() if chosen is None else list(chosen)
@@ -641,6 +668,7 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
     claims = verdict.evaluate_claims(measured)
     seeds = _noise_seeds(claims, [item for item, _ in planned], seeded, measured, results)
     _causes(claims, cause_runs, measured, results)
+    loop_figures = loop_margins(planned)
     names = [scenario.name for scenario in chosen]
     summary = metrics.json_ready({
         'duration_s': duration, 'sample_time_s': common['sample_time'],
@@ -653,6 +681,7 @@ def reproduce(common, duration, out, chosen=None, defaults=None, params_file=Non
             {name: value for name, value in common.items()
              if name not in SCENARIO_PARAMETERS}, defaults),
         'runs': named, 'capacity': capacities, 'claims': claims, 'noise_seeds': seeds,
+        'margins': loop_figures,
         'comparison_figures': figures, 'extra_comparisons': extra_comparisons,
         'robustness': robust, 'disturbance_bounds': bounds, 'bound_choices': choices})
     with open(os.path.join(out, SUMMARY_FILE), 'w', encoding='utf-8') as stream:

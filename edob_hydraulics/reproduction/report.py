@@ -233,6 +233,40 @@ def _cause_text(claim):
             f'{_margin_text(cause.get("margin"))}{shown}.')
 
 
+def _margins_section(summary):
+    """Return the stability margins of the Fig. 22 loops (``matrix.loop_margins``)."""
+    found = summary.get('margins')
+    if not found:
+        return []
+    least = found['admitted_phase_margin_deg']
+    lines = ['', f'## Stability margins of the loops of {found["case"]}', '',
+             'The loop broken at the valve command, linearised while the rod passes five '
+             'positions over the stroke range the run visits, with the valve dynamics and '
+             "the profile's delay (docs/MARGINS.md; `edob-sim margins` gives every point and "
+             'the empirical check); the worst point of each figure. A loop is admitted when '
+             'its simulated loop is stable at every point (the pulse test of docs/MARGINS.md, '
+             f'without added gain or delay) with a phase margin of at least {least:g} deg at '
+             'each.', '',
+             '| run | phase margin [deg] | gain margin | delay margin [ms] | bandwidth / f_h '
+             '| stable | admitted |', '|---|---:|---:|---:|---:|---|---|']
+
+    def figure(worst, name, scale=1.0, digits=3):
+        value, position = worst[name]['value'], worst[name]['position_m']
+        if value is None:
+            return 'n/a'
+        return f'{value * scale:.{digits}g} (at {position:.3g} m)'
+
+    for run in found['runs'].values():
+        worst = run['worst']
+        lines.append(f'| {run["label"]} | {figure(worst, "phase_margin_deg")} | '
+                     f'{figure(worst, "gain_margin")} | '
+                     f'{figure(worst, "delay_margin_s", 1e3)} | '
+                     f'{figure(worst, "bandwidth_ratio")} | '
+                     f'{"yes" if run["stable"] else "**no**"} | '
+                     f'{"yes" if run["admitted"] else "**no**"} |')
+    return lines
+
+
 def _claims_section(summary):
     lines = ['', "## The paper's claims, as measured", '',
              "A claim's margin is how far its numbers are from flipping its verdict, relative "
@@ -360,6 +394,7 @@ def report_lines(summary):
                                                        ('controller', _label)])
     for extra in summary['extra_comparisons']:
         lines += _comparison_section(extra, runs, summary['claims'])
+    lines += _margins_section(summary)
     if summary.get('robustness'):
         lines += robustness.section_lines(summary['robustness'])
     if summary.get('disturbance_bounds'):
