@@ -28,6 +28,7 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-jsonschema</exec_depend>
   <!-- rosbags and mcap (pure Python, pip) read and write the bags: README, "Installing on
        Jazzy"; optional extras (pip): parquet (pyarrow), cluster (dask), tuning (optuna). -->
 

@@ -44,7 +44,7 @@ setup(
         ('share/' + PACKAGE + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'matplotlib', 'rosbags',
-                      'tqdm', 'mcap'],
+                      'tqdm', 'mcap', 'jsonschema>=4.10'],   # 4.10.3: Debian 12's, tested
     # Optional features, each with one line saying how to install it where it is missing:
     # a sweep's runs.parquet; a study on a Dask cluster (--scheduler); a search: section.
     extras_require={'parquet': ['pyarrow'], 'cluster': ['dask', 'distributed'],

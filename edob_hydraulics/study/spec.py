@@ -56,54 +56,45 @@ in place of ``vary`` and ``best``::
         arc: {arc.k1: {low: 50.0, high: 800.0, log: true}, arc.k2: {low: 1.0e4, high: 1.0e5}}
         obcc: {obcc.kf: {low: 100.0, high: 2000.0, int: true}}
 
-Every parameter name and value is checked against params/schema.yaml exactly as
-``edob-sim --set`` checks it (``core.config``), and every error is a StudyError naming the
-file and the key (``study.yaml: vary.grid.observer.k11: -3.0 is outside [0, 1e+14]``),
-never quoting the file beyond the key. A normal distribution is truncated to ``low``/
-``high`` (default: the parameter's range) by drawing again.
+The file's structure (its keys, their types, enums and bounds) is STUDY_SCHEMA, a JSON
+Schema (Draft 2020-12) checked with jsonschema, its first error in the file's order; every
+parameter name and value is then checked against params/schema.yaml exactly as
+``edob-sim --set`` checks it (``core.config``). Every error is a StudyError naming the file
+and the key (``study.yaml: vary.grid.observer.k11: -3.0 is outside [0, 1e+14]``), never
+quoting the file beyond the key. A normal distribution is truncated to ``low``/``high``
+(default: the parameter's range) by drawing again.
 """
 
 import dataclasses
+import functools
 import hashlib
 import math
 import os
+from typing import Any, cast, Iterator, Mapping, NoReturn, Sequence
 
 from edob_hydraulics.core import config, laws
 from edob_hydraulics.core.errors import ParameterError
 from edob_hydraulics.core.laws import loop
+from edob_hydraulics.core.metrics import SCALAR_METRICS
 from edob_hydraulics.study.errors import StudyError
 
 DEFAULT_DURATION = 40.0  # [s] four cycles of the slow reference, as edob-sim run
 MAX_RUNS = 1_000_000     # a plan larger than this is refused
 _SHOWN_STRING = 80       # [characters] of a string value shown in a message
 
-# The scalar metrics of core.metrics.summary a study can collect (SI units in the names;
-# valve_saturated_fraction is the fraction of samples at the valve limit, 0..1;
-# valve_command_hf_rms_v the valve command's RMS above metrics.CHATTER_FREQUENCY: chatter).
-METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
-           'last_cycle_rms_error_m', 'valve_saturated_fraction', 'max_abs_valve_command_v',
-           'valve_command_hf_rms_v', 'min_pressure_pa', 'max_pressure_pa')
+# The scalar metrics a study can collect: core.metrics' one list (its comment says what
+# each is; SI units in the names).
+METRICS = SCALAR_METRICS
 DEFAULT_METRICS = ('rms_error_m', 'max_abs_error_m', 'valve_saturated_fraction')
 
 DISTRIBUTIONS = {'uniform': ('low', 'high'), 'log_uniform': ('low', 'high'),
                  'normal': ('mean', 'std')}
 _NORMAL_BOUNDS = ('low', 'high')
-
-_TOP_KEYS = ('name', 'description', 'base', 'controllers', 'vary', 'metrics', 'best',
-             'search')
-_BASE_KEYS = ('duration', 'params_file', 'set')
-_CONTROLLER_KEYS = ('set', 'grid')
-_VARY_KEYS = ('grid', 'monte_carlo')
-_MONTE_CARLO_KEYS = ('seed', 'samples', 'parameters')
-_BEST_KEYS = ('minimise', 'maximise', 'subject_to')
-_CONSTRAINT_KEYS = ('min', 'max')
 SAMPLERS = ('tpe', 'cmaes')
-_SEARCH_KEYS = ('sampler', 'seed', 'trials', 'generation', 'objective', 'constraints',
-                'parameters')
-_SEARCH_REQUIRED = ('seed', 'trials', 'generation', 'objective', 'parameters')
-_SEARCH_PARAMETER_KEYS = ('low', 'high', 'log', 'int')
-_SEARCH_CONSTRAINT_KEYS = ('max',)
 _SEARCHED_TYPES = ('double', 'integer')
+
+Pairs = tuple[tuple[str, Any], ...]   # ((name, value), ...): overrides, in the file's order
+Grid = tuple[tuple[str, tuple[Any, ...]], ...]   # ((name, (value, ...)), ...)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,10 +102,10 @@ class Distribution:
     """A Monte Carlo distribution of one double parameter (bounds in its SI unit)."""
 
     kind: str
-    low: float = None
-    high: float = None
-    mean: float = None
-    std: float = None
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,7 +114,7 @@ class MonteCarlo:
 
     seed: int
     samples: int
-    parameters: tuple  # ((name, Distribution), ...), in the file's order
+    parameters: tuple[tuple[str, Distribution], ...]   # in the file's order
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,8 +122,8 @@ class ControllerSpec:
     """One controller of a study, with the overrides and the grid of its own."""
 
     name: str
-    overrides: tuple = ()  # ((name, value), ...)
-    grid: tuple = ()       # ((name, (value, ...)), ...)
+    overrides: Pairs = ()
+    grid: Grid = ()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,9 +132,9 @@ class Best:
 
     metric: str
     minimise: bool
-    constraints: tuple = ()  # ((metric, low or None, high or None), ...)
+    constraints: tuple[tuple[str, float | None, float | None], ...] = ()   # (metric, low, high)
 
-    def admits(self, values):
+    def admits(self, values: Mapping[str, Any]) -> bool:
         """Return whether the metrics ``values`` meet every constraint."""
         for name, low, high in self.constraints:
             value = values.get(name)
@@ -152,7 +143,7 @@ class Best:
                 return False
         return True
 
-    def describe(self):
+    def describe(self) -> str:
         """Return the criterion in words, e.g. ``lowest rms_error_m with ... <= 0.01``."""
         text = f'{"lowest" if self.minimise else "highest"} {self.metric}'
         bounds = []
@@ -199,19 +190,19 @@ class Search:
     trials: int
     generation: int
     objective: str
-    constraints: tuple
-    parameters: tuple
+    constraints: tuple[tuple[str, float], ...]
+    parameters: tuple[tuple[str, tuple[tuple[str, SearchParameter], ...]], ...]
 
-    def of(self, controller):
+    def of(self, controller: str) -> tuple[tuple[str, SearchParameter], ...]:
         """Return ``((name, SearchParameter), ...)`` searched for ``controller``."""
         return dict(self.parameters).get(controller, ())
 
-    def feasible(self, values):
+    def feasible(self, values: Mapping[str, Any]) -> bool:
         """Return whether the metrics ``values`` meet every constraint (a missing one: not)."""
         return all(values.get(name) is not None and values[name] <= bound
                    for name, bound in self.constraints)
 
-    def to_json(self):
+    def to_json(self) -> dict[str, Any]:
         """Return the search as a JSON-ready dictionary."""
         return {'sampler': self.sampler, 'seed': self.seed, 'trials': self.trials,
                 'generation': self.generation, 'objective': self.objective,
@@ -229,17 +220,17 @@ class Study:
     name: str
     description: str
     duration: float
-    params_file: str
-    params_file_sha256: str
-    overrides: tuple
-    controllers: tuple
-    grid: tuple
-    monte_carlo: MonteCarlo
-    metrics: tuple
-    best: Best
-    search: Search = None
+    params_file: str | tuple[str, ...] | None   # with_profile: a tuple of files
+    params_file_sha256: str | None
+    overrides: Pairs
+    controllers: tuple[ControllerSpec, ...]
+    grid: Grid
+    monte_carlo: MonteCarlo | None
+    metrics: tuple[str, ...]
+    best: Best | None
+    search: Search | None = None
 
-    def varied(self, controller=None):
+    def varied(self, controller: str | None = None) -> list[str]:
         """Return the names of the varied parameters (of ``controller``, or of any)."""
         names = [name for name, _ in self.grid]
         for entry in self.controllers:
@@ -247,12 +238,12 @@ class Study:
                 names += [name for name, _ in entry.grid if name not in names]
         if self.monte_carlo is not None:
             names += [name for name, _ in self.monte_carlo.parameters]
-        for entry in self.controllers if self.search is not None else ():
-            if controller is None or entry.name == controller:
+        for entry in self.controllers:
+            if self.search is not None and controller in (None, entry.name):
                 names += [name for name, _ in self.search.of(entry.name) if name not in names]
         return names
 
-    def to_json(self):
+    def to_json(self) -> dict[str, Any]:
         """Return the study as a JSON-ready dictionary (written as study.json)."""
         body = {
             'name': self.name, 'description': self.description, 'study_file': self.path,
@@ -280,62 +271,196 @@ class Study:
         return body
 
 
-class _Checker:
-    """Validation against the schema, every error naming the study file and the key."""
+# --- the structure: a JSON Schema (Draft 2020-12) -------------------------------------------
+#
+# What a schema can say is said here: the keys of each mapping, which are required, the
+# types, the enums, the numeric bounds, the sections of two forms. Three annotations of this
+# file's own (JSON Schema ignores them) word the messages as the checks always have:
+# ``expected`` (``expected EXPECTED, not a list``), ``unknown`` (``unknown sampler``) and
+# ``messages`` (one per failing keyword); one keyword of its own, ``finite``, refuses inf and
+# nan. What it cannot say, the Python below checks: parameter names and values against
+# params/schema.yaml, controller names, the metrics collected, low below high, overlaps, the
+# size of the plan.
 
-    def __init__(self, path):
+def _number(**bounds: float) -> dict[str, Any]:
+    return {'type': 'number', 'finite': True, **bounds}
+
+
+def _integer(low: int) -> dict[str, Any]:
+    return {'type': 'integer', 'minimum': low}
+
+
+def _mapping(properties: dict[str, Any], required: Sequence[str] = (), nullable: bool = False,
+             **more: Any) -> dict[str, Any]:
+    """Return the schema of a mapping of the keys ``properties`` (null: as if absent)."""
+    schema = {'type': ['object', 'null'] if nullable else 'object', **more,
+              'properties': properties, 'additionalProperties': False}
+    return dict(schema, required=list(required)) if required else schema
+
+
+def _entries(expected: str, entry: dict[str, Any], nullable: bool = False,
+             non_empty: bool = False) -> dict[str, Any]:
+    """Return the schema of a mapping of names (checked in Python) to ``entry``."""
+    schema = {'type': ['object', 'null'] if nullable else 'object', 'expected': expected,
+              'additionalProperties': entry}
+    return dict(schema, minProperties=1) if non_empty else schema
+
+
+def _drawn_as(kind: str) -> dict[str, Any]:
+    """Return the schema a distribution of ``kind`` meets (as ``if``/``then``)."""
+    fields = DISTRIBUTIONS[kind] + (_NORMAL_BOUNDS if kind == 'normal' else ())
+    return {'if': {'type': 'object', 'required': ['distribution'],
+                   'properties': {'distribution': {'const': kind}}},
+            'then': _mapping({'distribution': {}, **{field: _DRAWN[field] for field in fields}},
+                             required=DISTRIBUTIONS[kind])}
+
+
+# The fields of a distribution (low, high and mean: checked as values of the parameter drawn).
+_DRAWN = {'low': {}, 'high': {}, 'mean': {}, 'std': _number(exclusiveMinimum=0.0)}
+_OVERRIDES = {'type': ['object', 'null'], 'expected': 'a mapping of parameter names to values'}
+_GRID = _entries('a mapping of parameter names to lists', nullable=True, entry={
+    'type': 'array', 'minItems': 1, 'expected': 'a non-empty list of values'})
+_MONTE_CARLO = _mapping({
+    'seed': _integer(0),
+    'samples': _integer(1),
+    'parameters': _entries('a non-empty mapping of parameter names to distributions',
+                           non_empty=True, entry={
+                               'type': 'object', 'expected': 'a mapping with distribution',
+                               'allOf': [_drawn_as(kind) for kind in DISTRIBUTIONS],
+                               **_mapping({'distribution': {'enum': list(DISTRIBUTIONS),
+                                                            'unknown': 'distribution'},
+                                           **_DRAWN}, required=('distribution',))}),
+}, required=('seed', 'samples', 'parameters'), nullable=True)
+_BEST = _mapping({
+    'minimise': {},   # a metric collected: Python
+    'maximise': {},
+    'subject_to': _entries('a mapping of metric names', nullable=True, entry=_mapping(
+        {'min': _number(), 'max': _number()}, minProperties=1,
+        messages={'minProperties': 'expected min, max or both'})),
+}, nullable=True)
+_BEST.update({'if': {'type': 'object'}, 'then': {
+    'oneOf': [{'required': ['minimise']}, {'required': ['maximise']}],
+    'messages': {'oneOf': 'expected exactly one of minimise or maximise'}}})
+_INTEGER_BOUND = {'type': 'integer', 'expected': 'an integer (int: true)'}
+_SEARCH = _mapping({
+    'sampler': {'enum': list(SAMPLERS), 'unknown': 'sampler'},
+    'seed': _integer(0),
+    'trials': _integer(1),
+    'generation': _integer(1),
+    'objective': {},   # a metric collected: Python
+    'constraints': _entries('a mapping of metric names', nullable=True,
+                            entry=_mapping({'max': _number()}, required=('max',))),
+    'parameters': _entries('a mapping of controller names', entry=_entries(
+        'a non-empty mapping of parameter names to ranges', non_empty=True, entry={
+            'type': 'object',
+            'if': {'required': ['int'], 'properties': {'int': {'const': True}}},
+            'then': {'properties': {'low': _INTEGER_BOUND, 'high': _INTEGER_BOUND}},
+            **_mapping({'low': _number(), 'high': _number(), 'log': {'type': 'boolean'},
+                        'int': {'type': 'boolean'}}, required=('low', 'high'))})),
+}, required=('seed', 'trials', 'generation', 'objective', 'parameters'), nullable=True)
+STUDY_SCHEMA = {
+    '$schema': 'https://json-schema.org/draft/2020-12/schema',
+    'title': 'edob_hydraulics study file',
+    **_mapping({
+        'name': {'type': 'string', 'maxLength': config.MAX_NAME_LENGTH},
+        'description': {'type': 'string', 'maxLength': config.MAX_STRING_LENGTH},
+        'base': _mapping({
+            'duration': _number(exclusiveMinimum=0.0),
+            'params_file': {'type': ['string', 'null'], 'minLength': 1,
+                            'maxLength': config.MAX_STRING_LENGTH, 'expected': 'a file name'},
+            'set': _OVERRIDES,
+        }, nullable=True),
+        'controllers': {
+            'type': ['array', 'object'], 'minItems': 1, 'minProperties': 1,
+            'expected': 'a non-empty list of controller names or a mapping of them',
+            'items': {'type': 'string', 'expected': 'a controller name'},
+            'additionalProperties': _mapping({'set': _OVERRIDES, 'grid': _GRID},
+                                             nullable=True)},
+        'vary': _mapping({'grid': _GRID, 'monte_carlo': _MONTE_CARLO}, nullable=True),
+        'metrics': {'type': ['array', 'null'], 'minItems': 1,
+                    'expected': 'a non-empty list of metric names',
+                    'items': {'enum': list(METRICS), 'unknown': 'metric'}},
+        'best': _BEST,
+        'search': _SEARCH,
+    }, required=('controllers',), expected='a mapping of study keys')}
+
+_EXPECTED = {'object': 'a mapping', 'array': 'a list', 'string': 'a string',
+             'number': 'a number', 'integer': 'an integer', 'boolean': 'true or false'}
+_EMPTY = ('minItems', 'minProperties', 'minLength')   # failed by an empty value
+_FIRST = {'type': 0, 'additionalProperties': 1, 'required': 2}   # then the rest, in order
+
+
+def _finite(validator: Any, finite: bool, instance: Any, schema: Any) -> Iterator[Any]:
+    """Yield the error of the keyword ``finite``: a number that is inf or nan."""
+    from jsonschema.exceptions import ValidationError   # type: ignore[import-untyped]
+    if finite and validator.is_type(instance, 'number') and not math.isfinite(
+            _as_float(instance)):
+        yield ValidationError('not finite')
+
+
+@functools.lru_cache(maxsize=None)
+def _validator() -> Any:
+    """
+    Return the jsonschema validator of STUDY_SCHEMA (imported when a study is first read).
+
+    Draft 2020-12, with the keyword ``finite`` and an integer that is an int (1.0 is not,
+    as a seed or a count must be).
+    """
+    import jsonschema   # type: ignore[import-untyped]
+    base = jsonschema.Draft202012Validator
+    checker = base.TYPE_CHECKER.redefine(
+        'integer', lambda _, value: isinstance(value, int) and not isinstance(value, bool))
+    return jsonschema.validators.extend(base, {'finite': _finite},
+                                        type_checker=checker)(STUDY_SCHEMA)
+
+
+def _as_float(value: Any) -> float:
+    try:
+        return float(value)
+    except OverflowError:   # an integer beyond a double
+        return math.inf if value > 0 else -math.inf
+
+
+class _Checker:
+    """Validation against the schemas, every error naming the study file and the key."""
+
+    def __init__(self, path: str) -> None:
         self.path = path
         self.schema = config.load_schema()
-        self._loop_parameters = {}
+        self._loop_parameters: dict[str, set[str]] = {}
 
-    def fail(self, key, what):
+    def fail(self, key: str, what: str) -> NoReturn:
         raise StudyError(f'{self.path}: {key}: {what}' if key else f'{self.path}: {what}')
 
-    def mapping(self, key, value, known, required=()):
-        """Return ``value`` if it is a mapping of ``known`` keys holding ``required``."""
-        if not isinstance(value, dict):
-            self.fail(key, f'expected a mapping, not {_kind(value)}')
-        for name in value:
-            if not isinstance(name, str) or name not in known:
-                if not key:   # not a study file (yet): name none of its keys
-                    self.fail('', 'not a study: a top-level key is not a study key'
-                              + config.did_you_mean(name, known)
-                              + f' (known: {", ".join(known)})')
-                self.fail(_cut(f'{key}.{name}'), 'unknown key' + config.did_you_mean(name, known)
-                          + f' (known: {", ".join(known)})')
-        for name in required:
-            if name not in value:
-                self.fail(f'{key}.{name}' if key else name, 'missing')
-        return value
+    def structure(self, raw: Any) -> None:
+        """Refuse ``raw`` unless it has STUDY_SCHEMA's structure: its first error in the file."""
+        errors = list(_validator().iter_errors(raw))
+        if errors:
+            order = _Order(raw)
+            first = min(errors, key=lambda error: (order(error.absolute_path),
+                                                   _FIRST.get(error.validator, len(_FIRST))))
+            self.fail(*self._message(raw, first))
 
-    def number(self, key, value, low=None, high=None, above=None):
-        """Return ``value`` as a finite float within the bounds given."""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(key, f'expected a number, not {_kind(value)}')
-        value = float(value)
-        if not math.isfinite(value):
-            self.fail(key, f'must be finite, got {value!r}')
-        if above is not None and value <= above:
-            self.fail(key, f'{value:g} must be above {above:g}')
-        if (low is not None and value < low) or (high is not None and value > high):
-            self.fail(key, f'{value:g} is outside [{low:g}, {high:g}]')
-        return value
+    def _message(self, raw: Any, error: Any) -> tuple[str, str]:
+        """Return the key and the message of a jsonschema error, worded as the checks here."""
+        key, names_known = '', True   # every name along the key one the checks know
+        for node, step in _walk(raw, error.absolute_path):
+            key += f'[{step}]' if isinstance(node, list) else f'.{step}' if key else str(step)
+            names_known = names_known and (isinstance(node, list) or step in _KEYS
+                                           or step in self.schema or step in laws.names())
+        name, what = _worded(error)
+        if name is not None:   # a key of the mapping at fault: missing (known) or unknown
+            key = f'{key}.{name}' if key else str(name)
+            names_known = names_known and error.validator == 'required'
+        return key if names_known else _cut(key), what   # a long name not known: its length
 
-    def integer(self, key, value, low):
-        """Return ``value`` if it is an integer of at least ``low``."""
-        if isinstance(value, bool) or not isinstance(value, int):
-            self.fail(key, f'expected an integer, not {_kind(value)}')
-        if value < low:
-            self.fail(key, f'{value} is below {low}')
-        return value
-
-    def parameter_name(self, key, name):
+    def parameter_name(self, key: str, name: Any) -> config.ParameterSpec:
         """Return the schema entry of ``name``; the error names ``key`` and the closest name."""
         if not isinstance(name, str) or name not in self.schema:
             self.fail(_cut(key), 'unknown parameter' + config.did_you_mean(name, self.schema))
         return self.schema[name]
 
-    def parameter(self, key, name, value):
+    def parameter(self, key: str, name: str, value: Any) -> Any:
         """Return ``value`` checked as ``edob-sim --set name=value`` checks it."""
         spec = self.parameter_name(key, name)
         if isinstance(value, str) and len(value) > _SHOWN_STRING:
@@ -350,29 +475,17 @@ class _Checker:
                 message = message[len(name) + 2:]
             self.fail(key, message)
 
-    def overrides(self, key, value):
+    def overrides(self, key: str, value: Mapping[str, Any] | None) -> Pairs:
         """Return the ``((name, value), ...)`` of a mapping of parameter overrides."""
-        if value is None:
-            return ()
-        if not isinstance(value, dict):
-            self.fail(key, f'expected a mapping of parameter names to values, not '
-                           f'{_kind(value)}')
         return tuple((name, self.parameter(f'{key}.{name}', name, item))
-                     for name, item in value.items())
+                     for name, item in (value or {}).items())
 
-    def grid(self, key, value):
+    def grid(self, key: str, value: Mapping[str, list[Any]] | None) -> Grid:
         """Return the ``((name, (value, ...)), ...)`` of a grid mapping."""
-        if value is None:
-            return ()
-        if not isinstance(value, dict):
-            self.fail(key, f'expected a mapping of parameter names to lists, not '
-                           f'{_kind(value)}')
         grid = []
-        for name, values in value.items():
+        for name, values in (value or {}).items():
             where = f'{key}.{name}'
             self.parameter_name(where, name)
-            if not isinstance(values, list) or not values:
-                self.fail(where, f'expected a non-empty list of values, not {_kind(values)}')
             checked = [self.parameter(f'{where}[{index}]', name, item)
                        for index, item in enumerate(values)]
             # One pass over a set: a checked value is a number, a bool, a string or a tuple
@@ -386,17 +499,17 @@ class _Checker:
             grid.append((name, tuple(checked)))
         return tuple(grid)
 
-    def loop_parameters(self, controller):
+    def loop_parameters(self, controller: str) -> set[str]:
         """Return the names of the parameters the nodes of ``controller``'s loop declare."""
         if controller not in self._loop_parameters:
-            names = set()
+            names: set[str] = set()
             # The simulated loop, as a study runs it; the recorder changes no result.
             for node in loop.loop(laws.controller(controller)):
                 names |= set(config.node_parameters(self.schema, node.node))
             self._loop_parameters[controller] = names
         return self._loop_parameters[controller]
 
-    def affects(self, key, name, controllers):
+    def affects(self, key: str, name: str, controllers: Sequence[str]) -> None:
         """Refuse a varied parameter that no node of one of ``controllers``' loops reads."""
         for controller in controllers:
             if name not in self.loop_parameters(controller):
@@ -405,7 +518,82 @@ class _Checker:
                                f'controllers.<name>.grid of the controllers it applies to')
 
 
-def _kind(value):
+def _worded(error: Any) -> tuple[Any, str]:
+    """Return the key at fault in the mapping of ``error`` (None: none) and what is wrong."""
+    schema, value, keyword = error.schema, error.instance, error.validator
+    if keyword in schema.get('messages', {}):
+        return None, schema['messages'][keyword]
+    if keyword == 'type' or keyword in _EMPTY:
+        kinds = [schema['type']] if isinstance(schema['type'], str) else schema['type']
+        expected = schema.get('expected', _EXPECTED[kinds[0]])
+        return None, f'expected {expected}, not ' + (
+            'an empty one' if keyword in _EMPTY else _kind(value))
+    if keyword == 'additionalProperties':
+        known = list(schema['properties'])
+        name = next(name for name in value if name not in schema['properties'])
+        if not error.absolute_path:   # not a study file (yet): name none of its keys
+            return None, ('not a study: a top-level key is not a study key'
+                          + config.did_you_mean(name, known) + f' (known: {", ".join(known)})')
+        return name, ('unknown key' + config.did_you_mean(name, known)
+                      + f' (known: {", ".join(known)})')
+    if keyword == 'required':
+        return next(name for name in error.validator_value if name not in value), 'missing'
+    if keyword == 'enum':
+        return None, (f'unknown {schema["unknown"]}' + config.did_you_mean(value, schema['enum'])
+                      + f' (known: {", ".join(schema["enum"])})')
+    if keyword == 'minimum':
+        return None, f'{value} is below {error.validator_value}'
+    if keyword == 'exclusiveMinimum':
+        return None, f'{value:g} must be above {error.validator_value:g}'
+    if keyword == 'maxLength':
+        return None, (f'a string of {len(value)} characters, longer than the bound of '
+                      f'{error.validator_value}')
+    if keyword == 'finite':
+        return None, f'must be finite, got {_as_float(value)!r}'
+    return None, f'invalid ({keyword})'   # a keyword STUDY_SCHEMA does not use
+
+
+def _walk(raw: Any, path: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
+    """Yield ``(container, step)`` along ``path`` from the document ``raw``."""
+    node = raw
+    for step in path:
+        yield node, step
+        node = node[step]
+
+
+class _Order:
+    """The position of a path in the file: the index of each key and item along it."""
+
+    def __init__(self, raw: Any) -> None:
+        self.raw = raw
+        self._indices: dict[int, dict[Any, int]] = {}   # id of a mapping: {key: index}
+
+    def __call__(self, path: Sequence[Any]) -> tuple[int, ...]:
+        positions = []
+        for node, step in _walk(self.raw, path):
+            if isinstance(node, dict):
+                if id(node) not in self._indices:
+                    self._indices[id(node)] = {name: index for index, name in enumerate(node)}
+                step = self._indices[id(node)][step]
+            positions.append(step)
+        return tuple(positions)
+
+
+def _keys(schema: Any) -> Iterator[str]:
+    """Yield every key a mapping of ``schema`` names (at any depth)."""
+    if isinstance(schema, dict):
+        yield from schema.get('properties', {})
+        for value in schema.values():
+            yield from _keys(value)
+    elif isinstance(schema, list):
+        for value in schema:
+            yield from _keys(value)
+
+
+_KEYS = frozenset(_keys(STUDY_SCHEMA)) | frozenset(METRICS)   # the names a schema knows
+
+
+def _kind(value: Any) -> str:
     if value is None:
         return 'null'
     if isinstance(value, bool):
@@ -421,88 +609,60 @@ def _kind(value):
     return 'a value of another kind'
 
 
-def _cut(text):
+def _cut(text: str) -> str:
     return text if len(text) <= _SHOWN_STRING else f'<a key of {len(text)} characters>'
 
 
-def _check_text(check, key, text, limit):
-    """Refuse a string of the file longer than ``limit`` characters, by its length only."""
-    if len(text) > limit:
-        check.fail(key, f'a string of {len(text)} characters, longer than the bound of {limit}')
-
-
-def _distribution(check, key, name, value):
+def _distribution(check: _Checker, key: str, name: str,
+                  value: Mapping[str, Any]) -> Distribution:
     spec = check.parameter_name(key, name)
     if spec.type != 'double':
         check.fail(key, f'cannot draw a parameter of type {spec.type}; vary it in vary.grid')
-    if not isinstance(value, dict):
-        check.fail(key, f'expected a mapping with distribution, not {_kind(value)}')
-    kind = value.get('distribution')
-    if kind not in DISTRIBUTIONS:
-        check.mapping(key, value, ('distribution',) + _NORMAL_BOUNDS + ('mean', 'std'),
-                      required=('distribution',))
-        check.fail(f'{key}.distribution', 'unknown distribution'
-                   + config.did_you_mean(kind, DISTRIBUTIONS)
-                   + f' (known: {", ".join(DISTRIBUTIONS)})')
-    needed = DISTRIBUTIONS[kind]
-    known = ('distribution',) + needed + (_NORMAL_BOUNDS if kind == 'normal' else ())
-    check.mapping(key, value, known, required=needed)
     low, high = spec.range or (-math.inf, math.inf)
     numbers = {field: check.parameter(f'{key}.{field}', name, value[field])
                for field in ('low', 'high', 'mean') if field in value}
-    if kind == 'normal':
-        std = check.number(f'{key}.std', value['std'], above=0.0)
+    if value['distribution'] == 'normal':
         bottom, top = numbers.get('low', low), numbers.get('high', high)
         if not bottom < top:
             check.fail(f'{key}.high', f'{top:g} must be above low ({bottom:g})')
         if not bottom <= numbers['mean'] <= top:
             check.fail(f'{key}.mean', f'{numbers["mean"]:g} is outside [{bottom:g}, {top:g}]')
-        return Distribution(kind, low=numbers.get('low'), high=numbers.get('high'),
-                            mean=numbers['mean'], std=std)
+        return Distribution('normal', low=numbers.get('low'), high=numbers.get('high'),
+                            mean=numbers['mean'], std=float(value['std']))
     if not numbers['low'] < numbers['high']:
         check.fail(f'{key}.high', f'{numbers["high"]:g} must be above low '
                                   f'({numbers["low"]:g})')
-    if kind == 'log_uniform' and numbers['low'] <= 0.0:
+    if value['distribution'] == 'log_uniform' and numbers['low'] <= 0.0:
         check.fail(f'{key}.low', f'{numbers["low"]:g} must be above 0 for a log-uniform '
                                  'distribution')
-    return Distribution(kind, low=numbers['low'], high=numbers['high'])
+    return Distribution(value['distribution'], low=numbers['low'], high=numbers['high'])
 
 
-def _monte_carlo(check, value):
+def _monte_carlo(check: _Checker, value: Mapping[str, Any] | None) -> MonteCarlo | None:
     if value is None:
         return None
-    key = 'vary.monte_carlo'
-    check.mapping(key, value, _MONTE_CARLO_KEYS, required=_MONTE_CARLO_KEYS)
-    seed = check.integer(f'{key}.seed', value['seed'], 0)
-    samples = check.integer(f'{key}.samples', value['samples'], 1)
-    parameters = value['parameters']
-    if not isinstance(parameters, dict) or not parameters:
-        check.fail(f'{key}.parameters', f'expected a non-empty mapping of parameter names to '
-                                        f'distributions, not {_kind(parameters)}')
-    drawn = tuple((name, _distribution(check, f'{key}.parameters.{name}', name, item))
-                  for name, item in parameters.items())
-    return MonteCarlo(seed=seed, samples=samples, parameters=drawn)
+    drawn = tuple((name, _distribution(check, f'vary.monte_carlo.parameters.{name}', name, item))
+                  for name, item in value['parameters'].items())
+    return MonteCarlo(seed=value['seed'], samples=value['samples'], parameters=drawn)
 
 
-def _controllers(check, value):
+def _controllers(check: _Checker,
+                 value: list[str] | Mapping[Any, Any]) -> tuple[ControllerSpec, ...]:
     key = 'controllers'
     if isinstance(value, list):
+        seen: set[str] = set()
         for index, name in enumerate(value):
-            if not isinstance(name, str):
-                check.fail(f'{key}[{index}]', f'expected a controller name, not {_kind(name)}')
-            if name in value[:index]:
+            if name in seen:
                 check.fail(f'{key}[{index}]', 'repeats an earlier controller')
+            seen.add(name)
         value = dict.fromkeys(value)
-    if not isinstance(value, dict) or not value:
-        check.fail(key, 'expected a non-empty list of controller names or a mapping of them, '
-                        f'not {_kind(value) if value else "an empty one"}')
     entries = []
     for name, body in value.items():
         where = f'{key}.{name}'
         if name not in laws.names():
             check.fail(_cut(where), 'unknown controller' + config.did_you_mean(name, laws.names())
                        + f' (known: {", ".join(laws.names())})')
-        body = {} if body is None else check.mapping(where, body, _CONTROLLER_KEYS)
+        body = body or {}
         grid = check.grid(f'{where}.grid', body.get('grid'))
         for parameter, _ in grid:
             check.affects(f'{where}.grid.{parameter}', parameter, [name])
@@ -512,58 +672,18 @@ def _controllers(check, value):
     return tuple(entries)
 
 
-def _metrics(check, value):
+def _metrics(check: _Checker, value: list[str] | None) -> tuple[str, ...]:
     if value is None:
         return DEFAULT_METRICS
-    if not isinstance(value, list) or not value:
-        check.fail('metrics', f'expected a non-empty list of metric names, not {_kind(value)}')
+    seen: set[str] = set()
     for index, name in enumerate(value):
-        if name not in METRICS:
-            check.fail(_cut(f'metrics[{index}]'), 'unknown metric'
-                       + config.did_you_mean(name, METRICS) + f' (known: {", ".join(METRICS)})')
-        if name in value[:index]:
+        if name in seen:
             check.fail(f'metrics[{index}]', 'repeats an earlier metric')
+        seen.add(name)
     return tuple(value)
 
 
-def _best(check, value, collected):
-    if value is None:
-        return None
-    check.mapping('best', value, _BEST_KEYS)
-    goals = [goal for goal in ('minimise', 'maximise') if goal in value]
-    if len(goals) != 1:
-        check.fail('best', 'expected exactly one of minimise or maximise')
-    goal = goals[0]
-
-    def metric(key, name):
-        if name not in collected:
-            known = METRICS if name not in METRICS else collected
-            what = ('unknown metric' if name not in METRICS
-                    else "not among the study's metrics")
-            check.fail(_cut(key), what + config.did_you_mean(name, known)
-                       + f' (collected: {", ".join(collected)})')
-        return name
-
-    chosen = metric(f'best.{goal}', value[goal])
-    constraints = []
-    bounds = value.get('subject_to') or {}
-    if not isinstance(bounds, dict):
-        check.fail('best.subject_to', f'expected a mapping of metric names, not {_kind(bounds)}')
-    for name, body in bounds.items():
-        where = f'best.subject_to.{name}'
-        metric(where, name)
-        body = check.mapping(where, body, _CONSTRAINT_KEYS)
-        if not body:
-            check.fail(where, 'expected min, max or both')
-        low = check.number(f'{where}.min', body['min']) if 'min' in body else None
-        high = check.number(f'{where}.max', body['max']) if 'max' in body else None
-        if low is not None and high is not None and low > high:
-            check.fail(f'{where}.max', f'{high:g} is below min ({low:g})')
-        constraints.append((name, low, high))
-    return Best(metric=chosen, minimise=goal == 'minimise', constraints=tuple(constraints))
-
-
-def _collected_metric(check, key, name, collected):
+def _collected_metric(check: _Checker, key: str, name: Any, collected: Sequence[str]) -> str:
     """Return ``name`` if it is one of the metrics ``collected``; the error names ``key``."""
     if name not in collected:
         known = METRICS if name not in METRICS else collected
@@ -573,65 +693,61 @@ def _collected_metric(check, key, name, collected):
     return name
 
 
-def _search_parameter(check, key, name, value, controller):
+def _best(check: _Checker, value: Mapping[str, Any] | None,
+          collected: Sequence[str]) -> Best | None:
+    if value is None:
+        return None
+    goal = 'minimise' if 'minimise' in value else 'maximise'
+    chosen = _collected_metric(check, f'best.{goal}', value[goal], collected)
+    constraints = []
+    for name, body in (value.get('subject_to') or {}).items():
+        where = f'best.subject_to.{name}'
+        _collected_metric(check, where, name, collected)
+        low = float(body['min']) if 'min' in body else None
+        high = float(body['max']) if 'max' in body else None
+        if low is not None and high is not None and low > high:
+            check.fail(f'{where}.max', f'{high:g} is below min ({low:g})')
+        constraints.append((name, low, high))
+    return Best(metric=chosen, minimise=goal == 'minimise', constraints=tuple(constraints))
+
+
+def _search_parameter(check: _Checker, key: str, name: str, value: Mapping[str, Any],
+                      controller: str) -> SearchParameter:
     spec = check.parameter_name(key, name)
     if spec.type not in _SEARCHED_TYPES:
         check.fail(key, f'a parameter of type {spec.type}: a search takes doubles and integers')
     check.affects(key, name, [controller])
-    check.mapping(key, value, _SEARCH_PARAMETER_KEYS, required=('low', 'high'))
-    flags = {}
-    for flag in ('log', 'int'):
-        flags[flag] = value.get(flag, False)
-        if not isinstance(flags[flag], bool):
-            check.fail(f'{key}.{flag}', f'expected true or false, not {_kind(flags[flag])}')
-    if spec.type == 'integer' and not flags['int']:
+    log, integer = value.get('log', False), value.get('int', False)
+    if spec.type == 'integer' and not integer:
         check.fail(f'{key}.int', 'missing: the parameter is an integer (int: true)')
-    bounds = {}
     for end in ('low', 'high'):
-        where = f'{key}.{end}'
-        if flags['int'] and (isinstance(value[end], bool) or not isinstance(value[end], int)):
-            check.fail(where, f'expected an integer (int: true), not {_kind(value[end])}')
-        bounds[end] = check.number(where, value[end])
-        check.parameter(where, name, value[end])   # within the schema's range
-    if not bounds['low'] < bounds['high']:
-        check.fail(f'{key}.high', f'{bounds["high"]:g} must be above low ({bounds["low"]:g})')
-    if flags['log'] and bounds['low'] <= 0.0:
-        check.fail(f'{key}.low', f'{bounds["low"]:g} must be above 0 for log: true')
-    return SearchParameter(low=bounds['low'], high=bounds['high'], log=flags['log'],
-                           integer=flags['int'])
+        check.parameter(f'{key}.{end}', name, value[end])   # within the schema's range
+    low, high = float(value['low']), float(value['high'])
+    if not low < high:
+        check.fail(f'{key}.high', f'{high:g} must be above low ({low:g})')
+    if log and low <= 0.0:
+        check.fail(f'{key}.low', f'{low:g} must be above 0 for log: true')
+    return SearchParameter(low=low, high=high, log=log, integer=integer)
 
 
-def _search(check, value, controllers, collected):
+def _search(check: _Checker, value: Mapping[str, Any] | None,
+            controllers: Sequence[ControllerSpec], collected: Sequence[str]) -> Search | None:
     """Return the Search of the ``search`` section (None: there is none)."""
     if value is None:
         return None
     key = 'search'
-    check.mapping(key, value, _SEARCH_KEYS, required=_SEARCH_REQUIRED)
     sampler = value.get('sampler', SAMPLERS[0])
-    if sampler not in SAMPLERS:
-        check.fail(f'{key}.sampler', 'unknown sampler' + config.did_you_mean(
-            str(sampler), SAMPLERS) + f' (known: {", ".join(SAMPLERS)})')
-    seed = check.integer(f'{key}.seed', value['seed'], 0)
-    trials = check.integer(f'{key}.trials', value['trials'], 1)
-    generation = check.integer(f'{key}.generation', value['generation'], 1)
+    trials, generation = value['trials'], value['generation']
     if trials % generation:
         check.fail(f'{key}.trials', f'{trials} is not a multiple of generation ({generation}): '
                                     'every generation has the same size')
     objective = _collected_metric(check, f'{key}.objective', value['objective'], collected)
-    bounds = value.get('constraints') or {}
-    if not isinstance(bounds, dict):
-        check.fail(f'{key}.constraints', f'expected a mapping of metric names, not '
-                                         f'{_kind(bounds)}')
     constraints = []
-    for name, body in bounds.items():
-        where = f'{key}.constraints.{name}'
-        _collected_metric(check, where, name, collected)
-        check.mapping(where, body, _SEARCH_CONSTRAINT_KEYS, required=_SEARCH_CONSTRAINT_KEYS)
-        constraints.append((name, check.number(f'{where}.max', body['max'])))
+    for name, body in (value.get('constraints') or {}).items():
+        _collected_metric(check, f'{key}.constraints.{name}', name, collected)
+        constraints.append((name, float(body['max'])))
     searched = value['parameters']
     where = f'{key}.parameters'
-    if not isinstance(searched, dict):
-        check.fail(where, f'expected a mapping of controller names, not {_kind(searched)}')
     names = [entry.name for entry in controllers]
     for name in searched:
         if name not in names:
@@ -645,9 +761,6 @@ def _search(check, value, controllers, collected):
             check.fail(mine, 'missing: every controller of the study is searched, with the '
                              'same budget')
         body = searched[entry.name]
-        if not isinstance(body, dict) or not body:
-            check.fail(mine, 'expected a non-empty mapping of parameter names to ranges, not '
-                             f'{_kind(body) if body else "an empty one"}')
         parameters.append((entry.name, tuple(
             (name, _search_parameter(check, f'{mine}.{name}', name, item, entry.name))
             for name, item in body.items())))
@@ -656,12 +769,13 @@ def _search(check, value, controllers, collected):
     if trials * len(controllers) > MAX_RUNS:
         check.fail(f'{key}.trials', f'the search has {trials * len(controllers)} runs, above '
                                     f'the bound of {MAX_RUNS}')
-    return Search(sampler=sampler, seed=seed, trials=trials, generation=generation,
+    return Search(sampler=sampler, seed=value['seed'], trials=trials, generation=generation,
                   objective=objective, constraints=tuple(constraints),
                   parameters=tuple(parameters))
 
 
-def _check_search(check, raw, search, overrides, controllers):
+def _check_search(check: _Checker, raw: Mapping[str, Any], search: Search, overrides: Pairs,
+                  controllers: Sequence[ControllerSpec]) -> None:
     """Refuse what a search replaces (vary, grids, best) and a searched parameter also set."""
     for key in ('vary', 'best'):
         if raw.get(key) is not None:
@@ -678,25 +792,39 @@ def _check_search(check, raw, search, overrides, controllers):
                 check.fail(f'search.parameters.{entry.name}.{name}', f'also in {fixed[name]}')
 
 
-def _search_best(search):
+def _search_best(search: Search) -> Best:
     """Return the Best of a search: its objective, least, with metric <= bound."""
     return Best(metric=search.objective, minimise=True,
                 constraints=tuple((name, None, bound) for name, bound in search.constraints))
 
 
-def _read(path):
+def _read(path: str) -> Any:
     try:
         return config._read_yaml(path)  # the params files' reader: size, kind, YAML 1.2 floats
     except ParameterError as error:
         raise StudyError(str(error)) from None
 
 
-def _sha256(path):
+def _sha256(path: str) -> str:
     with open(path, 'rb') as stream:
         return hashlib.sha256(stream.read()).hexdigest()
 
 
-def load_study(path):
+def _params_file(check: _Checker, path: str, name: str | None) -> tuple[str | None, str | None]:
+    """Return the path and the SHA-256 of the study's params file (None, None: none)."""
+    if name is None:
+        return None, None
+    if '\0' in name:
+        check.fail('base.params_file', 'not a file name (a NUL character)')
+    params_file = os.path.join(os.path.dirname(os.path.abspath(path)), name)
+    try:
+        config.parse_params_file(params_file, check.schema)
+    except ParameterError as error:
+        check.fail('base.params_file', str(error))
+    return params_file, _sha256(params_file)
+
+
+def load_study(path: str) -> Study:
     """
     Return the Study of the file ``path``.
 
@@ -711,38 +839,13 @@ def load_study(path):
     check = _Checker(path)
     if raw is None:
         check.fail('', 'empty; expected a mapping of study keys '
-                       f'({", ".join(_TOP_KEYS)})')
-    if not isinstance(raw, dict):
-        check.fail('', f'expected a mapping of study keys, not {_kind(raw)}')
-    check.mapping('', raw, _TOP_KEYS, required=('controllers',))
-    name = raw.get('name', os.path.splitext(os.path.basename(path))[0])
-    description = raw.get('description', '')
-    for key, text, limit in (('name', name, config.MAX_NAME_LENGTH),
-                             ('description', description, config.MAX_STRING_LENGTH)):
-        if not isinstance(text, str):
-            check.fail(key, f'expected a string, not {_kind(text)}')
-        if key in raw:
-            _check_text(check, key, text, limit)
-    base = check.mapping('base', raw.get('base') or {}, _BASE_KEYS)
-    duration = check.number('base.duration', base.get('duration', DEFAULT_DURATION),
-                            above=0.0)
-    params_file = base.get('params_file')
-    params_sha256 = None
-    if params_file is not None:
-        if not isinstance(params_file, str) or not params_file:
-            check.fail('base.params_file', f'expected a file name, not {_kind(params_file)}')
-        _check_text(check, 'base.params_file', params_file, config.MAX_STRING_LENGTH)
-        if '\0' in params_file:
-            check.fail('base.params_file', 'not a file name (a NUL character)')
-        params_file = os.path.join(os.path.dirname(os.path.abspath(path)), params_file)
-        try:
-            config.parse_params_file(params_file, check.schema)
-        except ParameterError as error:
-            check.fail('base.params_file', str(error))
-        params_sha256 = _sha256(params_file)
+                       f'({", ".join(STUDY_SCHEMA["properties"])})')
+    check.structure(raw)   # below, every key and type is as STUDY_SCHEMA says
+    base = raw.get('base') or {}
+    params_file, params_sha256 = _params_file(check, path, base.get('params_file'))
     overrides = check.overrides('base.set', base.get('set'))
     controllers = _controllers(check, raw['controllers'])
-    vary = check.mapping('vary', raw.get('vary') or {}, _VARY_KEYS)
+    vary = raw.get('vary') or {}
     grid = check.grid('vary.grid', vary.get('grid'))
     for parameter, _ in grid:
         check.affects(f'vary.grid.{parameter}', parameter,
@@ -756,7 +859,9 @@ def load_study(path):
     search = _search(check, raw.get('search'), controllers, collected)
     if search is not None:
         _check_search(check, raw, search, overrides, controllers)
-    study = Study(path=path, name=name, description=description, duration=duration,
+    study = Study(path=path, name=raw.get('name', os.path.splitext(os.path.basename(path))[0]),
+                  description=raw.get('description', ''),
+                  duration=float(base.get('duration', DEFAULT_DURATION)),
                   params_file=params_file, params_file_sha256=params_sha256,
                   overrides=overrides, controllers=controllers, grid=grid,
                   monte_carlo=monte_carlo, metrics=collected,
@@ -767,7 +872,7 @@ def load_study(path):
     return study
 
 
-def with_profile(loaded, profile):
+def with_profile(loaded: Study, profile: str | None) -> Study:
     """
     Return the study ``loaded`` with the plant profile ``profile`` as its first overlay.
 
@@ -781,12 +886,13 @@ def with_profile(loaded, profile):
     with open(path, 'rb') as stream:
         digest = hashlib.sha256(stream.read())
     digest.update((loaded.params_file_sha256 or '').encode())
-    # A tuple: the study's runs key a cache on it (study.execute).
-    files = (path,) + ((loaded.params_file,) if loaded.params_file else ())
+    # A tuple: the study's runs key a cache on it (study.execute). As loaded: one file, a str.
+    files = (path,) + ((cast(str, loaded.params_file),) if loaded.params_file else ())
     return dataclasses.replace(loaded, params_file=files, params_file_sha256=digest.hexdigest())
 
 
-def _check_overlaps(check, overrides, controllers, grid, monte_carlo):
+def _check_overlaps(check: _Checker, overrides: Pairs, controllers: Sequence[ControllerSpec],
+                    grid: Grid, monte_carlo: MonteCarlo | None) -> None:
     """Refuse a parameter that is set or varied in two places: which would win is unclear."""
     drawn = [name for name, _ in monte_carlo.parameters] if monte_carlo else []
     common = {name: 'base.set' for name, _ in overrides}
@@ -799,7 +905,7 @@ def _check_overlaps(check, overrides, controllers, grid, monte_carlo):
             check.fail(f'vary.monte_carlo.parameters.{name}', f'also in {common[name]}')
         common[name] = 'vary.monte_carlo'
     for entry in controllers:
-        own = {}
+        own: dict[str, str] = {}
         for section, pairs in (('set', entry.overrides), ('grid', entry.grid)):
             for name, _ in pairs:
                 where = f'controllers.{entry.name}.{section}.{name}'
@@ -808,7 +914,7 @@ def _check_overlaps(check, overrides, controllers, grid, monte_carlo):
                 own[name] = f'controllers.{entry.name}.{section}'
 
 
-def _check_base(check, study):
+def _check_base(check: _Checker, study: Study) -> None:
     """Refuse base overrides that are invalid together, and too large a plan."""
     for entry in study.controllers:
         try:
