@@ -24,6 +24,7 @@ import json
 import signal
 
 from edob_hydraulics.bench import emulator as rig
+from edob_hydraulics.bench import emulator_run
 from edob_hydraulics.cli import bench_emulator
 from edob_hydraulics.core import config
 import pytest
@@ -63,7 +64,7 @@ def test_an_address_is_host_and_port():
 
 @pytest.fixture
 def signals_kept():
-    """Give back the signal handlers ``bench_emulator.run`` sets in this process."""
+    """Give back the signal handlers ``emulator_run.run`` sets in this process."""
     kept = {number: signal.getsignal(number) for number in (signal.SIGINT, signal.SIGTERM)}
     yield
     for number, handler in kept.items():
@@ -115,10 +116,10 @@ def test_the_summary_file_has_the_runs_figures(tmp_path, capsys, signals_kept):
 def test_the_summary_file_says_not_finished_until_the_end():
     args = bench_emulator.build_parser().parse_args([])
     emulator = rig.RigEmulator.from_values(bench_emulator.parameters(args))
-    figures = bench_emulator.summary_figures(emulator, None, finished=False)
+    figures = emulator_run.summary_figures(emulator, None, finished=False)
     assert figures['finished'] is False and figures['valid'] is False
-    assert figures['why'] == bench_emulator.NOT_FINISHED
-    failed = bench_emulator.summary_figures(emulator, None, failure='plant not finite')
+    assert figures['why'] == emulator_run.NOT_FINISHED
+    failed = emulator_run.summary_figures(emulator, None, failure='plant not finite')
     assert failed['finished'] is False and 'plant not finite' in failed['why']
 
 

@@ -12,12 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Stability margins (core/margins.py) and ``edob-sim margins`` (cli/sim.py)."""
+"""Stability margins (core/margins.py) and ``edob-sim margins`` (cli/sim.py, margins_report)."""
 
 import json
 import math
 import os
 
+from edob_hydraulics import margins_report
 from edob_hydraulics.cli import sim
 from edob_hydraulics.core import config, margins, plant, simulation
 import numpy as np
@@ -245,8 +246,9 @@ def test_cli_writes_margins_and_figure(tmp_path, capsys):
     captured = capsys.readouterr()
     assert status == 0
     assert 'PM [deg]' in captured.out and 'admitted' in captured.out
-    assert sorted(os.listdir(out)) == [sim.MARGINS_FILE, sim.MARGINS_FIGURE]
-    with open(os.path.join(out, sim.MARGINS_FILE), encoding='utf-8') as stream:
+    assert sorted(os.listdir(out)) == [margins_report.MARGINS_FILE,
+                                       margins_report.MARGINS_FIGURE]
+    with open(os.path.join(out, margins_report.MARGINS_FILE), encoding='utf-8') as stream:
         written = json.load(stream)
     assert written['controller'] == 'edobnc'
     assert written['admitted'] is True

@@ -30,6 +30,7 @@ import sys
 
 from edob_hydraulics import evaluation
 from edob_hydraulics.core import config, simulation
+from edob_hydraulics.reproduction import claims
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
@@ -40,7 +41,6 @@ pytestmark = pytest.mark.ros
 EDOBNC_SECONDS = 12.0
 
 EQUIVALENCE_TOLERANCE = 1e-9   # [m] issue 3: the same error trace within 1e-9 m
-SLOW_ON_MAX_ERROR = 2.0e-4     # [m] issue 2's bound for EDOBNC, slow, solenoid on
 RUN_TIMEOUT = 900              # [s] a generous wall-time bound for one edob-run
 
 
@@ -115,7 +115,7 @@ def test_tracking_error_from_the_bag(edobnc_run):
     recording, aligned, _ = edobnc_run
     error = aligned['tracking_error']
     assert np.all(np.isfinite(error))
-    assert np.max(np.abs(error)) <= SLOW_ON_MAX_ERROR
+    assert np.max(np.abs(error)) <= claims.MAX_ERROR_BOUND   # the claim's engineering bound
     assert np.all(np.abs(aligned['valve_command']) <= 10.0)
     assert recording.custom['edob_hydraulics.controller'] == 'edobnc'
 

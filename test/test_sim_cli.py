@@ -19,10 +19,11 @@ import os
 import subprocess
 import sys
 
-from edob_hydraulics import plotting
+from edob_hydraulics import plotting, preflight
 from edob_hydraulics.cli import sim
-from edob_hydraulics.core import laws, simulation
+from edob_hydraulics.core import config, laws, simulation
 from edob_hydraulics.core.rundata import RunData, RunInfo, units_of
+from edob_hydraulics.errors import UsageError
 from edob_hydraulics.reproduction import (claims, matrix, robustness, sensitivity, variants,
                                           verdict)
 import numpy as np
@@ -406,16 +407,16 @@ def test_reproduce_refuses_what_run_refuses(tmp_path, capsys, arguments, culprit
 
 
 def test_the_duration_bound_is_the_memory_of_the_results(capsys, tmp_path):
-    values = sim.config.load_parameters()
-    bound = sim.MAX_RESULT_BYTES
-    per_second = sim.result_bytes(round(1.0 / values['sample_time']), 'edobnc')
+    values = config.load_parameters()
+    bound = preflight.MAX_RESULT_BYTES
+    per_second = preflight.result_bytes(round(1.0 / values['sample_time']), 'edobnc')
     longest = bound / per_second
-    sim.check_duration(0.9 * longest, values, ['edobnc'])
-    with pytest.raises(sim.UsageError, match='--duration'):
-        sim.check_duration(1.1 * longest, values, ['edobnc'])
+    preflight.check_duration(0.9 * longest, values, ['edobnc'])
+    with pytest.raises(UsageError, match='--duration'):
+        preflight.check_duration(1.1 * longest, values, ['edobnc'])
     # The matrix holds a scenario's runs at once: the bound is shared by them.
-    with pytest.raises(sim.UsageError):
-        sim.check_duration(0.9 * longest, values, ['edobnc', 'pi'])
+    with pytest.raises(UsageError):
+        preflight.check_duration(0.9 * longest, values, ['edobnc', 'pi'])
 
 
 def nan_simulation(monkeypatch):

@@ -17,6 +17,7 @@
 from edob_hydraulics.core import config, laws, observer, plant, simulation, trajectory
 from edob_hydraulics.core.laws import cascade
 from edob_hydraulics.core.metrics import summary
+from edob_hydraulics.reproduction import claims
 from invariants import assert_physical
 import numpy as np
 import pytest
@@ -24,7 +25,6 @@ import pytest
 PAPER_CONTROLLERS = ('edobnc', 'dobnc', 'nc', 'pi')
 SHORT = 3.0        # [s] invariant runs
 CLAIM = 40.0       # [s] four slow cycles: the last-cycle figures of the claims
-MAX_ERROR_ON = 2.0e-4  # [m] issue 2: EDOBNC last-cycle max |e|, slow, solenoid on
 REALISTIC = ['valve_dynamics.enabled=true', 'sensors.quantisation=true', 'sensors.noise=true',
              'sensors.velocity_from_difference=true']
 
@@ -164,7 +164,9 @@ def test_unknown_controller_and_short_duration():
 
 
 def test_claim_edobnc_within_0_2_mm_solenoid_on(claim_runs):
-    assert claim_runs[(True, 'edobnc')]['last_cycle_max_abs_error_m'] <= MAX_ERROR_ON
+    # The stated engineering bound of the claim (the paper gives no number for Fig. 9).
+    peak = claim_runs[(True, 'edobnc')]['last_cycle_max_abs_error_m']
+    assert peak <= claims.MAX_ERROR_BOUND
 
 
 def test_claim_rms_order_solenoid_on(claim_runs):

@@ -22,52 +22,42 @@ noise stay the emulator's own), at the sample time's wall clock (``bench.target`
 listens for command packets on ``--listen`` and sends a measurement packet each sample to
 ``--bridge``, taking commands from that address only (others are counted as foreign and
 dropped). docs/BENCH_PROTOCOL.md describes the packets and the emulated safety controller.
-This module parses the arguments and dispatches, nothing else.
+This module parses the arguments and dispatches to ``bench.emulator_run``, nothing else.
 
 Once it listens it prints ``bench_emulator: listening on HOST:PORT`` (the bound port, also
 for ``--listen HOST:0``) and, with ``--ready-file``, writes ``HOST:PORT`` into that file.
 SIGINT or SIGTERM (or the end of ``--duration``) ends it with status 0 and one summary
 line, which ends with whether the run is valid: not when the emulator itself was late in
 more than 0.1 % of its armed samples (``emulator.OwnTiming``). ``--summary-file PATH``
-gets the same figures as JSON (``RigEmulator.figures``, with ``profile`` and ``finished``):
-written at the start (``finished`` false, not valid: a reader of a killed emulator's file
-knows) and again at the end. Invalid arguments or parameters (an unknown profile too), a
---listen address that cannot be bound, a --summary-file that cannot be written: one line
-``bench_emulator: error: <reason>`` on stderr and status 2. A plant that fails (no longer
-finite), a transport that fails mid-run, or a summary file that cannot be written at the
-end: one such line and status 1.
+gets the same figures as JSON (``emulator_run.summary_figures``: ``RigEmulator.figures``,
+with ``profile`` and ``finished``): written at the start (``finished`` false, not valid: a
+reader of a killed emulator's file knows) and again at the end. Invalid arguments or
+parameters (an unknown profile too), a --listen address that cannot be bound, a
+--summary-file that cannot be written: one line ``bench_emulator: error: <reason>`` on
+stderr and status 2. A plant that fails (no longer finite), a transport that fails mid-run,
+or a summary file that cannot be written at the end: one such line and status 1.
 """
 
 import argparse
-import contextlib
-import json
-import os
-import signal
-import socket
 import sys
-import tempfile
 
 from edob_hydraulics.bench import emulator as rig
-from edob_hydraulics.bench import target, transport
+from edob_hydraulics.bench import emulator_run, transport
 from edob_hydraulics.cli import parsing
 from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config
-from edob_hydraulics.core.errors import ParameterError
-from edob_hydraulics.nodes import scheduling
+from edob_hydraulics.errors import EdobError, UsageError  # noqa: F401 - see _write_ready_file
 
 PROG = 'bench_emulator'
+EXIT_OK = 0
 EXIT_FAILED = 1
 DEFAULT_LISTEN = '127.0.0.1:47210'
 DEFAULT_BRIDGE = '127.0.0.1:47211'
-NOT_FINISHED = 'bench_emulator has not finished (still running, or killed before its end)'
-
-
-class UsageError(Exception):
-    """Arguments that are invalid; the message names them."""
-
-
-class OutputError(Exception):
-    """A file the run writes cannot be written at its end; the message names it."""
+# A failed run, not a refused argument: exit code 1.
+FAILURES = (rig.EmulatorError, transport.TransportError, emulator_run.OutputError)
+# test/test_file_inputs.py (another change's) reaches the ready file's writer and its
+# UsageError here: drop both once it takes them from bench.emulator_run and errors.
+_write_ready_file = emulator_run.write_at_once
 
 
 def address(text):
@@ -120,139 +110,33 @@ def parameters(args):
     return config.load_parameters(files or None, args.set or ())
 
 
-def _bridge_sender(bridge):
-    """Return the bridge's address as its datagrams carry it (the host resolved)."""
-    try:
-        return socket.gethostbyname(bridge[0]), bridge[1]
-    except OSError:
-        raise UsageError(f'--bridge {bridge[0]}:{bridge[1]}: cannot resolve '
-                         f'{bridge[0]!r}') from None
-
-
-def _write_ready_file(path, text, option='--ready-file'):
-    """
-    Write ``text`` into ``path`` at once (a reader never sees half of it).
-
-    Through a partial file of a name no one else has (``tempfile.mkstemp`` beside
-    ``path``), removed again when ``path`` cannot take it (a directory, a read-only place):
-    a refusal leaves nothing behind.
-    """
-    directory, name = os.path.split(os.path.abspath(path))
-    try:
-        descriptor, partial = tempfile.mkstemp(prefix=f'.{name}.', suffix='.partial',
-                                               dir=directory)
-    except OSError as error:
-        raise UsageError(f'{option} {path}: {error.strerror}') from None
-    try:
-        with open(descriptor, 'w', encoding='utf-8') as stream:
-            stream.write(text + '\n')
-        os.replace(partial, path)
-    except OSError as error:
-        with contextlib.suppress(OSError):
-            os.unlink(partial)
-        raise UsageError(f'{option} {path}: {error.strerror}') from None
-
-
-def summary_figures(emulator, profile, finished=True, failure=None):
-    """
-    Return the JSON figures of a run: ``RigEmulator.figures``, ``profile`` and ``finished``.
-
-    Not finished (the file at the start), or ended by ``failure``, the run is not valid.
-    """
-    figures = emulator.figures()
-    figures.update({'profile': profile, 'finished': finished and failure is None})
-    if not finished:
-        figures.update({'valid': False, 'why': NOT_FINISHED})
-    elif failure is not None:
-        figures.update({'valid': False, 'why': f'the emulator failed: {failure}'})
-    return figures
-
-
-def _write_summary(path, figures):
-    """Write the figures into ``path`` as JSON, at once (``_write_ready_file``)."""
-    _write_ready_file(path, json.dumps(figures, indent=1, sort_keys=True), '--summary-file')
-
-
-def run(args):
-    """Run the emulator as ``args`` say; return the exit status."""
-    stopping = []
-
-    def stop(*_):
-        stopping.append(True)
-        if loop is not None:
-            loop.stop()
-
-    loop = None
-    for number in (signal.SIGINT, signal.SIGTERM):   # before the plant compiles
-        signal.signal(number, stop)
-    values = parameters(args)
-    emulator = rig.RigEmulator.from_values(values, profile_valve=args.profile is not None)
-    if args.summary_file:   # refused now, not after the run
-        _write_summary(args.summary_file, summary_figures(emulator, args.profile, False))
-    link = transport.UdpTransport(args.listen, args.bridge,
-                                  accept_from=_bridge_sender(args.bridge))
-    try:
-        link.open()
-    except transport.TransportError as error:
-        raise UsageError(f'--listen: {error}') from None
-    try:
-        loop = target.TargetLoop(emulator, link, rig.sample_period_ns(emulator.settings),
-                                 report=lambda line: print(f'{PROG}: {line}', flush=True))
-        if stopping:
-            loop.stop()
-        _keep_deadlines(values['realtime_priority'])
-        host, port = link.address
-        if args.ready_file:
-            _write_ready_file(args.ready_file, f'{host}:{port}')
-        print(f'{PROG}: listening on {host}:{port}', flush=True)
-        loop.run(args.duration)
-    except (rig.EmulatorError, transport.TransportError) as error:
-        if args.summary_file:
-            with contextlib.suppress(UsageError):   # the error itself is what to report
-                _write_summary(args.summary_file, summary_figures(
-                    emulator, args.profile, failure=' '.join(str(error).split())))
-        raise
-    finally:
-        link.close()
-    valid, why = emulator.validity()
-    print(f'{PROG}: stopped: {emulator.summary()}, overruns {loop.figures.overruns}; '
-          f'{"valid" if valid else "NOT VALID"}: {why}', flush=True)
-    if args.summary_file:
-        try:
-            _write_summary(args.summary_file, summary_figures(emulator, args.profile))
-        except UsageError as error:
-            raise OutputError(str(error)) from None
-    return 0
-
-
-def _keep_deadlines(priority):
-    """
-    Help the target keep its deadlines: a fine timer, and SCHED_FIFO when asked.
-
-    ``priority``: ``realtime_priority`` (0: scheduling left alone), applied as the nodes on
-    the command's path apply it (nodes.scheduling), with one line saying what was done.
-    """
-    target.fine_timer_slack()
-    done = scheduling.apply(priority, [scheduling.CRITICAL])
-    if done is not None:
-        print(f'{PROG}: {done[0]}', flush=True)
+def _say(line):
+    print(f'{PROG}: {line}', flush=True)
 
 
 def main(argv=None):
-    """Run bench_emulator with ``argv`` (default: the command line); return the exit status."""
+    """
+    Run bench_emulator with ``argv`` (default: the command line); return the exit status.
+
+    A failed run (FAILURES) gives one line ``bench_emulator: error: ...`` on stderr and
+    status 1; any other EdobError (an argument or parameter refused) one such line and 2.
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exit_:
         return exit_.code
     try:
-        return run(args)
-    except (ParameterError, UsageError) as error:
-        print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
-        return EXIT_USAGE
-    except (rig.EmulatorError, transport.TransportError, OutputError) as error:
-        print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
+        emulator_run.run(parameters(args), args.listen, args.bridge, args.duration,
+                         profile=args.profile, ready_file=args.ready_file,
+                         summary_file=args.summary_file, say=_say)
+    except FAILURES as error:
+        parsing.print_error(PROG, error)
         return EXIT_FAILED
+    except EdobError as error:
+        parsing.print_error(PROG, error)
+        return EXIT_USAGE
+    return EXIT_OK
 
 
 if __name__ == '__main__':

@@ -34,26 +34,17 @@ import math
 import os
 import sys
 
-from edob_hydraulics.bag.errors import BagError
+from edob_hydraulics.cli import parsing
+from edob_hydraulics.cli.parsing import OneLineParser
+from edob_hydraulics.errors import EdobError, UsageError
 from edob_hydraulics.evaluation import output, report, settings
 
 PROG = 'edob-evaluate'
 EXIT_OK = 0
-EXIT_BAD_INPUT = 2
+EXIT_BAD_INPUT = parsing.EXIT_USAGE
 EXIT_INTERRUPTED = 130
 PARTIAL_PREFIX = output.PARTIAL_PREFIX
 MANIFEST = output.MANIFEST
-
-
-class UsageError(Exception):
-    """Bad command line; the message is the one line printed."""
-
-
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line and a UsageError, not an exit."""
-
-    def error(self, message):
-        raise UsageError(message)
 
 
 def _number(text, accept, wanted):
@@ -76,9 +67,9 @@ def _non_negative(text):
 
 def build_parser():
     """Return the command-line parser."""
-    parser = _Parser(prog=PROG, description='Evaluate rosbag2 recordings of the cylinder: '
-                     'tracking error, per-cycle figures, saturation, pressures, estimates, '
-                     'missing samples, figures; and compare several runs.')
+    parser = OneLineParser(prog=PROG, description='Evaluate rosbag2 recordings of the '
+                           'cylinder: tracking error, per-cycle figures, saturation, pressures, '
+                           'estimates, missing samples, figures; and compare several runs.')
     parser.add_argument('bags', nargs='+', metavar='BAG',
                         help='rosbag2 bag directory (mcap or sqlite3), or a bare .mcap/.db3')
     parser.add_argument('--out', required=True, metavar='DIR',
@@ -119,12 +110,16 @@ def run(args):
 def main(argv=None):
     """Run ``edob-evaluate``; return the exit status (2 on bad input, with one line)."""
     try:
-        lines = run(build_parser().parse_args(argv))
-    except (UsageError, BagError, settings.EvaluationError, output.OutputError) as error:
-        print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
+        args = build_parser().parse_args(argv)
+    except SystemExit as exit_:
+        return exit_.code
+    try:
+        lines = run(args)
+    except EdobError as error:
+        parsing.print_error(PROG, error)
         return EXIT_BAD_INPUT
     except OSError as error:
-        print(f'{PROG}: error: {error.filename or ""}: {error.strerror}', file=sys.stderr)
+        parsing.print_os_error(PROG, error)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f'{PROG}: interrupted; nothing written', file=sys.stderr)

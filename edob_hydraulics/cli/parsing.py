@@ -12,10 +12,17 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""An argument parser for the command lines whose every error is one line and exit code 2."""
+"""
+The one argument parser of every command line, and the one line of a command's error.
+
+OneLineParser's error is one line and exit code 2 (a command's ``main`` returns the code of
+the SystemExit ``parse_args`` raises). After parsing, a ``main`` catches EdobError
+(edob_hydraulics.errors) around its dispatch and prints it with ``print_error``.
+"""
 
 import argparse
 import math
+import sys
 
 EXIT_USAGE = 2
 # [s] the longest --duration of any command (30 million years): beyond any run, and far
@@ -33,13 +40,23 @@ class OneLineParser(argparse.ArgumentParser):
                               f'(see {self.prog} --help)\n')
 
 
+def print_error(program, error):
+    """Print ``<program>: error: <message>`` on stderr, the message's whitespace one space."""
+    print(f'{program}: error: {" ".join(str(error).split())}', file=sys.stderr)
+
+
+def print_os_error(program, error):
+    """Print ``<program>: error: <file>: <reason>`` of an OSError on stderr."""
+    print(f'{program}: error: {error.filename or ""}: {error.strerror}', file=sys.stderr)
+
+
 def duration(zero_allowed=False):
     """
     Return the argparse type of a ``--duration`` in seconds: every command's one bound.
 
     A number, finite, positive (or 0 where ``zero_allowed``: until stopped), at most
     MAX_DURATION. edob-sim then also bounds the memory its results take
-    (``cli.sim.check_duration``).
+    (``preflight.check_duration``, as edob-run does).
     """
     def parse(text):
         try:

@@ -31,25 +31,25 @@ exit code 1 and one line on stderr naming it, after the evaluation is written.
 Exit code 2 with one line on bad input.
 """
 
-import argparse
 import json
 import math
 import os
 import sys
 
-from edob_hydraulics import node_runs
-from edob_hydraulics.cli import evaluate, sim
+from edob_hydraulics import node_runs, preflight
+from edob_hydraulics.cli import evaluate, parsing
+from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config, laws
-from edob_hydraulics.core.errors import ParameterError, TrajectoryError
 from edob_hydraulics.core.laws import loop
 from edob_hydraulics.core.trajectory import trajectory_from_parameters
+from edob_hydraulics.errors import EdobError
 
 PROG = 'edob-run'
 DEFAULT_DURATION = 40.0      # [s] four cycles of the slow reference
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n\n')[0])
+    parser = OneLineParser(prog=PROG, description=__doc__.split('\n\n')[0])
     parser.add_argument('--controller', default='edobnc',
                         help='controller, a comma-separated list, or "all" '
                              f'({", ".join(laws.names())})')
@@ -154,50 +154,58 @@ def _report_verdicts(judged, line):
 
 
 def main(argv=None):
-    """Run ``edob-run``; return the exit code."""
-    arguments = _parser().parse_args(argv)
+    """Run ``edob-run``; return the exit code (2 with one line on bad input, an EdobError)."""
     try:
-        controllers = controllers_of(arguments.controller)
-        plant = loop.plant(arguments.plant)
-        if plant.clock_mode and arguments.clock_mode not in (None, plant.clock_mode):
-            # A plant forces realtime only (loop.FORCED_CLOCK_MODES): a rig's wall clock.
-            raise node_runs.RunError(f'--plant {plant.name} runs on the wall clock: '
-                                     f'--clock-mode {arguments.clock_mode} is not possible '
-                                     '(a rig cannot wait)')
-        arguments.clock_mode = arguments.clock_mode or plant.clock_mode or 'lockstep'
-        if arguments.loop == node_runs.DIRECT and arguments.clock_mode != 'realtime':
-            raise node_runs.RunError('--loop direct runs in realtime only: add --clock-mode '
-                                     'realtime (in lockstep the plant waits for each command)')
-        if not (math.isfinite(arguments.duration) and arguments.duration > 0.0):
-            raise node_runs.RunError(f'--duration must be a finite, positive number of '
-                                     f'seconds, got {arguments.duration:g}')
-        overrides = [f'trajectory.kind={arguments.trajectory}',
-                     f'load.solenoid_on={arguments.solenoid == "on"}',
-                     f'clock_mode={arguments.clock_mode}'] + arguments.set
-        files = [config.profile_file(arguments.profile)] if arguments.profile else []
-        values = config.load_parameters(files + arguments.params, overrides)
-        trajectory_from_parameters(values)
-        # The evaluation holds the bags' samples as a simulation holds its results.
-        sim.check_duration(arguments.duration, values, controllers)
-        if os.path.isdir(arguments.out) and os.listdir(arguments.out):
-            raise node_runs.RunError(f'--out {arguments.out} is not empty')
-        sim.check_out_directory(arguments.out)
-        env = node_runs.environment(arguments.domain_id)
-        results = {}
-        for controller in controllers:
-            print(f'{PROG}: {controller}: {arguments.duration:g} s of {arguments.trajectory}, '
-                  f'solenoid {arguments.solenoid}, {arguments.clock_mode}'
-                  + (', direct loop' if arguments.loop == node_runs.DIRECT else
-                     ', composed' if arguments.composed else '')
-                  + _plant_text(plant)
-                  + (f', profile {arguments.profile}' if arguments.profile else ''), flush=True)
-            results[controller] = node_runs.run_controller(
-                values, controller, arguments.duration, arguments.clock_mode, arguments.storage,
-                os.path.join(arguments.out, controller), env, arguments.params,
-                arguments.composed, arguments.plant, arguments.profile, arguments.loop)
-    except (node_runs.RunError, ParameterError, TrajectoryError, sim.UsageError) as error:
-        print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
-        return 2
+        arguments = _parser().parse_args(argv)
+    except SystemExit as exit_:
+        return exit_.code
+    try:
+        return run_scenarios(arguments)
+    except EdobError as error:
+        parsing.print_error(PROG, error)
+        return EXIT_USAGE
+
+
+def run_scenarios(arguments):
+    """Run each controller of parsed ``arguments``, evaluate the bags; return the exit code."""
+    controllers = controllers_of(arguments.controller)
+    plant = loop.plant(arguments.plant)
+    if plant.clock_mode and arguments.clock_mode not in (None, plant.clock_mode):
+        # A plant forces realtime only (loop.FORCED_CLOCK_MODES): a rig's wall clock.
+        raise node_runs.RunError(f'--plant {plant.name} runs on the wall clock: '
+                                 f'--clock-mode {arguments.clock_mode} is not possible '
+                                 '(a rig cannot wait)')
+    arguments.clock_mode = arguments.clock_mode or plant.clock_mode or 'lockstep'
+    if arguments.loop == node_runs.DIRECT and arguments.clock_mode != 'realtime':
+        raise node_runs.RunError('--loop direct runs in realtime only: add --clock-mode '
+                                 'realtime (in lockstep the plant waits for each command)')
+    if not (math.isfinite(arguments.duration) and arguments.duration > 0.0):
+        raise node_runs.RunError(f'--duration must be a finite, positive number of '
+                                 f'seconds, got {arguments.duration:g}')
+    overrides = [f'trajectory.kind={arguments.trajectory}',
+                 f'load.solenoid_on={arguments.solenoid == "on"}',
+                 f'clock_mode={arguments.clock_mode}'] + arguments.set
+    files = [config.profile_file(arguments.profile)] if arguments.profile else []
+    values = config.load_parameters(files + arguments.params, overrides)
+    trajectory_from_parameters(values)
+    # The evaluation holds the bags' samples as a simulation holds its results.
+    preflight.check_duration(arguments.duration, values, controllers)
+    if os.path.isdir(arguments.out) and os.listdir(arguments.out):
+        raise node_runs.RunError(f'--out {arguments.out} is not empty')
+    preflight.check_out_directory(arguments.out)
+    env = node_runs.environment(arguments.domain_id)
+    results = {}
+    for controller in controllers:
+        print(f'{PROG}: {controller}: {arguments.duration:g} s of {arguments.trajectory}, '
+              f'solenoid {arguments.solenoid}, {arguments.clock_mode}'
+              + (', direct loop' if arguments.loop == node_runs.DIRECT else
+                 ', composed' if arguments.composed else '')
+              + _plant_text(plant)
+              + (f', profile {arguments.profile}' if arguments.profile else ''), flush=True)
+        results[controller] = node_runs.run_controller(
+            values, controller, arguments.duration, arguments.clock_mode, arguments.storage,
+            os.path.join(arguments.out, controller), env, arguments.params,
+            arguments.composed, arguments.plant, arguments.profile, arguments.loop)
     bound = values['verdict.deadline_miss_bound']
     if arguments.no_evaluate:
         return _report_verdicts(*verdicts(results, {}, bound))

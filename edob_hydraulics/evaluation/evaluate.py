@@ -33,9 +33,8 @@ from edob_hydraulics.evaluation import settings as run_settings
 from edob_hydraulics.evaluation.align import align, measurement_topics, valve_topic
 import numpy as np
 
-COMPARISON_KEYS = ('samples', 'duration_s', 'max_abs_error_m', 'rms_error_m',
-                   'last_cycle_max_abs_error_m', 'last_cycle_rms_error_m',
-                   'valve_saturated_fraction', 'min_pressure_pa', 'max_pressure_pa')
+COMPARISON_KEYS = (('samples', 'duration_s') + metrics.ERROR_METRICS
+                   + ('valve_saturated_fraction', 'min_pressure_pa', 'max_pressure_pa'))
 ESTIMATE_KEYS = ('final_estimates', 'estimate_ranges', 'estimates_bounded')
 # The pressure signals whose ranges metrics.json gives (Ps only where the bag measures it).
 PRESSURES = ('piston_pressure', 'rod_pressure', 'supply_pressure')

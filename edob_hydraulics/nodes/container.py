@@ -41,11 +41,11 @@ node by its name as usual (``--params-file`` sections, ``-p``); the executor is 
 ``executor`` parameter.
 """
 
-import argparse
 import functools
 import importlib
 import sys
 
+from edob_hydraulics.cli.parsing import OneLineParser
 from edob_hydraulics.core import config, laws, observer
 from edob_hydraulics.core.laws import loop
 from edob_hydraulics.nodes import base, direct_publisher, runner, startup
@@ -53,7 +53,6 @@ from edob_hydraulics.sequencing import direct
 from rclpy.parameter import Parameter
 
 NAME = 'edob_container'
-EXIT_USAGE = 2
 TOPICS = 'topics'
 DIRECT = 'direct'
 LOOPS = (TOPICS, DIRECT)
@@ -62,18 +61,8 @@ LOOPS = (TOPICS, DIRECT)
 DIRECT_SWITCH_INTERVAL = 2e-4
 
 
-class _UsageError(Exception):
-    """A bad command-line argument; the message is the one line printed."""
-
-
-class _Parser(argparse.ArgumentParser):
-
-    def error(self, message):
-        raise _UsageError(message)
-
-
 def _parser():
-    parser = _Parser(prog=NAME, description=__doc__.split('\n\n')[0])
+    parser = OneLineParser(prog=NAME, description=__doc__.split('\n\n')[0])
     parser.add_argument('--controller', default='edobnc', choices=laws.names(),
                         help='controller of the table (default %(default)s)')
     parser.add_argument('--recorder', action='store_true',
@@ -145,9 +134,8 @@ def main(args=None):
         # Not rclpy's remove_ros_args: it parses the params files, before runner.main_for's
         # checks, and its error would quote the file.
         own = _parser().parse_args(startup.without_ros_arguments(argv)[1:])
-    except _UsageError as error:
-        print(f'{NAME}: error: {error}', file=sys.stderr)
-        return EXIT_USAGE
+    except SystemExit as exit_:   # --help (0), or a bad argument: one line printed (2)
+        return exit_.code
     if own.loop == DIRECT:
         sys.setswitchinterval(DIRECT_SWITCH_INTERVAL)
     return runner.main_for(NAME, factories(own.controller, own.recorder, own.bag, own.storage,

@@ -33,6 +33,7 @@ run it names (``errors``), measured and true.
 import operator
 
 from edob_hydraulics import display
+from edob_hydraulics.core.metrics import ERROR_METRICS   # each has a true_ twin: true_metric
 from edob_hydraulics.reproduction import variants
 from edob_hydraulics.reproduction.claims import ANY, CLAIMS, Condition, quantities, Quantity
 
@@ -96,8 +97,6 @@ def quantity_text(value, metric):
     return f'{value:.{SIGNIFICANT_DIGITS}g}'
 
 
-ERROR_METRICS = ('max_abs_error_m', 'rms_error_m', 'last_cycle_max_abs_error_m',
-                 'last_cycle_rms_error_m')
 # The error figures every claim shows for each run it names: (label, metric).
 ERROR_FIGURES = (('max', 'max_abs_error_m'), ('RMS', 'rms_error_m'),
                  ('true max', 'true_max_abs_error_m'), ('true RMS', 'true_rms_error_m'))
