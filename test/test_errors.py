@@ -44,8 +44,7 @@ PACKAGES = ('edob_hydraulics', 'msg_adapters')
 LEFT_OUT_FOR = ('rclpy', 'pyarrow', 'dask', 'distributed', 'optuna')
 # To do (their owners): public errors not yet under EdobError, in modules of other changes.
 # Drop an entry once its class derives from EdobError (the test says when).
-NOT_YET = {('edob_hydraulics.bag.mcap_chunks', 'Mismatch'),
-           ('edob_hydraulics.study.engine', 'WorkersDying')}
+NOT_YET = {('edob_hydraulics.study.engine', 'WorkersDying')}
 MESSAGE = 'the culprit,\n  on two lines'
 LINE = 'the culprit, on two lines'
 

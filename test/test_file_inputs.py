@@ -46,9 +46,11 @@ from edob_hydraulics import study
 from edob_hydraulics.bag import errors as bag_errors
 from edob_hydraulics.bag import reader as bag_reader
 from edob_hydraulics.bag import recording
+from edob_hydraulics.bench import emulator_run
 from edob_hydraulics.cli import bench_emulator, sim
 from edob_hydraulics.core import config
 from edob_hydraulics.core.errors import ParameterError
+from edob_hydraulics.errors import UsageError
 import entry_points
 from entry_points import CSV, entry_ids, ENTRY_POINTS, INPUTS, METADATA, PARAMS, STUDY
 import pytest
@@ -508,13 +510,13 @@ def test_a_refused_ready_file_leaves_nothing_behind(tmp_path):
     """``--ready-file DIR``: refused, and no ``DIR.partial`` (or any other file) is left."""
     directory = tmp_path / 'ready'
     directory.mkdir()
-    with pytest.raises(bench_emulator.UsageError, match='--ready-file'):
-        bench_emulator._write_ready_file(str(directory), '127.0.0.1:47210')
+    with pytest.raises(UsageError, match='--ready-file'):
+        emulator_run.write_at_once(str(directory), '127.0.0.1:47210')
     assert sorted(os.listdir(tmp_path)) == ['ready'] and not os.listdir(directory)
 
 
 def test_a_ready_file_is_written_whole(tmp_path):
     path = tmp_path / 'ready'
-    bench_emulator._write_ready_file(str(path), '127.0.0.1:47210')
+    emulator_run.write_at_once(str(path), '127.0.0.1:47210')
     assert path.read_text() == '127.0.0.1:47210\n'
     assert sorted(os.listdir(tmp_path)) == ['ready']

@@ -49,6 +49,7 @@ import inspect
 import struct
 from typing import Any, Callable, Collection, Iterator, Mapping, Sequence
 
+from edob_hydraulics.errors import EdobError
 from rosbags.rosbag2 import ReaderError, storage_mcap
 
 MCAP_MESSAGE_OPCODE = 0x05
@@ -70,7 +71,7 @@ CHUNK_FIELDS = ('chunk_start_offset', 'compression', 'compressed_size', 'uncompr
 MCAP_STORAGE = 'mcap'
 
 
-class Mismatch(Exception):
+class Mismatch(EdobError):
     """rosbags' internals are not what the scanner reads; the message says which."""
 
 

@@ -46,7 +46,7 @@ from edob_hydraulics.bench import emulator_run, transport
 from edob_hydraulics.cli import parsing
 from edob_hydraulics.cli.parsing import EXIT_USAGE, OneLineParser
 from edob_hydraulics.core import config
-from edob_hydraulics.errors import EdobError, UsageError  # noqa: F401 - see _write_ready_file
+from edob_hydraulics.errors import EdobError
 
 PROG = 'bench_emulator'
 EXIT_OK = 0
@@ -55,9 +55,6 @@ DEFAULT_LISTEN = '127.0.0.1:47210'
 DEFAULT_BRIDGE = '127.0.0.1:47211'
 # A failed run, not a refused argument: exit code 1.
 FAILURES = (rig.EmulatorError, transport.TransportError, emulator_run.OutputError)
-# test/test_file_inputs.py (another change's) reaches the ready file's writer and its
-# UsageError here: drop both once it takes them from bench.emulator_run and errors.
-_write_ready_file = emulator_run.write_at_once
 
 
 def address(text):
