@@ -42,9 +42,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGES = ('edob_hydraulics', 'msg_adapters')
 # What a module may be left out for: rclpy (the nodes), or an optional extra (setup.py).
 LEFT_OUT_FOR = ('rclpy', 'pyarrow', 'dask', 'distributed', 'optuna')
-# To do (their owners): public errors not yet under EdobError, in modules of other changes.
-# Drop an entry once its class derives from EdobError (the test says when).
-NOT_YET = {('edob_hydraulics.study.engine', 'WorkersDying')}
 MESSAGE = 'the culprit,\n  on two lines'
 LINE = 'the culprit, on two lines'
 
@@ -96,8 +93,7 @@ def walked():
 
 def test_every_public_error_is_an_edob_error(walked):
     outside = {(module, name) for module, name, edob in walked['classes'] if not edob}
-    assert outside - NOT_YET == set(), 'not derived from edob_hydraulics.errors.EdobError'
-    assert NOT_YET <= outside, f'now EdobErrors, drop them from NOT_YET: {NOT_YET - outside}'
+    assert outside == set(), 'not derived from edob_hydraulics.errors.EdobError'
 
 
 def test_the_walk_saw_every_errors_module(walked):

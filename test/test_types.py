@@ -29,8 +29,6 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-# study's spec, engine, execute and table are checked with their errors ignored for now
-# (setup.cfg: a to-do for their owners).
 CHECKED = ('edob_hydraulics/bench', 'edob_hydraulics/sequencing', 'edob_hydraulics/core',
            'edob_hydraulics/bag', 'edob_hydraulics/study')
 

@@ -47,6 +47,8 @@ A runner that raises for an item gives ``failed(item, reason)`` for that item al
 other items of its batch keep their results.
 """
 
+from __future__ import annotations
+
 import collections
 import itertools
 import logging
@@ -56,8 +58,10 @@ import multiprocessing.connection
 import os
 import signal
 import time
+from typing import Any, Callable, cast, Iterable, Iterator, Protocol, Sequence
 import uuid
 
+from edob_hydraulics.errors import EdobError
 from edob_hydraulics.study.errors import SchedulerError, SchedulerLostError
 
 TASK_SECONDS = 0.5        # [s] the aim of one task (a batch)
@@ -75,13 +79,18 @@ TASKS_PER_THREAD = 2      # Dask: batches queued per worker thread, so that none
 THREADS_PERIOD = 2.0      # [s] Dask: how often the client asks for the cluster's threads
 MAX_REASON = 300          # [characters] of a reason
 
+Runner = Callable[[Any], Any]               # runner(item) -> result
+Failed = Callable[[Any, 'Failure'], Any]    # failed(item, Failure) -> result
+Initializer = Callable[..., object]         # initializer(*initargs), in each worker
+Results = list[tuple[Any, Any]]             # [(item, result), ...] of a batch
 
-def _short(text):
+
+def _short(text: object) -> str:
     text = ' '.join(str(text).split())
     return text if len(text) <= MAX_REASON else text[:MAX_REASON] + '...'
 
 
-def reason_of(error):
+def reason_of(error: BaseException) -> str:
     """Return ``error`` as a one-line reason: ``TypeName: message``."""
     return _short(f'{type(error).__name__}: {error}')
 
@@ -89,16 +98,16 @@ def reason_of(error):
 class Failure:
     """A runner that raised for one item: the reason, and the exception where it pickles."""
 
-    def __init__(self, reason, error=None):
+    def __init__(self, reason: str, error: BaseException | None = None) -> None:
         self.reason = reason
         self.error = error
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         """Return the reason."""
         return f'Failure({self.reason!r})'
 
 
-def run_batch(runner, items):
+def run_batch(runner: Runner, items: Iterable[Any]) -> tuple[list[Any], float]:
     """
     Run ``runner`` on each of ``items`` in this process; return ``(results, seconds)``.
 
@@ -106,7 +115,7 @@ def run_batch(runner, items):
     took here (the cost the sizing measures).
     """
     start = time.perf_counter()
-    results = []
+    results: list[Any] = []
     for item in items:
         try:
             results.append(runner(item))
@@ -128,13 +137,14 @@ class Batches:
 
     """
 
-    def __init__(self, target=TASK_SECONDS, low=MIN_TASK_SECONDS, high=MAX_TASK_SECONDS):
+    def __init__(self, target: float = TASK_SECONDS, low: float = MIN_TASK_SECONDS,
+                 high: float = MAX_TASK_SECONDS) -> None:
         self.target, self.low, self.high = target, low, high
-        self.cost = None      # [s] per item, a running mean weighted by items
-        self._items = 0
+        self.cost: float | None = None      # [s] per item, a running mean weighted by items
+        self._items: float = 0
         self._seconds = 0.0
 
-    def measured(self, count, seconds):
+    def measured(self, count: int, seconds: float) -> None:
         """Note that ``count`` items took ``seconds`` in a worker."""
         if count <= 0 or not math.isfinite(seconds) or seconds < 0.0:
             return
@@ -143,7 +153,7 @@ class Batches:
         self._seconds = self._seconds / 2 + seconds
         self.cost = max(self._seconds / self._items, 1e-9)
 
-    def size(self, left=None, workers=1):
+    def size(self, left: int | None = None, workers: int = 1) -> int:
         """
         Return the items of the next batch.
 
@@ -152,9 +162,9 @@ class Batches:
         """
         if self.cost is None:
             return 1
-        size = self.target / self.cost
-        size = min(max(size, self.low / self.cost), self.high / self.cost)
-        size = max(1, min(MAX_BATCH, int(size)))
+        aimed = self.target / self.cost
+        aimed = min(max(aimed, self.low / self.cost), self.high / self.cost)
+        size = max(1, min(MAX_BATCH, int(aimed)))
         if left is not None:
             size = min(size, max(1, math.ceil(left / max(1, workers))))
         return size
@@ -163,14 +173,14 @@ class Batches:
 class _Feed:
     """The items to hand out: the planned ones in order, items to run again first, alone."""
 
-    def __init__(self, items, total=None):
+    def __init__(self, items: Iterable[Any], total: int | None = None) -> None:
         self._items = iter(items)
-        self.retries = collections.deque()
+        self.retries: collections.deque[Any] = collections.deque()
         self.left = total          # planned items not handed out yet (None: unknown)
-        self.attempts = collections.Counter()
-        self.unsent = collections.deque()   # batches that never reached a worker
+        self.attempts: collections.Counter[str] = collections.Counter()
+        self.unsent: collections.deque[list[Any]] = collections.deque()   # never sent
 
-    def take(self, size):
+    def take(self, size: int) -> list[Any]:
         """Return the next batch (empty: none left): a retried item alone, else ``size``."""
         if self.unsent:
             return self.unsent.popleft()
@@ -181,14 +191,14 @@ class _Feed:
             self.left = max(0, self.left - len(batch))
         return batch
 
-    def lost(self, batch, failed):
+    def lost(self, batch: Sequence[Any], failed: Failed) -> Results:
         """
         Note ``batch`` lost with a worker; return the ``(item, result)`` given up.
 
         Every item of it counts an attempt; one at MAX_ATTEMPTS is given up, the others
         run again, one per batch.
         """
-        given_up = []
+        given_up: Results = []
         for item in batch:
             self.attempts[item.run_id] += 1
             if self.attempts[item.run_id] >= MAX_ATTEMPTS:
@@ -200,7 +210,7 @@ class _Feed:
         return given_up
 
 
-def _results(batch, outcome, failed):
+def _results(batch: Sequence[Any], outcome: Sequence[Any], failed: Failed) -> Results:
     """Return ``(item, result)`` of a returned batch; a Failure goes through ``failed``."""
     return [(item, failed(item, result) if isinstance(result, Failure) else result)
             for item, result in zip(batch, outcome)]
@@ -209,26 +219,31 @@ def _results(batch, outcome, failed):
 class Inline:
     """Every item in this process, in order."""
 
-    def __init__(self, runner, failed):
+    def __init__(self, runner: Runner | None, failed: Failed | None) -> None:
         self.runner, self.failed = runner, failed
         self.workers = 1
 
-    def __enter__(self):
+    def __enter__(self) -> Inline:
         """Return the scheduler."""
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         """Nothing to stop."""
 
-    def results(self, items, total=None, runner=None, failed=None, batches=None):
+    def results(self, items: Iterable[Any], total: int | None = None,
+                runner: Runner | None = None, failed: Failed | None = None,
+                batches: Batches | None = None) -> Iterator[Results]:
         """Yield ``[(item, result)]`` of each item, one by one (``runner``: another)."""
-        runner, failed = runner or self.runner, failed or self.failed
+        # Given here or to the scheduler.
+        runner = cast(Runner, runner or self.runner)
+        failed = cast(Failed, failed or self.failed)
         for item in items:
             outcome, _ = run_batch(runner, [item])
             yield _results([item], outcome, failed)
 
 
-def _worker_main(connection, initializer, initargs):
+def _worker_main(connection: multiprocessing.connection.Connection,
+                 initializer: Initializer | None, initargs: Sequence[Any]) -> None:
     """Run batches from ``connection`` until told to stop (None) or the pipe closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the client's to handle
     if initializer is not None:
@@ -252,16 +267,17 @@ def _worker_main(connection, initializer, initargs):
 class _Worker:
     """One supervised worker process and its pipe."""
 
-    def __init__(self, context, initializer, initargs):
+    def __init__(self, context: multiprocessing.context.SpawnContext,
+                 initializer: Initializer | None, initargs: Sequence[Any]) -> None:
         self.connection, theirs = context.Pipe(duplex=True)
         self.process = context.Process(target=_worker_main, daemon=True,
                                        args=(theirs, initializer, initargs))
         self.process.start()
         theirs.close()
-        self.batch = None      # (number, items) in flight
+        self.batch: tuple[int, list[Any]] | None = None      # (number, items) in flight
         self.returned = 0      # batches it returned
 
-    def send(self, number, runner, items):
+    def send(self, number: int, runner: Runner, items: list[Any]) -> bool:
         """Send a batch; return False if the worker is gone (nothing was sent)."""
         try:
             self.connection.send((number, runner, items))
@@ -270,13 +286,13 @@ class _Worker:
         self.batch = (number, items)
         return True
 
-    def stop(self):
+    def stop(self) -> None:
         try:
             self.connection.send(None)
         except (OSError, ValueError):
             pass
 
-    def close(self, deadline):
+    def close(self, deadline: float) -> None:
         self.process.join(max(0.0, deadline - time.monotonic()))
         if self.process.is_alive():
             self.process.terminate()
@@ -287,7 +303,7 @@ class _Worker:
         self.connection.close()
 
 
-class WorkersDying(RuntimeError):
+class WorkersDying(EdobError, RuntimeError):
     """Fresh worker processes die before they return anything: the pool stops."""
 
 
@@ -299,26 +315,28 @@ class LocalPool:
     compiles its control loops there).
     """
 
-    def __init__(self, workers, runner, failed, initializer=None, initargs=(), batches=None):
+    def __init__(self, workers: int, runner: Runner | None, failed: Failed | None,
+                 initializer: Initializer | None = None, initargs: Iterable[Any] = (),
+                 batches: Batches | None = None) -> None:
         self.workers = max(1, int(workers))
         self.runner, self.failed = runner, failed
         self.initializer, self.initargs = initializer, tuple(initargs)
         self.batches = batches or Batches()
         self.context = multiprocessing.get_context('spawn')
-        self.pool = []
+        self.pool: list[_Worker] = []
         self.deaths = 0         # workers that died (replaced)
         self._start_failures = 0
         self._sent = False
 
-    def _spawn(self):
+    def _spawn(self) -> _Worker:
         return _Worker(self.context, self.initializer, self.initargs)
 
-    def __enter__(self):
+    def __enter__(self) -> LocalPool:
         """Start the workers."""
         self.pool = [self._spawn() for _ in range(self.workers)]
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         """Stop the workers: ask, then terminate what has not exited within STOP_SECONDS."""
         # Interrupted, or never given a batch (a study found finished): no need to wait.
         interrupted = (exc and exc[0] is not None) or not self._sent
@@ -332,7 +350,7 @@ class LocalPool:
             worker.close(deadline)
         self.pool = []
 
-    def _replace(self, worker):
+    def _replace(self, worker: _Worker) -> list[Any]:
         """Replace the dead ``worker``; return its lost batch's items."""
         self.deaths += 1
         if worker.returned == 0:
@@ -349,7 +367,9 @@ class LocalPool:
         self.pool[index] = self._spawn()
         return lost
 
-    def results(self, items, total=None, runner=None, failed=None, batches=None):
+    def results(self, items: Iterable[Any], total: int | None = None,
+                runner: Runner | None = None, failed: Failed | None = None,
+                batches: Batches | None = None) -> Iterator[Results]:
         """
         Yield ``[(item, result), ...]`` per batch of ``items`` (``total``: how many).
 
@@ -358,7 +378,9 @@ class LocalPool:
         the pool's, or new ones for another runner).
         """
         sizing = batches or (self.batches if runner is None else Batches())
-        runner, failed = runner or self.runner, failed or self.failed
+        # Given here or to the scheduler.
+        runner = cast(Runner, runner or self.runner)
+        failed = cast(Failed, failed or self.failed)
         feed = _Feed(items, total)
         number = itertools.count()
         self._sent = True
@@ -372,13 +394,13 @@ class LocalPool:
             busy = [worker for worker in self.pool if worker.batch is not None]
             if not busy:
                 return
-            waited = {}
+            waited: dict[Any, _Worker] = {}   # {its connection or process sentinel: worker}
             for worker in busy:
                 waited[worker.connection] = worker
                 waited[worker.process.sentinel] = worker
             ready = multiprocessing.connection.wait(list(waited))
             for worker in dict.fromkeys(waited[handle] for handle in ready):
-                message = None
+                message: Any = None
                 try:
                     if worker.connection.poll():
                         message = worker.connection.recv()
@@ -386,7 +408,7 @@ class LocalPool:
                     message = None
                 if message is not None:
                     _, outcome, seconds = message
-                    batch = worker.batch[1]
+                    batch = cast('tuple[int, list[Any]]', worker.batch)[1]   # it was busy
                     worker.batch = None
                     worker.returned += 1
                     self._start_failures = 0
@@ -405,22 +427,22 @@ class LocalPool:
 class _Quiet:
     """Silence the loggers ``prefix`` and below (each may have a level of its own)."""
 
-    def __init__(self, prefix):
+    def __init__(self, prefix: str) -> None:
         names = [name for name in list(logging.root.manager.loggerDict)
                  if name == prefix or name.startswith(prefix + '.')]
-        self._levels = {}
+        self._levels: dict[str, int] = {}
         for name in [prefix] + names:
             logger = logging.getLogger(name)
             self._levels.setdefault(name, logger.level)
             logger.setLevel(logging.CRITICAL + 1)
 
-    def restore(self):
+    def restore(self) -> None:
         """Give every logger its level back."""
         for name, level in self._levels.items():
             logging.getLogger(name).setLevel(level)
 
 
-def _dask_connect(address):
+def _dask_connect(address: str) -> Any:
     try:
         from distributed import Client
     except ImportError:
@@ -433,7 +455,7 @@ def _dask_connect(address):
                              f'{_short(error)}') from None
 
 
-def _scheduler_gone(client):
+def _scheduler_gone(client: Any) -> bool:
     """Return whether the client has lost its scheduler."""
     return client.status in ('closed', 'closing', 'connecting', 'failed')
 
@@ -446,18 +468,20 @@ class DaskCluster:
     (``Client.run``); a worker that joins later runs it with its first batch.
     """
 
-    def __init__(self, address, runner, failed, initializer=None, initargs=(), batches=None):
+    def __init__(self, address: str, runner: Runner | None, failed: Failed | None,
+                 initializer: Initializer | None = None, initargs: Iterable[Any] = (),
+                 batches: Batches | None = None) -> None:
         self.address = address
         self.runner, self.failed = runner, failed
         self.initializer, self.initargs = initializer, tuple(initargs)
         self.batches = batches or Batches()
-        self.client = None
-        self._quiet = None
+        self.client: Any = None
+        self._quiet: _Quiet | None = None
         self.workers = 1
         self._asked = -math.inf
         self.killed = 0          # batches the scheduler gave up on (KilledWorker)
 
-    def __enter__(self):
+    def __enter__(self) -> DaskCluster:
         """Connect and warm the workers up."""
         # distributed logs a lost scheduler (its reconnection, tracebacks) on stderr; the
         # study says it in one line (SchedulerLostError).
@@ -480,16 +504,16 @@ class DaskCluster:
             raise
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         """Close the connection (the cluster goes on)."""
         try:
             self.client.close(timeout=STOP_SECONDS)
         except Exception:  # noqa: B902 - a scheduler already gone: nothing to close
             pass
         finally:
-            self._quiet.restore()
+            cast(_Quiet, self._quiet).restore()   # set by __enter__
 
-    def _threads(self):
+    def _threads(self) -> int:
         """Return the worker threads of the cluster, asked at most once per THREADS_PERIOD."""
         now = time.monotonic()
         if now - self._asked >= THREADS_PERIOD:
@@ -500,18 +524,22 @@ class DaskCluster:
                 pass
         return self.workers
 
-    def results(self, items, total=None, runner=None, failed=None, batches=None):
+    def results(self, items: Iterable[Any], total: int | None = None,
+                runner: Runner | None = None, failed: Failed | None = None,
+                batches: Batches | None = None) -> Iterator[Results]:
         """Yield ``[(item, result), ...]`` per batch of ``items``, as each returns (as above)."""
         from distributed import as_completed
         sizing = batches or (self.batches if runner is None else Batches())
-        runner, failed = runner or self.runner, failed or self.failed
+        # Given here or to the scheduler.
+        runner = cast(Runner, runner or self.runner)
+        failed = cast(Failed, failed or self.failed)
         feed = _Feed(items, total)
         prefix = f'edob-batch-{uuid.uuid4().hex[:12]}'
         number = itertools.count()
-        pending = {}
+        pending: dict[Any, tuple[Any, list[Any]]] = {}   # {key: (future, batch)}
         completed = as_completed(loop=self.client.loop)
 
-        def submit():
+        def submit() -> bool:
             # Up to TASKS_PER_THREAD batches per thread: the share of what is left is theirs.
             batch = feed.take(sizing.size(feed.left, TASKS_PER_THREAD * self._threads()))
             if not batch:
@@ -557,7 +585,7 @@ class DaskCluster:
                 except Exception:  # noqa: B902 - the scheduler went away meanwhile
                     pass
 
-    def _next(self, completed):
+    def _next(self, completed: Any) -> Any:
         """Return the next finished future; raise SchedulerLostError if the scheduler left."""
         while True:
             try:
@@ -569,15 +597,31 @@ class DaskCluster:
                     raise SchedulerLostError(self._lost_message()) from None
                 raise
 
-    def _lost_message(self):
+    def _lost_message(self) -> str:
         return (f'--scheduler {self.address}: the scheduler went away; the rows of the '
                 'batches that returned are kept, and the same command resumes the study')
 
 
-_DASK_STARTED = set()
+class Scheduler(Protocol):
+    """What ``scheduler`` returns: Inline, LocalPool or DaskCluster (for type checking)."""
+
+    def __enter__(self) -> Scheduler:
+        """Start the scheduler; return it."""
+
+    def __exit__(self, *exc: object) -> None:
+        """Stop the scheduler."""
+
+    def results(self, items: Iterable[Any], total: int | None = None,
+                runner: Runner | None = None, failed: Failed | None = None,
+                batches: Batches | None = None) -> Iterator[Results]:
+        """Yield ``[(item, result), ...]`` per batch of ``items``, as each returns."""
 
 
-def _dask_batch(runner, items, initializer, initargs):
+_DASK_STARTED: set[tuple[int, Initializer | None]] = set()
+
+
+def _dask_batch(runner: Runner, items: Sequence[Any], initializer: Initializer | None,
+                initargs: Sequence[Any]) -> tuple[list[Any], float]:
     """Run a batch on a Dask worker; run ``initializer`` first in a worker that has not."""
     key = (os.getpid(), initializer)
     if initializer is not None and key not in _DASK_STARTED:
@@ -586,8 +630,10 @@ def _dask_batch(runner, items, initializer, initargs):
     return run_batch(runner, items)
 
 
-def scheduler(workers=None, address=None, runner=None, failed=None, initializer=None,
-              initargs=(), batches=None):
+def scheduler(workers: int | None = None, address: str | None = None,
+              runner: Runner | None = None, failed: Failed | None = None,
+              initializer: Initializer | None = None, initargs: Iterable[Any] = (),
+              batches: Batches | None = None) -> Scheduler:
     """
     Return the scheduler that runs items: a Dask cluster, inline, or the local pool.
 

@@ -62,6 +62,8 @@ The plan, and so every row, is the same on any scheduler: only the order of the 
 differs.
 """
 
+from __future__ import annotations
+
 import collections
 import contextlib
 import dataclasses
@@ -73,11 +75,17 @@ import os
 import stat
 import sys
 import time
+from typing import Any, Callable, Collection, Iterable, Iterator, Mapping, Sequence, TYPE_CHECKING
 
 from edob_hydraulics.core import config, metrics, simulation
 from edob_hydraulics.study import engine, plan, table as columns
 from edob_hydraulics.study.errors import DirectoryError
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from edob_hydraulics.study.search import Trials
+    from edob_hydraulics.study.spec import Study
 
 RESULTS_FILE = 'runs.jsonl'
 STUDY_FILE = 'study.json'
@@ -104,7 +112,7 @@ _SHOWN_NAME = 80          # [characters] of a file name shown in a message
 METRIC_BOUND = 1.0e12
 
 
-def metric_range(name):
+def metric_range(name: str) -> tuple[float, float]:
     """Return ``(low, high)``: the values a run can produce for the metric ``name``."""
     if name.endswith('_fraction'):
         return 0.0, 1.0
@@ -113,7 +121,7 @@ def metric_range(name):
     return -METRIC_BOUND, METRIC_BOUND
 
 
-def metric_problems(collected, names):
+def metric_problems(collected: object, names: Iterable[str]) -> list[str]:
     """
     Return why the metrics ``collected`` are not those of an ok run: one text per metric.
 
@@ -139,7 +147,7 @@ def metric_problems(collected, names):
     return problems
 
 
-def _as_float(value):
+def _as_float(value: float) -> float:
     """Return ``value`` as a float: an integer too large for one (JSON allows it) is inf."""
     try:
         return float(value)
@@ -147,17 +155,18 @@ def _as_float(value):
         return math.inf if value > 0 else -math.inf
 
 
-def _first_problem(problems):
+def _first_problem(problems: Sequence[str]) -> str:
     more = f' (and {len(problems) - 1} more)' if len(problems) > 1 else ''
     return problems[0] + more
 
 
 @functools.lru_cache(maxsize=16)
-def _base_values(params_file, overrides):
+def _base_values(params_file: str | tuple[str, ...] | None,
+                 overrides: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
     return config.load_parameters(params_file, dict(overrides))
 
 
-def run_parameters(run):
+def run_parameters(run: plan.Run) -> dict[str, Any]:
     """
     Return the validated parameters of ``run``.
 
@@ -172,29 +181,31 @@ def run_parameters(run):
     return values
 
 
-def result_row(run, status, collected=None, reason=None):
+def result_row(run: plan.Run, status: str, collected: Mapping[str, Any] | None = None,
+               reason: str | None = None) -> dict[str, Any]:
     """Return the row of ``run`` as written to the results file (a search's: its trial)."""
-    row = {'run_id': run.run_id, 'index': run.index, 'controller': run.controller,
-           'parameters': {name: list(value) if isinstance(value, tuple) else value
-                          for name, value in run.parameters},
-           'sample': run.sample, 'status': status, 'metrics': collected or {},
-           'reason': reason}
+    row: dict[str, Any] = {
+        'run_id': run.run_id, 'index': run.index, 'controller': run.controller,
+        'parameters': {name: list(value) if isinstance(value, tuple) else value
+                       for name, value in run.parameters},
+        'sample': run.sample, 'status': status, 'metrics': collected or {},
+        'reason': reason}
     if run.trial is not None:   # a plan's rows stay as they were
         row['trial'] = run.trial
         row['generation'] = run.generation
     return row
 
 
-def _short(text):
+def _short(text: str) -> str:
     text = ' '.join(text.split())
     return text if len(text) <= MAX_REASON else text[:MAX_REASON] + '...'
 
 
-def _reason(error):
+def _reason(error: BaseException) -> str:
     return _short(f'{type(error).__name__}: {error}')
 
 
-def run_one(run):
+def run_one(run: plan.Run) -> dict[str, Any]:
     """
     Simulate ``run`` and return its row (status ``ok`` or ``failed``, never an exception).
 
@@ -219,7 +230,7 @@ def run_one(run):
     return result_row(run, 'ok', shown)
 
 
-def warm_up(runs):
+def warm_up(runs: Iterable[plan.Run]) -> None:
     """Compile the control loop of each run's controller in this process (a 1-sample run)."""
     for run in runs:
         try:
@@ -229,12 +240,12 @@ def warm_up(runs):
             pass
 
 
-def failed_item(run, failure):
+def failed_item(run: plan.Run, failure: engine.Failure) -> dict[str, Any]:
     """Return the failed row of ``run`` for an engine Failure (a raising runner, a death)."""
     return result_row(run, 'failed', reason=_short(failure.reason))
 
 
-def checked_row(run, row):
+def checked_row(run: plan.Run, row: Mapping[str, Any]) -> dict[str, Any]:
     """
     Return the row of the planned ``run`` as ``row`` (as read back) records it, checked.
 
@@ -258,11 +269,11 @@ def checked_row(run, row):
 
 
 @functools.lru_cache(maxsize=64)
-def _ranges(names):
+def _ranges(names: tuple[str, ...]) -> tuple[tuple[str, float, float], ...]:
     return tuple((name,) + metric_range(name) for name in names)
 
 
-def row_status(row, names):
+def row_status(row: Mapping[str, Any], names: Sequence[str]) -> str | None:
     """
     Return the status a row read back has once checked (``checked_row``): ok or failed.
 
@@ -272,7 +283,7 @@ def row_status(row, names):
     if status not in FINISHED:
         return None
     if status == 'ok':
-        recorded = row.get('metrics')
+        recorded: Any = row.get('metrics')
         try:   # the common case, at once: every metric a float within its range
             if all(type(recorded[name]) is float and low <= recorded[name] <= high
                    for name, low, high in _ranges(tuple(names))):
@@ -284,7 +295,8 @@ def row_status(row, names):
     return status
 
 
-def _scan(path, names=()):
+def _scan(path: str,
+          names: Sequence[str] = ()) -> Iterator[tuple[str | None, str | None, int, int]]:
     """
     Yield ``(run_id, status, offset, length)`` of each whole line of a results file.
 
@@ -332,17 +344,18 @@ class ResultsFile:
     line is cut off instead.
     """
 
-    def __init__(self, path, drop_torn=False, names=(), runs=None):
+    def __init__(self, path: str, drop_torn: bool = False, names: Iterable[str] = (),
+                 runs: plan.Plan | Trials | None = None) -> None:
         self.path = path
         self.names = tuple(names)
         self.runs = runs
-        self.index = {}
+        self.index: dict[str, tuple[int, int, str]] = {}
         if runs is not None:
-            self.offsets = np.full(len(runs), -1, dtype=np.int64)
-            self.lengths = np.zeros(len(runs), dtype=np.int64)
-            self.statuses = np.zeros(len(runs), dtype=np.int8)
+            self.offsets: npt.NDArray[np.int64] = np.full(len(runs), -1, dtype=np.int64)
+            self.lengths: npt.NDArray[np.int64] = np.zeros(len(runs), dtype=np.int64)
+            self.statuses: npt.NDArray[np.int8] = np.zeros(len(runs), dtype=np.int8)
         whole = 0
-        chunk = []
+        chunk: list[tuple[str, str, int, int]] = []
         for run_id, status, offset, length in _scan(path, self.names):
             if run_id is None:
                 whole = offset
@@ -362,7 +375,7 @@ class ResultsFile:
                 self._stream.flush()
         self._synced = time.monotonic()
 
-    def _record(self, entries):
+    def _record(self, entries: Sequence[tuple[str, str, int, int]]) -> None:
         """Index ``[(run_id, status, offset, length), ...]`` of finished rows, in file order."""
         if not entries:
             return
@@ -377,37 +390,38 @@ class ResultsFile:
                 self.lengths[position] = length
                 self.statuses[position] = STATUS_CODES[status]
 
-    def finished(self):
+    def finished(self) -> set[str]:
         """Return the ids of the runs recorded as ok or failed."""
         if self.runs is None:
             return set(self.index)
-        return {self.runs.run_id_at(position) for position in np.flatnonzero(self.statuses)}
+        return {self.runs.run_id_at(int(position))
+                for position in np.flatnonzero(self.statuses)}
 
-    def done(self):
+    def done(self) -> npt.NDArray[np.bool_]:
         """Return the mask of the plan's runs recorded as ok or failed (with ``runs``)."""
         return self.statuses > 0
 
-    def _recorded(self, run_id):
+    def _recorded(self, run_id: str) -> bool:
         if self.runs is None:
             return run_id in self.index
         position = self.runs.positions([run_id])[0]
         return position >= 0 and self.statuses[position] > 0
 
-    def append(self, row):
+    def append(self, row: dict[str, Any]) -> None:
         """Write ``row`` as one line; flush it, fsync at least every FSYNC_PERIOD."""
         self.extend([row])
 
-    def extend(self, rows):
+    def extend(self, rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
         """
         Write ``rows`` (one batch) in one write, skipping a run already recorded; flush.
 
         Return the rows written. fsync at least every FSYNC_PERIOD.
         """
-        written = []
-        chunks = []
-        entries = []
+        written: list[dict[str, Any]] = []
+        chunks: list[bytes] = []
+        entries: list[tuple[str, str, int, int]] = []
         offset = self._stream.tell()
-        recorded = set()
+        recorded: set[str] = set()
         for row in rows:
             finished = row.get('status') in FINISHED
             if finished and (row['run_id'] in recorded or self._recorded(row['run_id'])):
@@ -428,27 +442,27 @@ class ResultsFile:
             self.sync()
         return written
 
-    def sync(self):
+    def sync(self) -> None:
         """Make what was written durable."""
         os.fsync(self._stream.fileno())
         self._synced = time.monotonic()
 
-    def close(self):
+    def close(self) -> None:
         """Sync and close the file."""
         if not self._stream.closed:
             self.sync()
             self._stream.close()
 
-    def __enter__(self):
+    def __enter__(self) -> ResultsFile:
         """Return the file."""
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         """Close the file."""
         self.close()
 
 
-def read_rows(path):
+def read_rows(path: str) -> tuple[list[dict[str, Any]], int]:
     """
     Return ``(rows, whole)``: the rows of a results file and the bytes of its whole lines.
 
@@ -456,7 +470,7 @@ def read_rows(path):
     line that is not a JSON object with a run_id are left out. Every row is in memory: for
     a large study, ``Rows`` (what ``run_study`` returns) reads them when asked for.
     """
-    rows = []
+    rows: list[dict[str, Any]] = []
     whole = 0
     try:
         stream = open(path, 'rb')
@@ -476,13 +490,13 @@ def read_rows(path):
     return rows, whole
 
 
-def count_rows(path):
+def count_rows(path: str) -> int:
     """Return the count of finished runs recorded in a results file (0: none or no file)."""
     return sum(1 for run_id, status, _, _ in _scan(path) if run_id is not None
                and status is not None and run_id)
 
 
-def latest_rows(rows):
+def latest_rows(rows: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Return ``{run_id: row}``, the last finished row of each run."""
     return {row['run_id']: row for row in rows if row.get('status') in FINISHED}
 
@@ -497,7 +511,7 @@ class Rows(collections.abc.Mapping):
     ``ResultsFile`` opened with the plan (arrays over the plan's positions), no row.
     """
 
-    def __init__(self, path, runs, results):
+    def __init__(self, path: str, runs: plan.Plan | Trials, results: ResultsFile) -> None:
         self.path = path
         self.runs = runs
         recorded = np.flatnonzero(results.statuses > 0)
@@ -507,31 +521,31 @@ class Rows(collections.abc.Mapping):
         self._lengths = results.lengths
         self._all_offsets = results.offsets
         self._statuses = results.statuses
-        self._table = None
+        self._table: columns.Table | None = None
 
-    def table(self, study):
+    def table(self, study: Study) -> columns.Table:
         """Return the rows as columns (``table.read_table``), read once and kept."""
         if self._table is None:
             self._table = columns.read_table(study, self.values(), len(self))
         return self._table
 
-    def __len__(self):
+    def __len__(self) -> int:
         """Return the count of recorded runs of the plan."""
         return int(self._positions.size)
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[str]:
         """Yield the run ids, in the file's order."""
         return (self.runs.run_id_at(position) for position in self._positions.tolist())
 
-    def _position(self, run_id):
+    def _position(self, run_id: Any) -> int | None:
         position = int(self.runs.positions([run_id])[0])
         return position if position >= 0 and self._statuses[position] > 0 else None
 
-    def __contains__(self, run_id):
+    def __contains__(self, run_id: object) -> bool:
         """Return whether ``run_id`` is recorded."""
         return self._position(run_id) is not None
 
-    def __getitem__(self, run_id):
+    def __getitem__(self, run_id: str) -> dict[str, Any]:
         """Return the checked row of ``run_id``."""
         position = self._position(run_id)
         if position is None:
@@ -541,13 +555,13 @@ class Rows(collections.abc.Mapping):
             row = json.loads(stream.read(int(self._lengths[position])))
         return checked_row(self.runs[position], row)
 
-    def statuses(self):
+    def statuses(self) -> collections.Counter[str]:
         """Return ``Counter({status: count})`` of the recorded runs."""
         counts = np.bincount(self._statuses, minlength=len(STATUS_CODES) + 1)
         return collections.Counter({name: int(counts[code])
                                     for code, name in STATUS_NAMES.items() if counts[code]})
 
-    def _stream(self):
+    def _stream(self) -> Iterator[tuple[str, dict[str, Any]]]:
         if not len(self):
             return
         wanted = self._offsets.tolist()
@@ -565,11 +579,11 @@ class Rows(collections.abc.Mapping):
                         return
                 offset += len(line)
 
-    def items(self):
+    def items(self) -> _Pass:  # type: ignore[override]   # a view streamed, not an ItemsView
         """Return a view whose every pass streams ``(run_id, row)`` from the file."""
         return _Pass(self, lambda: self._stream())
 
-    def values(self):
+    def values(self) -> _Pass:  # type: ignore[override]   # a view streamed, not a ValuesView
         """Return a view whose every pass streams the rows from the file."""
         return _Pass(self, lambda: (row for _, row in self._stream()))
 
@@ -577,13 +591,13 @@ class Rows(collections.abc.Mapping):
 class _Pass:
     """An iterable of ``len(rows)`` items that streams the file again on every pass."""
 
-    def __init__(self, rows, start):
+    def __init__(self, rows: Rows, start: Callable[[], Iterator[Any]]) -> None:
         self._rows, self._start = rows, start
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self._rows)
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Any]:
         return self._start()
 
 
@@ -601,10 +615,10 @@ class Outcome:
     computed: int
     ok: int
     failed: int
-    parquet: object = None
+    parquet: str | None = None
 
 
-def _progress(total, initial, enabled):
+def _progress(total: int, initial: int, enabled: bool | None) -> Any:
     if enabled is None:
         enabled = sys.stderr.isatty()
     if not enabled:
@@ -614,7 +628,7 @@ def _progress(total, initial, enabled):
                 file=sys.stderr)
 
 
-def study_sha256(study):
+def study_sha256(study: Study) -> str:
     """Return the hash of the study's content: as loaded and normalised, not where from."""
     body = study.to_json()
     for key in _STUDY_PATHS:
@@ -623,18 +637,18 @@ def study_sha256(study):
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _shown(name):
+def _shown(name: str) -> str:
     return repr(name if len(name) <= _SHOWN_NAME else name[:_SHOWN_NAME] + '...')
 
 
-def _listed(entry):
+def _listed(entry: object) -> bool:
     """Return whether ``entry`` of a manifest is a plain relative path below its directory."""
     return (isinstance(entry, str) and bool(entry) and not os.path.isabs(entry)
             and os.path.normpath(entry) == entry and os.pardir not in entry.split(os.sep)
             and entry != MANIFEST_FILE)
 
 
-def _read_manifest(out):
+def _read_manifest(out: str) -> dict[str, Any]:
     """Return the manifest of ``out`` as a dict; raise DirectoryError if it is not ours."""
     refusal = DirectoryError(f'{out}: {MANIFEST_FILE} is not one {TOOL} wrote')
     path = os.path.join(out, MANIFEST_FILE)
@@ -654,13 +668,13 @@ def _read_manifest(out):
     return content
 
 
-def _stray(out, files):
+def _stray(out: str, files: Collection[str]) -> str | None:
     """
     Return the first entry below ``out`` that is not one of ``files`` (None: none).
 
     A file of ``files`` is a regular file; a directory one of ``files`` or holding one.
     """
-    parents = set()
+    parents: set[str] = set()
     for entry in files:
         head = os.path.dirname(entry)
         while head:
@@ -682,7 +696,7 @@ def _stray(out, files):
     return None
 
 
-def check_output(study, out):
+def check_output(study: Study, out: str) -> set[str] | None:
     """
     Refuse ``out`` unless a sweep of ``study`` may write there; change nothing.
 
@@ -733,11 +747,11 @@ class Output:
     moment leaves a directory the manifest describes.
     """
 
-    def __init__(self, study, out):
+    def __init__(self, study: Study, out: str) -> None:
         self.out = out
         self.digest = study_sha256(study)
         files = check_output(study, out)
-        self.files = set() if files is None else files
+        self.files: set[str] = set() if files is None else files
         try:
             os.makedirs(out, exist_ok=True)
         except OSError as error:
@@ -745,7 +759,7 @@ class Output:
                                  f'{error.strerror}') from None
         self._written = files is not None
 
-    def add(self, *names):
+    def add(self, *names: str) -> None:
         """Name ``names`` (paths relative to the directory) in the manifest."""
         new = set(names) - self.files
         if not new and self._written:
@@ -761,7 +775,7 @@ class Output:
         self._written = True
 
 
-def write_study_file(study, runs, out):
+def write_study_file(study: Study, runs: Sequence[plan.Run], out: str) -> None:
     """Write ``study.json``: the validated study and the number of runs of its plan."""
     body = dict(study.to_json(), planned_runs=len(runs))
     path = os.path.join(out, STUDY_FILE)
@@ -772,7 +786,10 @@ def write_study_file(study, runs, out):
     os.replace(temporary, path)
 
 
-def backend(runs, workers=None, scheduler=None, runner=run_one, batches=None, count=None):
+def backend(runs: Sequence[plan.Run], workers: int | None = None, scheduler: str | None = None,
+            runner: Callable[[plan.Run], dict[str, Any]] = run_one,
+            batches: engine.Batches | None = None,
+            count: int | None = None) -> engine.Scheduler:
     """
     Return the engine's scheduler that runs ``runs`` (its ``results`` yields rows per batch).
 
@@ -786,17 +803,18 @@ def backend(runs, workers=None, scheduler=None, runner=run_one, batches=None, co
     if not scheduler and workers:
         workers = max(1, min(workers, count))
     # The workers of run_one compile its control loops first; another runner warms itself.
-    start = (warm_up, (warm,)) if runner is run_one else (None, ())
+    start: tuple[engine.Initializer | None, tuple[Any, ...]] = (
+        (warm_up, (warm,)) if runner is run_one else (None, ()))
     return engine.scheduler(workers, scheduler, runner, failed_item, *start, batches)
 
 
-def _pending(runs, done):
+def _pending(runs: plan.Plan, done: npt.NDArray[np.bool_]) -> Iterator[plan.Run]:
     """Yield the runs of ``runs`` not ``done`` (a mask over the plan)."""
     for position in np.flatnonzero(~done).tolist():
         yield runs[position]
 
 
-def _first_runs(runs, done=None):
+def _first_runs(runs: plan.Plan, done: npt.NDArray[np.bool_] | None = None) -> list[plan.Run]:
     """Return the first run of each controller not ``done`` (to warm workers up with)."""
     first = []
     for block in runs._blocks:
@@ -807,8 +825,13 @@ def _first_runs(runs, done=None):
     return first
 
 
-def run_study(study, out, workers=None, scheduler=None, progress=None, runner=None,
-              on_row=None, batches=None, running=None):
+def run_study(study: Study, out: str, workers: int | None = None, scheduler: str | None = None,
+              progress: bool | None = None,
+              runner: Callable[[plan.Run], dict[str, Any]] | None = None,
+              on_row: Callable[[dict[str, Any]], object] | None = None,
+              batches: engine.Batches | None = None,
+              running: engine.Scheduler | None = None
+              ) -> tuple[Outcome, plan.Plan | Trials, Rows]:
     """
     Run the runs of ``study`` not yet in ``out``/runs.jsonl; return the Outcome and the plan.
 
@@ -882,8 +905,8 @@ def run_study(study, out, workers=None, scheduler=None, progress=None, runner=No
                 if running is None:
                     running = stack.enter_context(backend(
                         _first_runs(runs, done), workers, scheduler, runner, batches, count))
-                given = ({'runner': runner, 'failed': failed_item, 'batches': batches} if shared
-                         else {})
+                given: dict[str, Any] = ({'runner': runner, 'failed': failed_item,
+                                          'batches': batches} if shared else {})
                 for batch in running.results(_pending(runs, done), count, **given):
                     written = results.extend([row for _, row in batch])
                     if on_row is not None:

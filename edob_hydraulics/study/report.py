@@ -163,13 +163,13 @@ def best_position(study: Study, table: Table, controller: str | None = None) -> 
         values = table.metrics[name]
         with np.errstate(invalid='ignore'):
             mask &= np.isfinite(values) & (values >= low) & (values <= high)
-    for name, low, high in study.best.constraints:
+    for name, least, most in study.best.constraints:
         values = table.metrics[name]
         with np.errstate(invalid='ignore'):
-            if low is not None:
-                mask &= values >= low
-            if high is not None:
-                mask &= values <= high
+            if least is not None:
+                mask &= values >= least
+            if most is not None:
+                mask &= values <= most
     candidates = np.flatnonzero(mask)
     if not candidates.size:
         return None

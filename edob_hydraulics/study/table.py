@@ -27,11 +27,18 @@ not recorded) and ``run_id``, ``index``, ``controller``, ``sample``, ``status``,
 Read it with pandas (``pandas.read_parquet``) or polars (``polars.read_parquet``).
 """
 
+from __future__ import annotations
+
 import dataclasses
 import json
 import os
+from typing import Any, Iterable, Mapping, TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from edob_hydraulics.study.spec import Study
 
 PARQUET_FILE = 'runs.parquet'
 PARAMETER_PREFIX = 'parameter.'
@@ -68,30 +75,31 @@ class Table:
     sample: np.ndarray
     status: np.ndarray
     reason: np.ndarray
-    parameters: dict
-    metrics: dict
+    parameters: dict[str, np.ndarray]
+    metrics: dict[str, npt.NDArray[np.float64]]
 
-    def __len__(self):
+    def __len__(self) -> int:
         """Return the count of rows."""
         return len(self.run_id)
 
-    def ok(self, controller=None):
+    def ok(self, controller: str | None = None) -> npt.NDArray[np.bool_]:
         """Return the mask of the ok rows (of ``controller``, or of any)."""
         mask = self.status == 'ok'
         if controller is not None:
             mask &= self.controller == controller
         return mask
 
-    def numeric(self, name):
+    def numeric(self, name: str) -> bool:
         """Return whether the parameter ``name`` is a column of numbers."""
         return self.parameters[name].dtype.kind == 'f'
 
 
-def _numeric(value):
+def _numeric(value: object) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def read_table(study, rows, count=None):
+def read_table(study: Study, rows: Iterable[Mapping[str, Any]],
+               count: int | None = None) -> Table:
     """
     Return the Table of ``rows`` (checked rows of ``study``: ``Rows.values()``).
 
@@ -110,9 +118,9 @@ def read_table(study, rows, count=None):
     statuses = np.empty(count, dtype=object)
     reasons = np.empty(count, dtype=object)
     numbers = {name: np.full(count, np.nan) for name in names}
-    others = {}        # parameters not numbers: their values as text
+    others: dict[str, np.ndarray] = {}   # parameters not numbers: their values as text
     collected = {name: np.full(count, np.nan) for name in study.metrics}
-    shared = {}        # one str object per controller, status, text value
+    shared: dict[str, str] = {}   # one str object per controller, status, text value
     filled = 0
     for position, row in enumerate(rows):
         run_ids[position] = row['run_id'].encode()
@@ -146,7 +154,7 @@ def read_table(study, rows, count=None):
                  metrics={name: values[:filled][order] for name, values in collected.items()})
 
 
-def _as_text(numbers, position):
+def _as_text(numbers: npt.NDArray[np.float64], position: int) -> np.ndarray:
     """Return a column of text for a parameter whose first ``position`` values were numbers."""
     column = np.empty(numbers.size, dtype=object)
     for index in range(position):
@@ -155,7 +163,7 @@ def _as_text(numbers, position):
     return column
 
 
-def have_pyarrow():
+def have_pyarrow() -> bool:
     """Return whether pyarrow can be imported (runs.parquet can be written)."""
     try:
         import pyarrow  # noqa: F401
@@ -165,7 +173,7 @@ def have_pyarrow():
     return True
 
 
-def write_parquet(table, path):
+def write_parquet(table: Table, path: str) -> bool:
     """
     Write ``table`` as a Parquet file at ``path`` (written beside, then renamed).
 
@@ -180,11 +188,11 @@ def write_parquet(table, path):
     import pyarrow
     import pyarrow.parquet
 
-    def strings(values):
+    def strings(values: Iterable[object]) -> Any:
         return pyarrow.array([None if value is None else str(value) for value in values],
                              type=pyarrow.string())
 
-    def floats(values):
+    def floats(values: np.ndarray) -> Any:
         return pyarrow.array(values, type=pyarrow.float64(), from_pandas=True)  # NaN: null
 
     columns = {'run_id': strings(table.run_id),
