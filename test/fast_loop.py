@@ -15,17 +15,19 @@
 """
 The fast loop's guard: coverage per module and the count of tests, against their floors.
 
-``bash tools/run_tests -m "not slow"`` over the whole suite measures the statement coverage
-of every module of the package (coverage.py, in this process) and fails when a module falls
+``EDOB_COVERAGE_FLOORS=check bash tools/run_tests -m "not slow"`` (the fast loop over the
+whole suite, with the guard asked for: measuring costs about a third more time, so the plain
+fast loop leaves it out) measures the statement coverage of every module of the package
+(coverage.py, in this process) and fails when a module falls
 below its floor in ``coverage_floors.json``, when a module has no floor, or when fewer tests
 are collected (in all, or in the fast loop) than the file records. A floor is what the fast
 loop measured when it was set, less a small margin; numba-compiled bodies run as machine
 code, which coverage.py cannot see, so the core's floors are lower than its tests are good.
 
 ``EDOB_COVERAGE_FLOORS=update`` writes the file anew from this run (then review the diff:
-a floor that falls is a test that went away); ``EDOB_COVERAGE_FLOORS=off`` turns the guard
-off (the test of the tests runs the fast loop on a broken copy, where only the tests'
-verdict matters).
+a floor that falls is a test that went away); ``off`` (the default) leaves the guard out
+(the test of the tests runs the fast loop on a broken copy, where only the tests' verdict
+matters).
 """
 
 import contextlib
@@ -66,7 +68,7 @@ def _whole_suite(config):
 
 def active(config):
     """Return True when this run is the fast loop over the whole suite, with the guard on."""
-    return (os.environ.get(SWITCH, 'on') != 'off'
+    return (os.environ.get(SWITCH, 'off') in ('check', 'update')
             and config.getoption('markexpr') == FAST_LOOP
             and _whole_suite(config))
 

@@ -19,6 +19,7 @@ The packages: bench, sequencing, core, bag and study.
 
 mypy runs in the venv's interpreter, with its cache in the test's tmp_path: a fresh clone
 needs nothing, and nothing is written into the repository. Without mypy the test skips.
+It is slow (20 s of a core): the whole suite runs it, the fast loop leaves it out.
 """
 
 import importlib.util
@@ -33,6 +34,7 @@ CHECKED = ('edob_hydraulics/bench', 'edob_hydraulics/sequencing', 'edob_hydrauli
            'edob_hydraulics/bag', 'edob_hydraulics/study')
 
 
+@pytest.mark.slow
 def test_mypy(coverage_paused, tmp_path):
     if importlib.util.find_spec('mypy') is None:
         pytest.skip('mypy is not installed: pip install -r tools/requirements-dev.txt')
