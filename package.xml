@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>edob_hydraulics</name>
-  <version>0.3.0</version>
+  <version>0.4.0</version>
   <description>
     Extended disturbance observer (EDOB) and nonlinear cascade position control of an
     electro-hydraulic single-rod cylinder (Guo et al., Mechatronics 27, 2015): plant

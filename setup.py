@@ -32,7 +32,7 @@ SCRIPTS = ([CONSOLE['entry_point'](command) for command in COMMANDS]
 
 setup(
     name=PACKAGE,
-    version='0.3.0',
+    version='0.4.0',
     packages=find_packages(exclude=['test', 'test.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),

@@ -16,7 +16,8 @@
 Throughput of ``edob-sim sweep``: the batch engine against the per-run one, 1 and 2 workers.
 
 Usage: ``.venv/bin/python tools/benchmark_sweep.py [--runs N] [--duration S]
-[--controller NAME] [--baseline REV] [--repeat K] [--large N] [--fake N]``.
+[--controller NAME] [--baseline REV] [--repeat K] [--large N] [--fake N] [--kill] [--cpu]
+[--overhead]``.
 
 One study of N runs of one controller (solenoid on, slow reference, ``--duration``
 simulated seconds each; a Monte Carlo over the bulk modulus, so that every run differs) is
@@ -43,8 +44,9 @@ time, and runs.parquet. ``--fake N`` runs N items of 1 ms of busy work through t
 on a 2-worker Dask LocalCluster, with a results file: the cluster section's measured
 simulation. ``--kill`` runs the 2-worker study again, killing one worker halfway. ``--cpu``
 gives CPU time per run (which a shared machine moves little, unlike wall time): the plain
-loop, what a worker does per run, and the client's share. Prints figures only; it is not a
-test.
+loop, what a worker does per run, and the client's share. ``--overhead`` measures the
+1-worker overhead alone (the plain loop, then the sweep, ``--repeat`` times, nothing in
+between) with the worker's busy fraction. Prints figures only; it is not a test.
 """
 
 import argparse
@@ -395,6 +397,50 @@ def main_kill(args):
               f'), {pools[0].deaths} worker replaced, {wall:.1f} s in all')
 
 
+def main_overhead(args):
+    """
+    Print the 1-worker overhead measured alone: plain loop, then the sweep, ``repeat`` times.
+
+    No other configuration runs in between (no 2-worker pool, no LocalCluster before it), and
+    the worker's own time in its batches is summed (``Batches.measured``): its busy fraction
+    of the wall time between the first and the last batch says whether it ever waited.
+    """
+    measured = engine.Batches.measured
+    batches = []
+
+    def remember(sizing, count, seconds):
+        batches.append((count, seconds, time.perf_counter()))
+        return measured(sizing, count, seconds)
+
+    engine.Batches.measured = remember
+    overheads = []
+    try:
+        for repeat in range(args.repeat):
+            with tempfile.TemporaryDirectory() as scratch:
+                path = os.path.join(scratch, 'benchmark.yaml')
+                with open(path, 'w', encoding='utf-8') as stream:
+                    stream.write(STUDY.format(duration=args.duration,
+                                              controller=args.controller, runs=args.runs))
+                loaded = study.load_study(path)
+                plain = 1.0 / plain_loop(study.plan_runs(loaded), metrics.scalar_summary)
+                batches.clear()
+                rate, _ = sweep_rate(study.run_study, loaded, os.path.join(scratch, 'out'),
+                                     workers=1)
+            busy = sum(seconds for _, seconds, _ in batches[1:])
+            span = batches[-1][2] - batches[0][2]
+            in_batches = sum(count for count, _, _ in batches[1:]) / busy
+            overheads.append(100.0 * (plain / rate - 1.0))
+            print(f'--- {repeat + 1} of {args.repeat} ({load_average()}): plain loop '
+                  f'{plain:.1f} runs/s, 1 worker {rate:.1f} runs/s, overhead '
+                  f'{overheads[-1]:+.1f} %; the worker busy {100.0 * busy / span:.1f} % of '
+                  f'the time, {in_batches:.1f} runs/s inside its batches')
+    finally:
+        engine.Batches.measured = measured
+    ordered = sorted(overheads)
+    print(f'overhead of 1 worker, median of {len(ordered)}: '
+          f'{ordered[len(ordered) // 2]:+.1f} %, worst {ordered[-1]:+.1f} %')
+
+
 def main(argv=None):
     """Print the load average and the figures asked for."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0].strip())
@@ -411,6 +457,8 @@ def main(argv=None):
     parser.add_argument('--cpu', action='store_true',
                         help='CPU time per run: the plain loop, a worker, the client')
     parser.add_argument('--progress', action='store_true', help='progress bar (--large)')
+    parser.add_argument('--overhead', action='store_true',
+                        help='the 1-worker overhead alone, against the plain loop')
     args = parser.parse_args(argv)
     print(f'load at start: {load_average()}  ({os.cpu_count()} cores)')
     if args.large:
@@ -421,6 +469,8 @@ def main(argv=None):
         main_kill(args)
     elif args.cpu:
         main_cpu(args)
+    elif args.overhead:
+        main_overhead(args)
     else:
         print(f'{args.runs} runs of {args.controller}, {args.duration:g} s simulated each; '
               f'baseline {args.baseline}')
