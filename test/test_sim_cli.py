@@ -102,7 +102,7 @@ def test_run_from_params_file_and_csv(tmp_path, capsys):
 def reproduced(tmp_path_factory):
     """Run ``edob-sim reproduce`` with a short duration once; return its output directory."""
     out = str(tmp_path_factory.mktemp('reproduce'))
-    assert sim.main(['reproduce', '--out', out, '--duration', SHORT,
+    assert sim.main(['reproduce', '--out', out, '--duration', SHORT, '--noise-seeds', '2',
                      '--figures', 'comparison']) == 0
     return out
 
@@ -124,6 +124,21 @@ def test_reproduce_writes_summary_report_and_runs(reproduced):
         assert claim['text'] and claim['source']
     report = open(os.path.join(reproduced, 'REPORT.md'), encoding='utf-8').read()
     assert '| scenario | controller | max abs e [mm]' in report
+    # --noise-seeds 2: the rig's runs again on seed 2; each decided claim counts its seeds
+    assert summary['noise_seeds']['seeds'] == [2]
+    assert os.path.isdir(os.path.join(reproduced, matrix.SEEDS_DIRECTORY, 'seed2',
+                                      'rig_on_slow_edobnc'))
+    decided = [claim for claim in summary['claims'] if claim['held'] is not None]
+    assert all(claim['noise_seeds']['decided'] in (1, 2) for claim in decided)
+    assert 'of 2 noise seeds' in report and 'no sensor noise' in report
+    # every claim that does not hold has its cause, measured, or says it has none
+    for index, claim in enumerate(summary['claims'], start=1):
+        if claim['held'] is False:
+            assert ('cause' in claim) == any(cause.claim == index for cause in claims.CAUSES)
+    assert report.count('    - cause: ') == sum(claim['held'] is False
+                                                for claim in summary['claims'])
+    assert set(summary['margins']['runs']) == set(matrix.scenario_controllers('rig_on_slow'))
+    assert '## Stability margins of the loops of rig_on_slow' in report
     tracking = report[report.index('## Tracking error'):]
     tracking = tracking[:tracking.index('\n## ', 1)]
     assert tracking.count('| on_slow |') == len(matrix.scenario_controllers('on_slow'))
@@ -228,21 +243,33 @@ def test_reproduce_reports_the_saturated_scenario(reproduced):
 def test_reproduce_subset_of_scenarios(tmp_path, capsys):
     out = str(tmp_path / 'subset')
     status, _, _ = run_cli(capsys, 'reproduce', '--scenario', 'on_slow', '--duration', '1.0',
-                           '--out', out)
+                           '--noise-seeds', '1', '--no-robustness', '--out', out)
     assert status == 0
     for controller in matrix.scenario_controllers('on_slow'):  # every run's figures
         assert 'tracking_error.png' in os.listdir(os.path.join(out, f'on_slow_{controller}'))
     summary = read_json(os.path.join(out, 'summary.json'))
     assert summary['scenarios'] == ['on_slow']
+    # --no-robustness, --noise-seeds 1: neither study, no seed counted
+    assert summary['robustness'] is None and summary['disturbance_bounds'] is None
+    assert summary['noise_seeds'] is None
+    assert not os.path.exists(os.path.join(out, matrix.SEEDS_DIRECTORY))
     held = {claim['text']: claim['held'] for claim in summary['claims']}
     assert held[claims.CLAIMS[0].text] is None  # needs off_slow: not evaluated
+
+
+@pytest.mark.parametrize('seeds', ['0', '101', 'two'])
+def test_reproduce_refuses_a_bad_count_of_noise_seeds(tmp_path, capsys, seeds):
+    status, _, stderr = run_cli(capsys, 'reproduce', '--noise-seeds', seeds, '--out',
+                                str(tmp_path / 'out'))
+    assert status == 2 and stderr.count('\n') == 1 and '--noise-seeds' in stderr
 
 
 @pytest.mark.slow
 def test_reproduce_without_on_slow_leaves_fig22_unevaluated(tmp_path, capsys):
     out = str(tmp_path / 'off')
     status, _, _ = run_cli(capsys, 'reproduce', '--scenario', 'off_slow', '--duration', '1.0',
-                           '--figures', 'comparison', '--out', out)
+                           '--figures', 'comparison', '--noise-seeds', '1', '--no-robustness',
+                           '--out', out)
     assert status == 0
     summary = read_json(os.path.join(out, 'summary.json'))
     assert not any(name.endswith(('_arc', '_obcc')) for name in summary['runs'])
@@ -460,7 +487,7 @@ def test_reproduce_with_metrics_that_are_not_finite_exits_1(tmp_path, capsys, mo
     # import their own).
     status, stdout, stderr = run_cli(capsys, 'reproduce', '--duration', '0.2', '--scenario',
                                      'on_slow', '--figures', 'comparison', '--workers', '0',
-                                     '--out', str(out))
+                                     '--noise-seeds', '1', '--no-robustness', '--out', str(out))
     assert status == 1
     lines = stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith('edob-sim: error: run on_slow_'), stderr

@@ -60,6 +60,7 @@ EXIT_STOPPED = 1        # a sweep's scheduler went away, or its workers die at s
 EXIT_INTERRUPTED = 130
 SCHEDULER_SCHEMES = ('tcp', 'tls')
 DEFAULT_DURATION = 40.0  # [s], four cycles of the slow reference (Fig. 6)
+MAX_NOISE_SEEDS = 100   # --noise-seeds: each seed re-runs every run of a case with noise
 
 
 def _workers(text):
@@ -69,6 +70,16 @@ def _workers(text):
         raise argparse.ArgumentTypeError(f'not an integer: {text!r}') from None
     if value < 0:
         raise argparse.ArgumentTypeError(f'must be 0 (in this process) or more, got {text!r}')
+    return value
+
+
+def _seeds(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not an integer: {text[:80]!r}') from None
+    if not 1 <= value <= MAX_NOISE_SEEDS:
+        raise argparse.ArgumentTypeError(f'must be 1 to {MAX_NOISE_SEEDS}, got {text!r}')
     return value
 
 
@@ -145,7 +156,9 @@ def command_reproduce(args):
     summary = matrix.reproduce(common, args.duration, args.out, chosen,
                                params_file=_params_label(args),
                                with_figures=args.figures == 'all', workers=args.workers,
-                               scheduler=args.scheduler)
+                               scheduler=args.scheduler,
+                               with_robustness=not args.no_robustness,
+                               noise_seeds=args.noise_seeds)
     finite.check_matrix(summary, args.out)
     held = sum(claim['held'] is True for claim in summary['claims'])
     evaluated = sum(claim['held'] is not None for claim in summary['claims'])
@@ -274,6 +287,13 @@ def build_parser():
     reproduce.add_argument('--figures', choices=('all', 'comparison'), default='all',
                            help="all: every run's figures and the overlays (default); "
                                 'comparison: only the overlays per scenario (faster)')
+    reproduce.add_argument('--noise-seeds', type=_seeds, default=matrix.NOISE_SEEDS,
+                           metavar='N',
+                           help='decide each claim on N noise seeds of the sensors (default '
+                                f'{matrix.NOISE_SEEDS}; 1: the params\' own only)')
+    reproduce.add_argument('--no-robustness', action='store_true',
+                           help='leave out the robustness and disturbance-bound studies '
+                                '(their REPORT.md sections; faster)')
     common(reproduce)
     engine_options(reproduce, 'the matrix')
     reproduce.set_defaults(handler=command_reproduce)
