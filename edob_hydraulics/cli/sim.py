@@ -290,7 +290,7 @@ def build_parser():
     reproduce.add_argument('--noise-seeds', type=_seeds, default=matrix.NOISE_SEEDS,
                            metavar='N',
                            help='decide each claim on N noise seeds of the sensors (default '
-                                f'{matrix.NOISE_SEEDS}; 1: the params\' own only)')
+                                f'{matrix.NOISE_SEEDS}; 1: only sensors.noise_seed)')
     reproduce.add_argument('--no-robustness', action='store_true',
                            help='leave out the robustness and disturbance-bound studies '
                                 '(their REPORT.md sections; faster)')
