@@ -98,6 +98,10 @@ def test_run_from_params_file_and_csv(tmp_path, capsys):
     assert summary['scenario']['params_file'] == str(params)
 
 
+# The tests of one reproduce run: on one xdist worker, so that it runs once (about a minute).
+REPRODUCED = 'reproduced'
+
+
 @pytest.fixture(scope='module')
 def reproduced(tmp_path_factory):
     """Run ``edob-sim reproduce`` with a short duration once; return its output directory."""
@@ -108,6 +112,7 @@ def reproduced(tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(REPRODUCED)
 def test_reproduce_writes_summary_report_and_runs(reproduced):
     summary = read_json(os.path.join(reproduced, 'summary.json'))
     expected = {f'{case.name}_{controller}' for case in matrix.cases()
@@ -155,6 +160,7 @@ def test_reproduce_writes_summary_report_and_runs(reproduced):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(REPRODUCED)
 def test_reproduce_writes_the_robustness_section(reproduced):
     summary = read_json(os.path.join(reproduced, 'summary.json'))
     robust = summary['robustness']
@@ -172,6 +178,7 @@ def test_reproduce_writes_the_robustness_section(reproduced):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(REPRODUCED)
 def test_reproduce_writes_the_disturbance_bounds_section(reproduced):
     """Assumption 2 per configuration and the bounds' sensitivity, in REPORT.md (issue 13)."""
     bounds = read_json(os.path.join(reproduced, 'summary.json'))['disturbance_bounds']
@@ -191,6 +198,7 @@ def test_reproduce_writes_the_disturbance_bounds_section(reproduced):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(REPRODUCED)
 def test_reproduce_evaluates_the_fig22_claims(reproduced):
     """ARC and OBCC run in on_slow, so the Fig. 22 claims are decided (whichever way)."""
     summary = read_json(os.path.join(reproduced, 'summary.json'))
@@ -230,6 +238,7 @@ def test_extra_comparisons_only_name_runs_that_exist():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(REPRODUCED)
 def test_reproduce_reports_the_saturated_scenario(reproduced):
     summary = read_json(os.path.join(reproduced, 'summary.json'))
     retract = summary['capacity']['on_fast']['retract']
