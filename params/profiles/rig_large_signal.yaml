@@ -1,7 +1,7 @@
 # Plant profile 'rig_large_signal': the rig of rig.yaml with the large-signal valve.
 # rig.yaml's values (repeated: a profile is one overlay) with the servo valve's bandwidth at
 # 50 Hz, the case of large command amplitudes (a servo valve's bandwidth falls with the
-# signal amplitude; assumed, as in issue 13).
+# signal amplitude; assumed, as rig.yaml).
 
 plant_sim:
   ros__parameters:
@@ -23,8 +23,8 @@ plant_sim:
       dac_bits: 16
     computation_delay_samples: 1      # assumed, as rig.yaml
     mismatch:
-      bulk_modulus_factor: 0.7        # assumed, as rig.yaml (issue 13)
-      flow_gain_factor: 0.9           # assumed, as rig.yaml (issue 13)
+      bulk_modulus_factor: 0.7        # assumed, as rig.yaml
+      flow_gain_factor: 0.9           # assumed, as rig.yaml
       leakage_coefficient: 2.5e-13    # assumed, as rig.yaml
 
 /**:

@@ -6,8 +6,9 @@
 # Only the load can be mismatched this way: the load parameters belong to the plant alone.
 # The hydraulic parameters (bulk modulus, leakage, supply pressure, areas) are read by the
 # plant and by the controllers' nominal model alike, so varying them changes both; a
-# controller-nominal vs plant-true mismatch of those waits for issue 13 (controller-nominal
-# parameters). Size: 27 runs of 40 s simulated: about 10 s on 2 cores here (load average 4.6).
+# controller-nominal vs plant-true mismatch is the mismatch.* parameters'
+# (fig22_robustness.yaml). Size: 27 runs of 40 s simulated: about 10 s on 2 cores here
+# (load average 4.6).
 #   edob-sim sweep params/studies/fig22_mismatch.yaml --out out/studies/fig22_mismatch
 name: fig22_mismatch
 description: >-

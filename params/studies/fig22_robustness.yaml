@@ -1,4 +1,4 @@
-# The Fig. 22 comparison under the plant's imperfections (issue 13, part 5): EDOBNC (the
+# The Fig. 22 comparison under the plant's imperfections: EDOBNC (the
 # paper's gains), ARC and OBCC (the gains tuned on the rig, params/tuned/rig.yaml) on the
 # solenoid-on slow scenario, 100 s, for each 2 x 2 x 2 combination of the nominal-model
 # mismatches of the rig: the true bulk modulus 30 % below the controllers' (factor 0.7), the

@@ -4,7 +4,7 @@
 #
 # The bulk modulus, leakage and supply pressure are read by the plant and by the
 # controllers' nominal model alike, so each draw changes both (a plant that differs from
-# what the controller assumes waits for issue 13: controller-nominal parameters). The load
+# what the controller assumes is the mismatch.* parameters', fig22_robustness.yaml). The load
 # damping (b1, b2) belongs to the plant only, so it is a true mismatch against the
 # controllers' initial estimates.
 # Size: 90 runs of 40 s simulated: about 10 s on 2 cores here (load average 4.6).

@@ -1,4 +1,4 @@
-# Tuning of the Fig. 22 controllers on the simulated rig (issue 13, part 3): EDOBNC, ARC and
+# Tuning of the Fig. 22 controllers on the simulated rig: EDOBNC, ARC and
 # OBCC with the same effort, the same procedure and the same objective.
 #
 # Plant: params/profiles/rig.yaml (Section 5: 100 Hz valve, 16-bit A/D and D/A, backward-

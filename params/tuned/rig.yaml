@@ -8,7 +8,7 @@
 # ARC: no run meets the criterion; its defaults are kept.
 #
 # OBCC: searched obcc.kp x 7, obcc.kd x 7, obcc.kf x 7.
-# OBCC: best run f5fe038833d3a9f05d4e (SI units):
+# OBCC: best run d5fc762ac886eede628b (SI units):
 #   last_cycle_rms_error_m: 1.295e-05
 #   last_cycle_max_abs_error_m: 4.506e-05
 #   rms_error_m: 1.286e-05

@@ -5,7 +5,7 @@
 # Criterion: lowest last_cycle_rms_error_m with valve_saturated_fraction <= 0.01 and valve_command_hf_rms_v <= 0.5.
 #
 # EDOBNC: searched controller.k x 7, controller.c1 x 7, controller.c3 x 7.
-# EDOBNC: best run 246f6675da90a5f41b9b (SI units):
+# EDOBNC: best run f3b651e79a5c68ddb260 (SI units):
 #   last_cycle_rms_error_m: 2.971e-05
 #   last_cycle_max_abs_error_m: 0.000139
 #   rms_error_m: 3.143e-05
