@@ -329,7 +329,7 @@ def _noise_seeds(claims, planned, seeded, measured, results, definitions=None):
     """
     per_seed = {}
     for item, runs_of_item in zip(planned, seeded):
-        for position, run in enumerate(runs_of_item):
+        for run in runs_of_item:
             seed = int(run.values['sensors.noise_seed'])
             per_seed.setdefault(seed, dict(measured))[(item.case, item.controller)] = \
                 results[run.run_id][0]
